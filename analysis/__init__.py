@@ -1,0 +1,1 @@
+"""Results: the runs.jsonl store, metrics, statistics and figures. Reads results files only."""

@@ -1,0 +1,110 @@
+"""The sharing figure in the paper's layout: per N a group of b-cast, iPkt-x1, iPkt-x2, …;
+γ_avg bars on the left axis and η bars on the right axis, error bars = sd over runs, and the
+number of censored runs (η unknown) written over their bar."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+
+from analysis.stats import summarize  # noqa: E402
+
+__all__ = ["draw_figure"]
+
+_GAMMA = "#3b6ea5"
+_ETA = "#e07b39"
+
+
+def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "") -> list[Path]:
+    """Draw the figure from runs.jsonl rows; write out_stem.png and out_stem.svg."""
+    summary = summarize(rows)
+    sizes = sorted({s["nodes"] for s in summary})
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(summary) + 1.5), 4.8), layout="constrained")
+    ax2 = ax.twinx()
+    width, gap = 0.38, 0.9
+    x = 0.0
+    ticks, ticklabels, group_mid = [], [], {}
+    for n in sizes:
+        cells = [s for s in summary if s["nodes"] == n]
+        start = x
+        for s in cells:
+            ax.bar(
+                x - width / 2,
+                s["gamma_mean"],
+                width,
+                yerr=s["gamma_sd"],
+                color=_GAMMA,
+                capsize=3,
+                edgecolor="black",
+                linewidth=0.5,
+            )
+            if s["eta_mean"] is not None:
+                ax2.bar(
+                    x + width / 2,
+                    s["eta_mean"],
+                    width,
+                    yerr=s["eta_sd"],
+                    color=_ETA,
+                    hatch="//",
+                    capsize=3,
+                    edgecolor="black",
+                    linewidth=0.5,
+                )
+            if s["censored"]:
+                y = (s["eta_mean"] or 0) + (s["eta_sd"] or 0)
+                ax2.annotate(
+                    f"{s['censored']}/{s['runs']}\ncensored",
+                    (x + width / 2, y),
+                    xytext=(0, 4),
+                    textcoords="offset points",
+                    ha="center",
+                    va="bottom",
+                    fontsize=7,
+                    color="firebrick",
+                )
+            ticks.append(x)
+            ticklabels.append(s["label"])
+            x += 1.0
+        group_mid[n] = (start + x - 1.0) / 2
+        x += gap
+    ax.set_xticks(ticks, ticklabels, rotation=30, ha="right", fontsize=8)
+    for n, mid in group_mid.items():
+        ax.annotate(
+            f"N = {n}",
+            (mid, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(0, 4),
+            textcoords="offset points",
+            ha="center",
+            va="bottom",
+            fontweight="bold",
+        )
+    ax.set_ylabel(r"$\gamma_{avg}$: communications per node (sends + receives)")
+    ax2.set_ylabel(r"$\eta$: convergence count (iterations, $t_{90} - t_{first}$)")
+    ax.set_ylim(bottom=0)
+    ax2.set_ylim(bottom=0, top=ax2.get_ylim()[1] * 1.15)
+    runs = max((s["runs"] for s in summary), default=0)
+    fig.legend(
+        handles=[
+            Patch(color=_GAMMA, label=r"$\gamma_{avg}$ (left axis)"),
+            Patch(facecolor=_ETA, hatch="//", edgecolor="black", label=r"$\eta$ (right axis)"),
+        ],
+        loc="outside lower center",
+        ncols=2,
+        fontsize=8,
+        title=f"mean ± sd over {runs} runs; censored runs (no η) counted over their bar",
+        title_fontsize=8,
+    )
+    fig.suptitle(title or "Broadcast vs Intelligent Packet Migration", fontsize=11)
+    out_stem = Path(out_stem)
+    paths = [out_stem.with_suffix(".png"), out_stem.with_suffix(".svg")]
+    fig.savefig(paths[0], dpi=150)
+    fig.savefig(paths[1])
+    plt.close(fig)
+    return paths

@@ -1,0 +1,127 @@
+"""Summaries over runs and the statistical checks of the paper's claims (DESIGN.md §10).
+
+Pure functions over runs.jsonl rows. η of a censored run is unknown but larger than the cap, so
+rank tests treat it as +inf (worse than every converged run) rather than dropping it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+from statistics import fmean, stdev
+from typing import Any
+
+from scipy import stats
+
+__all__ = ["Claim", "check_claims", "group_rows", "label", "summarize"]
+
+Key = tuple[int, str, int]
+
+
+def group_rows(rows: list[dict[str, Any]]) -> dict[Key, list[dict[str, Any]]]:
+    """Rows by (nodes, scheme, ipkts): bcast before ipkt, iPkt counts ascending."""
+    groups: dict[Key, list[dict[str, Any]]] = defaultdict(list)
+    for row in rows:
+        groups[(row["nodes"], row["scheme"], row["ipkts"])].append(row)
+    order = sorted(groups, key=lambda k: (k[0], k[1] != "bcast", k[2]))
+    return {k: sorted(groups[k], key=lambda r: r["run"]) for k in order}
+
+
+def label(scheme: str, ipkts: int) -> str:
+    return "b-cast" if scheme == "bcast" else f"iPkt-{ipkts}"
+
+
+def _mean_sd(values: list[float]) -> tuple[float | None, float | None]:
+    if not values:
+        return None, None
+    return fmean(values), (stdev(values) if len(values) > 1 else 0.0)
+
+
+def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (N, scheme, iPkts): means and sds over runs; η over uncensored runs only."""
+    out = []
+    for (n, scheme, x), rs in group_rows(rows).items():
+        gamma, gamma_sd = _mean_sd([r["gamma"] for r in rs])
+        etas = [r["eta"] for r in rs if not r["censored"]]
+        eta, eta_sd = _mean_sd(etas)
+        t_first = [r["t_first"] for r in rs if r["t_first"] is not None]
+        out.append(
+            {
+                "nodes": n,
+                "scheme": scheme,
+                "ipkts": x,
+                "label": label(scheme, x),
+                "runs": len(rs),
+                "gamma_mean": gamma,
+                "gamma_sd": gamma_sd,
+                "eta_mean": eta,
+                "eta_sd": eta_sd,
+                "censored": sum(r["censored"] for r in rs),
+                "t_first_mean": fmean(t_first) if t_first else None,
+                "t90_mean": _mean_sd([r["t90"] for r in rs if not r["censored"]])[0],
+                "bytes_per_node": fmean(r["bytes"] for r in rs) / n,
+                "energy_j_per_node": fmean(r["energy_j"] for r in rs) / n,
+            }
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One checked statement at one N, with its test and p-value."""
+
+    nodes: int
+    claim: str
+    test: str
+    p: float
+    holds: bool
+
+    def line(self) -> str:
+        verdict = "holds" if self.holds else "NOT shown"
+        return f"N={self.nodes:<5} {self.claim:<42} {self.test:<28} p={self.p:.2g}  {verdict}"
+
+
+def _eta(row: dict[str, Any]) -> float:
+    return math.inf if row["censored"] else row["eta"]
+
+
+def check_claims(rows: list[dict[str, Any]], alpha: float = 0.05) -> list[Claim]:
+    """Claim 1: γ_avg(iPkt-x) < γ_avg(b-cast) for every x (one-sided Mann–Whitney).
+    Claim 2: more iPkts -> lower η and higher γ_avg (one-sided Kendall τ trend over the runs)."""
+    groups = group_rows(rows)
+    claims: list[Claim] = []
+    for n in sorted({k[0] for k in groups}):
+        bcast = groups.get((n, "bcast", 0), [])
+        ipkt = {k[2]: rs for k, rs in groups.items() if k[0] == n and k[1] == "ipkt"}
+        if bcast:
+            for x, rs in ipkt.items():
+                p = stats.mannwhitneyu(
+                    [r["gamma"] for r in rs], [r["gamma"] for r in bcast], alternative="less"
+                ).pvalue
+                claims.append(
+                    Claim(
+                        n,
+                        f"gamma(iPkt-{x}) < gamma(b-cast)",
+                        "Mann-Whitney, 1-sided",
+                        float(p),
+                        bool(p < alpha),
+                    )
+                )
+        if len(ipkt) >= 2:
+            xs = [x for x, rs in ipkt.items() for _ in rs]
+            for name, values, alt in (
+                ("eta falls as iPkts grow", [_eta(r) for rs in ipkt.values() for r in rs], "less"),
+                (
+                    "gamma rises as iPkts grow",
+                    [r["gamma"] for rs in ipkt.values() for r in rs],
+                    "greater",
+                ),
+            ):
+                finite = [v for v in values if math.isfinite(v)]
+                top = (max(finite) if finite else 0.0) + 1.0
+                values = [v if math.isfinite(v) else top for v in values]
+                p = stats.kendalltau(xs, values, alternative=alt).pvalue
+                p = 1.0 if math.isnan(p) else float(p)
+                claims.append(Claim(n, name, "Kendall tau trend, 1-sided", p, bool(p < alpha)))
+    return claims

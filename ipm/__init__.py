@@ -1,0 +1,1 @@
+"""Intelligent packets: iPkt schema, migration programs, trusted program registry (DESIGN.md §7)."""

@@ -1,0 +1,155 @@
+"""Hosting iPkts on a node: arrival and exchange, hello/hello-reply discovery, migration.
+
+DESIGN.md §7. On arrival the iPkt's program decides the exchange: a fitter payload is offered
+to the host as its next challenger, otherwise the iPkt picks up the host's champion. After
+each complete host iteration the iPkt picks up the champion if the host now beats what it
+carries, and asks its program whether to move. To move, the host broadcasts one small hello
+(one per round, for all iPkts ready to leave; only hosts send hellos), collects replies until
+`hello_timeout`, and each ready iPkt's program chooses its next host among the repliers.
+With no reply the iPkts wait for the next iteration and try again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import msgspec
+import numpy as np
+
+from ipm.ipkt import IPkt, Payload
+from ipm.registry import ProgramRegistry, Untrusted
+from tartarus_py.events import Action, Broadcast, Schedule, Send
+from tartarus_py.messages import Hello, Migrate
+
+__all__ = ["HelloTimeout", "IPktHost", "Resident"]
+
+
+@dataclass
+class Resident:
+    ipkt: IPkt
+    code: Any
+    dwell: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class HelloTimeout:
+    seq: int
+
+
+class IPktHost:
+    """The iPkts a node holds and the hello round that moves them on."""
+
+    def __init__(
+        self,
+        node_id: int,
+        learner: Any,
+        registry: ProgramRegistry,
+        rng: np.random.Generator,
+        *,
+        program_params: dict[str, float],
+        hello_timeout: float,
+    ) -> None:
+        self.id = node_id
+        self.learner = learner
+        self.registry = registry
+        self.rng = rng
+        self.params = program_params
+        self.hello_timeout = hello_timeout
+        self.residents: list[Resident] = []
+        self.seq = 0
+        self.awaiting: int | None = None
+        self.replies: set[int] = set()
+        self.hellos = 0
+        self.migrations = 0
+        self._leaving: dict[int, int] = {}  # iPkt id -> dwell when it left (to restore on failure)
+
+    def _champion(self) -> Payload:
+        es = self.learner.es
+        return Payload(weights=es.champion.tolist(), fitness=es.fitness)
+
+    def launch(self, ipkt_id: int, policy: str, now: float) -> None:
+        """Create an iPkt here at the start of a run, carrying the host's champion."""
+        ipkt = IPkt(
+            id=ipkt_id,
+            program=self.registry.program(policy),
+            payload=self._champion(),
+            visited=[self.id],
+            hops=0,
+            born=now,
+        )
+        self.residents.append(Resident(ipkt, self.registry.load(ipkt.program)))
+
+    def arrive(self, ipkt: IPkt) -> bool:
+        """An iPkt migrated here: verify its program (False: refused), then run its exchange."""
+        try:
+            code = self.registry.load(ipkt.program)
+        except Untrusted:
+            return False
+        if code.exchange(ipkt.payload.fitness, self.learner.es.fitness) == "offer":
+            self.learner.offer(np.asarray(ipkt.payload.weights, dtype=float), ipkt.payload.fitness)
+        else:
+            ipkt = msgspec.structs.replace(ipkt, payload=self._champion())
+        # The host's iteration under way does not count towards the dwell: the offer is
+        # evaluated in the next one, and the iPkt leaves after that (DESIGN.md §7).
+        self.residents.append(Resident(ipkt, code, dwell=-1))
+        return True
+
+    def after_iteration(self) -> list[Action]:
+        """The host evaluated once: update payloads and dwell, start a hello round if needed."""
+        fitness = self.learner.es.fitness
+        ready = False
+        for r in self.residents:
+            if fitness > r.ipkt.payload.fitness:
+                r.ipkt = msgspec.structs.replace(r.ipkt, payload=self._champion())
+            r.dwell += 1
+            ready = ready or bool(r.code.ready(r.dwell, r.ipkt.payload.fitness, self.params))
+        if not ready or self.awaiting is not None:
+            return []
+        self.seq += 1
+        self.awaiting = self.seq
+        self.replies = set()
+        self.hellos += 1
+        return [
+            Broadcast(msg=Hello(seq=self.seq)),
+            Schedule(delay=self.hello_timeout, event=HelloTimeout(self.seq)),
+        ]
+
+    def on_reply(self, src: int, seq: int) -> None:
+        if seq == self.awaiting:
+            self.replies.add(src)
+
+    def on_timeout(self, event: HelloTimeout) -> list[Action]:
+        """The reply window closed: every ready iPkt migrates to the neighbour its program picks."""
+        if event.seq != self.awaiting:
+            return []
+        self.awaiting = None
+        candidates = sorted(self.replies)
+        if not candidates:
+            return []  # isolated: wait and retry after the next iteration
+        actions: list[Action] = []
+        staying = []
+        for r in self.residents:
+            if not r.code.ready(r.dwell, r.ipkt.payload.fitness, self.params):
+                staying.append(r)
+                continue
+            target = int(r.code.choose(r.ipkt.visited, candidates, self.rng))
+            if target not in candidates:  # a program must pick a replier; treat as staying
+                staying.append(r)
+                continue
+            moved = msgspec.structs.replace(
+                r.ipkt, visited=[*r.ipkt.visited, target], hops=r.ipkt.hops + 1
+            )
+            self.migrations += 1
+            self._leaving[moved.id] = r.dwell
+            actions.append(Send(dst=target, msg=Migrate(ipkt=moved)))
+        self.residents = staying
+        return actions
+
+    def on_send_failed(self, msg: Migrate) -> None:
+        """The link to the chosen host vanished before the migration: keep the iPkt and retry."""
+        ipkt = msg.ipkt
+        back = msgspec.structs.replace(ipkt, visited=ipkt.visited[:-1], hops=ipkt.hops - 1)
+        self.migrations -= 1
+        dwell = self._leaving.pop(ipkt.id, 0)
+        self.residents.append(Resident(back, self.registry.load(back.program), dwell=dwell))

@@ -1,0 +1,33 @@
+"""The OR-gate task of the sharing experiments (DESIGN.md §5): a 2-3-1 tanh network learns OR."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.ann import forward, n_weights
+
+__all__ = ["MAX_FITNESS", "SIZES", "OrGate"]
+
+SIZES = (2, 3, 1)
+N_WEIGHTS = n_weights(SIZES)
+MAX_FITNESS = 4.0
+_X = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0], [1.0, 1.0]])
+_T = np.array([0.0, 1.0, 1.0, 1.0])
+
+
+class OrGate:
+    """Fitness = 4 − Σ(y − t)² over the four patterns, y = (tanh output + 1)/2 in [0, 1].
+
+    Solved when every |y − t| < tolerance (DESIGN.md §5: 0.1 by default, so that nodes rarely
+    solve the gate alone and η measures sharing, not individual learning).
+    """
+
+    def __init__(self, tolerance: float = 0.1) -> None:
+        self.tolerance = tolerance
+
+    def outputs(self, weights: np.ndarray) -> np.ndarray:
+        return (forward(weights, _X, SIZES)[:, 0] + 1.0) * 0.5
+
+    def evaluate(self, weights: np.ndarray) -> tuple[float, bool]:
+        err = self.outputs(weights) - _T
+        return MAX_FITNESS - float(err @ err), bool(np.abs(err).max() < self.tolerance)

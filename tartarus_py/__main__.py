@@ -1,0 +1,3 @@
+from tartarus_py.cli import main
+
+raise SystemExit(main())

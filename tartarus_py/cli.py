@@ -1,0 +1,231 @@
+"""The `tartarus` command: `emulate` runs the sharing sweep, `plot` redraws its figure.
+
+Every flag of `emulate` comes from `tartarus_py.config` (one definition per parameter); a
+`--config FILE.toml` uses the same names, and flags override it. User errors (bad values,
+unknown keys, an unwritable --out) exit with status 2 and one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import time
+from pathlib import Path
+from typing import Any, NoReturn
+
+from tartarus_py import __version__
+from tartarus_py.config import (
+    RUN_FIELDS,
+    SWEEP_FIELDS,
+    ConfigError,
+    SweepConfig,
+    load_toml,
+    sweep_from_mapping,
+)
+
+__all__ = ["main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise ConfigError(f"{self.prog}: {message}")
+
+
+def _help(f: Any) -> str:
+    default = f.default
+    if isinstance(default, tuple):
+        default = ",".join(map(str, default))
+    text = f.metadata["help"]
+    if default not in ("", None):
+        text += f" (default: {default})"
+    return text.replace("%", "%%").replace("%%%%", "%%")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="tartarus",
+        description="tartarus-py: distributed embodied evolution "
+        "of robot swarms (broadcast vs Intelligent Packet Migration).",
+    )
+    parser.add_argument("--version", action="version", version=f"tartarus-py {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    emu = sub.add_parser(
+        "emulate",
+        help="run the sharing emulator sweep",
+        description="Run the sharing sweep: for each N, scheme and iPkt count, "
+        "--runs runs; write config.toml, runs.jsonl, summary.csv and the figure.",
+    )
+    emu.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="read parameters from a TOML file "
+        "(keys are the flag names); flags given here override it",
+    )
+    emu.add_argument("--quiet", action="store_true", help="no progress bar")
+    groups = {
+        "sweep": emu.add_argument_group("sweep"),
+        "run": emu.add_argument_group("run parameters (DESIGN.md §4–§7)"),
+    }
+    for f, group in [(f, "sweep") for f in SWEEP_FIELDS] + [(f, "run") for f in RUN_FIELDS]:
+        flag = "--" + f.name.replace("_", "-")
+        groups[group].add_argument(
+            flag, dest=f.name, default=argparse.SUPPRESS, metavar=f.name.upper(), help=_help(f)
+        )
+    emu.set_defaults(func=_emulate)
+
+    plot = sub.add_parser("plot", help="redraw the figure of a results folder from runs.jsonl")
+    plot.add_argument("dir", metavar="DIR", help="a results folder written by `tartarus emulate`")
+    plot.set_defaults(func=_plot)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"tartarus: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("tartarus: interrupted", file=sys.stderr)
+        return 130
+
+
+def _resolve(args: argparse.Namespace) -> SweepConfig:
+    values: dict[str, Any] = {}
+    if args.config:
+        values.update({k.replace("-", "_"): v for k, v in load_toml(args.config).items()})
+    names = {f.name for f in SWEEP_FIELDS + RUN_FIELDS}
+    values.update({k: v for k, v in vars(args).items() if k in names})
+    return sweep_from_mapping(values)
+
+
+def _default_out() -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    out = Path("results") / stamp
+    k = 1
+    while out.exists():
+        k += 1
+        out = Path("results") / f"{stamp}-{k}"
+    return out
+
+
+def _emulate(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from analysis.stats import check_claims
+    from tartarus_py.sweep import run_sweep
+
+    cfg = _resolve(args)
+    out = Path(cfg.out) if cfg.out else _default_out()
+
+    def progress(total: int, done: int) -> Any:
+        return tqdm(
+            total=total,
+            initial=done,
+            unit="run",
+            file=sys.stderr,
+            disable=args.quiet,
+            desc="emulate",
+            dynamic_ncols=True,
+        )
+
+    try:
+        rows = run_sweep(cfg, out, progress)
+    except KeyboardInterrupt:
+        print(
+            f"tartarus: interrupted; finished runs are in {out / 'runs.jsonl'} — run the same "
+            f"command with --out {out} to resume",
+            file=sys.stderr,
+        )
+        return 130
+    summary = _write_outputs(rows, out)
+    print(format_summary(summary))
+    claims = check_claims(rows)
+    if claims:
+        print("\nClaims (DESIGN.md §10), over the runs of each cell:")
+        for c in claims:
+            print("  " + c.line())
+    print(f"\nresults: {out}/  (config.toml, runs.jsonl, summary.csv, figure.png, figure.svg)")
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from analysis.store import read_runs
+
+    out = Path(args.dir)
+    runs = out / "runs.jsonl"
+    if not runs.is_file():
+        raise ConfigError(f"{str(runs)!r} does not exist")
+    rows = read_runs(runs)
+    if not rows:
+        raise ConfigError(f"{str(runs)!r} holds no complete run")
+    try:
+        _write_outputs(rows, out)
+    except OSError as exc:
+        raise ConfigError(f"cannot write into {str(out)!r}: {exc.strerror}") from None
+    print(f"figure: {out / 'figure.png'}, {out / 'figure.svg'}")
+    return 0
+
+
+def _write_outputs(rows: list[dict[str, Any]], out: Path) -> list[dict[str, Any]]:
+    from analysis.plots import draw_figure
+    from analysis.stats import summarize
+
+    summary = summarize(rows)
+    with open(out / "summary.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(summary[0]))
+        writer.writeheader()
+        writer.writerows(summary)
+    counting = rows[0].get("counting", "unicast")
+    draw_figure(
+        rows,
+        out / "figure",
+        title=f"Broadcast vs Intelligent Packet Migration "
+        f"({counting} counting, until {rows[0].get('until', 'converged')})",
+    )
+    return summary
+
+
+def _pm(mean: float | None, sd: float | None, digits: int = 1) -> str:
+    if mean is None:
+        return "—"
+    return f"{mean:.{digits}f} ± {sd:.{digits}f}"
+
+
+def format_summary(summary: list[dict[str, Any]]) -> str:
+    head = (
+        "N",
+        "scheme",
+        "iPkts",
+        "runs",
+        "γ_avg ± sd",
+        "η ± sd",
+        "censored",
+        "t_first",
+        "kB/node",
+        "mJ/node",
+    )
+    lines = [head]
+    for s in summary:
+        lines.append(
+            (
+                str(s["nodes"]),
+                s["label"],
+                str(s["ipkts"]),
+                str(s["runs"]),
+                _pm(s["gamma_mean"], s["gamma_sd"]),
+                _pm(s["eta_mean"], s["eta_sd"]),
+                f"{s['censored']}/{s['runs']}",
+                "—" if s["t_first_mean"] is None else f"{s['t_first_mean']:.1f}",
+                f"{s['bytes_per_node'] / 1000:.1f}",
+                f"{s['energy_j_per_node'] * 1000:.2f}",
+            )
+        )
+    widths = [max(len(r[i]) for r in lines) for i in range(len(head))]
+    text = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in lines]
+    text.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(text)

@@ -1,0 +1,55 @@
+"""The wire codec: schema'd MessagePack inside an HMAC-SHA256 frame (DESIGN.md §7, Trust).
+
+A frame is ``mac (32 bytes) || msgpack(Envelope)``, the MAC taken with the swarm key over the
+rest. Decoding checks the MAC before parsing and parses only into the message schemas, so a
+forged, truncated or corrupt frame is a counted rejection (`Rejected`), never code execution.
+Both backends put exactly these bytes on their links, and byte counters count them.
+"""
+
+from __future__ import annotations
+
+import hmac
+import secrets
+
+import msgspec
+
+from tartarus_py.messages import Envelope, Message
+
+__all__ = ["MAC_SIZE", "Codec", "Rejected"]
+
+MAC_SIZE = 32
+
+
+class Rejected(Exception):
+    """A frame from the network was refused; `reason` is one of short, mac, schema."""
+
+    def __init__(self, reason: str, detail: str = "") -> None:
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+        self.reason = reason
+
+
+class Codec:
+    """Encodes and authenticates messages with one swarm key."""
+
+    def __init__(self, key: bytes | None = None) -> None:
+        self.key = key if key is not None else secrets.token_bytes(32)
+        if len(self.key) < 16:
+            raise ValueError("the swarm key must be at least 16 bytes")
+        self._enc = msgspec.msgpack.Encoder()
+        self._dec = msgspec.msgpack.Decoder(Envelope)
+
+    def encode(self, src: int, msg: Message) -> bytes:
+        body = self._enc.encode(Envelope(src, msg))
+        return hmac.digest(self.key, body, "sha256") + body
+
+    def decode(self, frame: bytes) -> Envelope:
+        if len(frame) <= MAC_SIZE:
+            raise Rejected("short", f"{len(frame)} bytes")
+        mac, body = frame[:MAC_SIZE], frame[MAC_SIZE:]
+        if not hmac.compare_digest(mac, hmac.digest(self.key, body, "sha256")):
+            raise Rejected("mac")
+        try:
+            return self._dec.decode(body)
+        except (msgspec.DecodeError, msgspec.ValidationError) as exc:
+            # Only reachable with a valid MAC, i.e. a buggy or compromised swarm member.
+            raise Rejected("schema", str(exc)) from None

@@ -1,0 +1,218 @@
+"""One emulation run of the sharing experiment: build the swarm, drive it, measure it.
+
+A run is fully determined by its `RunSpec` (size, scheme, iPkt count, derived seed and
+parameters); `run_one` returns the runs.jsonl row with every parameter and metric.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from agents.es import OnlineES
+from agents.social import Learner
+from analysis.metrics import convergence, needed
+from ipm.host import IPktHost
+from ipm.registry import ProgramRegistry
+from scenarios.orgate import MAX_FITNESS, N_WEIGHTS, OrGate
+from tartarus_py import __version__
+from tartarus_py.accounting import Accounting
+from tartarus_py.backends.sim import SimBackend, Trace
+from tartarus_py.codec import Codec
+from tartarus_py.config import RunParams
+from tartarus_py.node import BroadcastNode, IPMNode
+from tartarus_py.topology import Topology
+
+__all__ = ["RunSpec", "Swarm", "build_swarm", "run_one"]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the sweep. `run_seed` alone fixes every random draw of the run."""
+
+    nodes: int
+    scheme: str
+    ipkts: int
+    run: int
+    seed: int
+    run_seed: int
+    params: RunParams
+    backend: str = "sim"
+
+    @property
+    def key(self) -> tuple[int, str, int, int]:
+        return (self.nodes, self.scheme, self.ipkts, self.run)
+
+
+def run_seed(seed: int, nodes: int, run: int) -> int:
+    """The derived seed of run `run` at size `nodes`. Schemes share it: paired comparisons on the
+    same topology schedule, initial controllers and timing."""
+    return int(np.random.SeedSequence([seed, nodes, run]).generate_state(2, np.uint64)[0] >> 1)
+
+
+@dataclass
+class Swarm:
+    nodes: list[Any]
+    topology: Topology
+    accounting: Accounting
+    codec: Codec
+    timing: list[np.random.Generator]
+
+
+def build_swarm(spec: RunSpec) -> Swarm:
+    """Nodes, topology, accounting and codec for a run, all drawn from the run's seed."""
+    p = spec.params
+    n = spec.nodes
+    ss = np.random.SeedSequence(spec.run_seed)
+    topo_ss, place_ss, key_ss, node_ss, timing_ss = ss.spawn(5)
+    task = OrGate(p.tolerance)
+    registry = ProgramRegistry.builtin()
+    program_params = {
+        "dwell": p.dwell,
+        "max_dwell": p.max_dwell,
+        "trigger_fitness": p.trigger_fitness * MAX_FITNESS,
+    }
+    nodes: list[Any] = []
+    for i, nss in enumerate(node_ss.spawn(n)):
+        rng = np.random.default_rng(nss)
+        w = rng.uniform(-p.init_range, p.init_range, N_WEIGHTS)
+        fitness, solved = task.evaluate(w)
+        es = OnlineES(
+            w,
+            fitness,
+            solved,
+            p.sigma0,
+            p.sigma_min,
+            p.sigma_max,
+            p.weight_bound,
+            blend=p.reeval == "blend",
+        )
+        if spec.scheme == "bcast":
+            learner = Learner(
+                es,
+                task.evaluate,
+                rng,
+                p_reeval=p.p_reeval,
+                p_social=p.p_social,
+                inbox_size=p.inbox_size,
+            )
+            nodes.append(BroadcastNode(i, learner, share_fitness=p.share_threshold * MAX_FITNESS))
+        elif spec.scheme == "ipkt":
+            learner = Learner(es, task.evaluate, rng, p_reeval=p.p_reeval)
+            host = IPktHost(
+                i,
+                learner,
+                registry,
+                rng,
+                program_params=program_params,
+                hello_timeout=p.hello_timeout,
+            )
+            nodes.append(IPMNode(i, learner, host))
+        else:
+            raise ValueError(f"unknown scheme {spec.scheme!r}")
+    if spec.scheme == "ipkt":
+        place = np.random.default_rng(place_ss)
+        for ipkt_id, host_id in enumerate(place.choice(n, size=spec.ipkts, replace=False)):
+            nodes[int(host_id)].host.launch(ipkt_id, p.policy, 0.0)
+    topology = Topology(
+        n,
+        np.random.default_rng(topo_ss),
+        max_degree=p.max_degree,
+        rewire=p.rewire,
+        fraction=p.rewire_fraction,
+    )
+    codec = Codec(bytes(key_ss.generate_state(8, np.uint32).view(np.uint8)))
+    timing = [np.random.default_rng(s) for s in timing_ss.spawn(n)]
+    return Swarm(nodes, topology, Accounting(n, p.counting), codec, timing)
+
+
+def run_one(spec: RunSpec, trace: Trace | None = None) -> dict[str, Any]:
+    """Run one emulation on the sim backend and return its results row."""
+    if spec.backend != "sim":
+        raise ValueError(f"backend {spec.backend!r} is not available")
+    t0 = time.perf_counter()
+    p = spec.params
+    swarm = build_swarm(spec)
+    n = spec.nodes
+    need = needed(n, p.solved_share)
+    count = sum(node.solved for node in swarm.nodes)
+    curve: list[list[float]] = [[0.0, count]]
+    backend: SimBackend
+
+    def on_solved(now: float, i: int, solved: bool) -> None:
+        nonlocal count
+        count += 1 if solved else -1
+        curve.append([round(now, 6), count])
+        if p.until == "converged" and count >= need:
+            backend.quiesce()
+
+    backend = SimBackend(
+        swarm.nodes,
+        swarm.topology,
+        swarm.accounting,
+        swarm.codec,
+        swarm.timing,
+        iterations=p.iterations,
+        rewire_every=p.rewire_every,
+        latency=p.latency,
+        jitter=p.jitter,
+        on_solved=on_solved,
+        trace=trace,
+    )
+    if p.until == "converged" and count >= need:
+        backend.quiesce()
+    end_time = backend.run()
+    return _row(spec, swarm, backend, curve, end_time, time.perf_counter() - t0)
+
+
+def _row(
+    spec: RunSpec, swarm: Swarm, backend: SimBackend, curve: list, end_time: float, wall_s: float
+) -> dict[str, Any]:
+    p = spec.params
+    n = spec.nodes
+    totals = swarm.accounting.totals()
+    rejected = Counter(backend.rejected)
+    for node in swarm.nodes:
+        rejected.update(node.rejected)
+    hosts = [node.host for node in swarm.nodes if hasattr(node, "host")]
+    row: dict[str, Any] = {
+        "nodes": n,
+        "scheme": spec.scheme,
+        "ipkts": spec.ipkts,
+        "run": spec.run,
+        "seed": spec.seed,
+        "run_seed": spec.run_seed,
+        "backend": spec.backend,
+        **dataclasses.asdict(p),
+        **convergence(curve, n, p.solved_share),
+        "gamma": (totals["sends"] + totals["receives"]) / n,
+        "sends": totals["sends"],
+        "receives": totals["receives"],
+        "bytes": totals["bytes_sent"],
+        "bytes_received": totals["bytes_received"],
+        "energy_j": Accounting.energy_j(
+            totals["bytes_sent"],
+            totals["bytes_received"],
+            e_elec=p.e_elec,
+            e_amp=p.e_amp,
+            distance_m=p.distance_m,
+        ),
+        "by_kind": swarm.accounting.by_kind(),
+        "end_time": round(end_time, 6),
+        "evaluations": sum(node.learner.evaluations for node in swarm.nodes),
+        "epochs": swarm.topology.epoch,
+        "migrations": sum(h.migrations for h in hosts),
+        "hello_rounds": sum(h.hellos for h in hosts),
+        "undeliverable": backend.undeliverable,
+        "rejected": dict(sorted(rejected.items())),
+        "solved_final": sum(node.solved for node in swarm.nodes),
+        "curve": curve,
+        "wall_s": round(wall_s, 4),
+        "version": __version__,
+    }
+    return row

@@ -1,0 +1,130 @@
+"""A sweep: plan the runs of a SweepConfig, run the missing ones (in parallel), record them.
+
+Results go to `out/`: config.toml (the resolved config), runs.jsonl (a line per finished run).
+Running the same sweep with the same `out` resumes it: finished runs are kept, only the
+missing ones run. Workers use the forkserver start method (spawn where unavailable) and ignore
+SIGINT, so Ctrl-C reaches only the parent, which terminates and joins them.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import signal
+import tomllib
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from analysis.store import RunWriter, read_runs
+from tartarus_py.config import ConfigError, SweepConfig, resolve_ipkts, to_toml_mapping
+from tartarus_py.emulate import RunSpec, run_one, run_seed
+
+__all__ = ["plan", "prepare_out", "run_sweep"]
+
+# What a results folder must agree on to be resumed: everything that changes a run's outcome.
+_SHAPE_ONLY = ("nodes", "schemes", "ipkts", "runs", "jobs", "out")
+
+
+def plan(cfg: SweepConfig) -> list[RunSpec]:
+    specs = []
+    for n in cfg.nodes:
+        for scheme in cfg.schemes:
+            counts = (0,) if scheme == "bcast" else resolve_ipkts(cfg.ipkts, n)
+            for x in counts:
+                for r in range(cfg.runs):
+                    specs.append(
+                        RunSpec(
+                            n,
+                            scheme,
+                            x,
+                            r,
+                            cfg.seed,
+                            run_seed(cfg.seed, n, r),
+                            cfg.params,
+                            cfg.backend,
+                        )
+                    )
+    return specs
+
+
+def prepare_out(cfg: SweepConfig, out: Path) -> list[dict[str, Any]]:
+    """Create or reopen a results folder; return the rows already in it."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"--out {str(out)!r} is not writable: {exc.strerror}") from None
+    mapping = to_toml_mapping(cfg)
+    cfg_path = out / "config.toml"
+    if cfg_path.exists():
+        try:
+            old = tomllib.loads(cfg_path.read_text())
+        except (OSError, ValueError):
+            old = None
+        mine = {k: v for k, v in mapping.items() if k not in _SHAPE_ONLY}
+        theirs = {k: v for k, v in (old or {}).items() if k not in _SHAPE_ONLY}
+        if old is None or mine != theirs:
+            diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+            raise ConfigError(
+                f"--out {str(out)!r} holds a different sweep (differs in: "
+                f"{', '.join(diff) or 'config.toml'}); choose another --out"
+            )
+    cfg_path.write_text(tomli_w.dumps(mapping))
+    runs = out / "runs.jsonl"
+    return read_runs(runs) if runs.exists() else []
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _context() -> mp.context.BaseContext:
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["tartarus_py.emulate"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+def _results(todo: list[RunSpec], jobs: int) -> Iterator[dict[str, Any]]:
+    if jobs <= 1 or len(todo) <= 1:
+        for spec in todo:
+            yield run_one(spec)
+        return
+    pool = _context().Pool(min(jobs, len(todo)), initializer=_ignore_sigint)
+    try:
+        # imap keeps plan order, so runs.jsonl lines come in the same order on every machine.
+        yield from pool.imap(run_one, todo, chunksize=1)
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def run_sweep(
+    cfg: SweepConfig, out: Path, progress: Callable[[int, int], Any] | None = None
+) -> list[dict[str, Any]]:
+    """Run what is missing from `out` and return every row of the sweep (old and new)."""
+    rows = prepare_out(cfg, out)
+    specs = plan(cfg)
+    done = {(r["nodes"], r["scheme"], r["ipkts"], r["run"]) for r in rows}
+    todo = [s for s in specs if s.key not in done]
+    jobs = cfg.jobs or os.cpu_count() or 1
+    bar = progress(len(specs), len(specs) - len(todo)) if progress else None
+    with RunWriter(out / "runs.jsonl") as writer:
+        try:
+            for row in _results(todo, jobs):
+                writer.write(row)
+                rows.append(row)
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
+    keys = {s.key for s in specs}
+    return [r for r in rows if (r["nodes"], r["scheme"], r["ipkts"], r["run"]) in keys]
