@@ -206,14 +206,14 @@ def parse_ipkts(spec: str) -> tuple[str, float]:
     """'5%' -> ('pct', 5.0); '3' -> ('count', 3.0). Raises ConfigError on anything else."""
     s = str(spec).strip()
     try:
-        if s.endswith("%"):
-            pct = float(s[:-1])
-            if not (math.isfinite(pct) and 0 < pct <= 100):
-                raise ConfigError(f"--ipkts: {s!r} must be a percentage in (0%, 100%]")
-            return ("pct", pct)
-        count = int(s)
+        value = float(s[:-1]) if s.endswith("%") else int(s)
     except ValueError:
         raise ConfigError(f"--ipkts: {s!r} is not a count or a percentage like 10%") from None
+    if s.endswith("%"):
+        if not (math.isfinite(value) and 0 < value <= 100):
+            raise ConfigError(f"--ipkts: {s!r} must be a percentage in (0%, 100%]")
+        return ("pct", value)
+    count = value
     if count < 1:
         raise ConfigError(f"--ipkts: {s!r} must be at least 1")
     return ("count", float(count))

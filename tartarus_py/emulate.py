@@ -131,13 +131,16 @@ def build_swarm(spec: RunSpec) -> Swarm:
     return Swarm(nodes, topology, Accounting(n, p.counting), codec, timing)
 
 
-def run_one(spec: RunSpec, trace: Trace | None = None) -> dict[str, Any]:
-    """Run one emulation on the sim backend and return its results row."""
+def run_one(
+    spec: RunSpec, trace: Trace | None = None, swarm: Swarm | None = None
+) -> dict[str, Any]:
+    """Run one emulation on the sim backend and return its results row. Tests may pass the
+    `swarm` (from `build_swarm(spec)`) to look at its nodes, and a `trace` of transmissions."""
     if spec.backend != "sim":
         raise ValueError(f"backend {spec.backend!r} is not available")
     t0 = time.perf_counter()
     p = spec.params
-    swarm = build_swarm(spec)
+    swarm = build_swarm(spec) if swarm is None else swarm
     n = spec.nodes
     need = needed(n, p.solved_share)
     count = sum(node.solved for node in swarm.nodes)

@@ -1,0 +1,63 @@
+"""Shared test helpers: small sweeps, and a guard that no test leaves a child process behind."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from tartarus_py.config import RunParams
+from tartarus_py.emulate import RunSpec, run_seed
+
+
+def live_children(pid: int | None = None) -> list[int]:
+    """PIDs of live (non-zombie) children of `pid`, read from /proc."""
+    pid = os.getpid() if pid is None else pid
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if int(fields[1]) == pid and fields[0] != "Z":
+            out.append(int(entry.name))
+    return out
+
+
+def marked_processes(marker: str) -> list[int]:
+    """PIDs whose environment holds `marker` (to find grandchildren a subprocess left behind)."""
+    found = []
+    needle = marker.encode()
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            if needle in (entry / "environ").read_bytes():
+                found.append(int(entry.name))
+        except OSError:
+            continue
+    return found
+
+
+@pytest.fixture(autouse=True)
+def _no_leftover_children():
+    yield
+    assert live_children() == [], "a test left a child process running"
+
+
+def spec(
+    nodes: int = 20, scheme: str = "ipkt", ipkts: int = 2, run: int = 0, seed: int = 0, **params
+) -> RunSpec:
+    return RunSpec(
+        nodes,
+        scheme,
+        ipkts if scheme == "ipkt" else 0,
+        run,
+        seed,
+        run_seed(seed, nodes, run),
+        RunParams(**params),
+    )

@@ -1,0 +1,221 @@
+"""`tartarus emulate` and `tartarus plot` as a user runs them."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+
+import pytest
+from conftest import marked_processes
+
+from tartarus_py.cli import main
+
+SMALL = ["--nodes", "12", "--runs", "2", "--ipkts", "1,3", "--quiet", "--jobs", "1"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--nodes", "0"], "--nodes: 0 is out of range"),
+        (["--nodes", "-3"], "--nodes: -3 is out of range"),
+        (["--nodes", "abc"], "--nodes: expected a whole number, got 'abc'"),
+        (["--runs", "0"], "--runs: 0 is out of range"),
+        (["--schemes", "gossip"], "--schemes: unknown value 'gossip'"),
+        (["--policy", "greedy"], "--policy: unknown value 'greedy'"),
+        (["--ipkts", "200%"], "--ipkts: '200%' must be a percentage"),
+        (["--counting", "tcp"], "--counting: unknown value 'tcp'"),
+        (["--frobnicate", "1"], "unrecognized arguments: --frobnicate"),
+    ],
+)
+def test_bad_flags_exit_2_with_one_line(args, message, capsys, tmp_path):
+    assert main(["emulate", "--out", str(tmp_path / "o"), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and err.startswith("tartarus: error:")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("nodes = [20,", "is not valid TOML"),
+        ("nodes = [20]\ncolour = 'red'\n", "unknown key 'colour'"),
+        ("runs = 'many'\n", "--runs: expected a whole number"),
+    ],
+)
+def test_bad_config_files_exit_2(text, message, capsys, tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(text)
+    assert main(["emulate", "--config", str(cfg), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
+
+
+def test_unwritable_out(capsys, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["emulate", *SMALL, "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not writable" in err
+
+
+def test_config_file_and_flags_override_it(tmp_path, capsys):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(
+        'nodes = [12]\nruns = 1\nschemes = ["ipkt"]\nipkts = ["2"]\n'
+        'rewire-every = 2.5\npolicy = "random"\n'
+    )
+    out = tmp_path / "o"
+    assert (
+        main(
+            [
+                "emulate",
+                "--config",
+                str(cfg),
+                "--runs",
+                "2",
+                "--quiet",
+                "--jobs",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    rows = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert len(rows) == 2
+    assert {r["policy"] for r in rows} == {"random"} and {r["rewire_every"] for r in rows} == {2.5}
+    written = (out / "config.toml").read_text()
+    assert "runs = 2" in written and 'policy = "random"' in written
+
+
+def test_outputs_and_summary(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["emulate", *SMALL, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "γ_avg ± sd" in printed and "b-cast" in printed and "iPkt-3" in printed
+    for name in ("config.toml", "runs.jsonl", "summary.csv", "figure.png", "figure.svg"):
+        assert (out / name).stat().st_size > 0
+    rows = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert len(rows) == 2 * 3
+    must = {
+        "nodes",
+        "scheme",
+        "ipkts",
+        "run",
+        "seed",
+        "backend",
+        "gamma",
+        "eta",
+        "censored",
+        "t_first",
+        "t90",
+        "sends",
+        "receives",
+        "bytes",
+        "energy_j",
+        "wall_s",
+        "curve",
+        "iterations",
+        "rewire_every",
+        "max_degree",
+        "counting",
+        "policy",
+        "tolerance",
+    }
+    assert all(must <= set(r) for r in rows)
+    (out / "figure.png").unlink()
+    assert main(["plot", str(out)]) == 0
+    assert (out / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_of_a_missing_folder(tmp_path, capsys):
+    assert main(["plot", str(tmp_path / "nothing")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_resume_refuses_a_different_sweep_and_keeps_the_results(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["emulate", *SMALL, "--out", str(out)]) == 0
+    before = (out / "runs.jsonl").read_bytes()
+    assert main(["emulate", *SMALL, "--tolerance", "0.2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "holds a different sweep" in err and "tolerance" in err
+    assert (out / "runs.jsonl").read_bytes() == before
+
+
+def test_same_command_same_results(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["emulate", *SMALL, "--out", str(a)]) == 0
+    assert main(["emulate", *SMALL, "--out", str(b)]) == 0
+
+    def metrics(path):
+        rows = [json.loads(line) for line in (path / "runs.jsonl").read_text().splitlines()]
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+    assert metrics(a) == metrics(b)
+
+
+def _cli(*args, env=None, **kw):
+    return subprocess.Popen(
+        [sys.executable, "-m", "tartarus_py", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
+
+
+def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
+    out = tmp_path / "o"
+    marker = f"TARTARUS_TEST_{uuid.uuid4().hex}"
+    env = {**os.environ, marker: "1"}
+    args = [
+        "emulate",
+        "--nodes",
+        "60",
+        "--runs",
+        "12",
+        "--ipkts",
+        "10%",
+        "--jobs",
+        "2",
+        "--quiet",
+        "--out",
+        str(out),
+    ]
+    proc = _cli(*args, env=env, start_new_session=True)
+    runs = out / "runs.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if runs.exists() and runs.read_bytes().count(b"\n") >= 3:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground group
+    try:
+        _, err = proc.communicate(timeout=15)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "resume" in err
+    data = runs.read_bytes()
+    assert data.endswith(b"\n")
+    first = [json.loads(line) for line in data.splitlines()]
+    assert 3 <= len(first) < 24
+    deadline = time.monotonic() + 5
+    while marked_processes(marker) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert marked_processes(marker) == [], "workers survived Ctrl-C"
+
+    again = _cli(*args, env=env)
+    _, err = again.communicate(timeout=120)
+    assert again.returncode == 0, err
+    rows = [json.loads(line) for line in runs.read_text().splitlines()]
+    keys = [(r["nodes"], r["scheme"], r["ipkts"], r["run"]) for r in rows]
+    assert len(keys) == len(set(keys)) == 24
+    assert rows[: len(first)] == first  # what was written is kept, not recomputed
+    assert marked_processes(marker) == []

@@ -1,0 +1,102 @@
+import math
+
+import msgspec
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ipm.ipkt import IPkt, Payload
+from ipm.registry import ProgramRegistry
+from tartarus_py.codec import MAC_SIZE, Codec, Rejected
+from tartarus_py.messages import Controller, Envelope, Hello, HelloReply, Migrate
+
+KEY = b"k" * 32
+codec = Codec(KEY)
+PROGRAM = ProgramRegistry.builtin().program("conscientious")
+
+floats = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
+payloads = st.builds(Payload, weights=st.lists(floats, min_size=1, max_size=40), fitness=floats)
+ipkts = st.builds(
+    IPkt,
+    id=st.integers(0, 2**31),
+    program=st.just(PROGRAM),
+    payload=payloads,
+    visited=st.lists(st.integers(0, 2**31), min_size=1, max_size=50),
+    hops=st.integers(0, 10**6),
+    born=floats,
+)
+messages = st.one_of(
+    st.builds(Controller, payload=payloads),
+    st.builds(Hello, seq=st.integers(0, 2**62)),
+    st.builds(HelloReply, seq=st.integers(0, 2**62)),
+    st.builds(Migrate, ipkt=ipkts),
+)
+
+
+@given(src=st.integers(0, 2**31), msg=messages)
+def test_round_trip(src, msg):
+    assert codec.decode(codec.encode(src, msg)) == Envelope(src, msg)
+
+
+@given(msg=messages, data=st.data())
+def test_any_flipped_bit_is_rejected(msg, data):
+    frame = bytearray(codec.encode(3, msg))
+    i = data.draw(st.integers(0, len(frame) - 1))
+    frame[i] ^= 1 << data.draw(st.integers(0, 7))
+    with pytest.raises(Rejected) as exc:
+        codec.decode(bytes(frame))
+    assert exc.value.reason == "mac"
+
+
+@given(msg=messages, data=st.data())
+def test_truncated_frames_are_rejected(msg, data):
+    frame = codec.encode(3, msg)
+    cut = data.draw(st.integers(0, len(frame) - 1))
+    with pytest.raises(Rejected) as exc:
+        codec.decode(frame[:cut])
+    assert exc.value.reason in ("short", "mac")
+
+
+def test_forged_with_another_key_is_rejected():
+    forged = Codec(b"x" * 32).encode(1, Hello(seq=1))
+    with pytest.raises(Rejected, match="mac"):
+        codec.decode(forged)
+
+
+def _signed(body: bytes) -> bytes:
+    import hmac
+
+    return hmac.digest(KEY, body, "sha256") + body
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        b"\xc1",  # not msgpack
+        msgspec.msgpack.encode([1, {"type": "nope"}]),  # unknown message tag
+        msgspec.msgpack.encode([1, {"type": "hello", "seq": -1}]),  # out of range
+        msgspec.msgpack.encode([1, {"type": "hello", "seq": 1, "extra": 2}]),  # unknown field
+        msgspec.msgpack.encode([1, {"type": "ctl", "payload": {"weights": [], "fitness": 1.0}}]),
+        msgspec.msgpack.encode(
+            [1, {"type": "ctl", "payload": {"weights": [1.0], "fitness": math.nan}}]
+        ),
+        msgspec.msgpack.encode({"__reduce__": "os.system"}),
+    ],
+)
+def test_validly_signed_garbage_is_a_schema_rejection(body):
+    """Even a frame with a good MAC is only ever parsed into the message schemas."""
+    with pytest.raises(Rejected) as exc:
+        codec.decode(_signed(body))
+    assert exc.value.reason == "schema"
+
+
+def test_frame_layout_and_short_frames():
+    frame = codec.encode(0, Hello(seq=7))
+    assert len(frame) > MAC_SIZE
+    with pytest.raises(Rejected, match="short"):
+        codec.decode(frame[:MAC_SIZE])
+
+
+def test_weak_key_is_refused():
+    with pytest.raises(ValueError):
+        Codec(b"short")

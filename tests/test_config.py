@@ -1,0 +1,92 @@
+import pytest
+
+from tartarus_py.config import (
+    ConfigError,
+    RunParams,
+    SweepConfig,
+    load_toml,
+    resolve_ipkts,
+    sweep_from_mapping,
+    to_toml_mapping,
+)
+
+
+def test_defaults_are_the_papers_sweep():
+    cfg = SweepConfig()
+    assert cfg.nodes == (20, 40, 80)
+    assert cfg.schemes == ("bcast", "ipkt")
+    assert [resolve_ipkts(cfg.ipkts, n) for n in cfg.nodes] == [(1, 2, 4), (2, 4, 8), (4, 8, 16)]
+    assert cfg.runs == 10 and cfg.params.iterations == 2000 and cfg.params.rewire_every == 5
+    assert cfg.params.max_degree == 5 and cfg.params.counting == "unicast"
+
+
+def test_ipkts_counts_and_percentages():
+    assert resolve_ipkts(("3", "50%"), 10) == (3, 5)
+    assert resolve_ipkts(("1%",), 20) == (1,)  # at least one iPkt
+    assert resolve_ipkts(("1%", "2%"), 20) == (1,)  # equal counts run once
+    with pytest.raises(ConfigError, match="200%"):
+        resolve_ipkts(("200%",), 20)
+    with pytest.raises(ConfigError, match="at most one per node"):
+        resolve_ipkts(("30",), 20)
+    with pytest.raises(ConfigError):
+        resolve_ipkts(("x%",), 20)
+
+
+@pytest.mark.parametrize(
+    "values, message",
+    [
+        ({"nodes": "0"}, "--nodes: 0 is out of range"),
+        ({"nodes": "-3"}, "--nodes: -3 is out of range"),
+        ({"nodes": "abc"}, "--nodes: expected a whole number"),
+        ({"nodes": "20,,40"}, "--nodes: expected a comma-separated list"),
+        ({"runs": "0"}, "--runs: 0 is out of range"),
+        ({"schemes": "bcast,flood"}, "--schemes: unknown value 'flood'"),
+        ({"policy": "greedy"}, "--policy: unknown value 'greedy'"),
+        ({"ipkts": "200%"}, "--ipkts: '200%'"),
+        ({"tolerance": "nan"}, "--tolerance: expected a finite number"),
+        ({"iterations": 2.5}, "--iterations: expected a whole number"),
+        ({"colour": "red"}, "unknown parameter 'colour'"),
+        ({"sigma_min": "5"}, "sigma-min"),
+    ],
+)
+def test_bad_values_are_one_line_config_errors(values, message):
+    with pytest.raises(ConfigError) as exc:
+        sweep_from_mapping(values)
+    assert message in str(exc.value)
+    assert "\n" not in str(exc.value)
+
+
+def test_toml_round_trip(tmp_path):
+    import tomli_w
+
+    cfg = sweep_from_mapping({"nodes": "20,40", "rewire-every": "3", "policy": "random"})
+    path = tmp_path / "c.toml"
+    path.write_text(tomli_w.dumps(to_toml_mapping(cfg)))
+    again = sweep_from_mapping(load_toml(path))
+    assert again == cfg
+    assert again.params == RunParams(rewire_every=3.0, policy="random")
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("nodes = [20, 40", "is not valid TOML"),
+        ("colour = 'red'", "unknown key 'colour'"),
+        ("[extra]\nnodes = 1", "unknown table [extra]"),
+    ],
+)
+def test_bad_toml(tmp_path, text, message):
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=message.replace("[", r"\[")):
+        load_toml(path)
+
+
+def test_toml_values_are_type_checked(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('nodes = ["a"]\n')
+    with pytest.raises(ConfigError, match="--nodes: expected a whole number"):
+        sweep_from_mapping(load_toml(path))
+    path.write_text("runs = true\n")
+    with pytest.raises(ConfigError, match="--runs"):
+        sweep_from_mapping(load_toml(path))
