@@ -1,3 +1,5 @@
+import itertools
+
 import networkx as nx
 import numpy as np
 from hypothesis import given, settings
@@ -54,7 +56,8 @@ def test_degrees_span_zero_to_max_and_graphs_change():
         edges.append(set(t.graph.edges))
         t.advance()
     assert seen == {0, 1, 2, 3, 4, 5}  # isolated nodes happen, and degree 5 is reached
-    assert all(e1 != e2 for e1, e2 in zip(edges, edges[1:]))  # neighbours change over time
+    # neighbours change over time
+    assert all(e1 != e2 for e1, e2 in itertools.pairwise(edges))
     mean = np.mean([len(a) for a in t.adj])
     assert 1.8 < mean < 2.6  # targets average 2.5; dropped loops and repeats take a little
 
