@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import os
 import sys
 import time
 from pathlib import Path
@@ -92,6 +93,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tartarus: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader of our output went away (`tartarus emulate | head`): not an error of ours.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 def _resolve(args: argparse.Namespace) -> SweepConfig:
@@ -118,6 +123,7 @@ def _emulate(args: argparse.Namespace) -> int:
 
     from analysis.stats import check_claims
     from tartarus_py.sweep import run_sweep
+    from tartarus_py.workers import WorkerDied
 
     cfg = _resolve(args)
     out = Path(cfg.out) if cfg.out else _default_out()
@@ -133,15 +139,15 @@ def _emulate(args: argparse.Namespace) -> int:
             dynamic_ncols=True,
         )
 
+    resume = f"finished runs are in {out / 'runs.jsonl'}; run the same command with --out {out}"
     try:
         rows = run_sweep(cfg, out, progress)
     except KeyboardInterrupt:
-        print(
-            f"tartarus: interrupted; finished runs are in {out / 'runs.jsonl'} — run the same "
-            f"command with --out {out} to resume",
-            file=sys.stderr,
-        )
+        print(f"tartarus: interrupted; {resume} to resume", file=sys.stderr)
         return 130
+    except WorkerDied as exc:
+        print(f"tartarus: error: {exc}; {resume} to resume", file=sys.stderr)
+        return 1
     summary = _write_outputs(rows, out)
     print(format_summary(summary))
     claims = check_claims(rows)

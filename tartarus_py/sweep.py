@@ -3,14 +3,12 @@
 Results go to `out/`: config.toml (the resolved config), runs.jsonl (a line per finished run).
 Running the same sweep with the same `out` resumes it: finished runs are kept, only the
 missing ones run. Workers use the forkserver start method (spawn where unavailable) and ignore
-SIGINT, so Ctrl-C reaches only the parent, which terminates and joins them.
+SIGINT, so Ctrl-C reaches only the parent, which terminates and joins them (workers.py).
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
-import signal
 import tomllib
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -21,6 +19,7 @@ import tomli_w
 from analysis.store import RunWriter, read_runs
 from tartarus_py.config import ConfigError, SweepConfig, resolve_ipkts, to_toml_mapping
 from tartarus_py.emulate import RunSpec, run_one, run_seed
+from tartarus_py.workers import run_parallel
 
 __all__ = ["plan", "prepare_out", "run_sweep"]
 
@@ -79,31 +78,12 @@ def prepare_out(cfg: SweepConfig, out: Path) -> list[dict[str, Any]]:
     return read_runs(runs) if runs.exists() else []
 
 
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _context() -> mp.context.BaseContext:
-    if "forkserver" in mp.get_all_start_methods():
-        ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["tartarus_py.emulate"])
-        return ctx
-    return mp.get_context("spawn")
-
-
-def _results(todo: list[RunSpec], jobs: int) -> Iterator[dict[str, Any]]:
+def _results(todo: list[RunSpec], jobs: int) -> Iterator[tuple[int, dict[str, Any]]]:
     if jobs <= 1 or len(todo) <= 1:
-        for spec in todo:
-            yield run_one(spec)
-        return
-    pool = _context().Pool(min(jobs, len(todo)), initializer=_ignore_sigint)
-    try:
-        # imap keeps plan order, so runs.jsonl lines come in the same order on every machine.
-        yield from pool.imap(run_one, todo, chunksize=1)
-        pool.close()
-    finally:
-        pool.terminate()
-        pool.join()
+        for i, spec in enumerate(todo):
+            yield i, run_one(spec)
+    else:
+        yield from run_parallel(run_one, todo, jobs)
 
 
 def run_sweep(
@@ -116,14 +96,24 @@ def run_sweep(
     todo = [s for s in specs if s.key not in done]
     jobs = cfg.jobs or os.cpu_count() or 1
     bar = progress(len(specs), len(specs) - len(todo)) if progress else None
+    # Rows are written in plan order, so the file is the same for any --jobs; rows finished out
+    # of order wait in `ahead`, and are written anyway if the sweep stops early.
+    ahead: dict[int, dict[str, Any]] = {}
+    written = 0
     with RunWriter(out / "runs.jsonl") as writer:
         try:
-            for row in _results(todo, jobs):
-                writer.write(row)
-                rows.append(row)
+            for i, row in _results(todo, jobs):
+                ahead[i] = row
                 if bar is not None:
                     bar.update(1)
+                while written in ahead:
+                    writer.write(ahead[written])
+                    rows.append(ahead.pop(written))
+                    written += 1
         finally:
+            for i in sorted(ahead):
+                writer.write(ahead[i])
+                rows.append(ahead[i])
             if bar is not None:
                 bar.close()
     keys = {s.key for s in specs}

@@ -147,10 +147,12 @@ def test_resume_refuses_a_different_sweep_and_keeps_the_results(tmp_path, capsys
     assert (out / "runs.jsonl").read_bytes() == before
 
 
-def test_same_command_same_results(tmp_path):
+def test_same_command_same_results_for_any_jobs(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert main(["emulate", *SMALL, "--out", str(a)]) == 0
-    assert main(["emulate", *SMALL, "--out", str(b)]) == 0
+    proc = _cli("emulate", *SMALL, "--jobs", "2", "--out", str(b))  # the later --jobs wins
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
 
     def metrics(path):
         rows = [json.loads(line) for line in (path / "runs.jsonl").read_text().splitlines()]
@@ -218,4 +220,49 @@ def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
     keys = [(r["nodes"], r["scheme"], r["ipkts"], r["run"]) for r in rows]
     assert len(keys) == len(set(keys)) == 24
     assert rows[: len(first)] == first  # what was written is kept, not recomputed
+    assert marked_processes(marker) == []
+
+
+def _ppid(pid: int) -> int:
+    with open(f"/proc/{pid}/stat") as fh:
+        return int(fh.read().rsplit(")", 1)[1].split()[1])
+
+
+def test_a_killed_worker_is_reported_in_one_line_and_finished_runs_are_kept(tmp_path):
+    out = tmp_path / "o"
+    marker = f"TARTARUS_TEST_{uuid.uuid4().hex}"
+    env = {**os.environ, marker: "1"}
+    proc = _cli(
+        "emulate",
+        "--nodes",
+        "60",
+        "--runs",
+        "12",
+        "--ipkts",
+        "10%",
+        "--jobs",
+        "2",
+        "--quiet",
+        "--out",
+        str(out),
+        env=env,
+    )
+    runs = out / "runs.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (runs.exists() and runs.read_bytes()):
+        time.sleep(0.05)
+    # Workers are the grandchildren (children of the forkserver, itself a child of the CLI).
+    workers = [p for p in marked_processes(marker) if p != proc.pid and _ppid(p) != proc.pid]
+    assert workers
+    os.kill(workers[0], signal.SIGKILL)
+    try:
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1, err
+    assert err.count("\n") == 1 and "worker process died (signal 9)" in err
+    assert runs.read_bytes().endswith(b"\n") and runs.read_bytes().count(b"\n") >= 1
+    deadline = time.monotonic() + 5
+    while marked_processes(marker) and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert marked_processes(marker) == []
