@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -62,6 +63,28 @@ class Swarm:
     accounting: Accounting
     codec: Codec
     timing: list[np.random.Generator]
+
+    def backend(
+        self,
+        p: RunParams,
+        *,
+        on_solved: Callable[[float, int, bool], None] | None = None,
+        trace: Trace | None = None,
+    ) -> SimBackend:
+        """The sim backend that drives this swarm with the run's timing parameters."""
+        return SimBackend(
+            self.nodes,
+            self.topology,
+            self.accounting,
+            self.codec,
+            self.timing,
+            iterations=p.iterations,
+            rewire_every=p.rewire_every,
+            latency=p.latency,
+            jitter=p.jitter,
+            on_solved=on_solved,
+            trace=trace,
+        )
 
 
 def build_swarm(spec: RunSpec) -> Swarm:
@@ -154,19 +177,7 @@ def run_one(
         if p.until == "converged" and count >= need:
             backend.quiesce()
 
-    backend = SimBackend(
-        swarm.nodes,
-        swarm.topology,
-        swarm.accounting,
-        swarm.codec,
-        swarm.timing,
-        iterations=p.iterations,
-        rewire_every=p.rewire_every,
-        latency=p.latency,
-        jitter=p.jitter,
-        on_solved=on_solved,
-        trace=trace,
-    )
+    backend = swarm.backend(p, on_solved=on_solved, trace=trace)
     if p.until == "converged" and count >= need:
         backend.quiesce()
     end_time = backend.run()

@@ -172,24 +172,18 @@ def _cli(*args, env=None, **kw):
     )
 
 
+LONG = ["emulate", "--nodes", "60", "--runs", "12", "--ipkts", "10%", "--jobs", "2", "--quiet"]
+
+
+def _marked_env():
+    marker = f"TARTARUS_TEST_{uuid.uuid4().hex}"
+    return marker, {**os.environ, marker: "1"}
+
+
 def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
     out = tmp_path / "o"
-    marker = f"TARTARUS_TEST_{uuid.uuid4().hex}"
-    env = {**os.environ, marker: "1"}
-    args = [
-        "emulate",
-        "--nodes",
-        "60",
-        "--runs",
-        "12",
-        "--ipkts",
-        "10%",
-        "--jobs",
-        "2",
-        "--quiet",
-        "--out",
-        str(out),
-    ]
+    marker, env = _marked_env()
+    args = [*LONG, "--out", str(out)]
     proc = _cli(*args, env=env, start_new_session=True)
     runs = out / "runs.jsonl"
     deadline = time.monotonic() + 60
@@ -230,23 +224,8 @@ def _ppid(pid: int) -> int:
 
 def test_a_killed_worker_is_reported_in_one_line_and_finished_runs_are_kept(tmp_path):
     out = tmp_path / "o"
-    marker = f"TARTARUS_TEST_{uuid.uuid4().hex}"
-    env = {**os.environ, marker: "1"}
-    proc = _cli(
-        "emulate",
-        "--nodes",
-        "60",
-        "--runs",
-        "12",
-        "--ipkts",
-        "10%",
-        "--jobs",
-        "2",
-        "--quiet",
-        "--out",
-        str(out),
-        env=env,
-    )
+    marker, env = _marked_env()
+    proc = _cli(*LONG, "--out", str(out), env=env)
     runs = out / "runs.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (runs.exists() and runs.read_bytes()):

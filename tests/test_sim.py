@@ -2,7 +2,6 @@
 
 from conftest import spec
 
-from tartarus_py.backends.sim import SimBackend
 from tartarus_py.codec import Codec
 from tartarus_py.emulate import build_swarm, run_one
 from tartarus_py.messages import Hello
@@ -39,25 +38,10 @@ def test_a_short_cap_is_censored_not_a_number():
     assert row["censored"] and row["eta"] is None and row["t90"] is None
 
 
-def _backend(s, swarm):
-    p = s.params
-    return SimBackend(
-        swarm.nodes,
-        swarm.topology,
-        swarm.accounting,
-        swarm.codec,
-        swarm.timing,
-        iterations=p.iterations,
-        rewire_every=p.rewire_every,
-        latency=p.latency,
-        jitter=p.jitter,
-    )
-
-
 def test_forged_and_corrupt_frames_are_counted_and_the_run_goes_on():
     s = spec(nodes=10, scheme="ipkt", iterations=30, until="cap")
     swarm = build_swarm(s)
-    backend = _backend(s, swarm)
+    backend = swarm.backend(s.params)
     good = swarm.codec.encode(1, Hello(seq=1))
     backend.deliver(1, (0,), Codec(b"x" * 32).encode(1, Hello(seq=1)), 3.0)  # forged
     backend.deliver(1, (0, 2), good[:-3], 4.0)  # truncated
@@ -71,7 +55,7 @@ def test_forged_and_corrupt_frames_are_counted_and_the_run_goes_on():
 def test_messages_arrive_after_the_latency():
     s = spec(nodes=2, scheme="bcast", iterations=5, until="cap")
     swarm = build_swarm(s)
-    backend = _backend(s, swarm)
+    backend = swarm.backend(s.params)
     seen = []
     node = swarm.nodes[0]
     original = node.on_message
