@@ -38,8 +38,8 @@ class Codec:
         self._enc = msgspec.msgpack.Encoder()
         self._dec = msgspec.msgpack.Decoder(Envelope)
 
-    def encode(self, src: int, msg: Message) -> bytes:
-        body = self._enc.encode(Envelope(src, msg))
+    def encode(self, src: int, msg: Message, epoch: int = 0) -> bytes:
+        body = self._enc.encode(Envelope(src, epoch, msg))
         return hmac.digest(self.key, body, "sha256") + body
 
     def decode(self, frame: bytes) -> Envelope:

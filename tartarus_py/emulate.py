@@ -29,7 +29,16 @@ from tartarus_py.config import RunParams
 from tartarus_py.node import BroadcastNode, IPMNode
 from tartarus_py.topology import Topology
 
-__all__ = ["RunSpec", "Swarm", "build_swarm", "run_one"]
+__all__ = [
+    "RunSeeds",
+    "RunSpec",
+    "Swarm",
+    "build_node",
+    "build_swarm",
+    "build_topology",
+    "ipkt_hosts",
+    "run_one",
+]
 
 
 @dataclass(frozen=True)
@@ -87,71 +96,99 @@ class Swarm:
         )
 
 
-def build_swarm(spec: RunSpec) -> Swarm:
-    """Nodes, topology, accounting and codec for a run, all drawn from the run's seed."""
+class RunSeeds:
+    """The independent random streams of one run, all spawned from its derived seed.
+
+    Any process can rebuild them: a zenoh node process builds only its own node from them.
+    """
+
+    def __init__(self, spec: RunSpec) -> None:
+        topo, place, key, nodes, timing = np.random.SeedSequence(spec.run_seed).spawn(5)
+        self.topology, self.placement, self.key = topo, place, key
+        self.nodes = nodes.spawn(spec.nodes)
+        self.timing = timing.spawn(spec.nodes)
+
+    def swarm_key(self) -> bytes:
+        return bytes(self.key.generate_state(8, np.uint32).view(np.uint8))
+
+
+def ipkt_hosts(spec: RunSpec, seeds: RunSeeds) -> list[int]:
+    """Where each iPkt starts: x distinct random nodes (DESIGN.md §7)."""
+    if spec.scheme != "ipkt":
+        return []
+    place = np.random.default_rng(seeds.placement)
+    return [int(h) for h in place.choice(spec.nodes, size=spec.ipkts, replace=False)]
+
+
+def build_node(spec: RunSpec, i: int, seeds: RunSeeds, registry: ProgramRegistry) -> Any:
+    """Node i's logic, with its initial controller and, if it is a start host, its iPkts."""
     p = spec.params
-    n = spec.nodes
-    ss = np.random.SeedSequence(spec.run_seed)
-    topo_ss, place_ss, key_ss, node_ss, timing_ss = ss.spawn(5)
     task = OrGate(p.tolerance)
-    registry = ProgramRegistry.builtin()
+    rng = np.random.default_rng(seeds.nodes[i])
+    w = rng.uniform(-p.init_range, p.init_range, N_WEIGHTS)
+    fitness, solved = task.evaluate(w)
+    es = OnlineES(
+        w,
+        fitness,
+        solved,
+        p.sigma0,
+        p.sigma_min,
+        p.sigma_max,
+        p.weight_bound,
+        blend=p.reeval == "blend",
+    )
+    if spec.scheme == "bcast":
+        learner = Learner(
+            es,
+            task.evaluate,
+            rng,
+            p_reeval=p.p_reeval,
+            p_social=p.p_social,
+            inbox_size=p.inbox_size,
+        )
+        return BroadcastNode(i, learner, share_fitness=p.share_threshold * MAX_FITNESS)
+    if spec.scheme != "ipkt":
+        raise ValueError(f"unknown scheme {spec.scheme!r}")
+    learner = Learner(es, task.evaluate, rng, p_reeval=p.p_reeval)
     program_params = {
         "dwell": p.dwell,
         "max_dwell": p.max_dwell,
         "trigger_fitness": p.trigger_fitness * MAX_FITNESS,
     }
-    nodes: list[Any] = []
-    for i, nss in enumerate(node_ss.spawn(n)):
-        rng = np.random.default_rng(nss)
-        w = rng.uniform(-p.init_range, p.init_range, N_WEIGHTS)
-        fitness, solved = task.evaluate(w)
-        es = OnlineES(
-            w,
-            fitness,
-            solved,
-            p.sigma0,
-            p.sigma_min,
-            p.sigma_max,
-            p.weight_bound,
-            blend=p.reeval == "blend",
-        )
-        if spec.scheme == "bcast":
-            learner = Learner(
-                es,
-                task.evaluate,
-                rng,
-                p_reeval=p.p_reeval,
-                p_social=p.p_social,
-                inbox_size=p.inbox_size,
-            )
-            nodes.append(BroadcastNode(i, learner, share_fitness=p.share_threshold * MAX_FITNESS))
-        elif spec.scheme == "ipkt":
-            learner = Learner(es, task.evaluate, rng, p_reeval=p.p_reeval)
-            host = IPktHost(
-                i,
-                learner,
-                registry,
-                rng,
-                program_params=program_params,
-                hello_timeout=p.hello_timeout,
-            )
-            nodes.append(IPMNode(i, learner, host))
-        else:
-            raise ValueError(f"unknown scheme {spec.scheme!r}")
-    if spec.scheme == "ipkt":
-        place = np.random.default_rng(place_ss)
-        for ipkt_id, host_id in enumerate(place.choice(n, size=spec.ipkts, replace=False)):
-            nodes[int(host_id)].host.launch(ipkt_id, p.policy, 0.0)
-    topology = Topology(
-        n,
-        np.random.default_rng(topo_ss),
+    host = IPktHost(
+        i, learner, registry, rng, program_params=program_params, hello_timeout=p.hello_timeout
+    )
+    node = IPMNode(i, learner, host)
+    for ipkt_id, host_id in enumerate(ipkt_hosts(spec, seeds)):
+        if host_id == i:
+            host.launch(ipkt_id, p.policy, 0.0)
+    return node
+
+
+def build_topology(spec: RunSpec, seeds: RunSeeds) -> Topology:
+    p = spec.params
+    return Topology(
+        spec.nodes,
+        np.random.default_rng(seeds.topology),
         max_degree=p.max_degree,
         rewire=p.rewire,
         fraction=p.rewire_fraction,
     )
-    codec = Codec(bytes(key_ss.generate_state(8, np.uint32).view(np.uint8)))
-    timing = [np.random.default_rng(s) for s in timing_ss.spawn(n)]
-    return Swarm(nodes, topology, Accounting(n, p.counting), codec, timing)
+
+
+def build_swarm(spec: RunSpec) -> Swarm:
+    """Nodes, topology, accounting and codec for a run, all drawn from the run's seed."""
+    seeds = RunSeeds(spec)
+    registry = ProgramRegistry.builtin()
+    nodes = [build_node(spec, i, seeds, registry) for i in range(spec.nodes)]
+    timing = [np.random.default_rng(s) for s in seeds.timing]
+    return Swarm(
+        nodes,
+        build_topology(spec, seeds),
+        Accounting(spec.nodes, spec.params.counting),
+        Codec(seeds.swarm_key()),
+        timing,
+    )
 
 
 def run_one(

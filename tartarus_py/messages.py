@@ -41,9 +41,14 @@ Message = Controller | Hello | HelloReply | Migrate
 
 
 class Envelope(msgspec.Struct, frozen=True, forbid_unknown_fields=True, array_like=True):
-    """What is signed and sent: the sender's id and the message."""
+    """What is signed and sent: the sender's id, the topology epoch it sent in, the message.
+
+    The epoch lets a receiver in another process check that the link existed when the frame
+    was sent (DESIGN.md §4), whatever the delay.
+    """
 
     src: Annotated[int, msgspec.Meta(ge=0, le=2**31)]
+    epoch: Annotated[int, msgspec.Meta(ge=0, le=2**62)]
     msg: Message
 
 

@@ -33,9 +33,9 @@ messages = st.one_of(
 )
 
 
-@given(src=st.integers(0, 2**31), msg=messages)
-def test_round_trip(src, msg):
-    assert codec.decode(codec.encode(src, msg)) == Envelope(src, msg)
+@given(src=st.integers(0, 2**31), epoch=st.integers(0, 2**62), msg=messages)
+def test_round_trip(src, epoch, msg):
+    assert codec.decode(codec.encode(src, msg, epoch)) == Envelope(src, epoch, msg)
 
 
 @given(msg=messages, data=st.data())
@@ -73,10 +73,10 @@ def _signed(body: bytes) -> bytes:
     "body",
     [
         b"\xc1",  # not msgpack
-        msgspec.msgpack.encode([1, {"type": "nope"}]),  # unknown message tag
-        msgspec.msgpack.encode([1, {"type": "hello", "seq": -1}]),  # out of range
-        msgspec.msgpack.encode([1, {"type": "hello", "seq": 1, "extra": 2}]),  # unknown field
-        msgspec.msgpack.encode([1, {"type": "ctl", "payload": {"weights": [], "fitness": 1.0}}]),
+        msgspec.msgpack.encode([1, 0, {"type": "nope"}]),  # unknown message tag
+        msgspec.msgpack.encode([1, 0, {"type": "hello", "seq": -1}]),  # out of range
+        msgspec.msgpack.encode([1, 0, {"type": "hello", "seq": 1, "extra": 2}]),  # unknown field
+        msgspec.msgpack.encode([1, 0, {"type": "ctl", "payload": {"weights": [], "fitness": 1.0}}]),
         msgspec.msgpack.encode(
             [1, {"type": "ctl", "payload": {"weights": [1.0], "fitness": math.nan}}]
         ),

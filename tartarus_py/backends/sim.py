@@ -133,7 +133,7 @@ class SimBackend:
                 raise TypeError(f"node {i} returned {a!r}, which is not an action")
 
     def _transmit(self, src: int, dsts: tuple[int, ...], msg: Any, broadcast: bool) -> None:
-        frame = self.codec.encode(src, msg)
+        frame = self.codec.encode(src, msg, self.topology.epoch)
         self.acc.transmit(src, KIND[type(msg)], len(frame), len(dsts), broadcast)
         if self.trace is not None:
             self.trace(self.env.now, src, dsts, msg, len(frame))
