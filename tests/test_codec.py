@@ -78,7 +78,7 @@ def _signed(body: bytes) -> bytes:
         msgspec.msgpack.encode([1, 0, {"type": "hello", "seq": 1, "extra": 2}]),  # unknown field
         msgspec.msgpack.encode([1, 0, {"type": "ctl", "payload": {"weights": [], "fitness": 1.0}}]),
         msgspec.msgpack.encode(
-            [1, {"type": "ctl", "payload": {"weights": [1.0], "fitness": math.nan}}]
+            [1, 0, {"type": "ctl", "payload": {"weights": [1.0], "fitness": math.nan}}]
         ),
         msgspec.msgpack.encode({"__reduce__": "os.system"}),
     ],
