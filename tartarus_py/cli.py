@@ -19,6 +19,7 @@ from tartarus_py import __version__
 from tartarus_py.config import (
     RUN_FIELDS,
     SWEEP_FIELDS,
+    ZENOH_FIELDS,
     ConfigError,
     SweepConfig,
     load_toml,
@@ -68,8 +69,11 @@ def build_parser() -> argparse.ArgumentParser:
     groups = {
         "sweep": emu.add_argument_group("sweep"),
         "run": emu.add_argument_group("run parameters (DESIGN.md §4–§7)"),
+        "zenoh": emu.add_argument_group("zenoh backend: router, security"),
     }
-    for f, group in [(f, "sweep") for f in SWEEP_FIELDS] + [(f, "run") for f in RUN_FIELDS]:
+    fields = [(f, "sweep") for f in SWEEP_FIELDS] + [(f, "run") for f in RUN_FIELDS]
+    fields += [(f, "zenoh") for f in ZENOH_FIELDS]
+    for f, group in fields:
         flag = "--" + f.name.replace("_", "-")
         groups[group].add_argument(
             flag, dest=f.name, default=argparse.SUPPRESS, metavar=f.name.upper(), help=_help(f)
@@ -103,7 +107,7 @@ def _resolve(args: argparse.Namespace) -> SweepConfig:
     values: dict[str, Any] = {}
     if args.config:
         values.update({k.replace("-", "_"): v for k, v in load_toml(args.config).items()})
-    names = {f.name for f in SWEEP_FIELDS + RUN_FIELDS}
+    names = {f.name for f in SWEEP_FIELDS + RUN_FIELDS + ZENOH_FIELDS}
     values.update({k: v for k, v in vars(args).items() if k in names})
     return sweep_from_mapping(values)
 
@@ -124,6 +128,7 @@ def _emulate(args: argparse.Namespace) -> int:
     from analysis.stats import check_claims
     from tartarus_py.sweep import run_sweep
     from tartarus_py.workers import WorkerDied
+    from tartarus_py.zsession import ZenohError
 
     cfg = _resolve(args)
     out = Path(cfg.out) if cfg.out else _default_out()
@@ -148,6 +153,9 @@ def _emulate(args: argparse.Namespace) -> int:
     except WorkerDied as exc:
         print(f"tartarus: error: {exc}; {resume} to resume", file=sys.stderr)
         return 1
+    except ZenohError as exc:
+        print(f"tartarus: error: {exc}", file=sys.stderr)
+        return 2
     summary = _write_outputs(rows, out)
     print(format_summary(summary))
     claims = check_claims(rows)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hmac
 import secrets
+from typing import Any
 
 import msgspec
 
@@ -29,20 +30,24 @@ class Rejected(Exception):
 
 
 class Codec:
-    """Encodes and authenticates messages with one swarm key."""
+    """Encodes and authenticates messages with one swarm key; decodes into `schema` only
+    (`Envelope` for node messages, `ControlEnvelope` for a zenoh run's control plane)."""
 
-    def __init__(self, key: bytes | None = None) -> None:
+    def __init__(self, key: bytes | None = None, schema: type = Envelope) -> None:
         self.key = key if key is not None else secrets.token_bytes(32)
         if len(self.key) < 16:
             raise ValueError("the swarm key must be at least 16 bytes")
         self._enc = msgspec.msgpack.Encoder()
-        self._dec = msgspec.msgpack.Decoder(Envelope)
+        self._dec = msgspec.msgpack.Decoder(schema)
 
-    def encode(self, src: int, msg: Message, epoch: int = 0) -> bytes:
-        body = self._enc.encode(Envelope(src, epoch, msg))
+    def seal(self, envelope: Any) -> bytes:
+        body = self._enc.encode(envelope)
         return hmac.digest(self.key, body, "sha256") + body
 
-    def decode(self, frame: bytes) -> Envelope:
+    def encode(self, src: int, msg: Message, epoch: int = 0) -> bytes:
+        return self.seal(Envelope(src, epoch, msg))
+
+    def decode(self, frame: bytes) -> Any:
         if len(frame) <= MAC_SIZE:
             raise Rejected("short", f"{len(frame)} bytes")
         mac, body = frame[:MAC_SIZE], frame[MAC_SIZE:]

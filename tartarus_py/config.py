@@ -15,7 +15,10 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "ZENOH_FIELDS",
+    "RunSpec",
     "ConfigError",
+    "ZenohSettings",
     "RunParams",
     "SweepConfig",
     "load_toml",
@@ -23,6 +26,7 @@ __all__ = [
     "resolve_ipkts",
     "sweep_from_mapping",
     "to_toml_mapping",
+    "zenoh_from_mapping",
 ]
 
 
@@ -38,8 +42,16 @@ def _p(
     hi: float | None = None,
     lo_open: bool = False,
     choices: tuple[str, ...] | None = None,
+    secret: bool = False,
 ) -> Any:
-    meta = {"help": help, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices}
+    meta = {
+        "help": help,
+        "lo": lo,
+        "hi": hi,
+        "lo_open": lo_open,
+        "choices": choices,
+        "secret": secret,
+    }
     if isinstance(default, (list, tuple)):
         return field(default=tuple(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -90,8 +102,10 @@ class RunParams:
     jitter: float = _p(
         0.1, "an iteration lasts 1 +/- jitter (uniform, drawn per iteration)", lo=0, hi=0.99
     )
+    # 0.1 iterations = 5 ms at the zenoh default period: a reply crosses two processes and
+    # the router, and a narrower window loses replies there (docs/interpretations.md).
     hello_timeout: float = _p(
-        0.05, "how long an iPkt host waits for hello replies, in iterations", lo=0, lo_open=True
+        0.1, "how long an iPkt host waits for hello replies, in iterations", lo=0, lo_open=True
     )
     distance_m: float = _p(10.0, "radio distance d of the first-order energy model, metres", lo=0)
     e_elec: float = _p(50e-9, "radio electronics energy, J/bit", lo=0)
@@ -127,11 +141,57 @@ class RunParams:
         lo=1,
         hi=1_000_000,
     )
+    period: float = _p(0.05, "zenoh backend: wall-clock seconds per iteration", lo=0.001, hi=60)
 
     def __post_init__(self) -> None:
         _check_fields(self)
         if self.sigma_min > self.sigma_max:
             raise ConfigError(f"sigma-min ({self.sigma_min}) exceeds sigma-max ({self.sigma_max})")
+
+
+@dataclass(frozen=True)
+class ZenohSettings:
+    """How zenoh sessions are opened (DESIGN.md §3): the router, the credentials, TLS, ACL.
+
+    Passwords are never written into results files.
+    """
+
+    connect: str = _p(
+        "",
+        "join this zenoh router endpoint (e.g. tcp/192.168.1.5:7447) instead "
+        "of starting one on loopback",
+    )
+    listen: str = _p("tcp/127.0.0.1:0", "where a router started here listens (port 0: a free port)")
+    swarm_key_file: str = _p(
+        "",
+        "file with the swarm key (hex, at least 32 digits); default: "
+        "$TARTARUS_SWARM_KEY, else a fresh key per run",
+    )
+    user: str = _p("", "zenoh user of this process (the launcher is the controller)")
+    password: str = _p("", "password of --user", secret=True)
+    node_user: str = _p(
+        "", "zenoh user of the node processes the launcher starts (default: --user)"
+    )
+    node_password: str = _p("", "password of --node-user (default: --password)", secret=True)
+    users_file: str = _p("", "router: a file of user:password lines; turns authentication on")
+    tls_root_ca: str = _p("", "TLS: certificate authority that signs the router's certificate")
+    tls_cert: str = _p("", "TLS: the router's certificate (PEM)")
+    tls_key: str = _p("", "TLS: the router's private key (PEM)")
+    acl: str = _p(
+        "off",
+        "router: 'on' lets only --user (the controller) publish topology and control keys",
+        choices=("off", "on"),
+    )
+    launch_timeout: float = _p(
+        30.0,
+        "zenoh backend: seconds to wait for every node to be alive",
+        lo=0,
+        lo_open=True,
+        hi=3600,
+    )
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
 
 
 @dataclass(frozen=True)
@@ -154,10 +214,16 @@ class SweepConfig:
         lo=0,
         hi=2**63 - 1,
     )
-    backend: str = _p("sim", "'sim': embedded discrete-event backend (simpy)", choices=("sim",))
+    backend: str = _p(
+        "sim",
+        "'sim': embedded discrete-event backend (simpy, deterministic); "
+        "'zenoh': one OS process per node over Eclipse Zenoh",
+        choices=("sim", "zenoh"),
+    )
     jobs: int = _p(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
     out: str = _p("", "results folder (default: a new timestamped folder under results/)")
     params: RunParams = field(default_factory=RunParams, metadata={"help": ""})
+    zenoh: ZenohSettings = field(default_factory=ZenohSettings, metadata={"help": ""})
 
     def __post_init__(self) -> None:
         _check_fields(self)
@@ -172,13 +238,34 @@ class SweepConfig:
                 resolve_ipkts(self.ipkts, n)
 
 
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the sweep. `run_seed` alone fixes every random draw of the run."""
+
+    nodes: int
+    scheme: str
+    ipkts: int
+    run: int
+    seed: int
+    run_seed: int
+    params: RunParams
+    backend: str = "sim"
+
+    @property
+    def key(self) -> tuple[int, str, int, int]:
+        return (self.nodes, self.scheme, self.ipkts, self.run)
+
+
 RUN_FIELDS = tuple(f for f in dataclasses.fields(RunParams))
-SWEEP_FIELDS = tuple(f for f in dataclasses.fields(SweepConfig) if f.name != "params")
+ZENOH_FIELDS = tuple(f for f in dataclasses.fields(ZenohSettings))
+SWEEP_FIELDS = tuple(
+    f for f in dataclasses.fields(SweepConfig) if f.name not in ("params", "zenoh")
+)
 
 
 def _check_fields(obj: Any) -> None:
     for f in dataclasses.fields(obj):
-        if f.name == "params":
+        if f.name in ("params", "zenoh"):
             continue
         value = getattr(obj, f.name)
         for v in value if isinstance(value, tuple) else (value,):
@@ -236,7 +323,7 @@ def resolve_ipkts(specs: tuple[str, ...], n: int) -> tuple[int, ...]:
 
 # --- converting from CLI strings and TOML values -------------------------------------------
 
-_ALL = {f.name: f for f in RUN_FIELDS + SWEEP_FIELDS}
+_ALL = {f.name: f for f in RUN_FIELDS + SWEEP_FIELDS + ZENOH_FIELDS}
 
 
 def _scalar_type(f: dataclasses.Field) -> type:
@@ -285,15 +372,23 @@ def _one(flag: str, typ: type, raw: Any) -> Any:
 
 def sweep_from_mapping(values: dict[str, Any]) -> SweepConfig:
     """Build a validated SweepConfig from {field name: raw value}; unknown names are errors."""
-    run_kw, sweep_kw = {}, {}
+    run_kw, zenoh_kw, sweep_kw = {}, {}, {}
     run_names = {f.name for f in RUN_FIELDS}
+    zenoh_names = {f.name for f in ZENOH_FIELDS}
     for key, raw in values.items():
         name = key.replace("-", "_")
         if name not in _ALL:
             raise ConfigError(f"unknown parameter {key!r}")
-        (run_kw if name in run_names else sweep_kw)[name] = convert(name, raw)
-    params = RunParams(**run_kw)
-    return SweepConfig(**sweep_kw, params=params)
+        target = run_kw if name in run_names else zenoh_kw if name in zenoh_names else sweep_kw
+        target[name] = convert(name, raw)
+    return SweepConfig(**sweep_kw, params=RunParams(**run_kw), zenoh=ZenohSettings(**zenoh_kw))
+
+
+def zenoh_from_mapping(values: dict[str, Any]) -> ZenohSettings:
+    """ZenohSettings from {name: raw value}, ignoring names that are not zenoh settings."""
+    names = {f.name for f in ZENOH_FIELDS}
+    kw = {k.replace("-", "_"): v for k, v in values.items()}
+    return ZenohSettings(**{k: convert(k, v) for k, v in kw.items() if k in names})
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
@@ -323,4 +418,7 @@ def to_toml_mapping(cfg: SweepConfig) -> dict[str, Any]:
         out[f.name.replace("_", "-")] = list(v) if isinstance(v, tuple) else v
     for f in RUN_FIELDS:
         out[f.name.replace("_", "-")] = getattr(cfg.params, f.name)
+    for f in ZENOH_FIELDS:
+        if not f.metadata["secret"]:
+            out[f.name.replace("_", "-")] = getattr(cfg.zenoh, f.name)
     return out

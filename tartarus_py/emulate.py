@@ -25,7 +25,7 @@ from tartarus_py import __version__
 from tartarus_py.accounting import Accounting
 from tartarus_py.backends.sim import SimBackend, Trace
 from tartarus_py.codec import Codec
-from tartarus_py.config import RunParams
+from tartarus_py.config import RunParams, RunSpec
 from tartarus_py.node import BroadcastNode, IPMNode
 from tartarus_py.topology import Topology
 
@@ -39,24 +39,6 @@ __all__ = [
     "ipkt_hosts",
     "run_one",
 ]
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run of the sweep. `run_seed` alone fixes every random draw of the run."""
-
-    nodes: int
-    scheme: str
-    ipkts: int
-    run: int
-    seed: int
-    run_seed: int
-    params: RunParams
-    backend: str = "sim"
-
-    @property
-    def key(self) -> tuple[int, str, int, int]:
-        return (self.nodes, self.scheme, self.ipkts, self.run)
 
 
 def run_seed(seed: int, nodes: int, run: int) -> int:

@@ -17,14 +17,28 @@ from typing import Any
 import tomli_w
 
 from analysis.store import RunWriter, read_runs
-from tartarus_py.config import ConfigError, SweepConfig, resolve_ipkts, to_toml_mapping
+from tartarus_py.config import (
+    ZENOH_FIELDS,
+    ConfigError,
+    SweepConfig,
+    resolve_ipkts,
+    to_toml_mapping,
+)
 from tartarus_py.emulate import RunSpec, run_one, run_seed
 from tartarus_py.workers import run_parallel
 
 __all__ = ["plan", "prepare_out", "run_sweep"]
 
 # What a results folder must agree on to be resumed: everything that changes a run's outcome.
-_SHAPE_ONLY = ("nodes", "schemes", "ipkts", "runs", "jobs", "out")
+_SHAPE_ONLY = (
+    "nodes",
+    "schemes",
+    "ipkts",
+    "runs",
+    "jobs",
+    "out",
+    *(f.name.replace("_", "-") for f in ZENOH_FIELDS),
+)
 
 
 def plan(cfg: SweepConfig) -> list[RunSpec]:
@@ -78,7 +92,16 @@ def prepare_out(cfg: SweepConfig, out: Path) -> list[dict[str, Any]]:
     return read_runs(runs) if runs.exists() else []
 
 
-def _results(todo: list[RunSpec], jobs: int) -> Iterator[tuple[int, dict[str, Any]]]:
+def _results(cfg: SweepConfig, todo: list[RunSpec]) -> Iterator[tuple[int, dict[str, Any]]]:
+    if cfg.backend == "zenoh" and todo:
+        from tartarus_py.backends.zenoh_launch import ZenohLauncher
+
+        # Each run is N processes already: runs go one after another, on one router.
+        with ZenohLauncher(cfg.zenoh) as launcher:
+            for i, spec in enumerate(todo):
+                yield i, launcher.run(spec)
+        return
+    jobs = cfg.jobs or os.cpu_count() or 1
     if jobs <= 1 or len(todo) <= 1:
         for i, spec in enumerate(todo):
             yield i, run_one(spec)
@@ -94,7 +117,6 @@ def run_sweep(
     specs = plan(cfg)
     done = {(r["nodes"], r["scheme"], r["ipkts"], r["run"]) for r in rows}
     todo = [s for s in specs if s.key not in done]
-    jobs = cfg.jobs or os.cpu_count() or 1
     bar = progress(len(specs), len(specs) - len(todo)) if progress else None
     # Rows are written in plan order, so the file is the same for any --jobs; rows finished out
     # of order wait in `ahead`, and are written anyway if the sweep stops early.
@@ -102,7 +124,7 @@ def run_sweep(
     written = 0
     with RunWriter(out / "runs.jsonl") as writer:
         try:
-            for i, row in _results(todo, jobs):
+            for i, row in _results(cfg, todo):
                 ahead[i] = row
                 if bar is not None:
                     bar.update(1)
