@@ -59,31 +59,60 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run the sharing sweep: for each N, scheme and iPkt count, "
         "--runs runs; write config.toml, runs.jsonl, summary.csv and the figure.",
     )
-    emu.add_argument(
-        "--config",
-        metavar="FILE.toml",
-        help="read parameters from a TOML file "
-        "(keys are the flag names); flags given here override it",
-    )
+    _config_flag(emu)
     emu.add_argument("--quiet", action="store_true", help="no progress bar")
-    groups = {
-        "sweep": emu.add_argument_group("sweep"),
-        "run": emu.add_argument_group("run parameters (DESIGN.md §4–§7)"),
-        "zenoh": emu.add_argument_group("zenoh backend: router, security"),
-    }
-    fields = [(f, "sweep") for f in SWEEP_FIELDS] + [(f, "run") for f in RUN_FIELDS]
-    fields += [(f, "zenoh") for f in ZENOH_FIELDS]
-    for f, group in fields:
-        flag = "--" + f.name.replace("_", "-")
-        groups[group].add_argument(
-            flag, dest=f.name, default=argparse.SUPPRESS, metavar=f.name.upper(), help=_help(f)
-        )
+    _add_fields(emu.add_argument_group("sweep"), SWEEP_FIELDS)
+    _add_fields(emu.add_argument_group("run parameters (DESIGN.md §4–§7)"), RUN_FIELDS)
+    _add_fields(emu.add_argument_group("zenoh backend: router, security"), ZENOH_FIELDS)
     emu.set_defaults(func=_emulate)
+
+    node = sub.add_parser(
+        "node",
+        help="run one node process of a zenoh run (what the launcher starts, what a robot runs)",
+        description="Join the zenoh router at --connect, fetch run RUN's parameters from its "
+        "controller, and run node ID until the controller stops the run. Needs the swarm key "
+        "(--swarm-key-file or $TARTARUS_SWARM_KEY).",
+    )
+    node.add_argument("--run", required=True, help="the run id (as the launcher prints it)")
+    node.add_argument("--id", required=True, type=int, help="this node's id, 0..N-1")
+    _config_flag(node)
+    _add_fields(node.add_argument_group("zenoh"), ZENOH_FIELDS)
+    node.set_defaults(func=_node)
+
+    router = sub.add_parser(
+        "router",
+        help="run a zenoh router for swarms across machines",
+        description="Run a zenoh router on --listen (with the authentication, TLS and access "
+        "rules of the config file) until Ctrl-C or SIGTERM; print where it listens.",
+    )
+    _config_flag(router)
+    _add_fields(router.add_argument_group("zenoh"), ZENOH_FIELDS)
+    router.set_defaults(func=_router)
 
     plot = sub.add_parser("plot", help="redraw the figure of a results folder from runs.jsonl")
     plot.add_argument("dir", metavar="DIR", help="a results folder written by `tartarus emulate`")
     plot.set_defaults(func=_plot)
     return parser
+
+
+def _config_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="read parameters from a TOML file "
+        "(keys are the flag names); flags given here override it",
+    )
+
+
+def _add_fields(group: Any, fields: tuple) -> None:
+    for f in fields:
+        group.add_argument(
+            "--" + f.name.replace("_", "-"),
+            dest=f.name,
+            default=argparse.SUPPRESS,
+            metavar=f.name.upper(),
+            help=_help(f),
+        )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -110,6 +139,63 @@ def _resolve(args: argparse.Namespace) -> SweepConfig:
     names = {f.name for f in SWEEP_FIELDS + RUN_FIELDS + ZENOH_FIELDS}
     values.update({k: v for k, v in vars(args).items() if k in names})
     return sweep_from_mapping(values)
+
+
+def _zenoh_settings(args: argparse.Namespace) -> Any:
+    from tartarus_py.config import zenoh_from_mapping
+
+    values: dict[str, Any] = {}
+    if args.config:
+        values.update(load_toml(args.config))
+    values.update({k: v for k, v in vars(args).items() if k in {f.name for f in ZENOH_FIELDS}})
+    return zenoh_from_mapping(values)
+
+
+def _node(args: argparse.Namespace) -> int:
+    from tartarus_py.backends.zenoh_node import NodeArgs
+    from tartarus_py.backends.zenoh_node import main as node_main
+    from tartarus_py.keys import valid_run_id
+    from tartarus_py.zsession import ZenohError, swarm_key
+
+    z = _zenoh_settings(args)
+    if not z.connect:
+        raise ConfigError("tartarus node needs --connect ENDPOINT (the router to join)")
+    if not valid_run_id(args.run):
+        raise ConfigError(f"--run {args.run!r} is not a run id")
+    if args.id < 0:
+        raise ConfigError(f"--id {args.id} must be 0 or more")
+    try:
+        key = swarm_key(z)
+    except ZenohError as exc:
+        raise ConfigError(str(exc)) from None
+    if key is None:
+        raise ConfigError("a node needs the swarm key: --swarm-key-file or $TARTARUS_SWARM_KEY")
+    node_main(NodeArgs(z.connect, args.run, args.id, key, z, z.user, z.password), launched=False)
+    return 0
+
+
+def _router(args: argparse.Namespace) -> int:
+    import signal
+    import threading
+
+    from tartarus_py.zsession import ZenohError, open_session, router_config, router_locators
+
+    z = _zenoh_settings(args)
+    try:
+        session = open_session(router_config(z))
+    except ZenohError as exc:
+        raise ConfigError(str(exc)) from None
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    try:
+        print("tartarus router: listening on " + " ".join(router_locators(session)), flush=True)
+        while not done.wait(0.5):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        session.close()
+    return 0
 
 
 def _default_out() -> Path:

@@ -102,8 +102,8 @@ class RunParams:
     jitter: float = _p(
         0.1, "an iteration lasts 1 +/- jitter (uniform, drawn per iteration)", lo=0, hi=0.99
     )
-    # 0.1 iterations = 5 ms at the zenoh default period: a reply crosses two processes and
-    # the router, and a narrower window loses replies there (docs/interpretations.md).
+    # 0.1 iterations = 10 ms at the zenoh default period: a reply crosses two processes and
+    # the router, and a narrow window loses replies there (docs/interpretations.md).
     hello_timeout: float = _p(
         0.1, "how long an iPkt host waits for hello replies, in iterations", lo=0, lo_open=True
     )
@@ -141,7 +141,9 @@ class RunParams:
         lo=1,
         hi=1_000_000,
     )
-    period: float = _p(0.05, "zenoh backend: wall-clock seconds per iteration", lo=0.001, hi=60)
+    # 0.1 s is the paper's 10 Hz control loop; at 0.05 s delivery through two processes and the
+    # router is a tenth of an iteration and slows broadcast spreading measurably (docs).
+    period: float = _p(0.1, "zenoh backend: wall-clock seconds per iteration", lo=0.001, hi=60)
 
     def __post_init__(self) -> None:
         _check_fields(self)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import socket
 from pathlib import Path
 from typing import Any
@@ -97,7 +98,7 @@ def router_config(z: ZenohSettings) -> zenoh.Config:
                     {
                         "id": "controller-only",
                         "messages": ["put", "delete"],
-                        "flows": ["ingress", "egress"],
+                        "flows": ["ingress"],  # what they send; they must still receive control
                         "permission": "deny",
                         "key_exprs": ["tartarus/*/topo", "tartarus/*/ctl"],
                     }
@@ -132,6 +133,7 @@ def open_session(conf: zenoh.Config, *, joining: str = "") -> zenoh.Session:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh raises ZError, sometimes other exceptions from the config
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        first = re.sub(r" at /\S+", "", first)  # zenoh appends its Rust source locations
         if joining:
             raise ZenohError(_join_problem(joining, first)) from None
         if "in use" in first.lower() or "address already" in first.lower():
@@ -154,7 +156,7 @@ def _join_problem(endpoint: str, detail: str) -> str:
             f"the zenoh router at {endpoint} refused this session (wrong user or "
             "password, or TLS settings that do not match)"
         )
-    return f"cannot reach a zenoh router at {endpoint} ({detail.split(' at /')[0]})"
+    return f"cannot reach a zenoh router at {endpoint} ({detail})"
 
 
 def router_locators(session: zenoh.Session) -> list[str]:

@@ -142,10 +142,10 @@ class NodeDriver:
             )
         )
         self.tx = s.declare_publisher(
-            k.tx(self.me), congestion_control=zenoh.CongestionControl.BLOCK
+            k.tx(self.me), congestion_control=zenoh.CongestionControl.BLOCK, express=True
         )
         self.status_pub = s.declare_publisher(
-            k.status(self.me), congestion_control=zenoh.CongestionControl.BLOCK
+            k.status(self.me), congestion_control=zenoh.CongestionControl.BLOCK, express=True
         )
         self._closers += [self.tx, self.status_pub]
         for reply in s.get(k.topo, timeout=self.args.spec_timeout):
@@ -320,7 +320,7 @@ class NodeDriver:
         pub = self.rx_pubs.get(dst)
         if pub is None:
             pub = self.session.declare_publisher(
-                self.keys.rx(dst), congestion_control=zenoh.CongestionControl.BLOCK
+                self.keys.rx(dst), congestion_control=zenoh.CongestionControl.BLOCK, express=True
             )
             self.rx_pubs[dst] = pub
         return pub

@@ -1,0 +1,519 @@
+"""The zenoh backend with real processes and real sessions on loopback.
+
+Every router listens on port 0 (its real port is read back), multicast scouting is off, and
+every run has its own run id in its keys. Launchers and routers run as subprocesses through
+the real command line, so the test process never forks after opening a session and no
+forkserver outlives a test; every process a test starts is found by an environment marker
+and must be gone when the test ends.
+"""
+
+from __future__ import annotations
+
+import datetime
+import ipaddress
+import json
+import os
+import queue
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from contextlib import contextmanager
+from statistics import fmean
+
+import pytest
+from conftest import marked_processes
+
+from tartarus_py.codec import Codec
+from tartarus_py.config import RunParams, RunSpec, ZenohSettings
+from tartarus_py.control import ControlEnvelope, Stop
+from tartarus_py.emulate import run_one, run_seed
+from tartarus_py.messages import Hello
+from tartarus_py.zsession import ZenohError, client_config, open_session
+
+USERS = "controller:cpw\nnode:npw\n"
+
+
+@pytest.fixture
+def marker():
+    mark = f"TARTARUS_TEST_{uuid.uuid4().hex}"
+    yield mark, {**os.environ, mark: "1"}
+    deadline = time.monotonic() + 10
+    while marked_processes(mark) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = marked_processes(mark)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert left == [], "a process of this test outlived it"
+
+
+def _cli(*args, env, **kw):
+    return subprocess.Popen(
+        [sys.executable, "-m", "tartarus_py", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
+
+
+@contextmanager
+def router(env, *extra):
+    """`tartarus router` on a free loopback port; yields its locator."""
+    proc = _cli("router", "--listen", extra[0] if extra else "tcp/127.0.0.1:0", *extra[1:], env=env)
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("tartarus router: listening on "), proc.stderr.read()
+        yield line.split()[-1]
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.communicate(timeout=5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+
+
+def _rows(out):
+    return [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+
+
+def _emulate(env, out, *args, timeout=240):
+    proc = _cli("emulate", "--backend", "zenoh", "--quiet", "--out", str(out), *args, env=env)
+    _, err = proc.communicate(timeout=timeout)
+    return proc.returncode, err
+
+
+def _wait_alive(session, count, timeout=30.0):
+    """Wait until `count` node liveliness tokens of one run are up; return that run's id."""
+    seen: queue.SimpleQueue = queue.SimpleQueue()
+    sub = session.liveliness().declare_subscriber(
+        "tartarus/*/alive/*", lambda s: seen.put(str(s.key_expr)), history=True
+    )
+    try:
+        keys: set[str] = set()
+        deadline = time.monotonic() + timeout
+        while len(keys) < count:
+            keys.add(seen.get(timeout=max(0.01, deadline - time.monotonic())))
+        return next(iter(keys)).split("/")[1]
+    finally:
+        sub.undeclare()
+
+
+# --- agreement with the sim backend -------------------------------------------------------
+
+
+def test_zenoh_agrees_with_sim_on_gamma_and_eta(tmp_path, marker):
+    _, env = marker
+    cap = ["--nodes", "20", "--runs", "3", "--ipkts", "2", "--until", "cap", "--iterations", "40"]
+    rc, err = _emulate(env, tmp_path / "cap", *cap)
+    assert rc == 0, err
+    conv = ["--nodes", "20", "--runs", "5", "--ipkts", "2"]
+    rc, err = _emulate(env, tmp_path / "conv", *conv)
+    assert rc == 0, err
+    for scheme, x in (("bcast", 0), ("ipkt", 2)):
+        zen = [r for r in _rows(tmp_path / "cap") if r["scheme"] == scheme]
+        assert len(zen) == 3 and all(r["backend"] == "zenoh" and r["period"] == 0.1 for r in zen)
+        assert all(r["dead_nodes"] == [] and r["reports_missing"] == [] for r in zen)
+        assert all(r["sends"] == r["receives"] for r in zen)  # unicast, nothing lost
+        p = RunParams(until="cap", iterations=40)
+        sim = [run_one(RunSpec(20, scheme, x, r, 0, run_seed(0, 20, r), p)) for r in range(10)]
+        g_zen, g_sim = fmean(r["gamma"] for r in zen), fmean(r["gamma"] for r in sim)
+        assert abs(g_zen - g_sim) <= 0.10 * g_sim, (scheme, g_zen, g_sim)
+
+        zen = [r for r in _rows(tmp_path / "conv") if r["scheme"] == scheme]
+        assert not any(r["censored"] for r in zen)
+        sim = [
+            run_one(RunSpec(20, scheme, x, r, 0, run_seed(0, 20, r), RunParams()))
+            for r in range(10)
+        ]
+        # The mean of the zenoh runs' η lies within the range of 10 sim runs (a single run would
+        # fall outside the range of 10 others 2 times in 11 by chance alone).
+        etas = [r["eta"] for r in sim]
+        eta_zen = [r["eta"] for r in zen]
+        assert min(etas) <= fmean(eta_zen) <= max(etas), (scheme, eta_zen, etas)
+
+
+# --- bad packets, dead nodes ----------------------------------------------------------------
+
+
+def test_forged_and_corrupt_packets_are_counted_and_the_nodes_run_on(tmp_path, marker):
+    _, env = marker
+    with router(env) as loc:
+        proc = _cli(
+            "emulate",
+            "--backend",
+            "zenoh",
+            "--connect",
+            loc,
+            "--nodes",
+            "5",
+            "--schemes",
+            "ipkt",
+            "--ipkts",
+            "1",
+            "--runs",
+            "1",
+            "--until",
+            "cap",
+            "--iterations",
+            "80",
+            "--quiet",
+            "--out",
+            str(tmp_path / "o"),
+            env=env,
+        )
+        with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
+            run = _wait_alive(s, 5)
+            time.sleep(0.5)  # the run is iterating
+            stranger = Codec(b"s" * 32)
+            good_shape = stranger.encode(1, Hello(seq=1))
+            rx = f"tartarus/{run}/node/0/rx"
+            s.put(rx, good_shape)  # signed with another key
+            s.put(rx, good_shape[:20])  # truncated
+            s.put(rx, b"\x00" * 64)  # garbage
+            s.put(f"tartarus/{run}/node/3/tx", good_shape)  # on a neighbour's broadcast key
+            forged_stop = Codec(b"s" * 32, ControlEnvelope).seal(ControlEnvelope(2**31, Stop()))
+            s.put(f"tartarus/{run}/ctl", forged_stop)  # must not stop anyone
+            _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    (row,) = _rows(tmp_path / "o")
+    assert row["rejected"].get("mac", 0) >= 3
+    assert row["rejected"].get("control-mac", 0) == 5  # every node saw the forged stop ...
+    assert row["evaluations"] == 5 * 80  # ... and ran on to the cap
+    assert row["reports_missing"] == [] and row["dead_nodes"] == []
+
+
+def _ppid(pid: int) -> int:
+    with open(f"/proc/{pid}/stat") as fh:
+        return int(fh.read().rsplit(")", 1)[1].split()[1])
+
+
+def test_a_node_killed_mid_run_is_reported_and_the_run_completes(tmp_path, marker):
+    mark, env = marker
+    with router(env) as loc:
+        proc = _cli(
+            "emulate",
+            "--backend",
+            "zenoh",
+            "--connect",
+            loc,
+            "--nodes",
+            "10",
+            "--schemes",
+            "ipkt",
+            "--ipkts",
+            "2",
+            "--runs",
+            "1",
+            "--until",
+            "cap",
+            "--iterations",
+            "60",
+            "--quiet",
+            "--out",
+            str(tmp_path / "o"),
+            env=env,
+        )
+        with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
+            _wait_alive(s, 10)
+        time.sleep(0.5)
+        # Node processes are the children of the launcher's forkserver.
+        nodes = [
+            p
+            for p in marked_processes(mark)
+            if p != proc.pid and _ppid(p) not in (proc.pid, os.getpid())
+        ]
+        assert len(nodes) == 10
+        os.kill(nodes[3], signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    (row,) = _rows(tmp_path / "o")
+    assert len(row["dead_nodes"]) == 1
+    assert row["reports_missing"] == row["dead_nodes"]
+    assert row["evaluations"] >= 9 * 60
+
+
+# --- security -------------------------------------------------------------------------------
+
+
+def test_wrong_password_cannot_join_and_says_so(tmp_path, marker):
+    _, env = marker
+    users = tmp_path / "users"
+    users.write_text(USERS)
+    with router(env, "tcp/127.0.0.1:0", "--users-file", str(users)) as loc:
+        rc, err = _emulate(
+            env,
+            tmp_path / "o",
+            "--connect",
+            loc,
+            "--user",
+            "controller",
+            "--password",
+            "wrong",
+            "--nodes",
+            "3",
+            "--runs",
+            "1",
+        )
+        assert rc == 2 and err.count("\n") == 1, err
+        assert "refused this session (wrong user or password" in err
+        key = {**env, "TARTARUS_SWARM_KEY": "ab" * 16}
+        node = _cli(
+            "node",
+            "--connect",
+            loc,
+            "--run",
+            "x",
+            "--id",
+            "0",
+            "--user",
+            "node",
+            "--password",
+            "nope",
+            env=key,
+        )
+        _, err = node.communicate(timeout=30)
+        assert node.returncode == 2 and "refused this session" in err and err.count("\n") == 1
+        # The right passwords work: a whole run through the secured router.
+        rc, err = _emulate(
+            env,
+            tmp_path / "ok",
+            "--connect",
+            loc,
+            "--user",
+            "controller",
+            "--password",
+            "cpw",
+            "--node-user",
+            "node",
+            "--node-password",
+            "npw",
+            "--nodes",
+            "4",
+            "--runs",
+            "1",
+            "--schemes",
+            "bcast",
+            "--until",
+            "cap",
+            "--iterations",
+            "20",
+        )
+        assert rc == 0, err
+        assert "cpw" not in (tmp_path / "ok" / "config.toml").read_text()  # no secrets written
+
+
+def test_acl_lets_only_the_controller_publish_control_keys(tmp_path, marker):
+    _, env = marker
+    users = tmp_path / "users"
+    users.write_text(USERS)
+    with router(
+        env, "tcp/127.0.0.1:0", "--users-file", str(users), "--acl", "on", "--user", "controller"
+    ) as loc:
+        z = ZenohSettings()
+        got: queue.SimpleQueue = queue.SimpleQueue()
+
+        def session(user, password):
+            return open_session(client_config(z, loc, user=user, password=password), joining=loc)
+
+        # Three sessions: a put is seen by its own session's subscribers without the router.
+        with (
+            session("controller", "cpw") as ctl,
+            session("node", "npw") as node,
+            session("controller", "cpw") as observer,
+        ):
+            sub = observer.declare_subscriber("tartarus/r1/**", lambda s: got.put(str(s.key_expr)))
+            time.sleep(0.3)
+            node.put("tartarus/r1/ctl", b"x")  # denied
+            node.put("tartarus/r1/topo", b"x")  # denied
+            node.put("tartarus/r1/status/1", b"x")  # allowed
+            ctl.put("tartarus/r1/ctl", b"y")  # allowed: the controller
+            time.sleep(0.5)
+            sub.undeclare()
+        keys = []
+        while not got.empty():
+            keys.append(got.get())
+        assert sorted(keys) == ["tartarus/r1/ctl", "tartarus/r1/status/1"]
+        # Nodes (not the controller) still receive control and topology: a whole run works.
+        rc, err = _emulate(
+            env,
+            tmp_path / "o",
+            "--connect",
+            loc,
+            "--user",
+            "controller",
+            "--password",
+            "cpw",
+            "--node-user",
+            "node",
+            "--node-password",
+            "npw",
+            "--nodes",
+            "4",
+            "--runs",
+            "1",
+            "--schemes",
+            "ipkt",
+            "--ipkts",
+            "1",
+            "--until",
+            "cap",
+            "--iterations",
+            "20",
+        )
+        assert rc == 0, err
+        (row,) = _rows(tmp_path / "o")
+        assert row["evaluations"] == 4 * 20 and row["reports_missing"] == []
+
+
+def _certificates(tmp_path):
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import NameOID
+
+    now = datetime.datetime.now(datetime.UTC)
+    ca_key = ec.generate_private_key(ec.SECP256R1())
+    ca_name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "tartarus test CA")])
+    ca = (
+        x509.CertificateBuilder()
+        .subject_name(ca_name)
+        .issuer_name(ca_name)
+        .public_key(ca_key.public_key())
+        .serial_number(1)
+        .not_valid_before(now - datetime.timedelta(hours=1))
+        .not_valid_after(now + datetime.timedelta(days=1))
+        .add_extension(x509.BasicConstraints(ca=True, path_length=None), critical=True)
+        .sign(ca_key, hashes.SHA256())
+    )
+    key = ec.generate_private_key(ec.SECP256R1())
+    cert = (
+        x509.CertificateBuilder()
+        .subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "localhost")]))
+        .issuer_name(ca_name)
+        .public_key(key.public_key())
+        .serial_number(2)
+        .not_valid_before(now - datetime.timedelta(hours=1))
+        .not_valid_after(now + datetime.timedelta(days=1))
+        .add_extension(
+            x509.SubjectAlternativeName(
+                [x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]
+            ),
+            critical=False,
+        )
+        .sign(ca_key, hashes.SHA256())
+    )
+    pem = serialization.Encoding.PEM
+    paths = {}
+    for name, data in (
+        ("ca.pem", ca.public_bytes(pem)),
+        ("cert.pem", cert.public_bytes(pem)),
+        (
+            "key.pem",
+            key.private_bytes(pem, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()),
+        ),
+    ):
+        (tmp_path / name).write_bytes(data)
+        paths[name] = str(tmp_path / name)
+    return paths
+
+
+def test_tls_router_and_a_run_over_it(tmp_path, marker):
+    _, env = marker
+    c = _certificates(tmp_path)
+    with router(
+        env, "tls/127.0.0.1:0", "--tls-cert", c["cert.pem"], "--tls-key", c["key.pem"]
+    ) as loc:
+        assert loc.startswith("tls/")
+        with pytest.raises(ZenohError, match="refused this session"):
+            open_session(client_config(ZenohSettings(), loc), joining=loc)  # CA not trusted
+        rc, err = _emulate(
+            env,
+            tmp_path / "o",
+            "--connect",
+            loc,
+            "--tls-root-ca",
+            c["ca.pem"],
+            "--nodes",
+            "4",
+            "--runs",
+            "1",
+            "--schemes",
+            "bcast",
+            "--until",
+            "cap",
+            "--iterations",
+            "20",
+        )
+        assert rc == 0, err
+        (row,) = _rows(tmp_path / "o")
+        assert row["evaluations"] == 4 * 20 and row["sends"] == row["receives"] > 0
+
+
+# --- errors a user can cause ----------------------------------------------------------------
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_user_errors_are_one_line_and_exit_2(tmp_path, marker):
+    _, env = marker
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        proc = _cli("router", "--listen", f"tcp/127.0.0.1:{port}", env=env)
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 2 and err.count("\n") == 1 and "already in use" in err
+        rc, err = _emulate(
+            env, tmp_path / "o", "--listen", f"tcp/127.0.0.1:{port}", "--nodes", "3", "--runs", "1"
+        )
+        assert rc == 2 and err.count("\n") == 1 and "already in use" in err
+    rc, err = _emulate(
+        env,
+        tmp_path / "o",
+        "--connect",
+        f"tcp/127.0.0.1:{_free_port()}",
+        "--nodes",
+        "3",
+        "--runs",
+        "1",
+    )
+    assert rc == 2 and err.count("\n") == 1 and "cannot reach a zenoh router" in err
+    bad = tmp_path / "bad.pem"
+    bad.write_text("not a certificate")
+    rc, err = _emulate(
+        env,
+        tmp_path / "o",
+        "--listen",
+        "tls/127.0.0.1:0",
+        "--tls-cert",
+        str(bad),
+        "--tls-key",
+        str(bad),
+        "--nodes",
+        "3",
+        "--runs",
+        "1",
+    )
+    assert rc == 2 and err.count("\n") == 1 and "is not a PEM file" in err
+    rc, err = _emulate(
+        env,
+        tmp_path / "o",
+        "--tls-root-ca",
+        str(tmp_path / "missing.pem"),
+        "--connect",
+        "tls/127.0.0.1:1",
+        "--nodes",
+        "3",
+        "--runs",
+        "1",
+    )
+    assert rc == 2 and err.count("\n") == 1 and "does not exist" in err
