@@ -7,6 +7,7 @@ list of digests a host accepts, and compiled code is cached per digest.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -36,6 +37,7 @@ def digest(source: str) -> str:
     return hashlib.sha256(source.encode()).hexdigest()
 
 
+@functools.cache
 def _source(name: str) -> str:
     files = resources.files("ipm.programs")
     return "\n".join(files.joinpath(part).read_text() for part in PROGRAM_PARTS[name])

@@ -73,6 +73,7 @@ class Status(msgspec.Struct, frozen=True, tag="status", forbid_unknown_fields=Tr
     solved: bool
     residents: _Count
     done: bool
+    quiesced: bool = False
 
 
 class Report(msgspec.Struct, frozen=True, tag="report", forbid_unknown_fields=True):
@@ -85,6 +86,7 @@ class Report(msgspec.Struct, frozen=True, tag="report", forbid_unknown_fields=Tr
     hello_rounds: _Count
     undeliverable: _Count
     rejected: dict[str, _Count]
+    cpu_s: Annotated[float, msgspec.Meta(ge=0)] = 0.0  # the node process's CPU time
 
 
 class Spec(msgspec.Struct, frozen=True, tag="spec", forbid_unknown_fields=True):

@@ -21,7 +21,14 @@ import zenoh
 
 from tartarus_py.config import ZenohSettings
 
-__all__ = ["ZenohError", "client_config", "open_session", "router_config", "router_locators"]
+__all__ = [
+    "ZenohError",
+    "client_config",
+    "direct",
+    "open_session",
+    "router_config",
+    "router_locators",
+]
 
 
 class ZenohError(Exception):
@@ -117,6 +124,10 @@ def client_config(
     conf = _base("client")
     _insert(conf, "connect/endpoints", [endpoint])
     _insert(conf, "connect/timeout_ms", 3000)
+    # Node frames are at most a few kB; zenoh's 64 kB default batches and receive buffers
+    # cost a hundred node processes about a hundred MB for nothing (bench/bench_zenoh.py).
+    _insert(conf, "transport/link/tx/batch_size", 8192)
+    _insert(conf, "transport/link/rx/buffer_size", 16384)
     if user or password:
         _insert(conf, "transport/auth/usrpwd/user", user)
         _insert(conf, "transport/auth/usrpwd/password", password)
@@ -157,6 +168,16 @@ def _join_problem(endpoint: str, detail: str) -> str:
             "password, or TLS settings that do not match)"
         )
     return f"cannot reach a zenoh router at {endpoint} ({detail})"
+
+
+def direct(callback: Any) -> Any:
+    """Run a zenoh callback on zenoh's own thread. zenoh-python's default gives every Python
+    callback its own thread: one per subscriber, started at each declaration (11 ms each
+    measured with a hundred node processes). Our callbacks only enqueue bytes."""
+    try:
+        return zenoh.handlers.Callback(callback, indirect=False)
+    except TypeError:  # a zenoh-python without the (unstable) option
+        return callback
 
 
 def router_locators(session: zenoh.Session) -> list[str]:

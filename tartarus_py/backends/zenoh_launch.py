@@ -50,6 +50,7 @@ from tartarus_py.messages import KINDS
 from tartarus_py.zsession import (
     ZenohError,
     client_config,
+    direct,
     open_session,
     router_config,
     router_locators,
@@ -58,8 +59,16 @@ from tartarus_py.zsession import (
 
 __all__ = ["ZenohLauncher"]
 
-_PRELOAD = ["zenoh", "numpy", "msgspec", "networkx", "tartarus_py.backends.zenoh_node"]
-_STOP_S = 5.0  # every child is joined or killed within this after a run ends
+_PRELOAD = [
+    "zenoh",
+    "numpy",
+    "msgspec",
+    "networkx",
+    "tartarus_py.backends.zenoh_node",
+    "tartarus_py.backends._forkserver_freeze",
+]
+_STOP_S = 5.0
+AHEAD = 3  # every child is joined or killed within this after a run ends
 _START_LEAD_S = 0.1
 
 
@@ -154,7 +163,7 @@ class _Run:
 
     def _serve_topo(self, query: Any) -> None:
         with self.lock:
-            recent = [self.epochs[k] for k in sorted(self.epochs)[-3:]]
+            recent = [self.epochs[k] for k in sorted(self.epochs)[-(AHEAD + 2) :]]
         query.reply(self.keys.topo, self._seal(Epochs(epochs=recent)))
 
     def _serve_spec(self, query: Any) -> None:
@@ -162,8 +171,8 @@ class _Run:
 
     def _declare(self) -> None:
         s, k, put = self.s, self.keys, self.q.put
-        self._add_epoch()
-        self._add_epoch()  # epochs are published one ahead
+        for _ in range(1 + AHEAD):  # epochs are published AHEAD epochs in advance
+            self._add_epoch()
         self.ctl_pub = s.declare_publisher(k.ctl, congestion_control=zenoh.CongestionControl.BLOCK)
         self.topo_pub = s.declare_publisher(
             k.topo, congestion_control=zenoh.CongestionControl.BLOCK
@@ -173,10 +182,16 @@ class _Run:
             self.topo_pub,
             s.declare_queryable(k.topo, self._serve_topo),
             s.declare_queryable(k.spec, self._serve_spec),
-            s.declare_subscriber(k.status_all, lambda x: put(("status", x.payload.to_bytes()))),
-            s.declare_subscriber(k.report_all, lambda x: put(("report", x.payload.to_bytes()))),
+            s.declare_subscriber(
+                k.status_all, direct(lambda x: put(("status", x.payload.to_bytes())))
+            ),
+            s.declare_subscriber(
+                k.report_all, direct(lambda x: put(("report", x.payload.to_bytes())))
+            ),
             s.liveliness().declare_subscriber(
-                k.alive_all, lambda x: put(("alive", (str(x.key_expr), x.kind))), history=True
+                k.alive_all,
+                direct(lambda x: put(("alive", (str(x.key_expr), x.kind)))),
+                history=True,
             ),
             s.liveliness().declare_token(k.controller),
         ]
@@ -232,8 +247,9 @@ class _Run:
         limit = p.iterations * (1.0 + p.jitter) + 3.0  # iterations: past it, a run is over
         while True:
             now = (time.time() - self.t0) / p.period
-            # Epoch e starts at e·R; publish e+1 when e starts, so nodes hold it in advance.
-            while now >= (len(self.epochs) - 1) * p.rewire_every:
+            # Epoch e starts at e·R; publish e+AHEAD when e starts, so that a node whose queue
+            # lags still subscribes to its new neighbours before they send to it.
+            while now >= (len(self.epochs) - AHEAD) * p.rewire_every:
                 self.topo_pub.put(self._seal(self._add_epoch()))
             self._pump(0.01)
             self._check_processes(now)
@@ -250,8 +266,16 @@ class _Run:
     def _finish(self) -> None:
         p = self.p
         self.ctl_pub.put(self._seal(Quiesce()))
-        # Let frames in flight arrive (and be counted) before asking for the counters.
-        self._pump_for(max(0.3, 4 * p.period))
+        # Every node confirms it sends no more; then frames in flight arrive (and are counted)
+        # before the counters are asked for, so nothing is half-counted at the end of a run.
+        deadline = time.monotonic() + _STOP_S
+        while time.monotonic() < deadline:
+            live = [i for i in range(self.n) if i not in self.dead]
+            if all(i in self.state and self.state[i].quiesced for i in live):
+                break
+            self._pump(0.02)
+            self._check_processes((time.time() - self.t0) / p.period)
+        self._pump_for(max(0.3, 3 * p.period))
         self.ctl_pub.put(self._seal(Collect()))
         deadline = time.monotonic() + _STOP_S
         while time.monotonic() < deadline:
@@ -316,7 +340,7 @@ class _Run:
             if last.solved:
                 self.events.append((round(now, 6), node, False))
             self.state[node] = Status(
-                node=node, t=now, solved=False, residents=last.residents, done=True
+                node=node, t=now, solved=False, residents=last.residents, done=True, quiesced=True
             )
 
     def _cleanup(self) -> None:
@@ -416,6 +440,9 @@ class _Run:
             "dead_nodes": sorted(self.dead),
             "ipkts_lost": sum(self.state[i].residents for i in self.dead if i in self.state),
             "reports_missing": sorted(i for i in range(n) if i not in self.reports),
+            "cpu_s_per_node": round(
+                sum(r.cpu_s for r in self.reports.values()) / max(1, len(self.reports)), 4
+            ),
             "run_id": self.run_id,
             "launch_s": round(launch_s, 4),
             "curve": curve,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import os
 import queue
 import signal
 import sys
@@ -48,12 +49,17 @@ from tartarus_py.emulate import RunSeeds, build_node
 from tartarus_py.events import Broadcast, Schedule, Send
 from tartarus_py.keys import Keys
 from tartarus_py.messages import KIND, KINDS
-from tartarus_py.zsession import ZenohError, client_config, open_session
+from tartarus_py.zsession import ZenohError, client_config, direct, open_session
 
 __all__ = ["NodeArgs", "NodeDriver", "main"]
 
-_KEEP_EPOCHS = 6
+_KEEP_EPOCHS = 8
+_NODE_RUNTIME = (
+    "(app: (worker_threads: 2), acc: (handover: app), tx: (handover: app), "
+    "rx: (handover: app), net: (handover: app))"
+)
 _DATA, _CTL, _TOPO, _GONE = "data", "ctl", "topo", "gone"
+_WAKE = ("wake", None)
 
 
 @dataclass(frozen=True)
@@ -77,7 +83,8 @@ class NodeDriver:
         self.keys = Keys(args.run)
         self.codec = Codec(args.key)
         self.ctl = Codec(args.key, ControlEnvelope)
-        self.q: queue.SimpleQueue = queue.SimpleQueue()
+        self.q: queue.SimpleQueue = queue.SimpleQueue()  # data frames
+        self.cq: queue.SimpleQueue = queue.SimpleQueue()  # control and topology: served first
         self.adj: dict[int, frozenset[int]] = {}  # epoch -> my neighbours
         self.subs: dict[int, Any] = {}  # neighbour id -> subscriber of its tx key
         self.rx_pubs: dict[int, Any] = {}
@@ -92,6 +99,7 @@ class NodeDriver:
         self.started = False
         self.iterations = 0
         self.last_status: tuple | None = None
+        self.collect = False
         self._closers: list[Any] = []
 
     # --- lifecycle -------------------------------------------------------------------------
@@ -126,19 +134,28 @@ class NodeDriver:
         self.p = spec.params
         self.acc = Accounting(spec.nodes, self.p.counting)
         put = self.q.put
+
+        def cput(item: tuple) -> None:
+            self.cq.put(item)
+            put(_WAKE)  # wake the loop if it is waiting for data
+
         self._closers.append(
-            s.declare_subscriber(k.ctl, lambda x: put((_CTL, x.payload.to_bytes())))
+            s.declare_subscriber(k.ctl, direct(lambda x: cput((_CTL, x.payload.to_bytes()))))
         )
         self._closers.append(
-            s.declare_subscriber(k.topo, lambda x: put((_TOPO, x.payload.to_bytes())))
+            s.declare_subscriber(k.topo, direct(lambda x: cput((_TOPO, x.payload.to_bytes()))))
         )
         self._closers.append(
-            s.declare_subscriber(k.rx(self.me), lambda x: put((_DATA, x.payload.to_bytes())))
+            s.declare_subscriber(
+                k.rx(self.me), direct(lambda x: put((_DATA, x.payload.to_bytes())))
+            )
         )
         self._closers.append(
             s.liveliness().declare_subscriber(
                 k.controller,
-                lambda x: put((_GONE, None)) if x.kind == zenoh.SampleKind.DELETE else None,
+                direct(
+                    lambda x: cput((_GONE, None)) if x.kind == zenoh.SampleKind.DELETE else None
+                ),
             )
         )
         self.tx = s.declare_publisher(
@@ -178,12 +195,21 @@ class NodeDriver:
 
     def _loop(self) -> None:
         while not self.stopped:
+            # Control and topology first: a node behind on data must not apply epochs late.
+            while True:
+                try:
+                    self._handle(*self.cq.get_nowait())
+                except queue.Empty:
+                    break
             try:
-                item = self.q.get(timeout=self._wait())
+                item = self.q.get(timeout=self._wait() if self.cq.empty() else 0.0)
             except queue.Empty:
                 item = None
             if item is not None:
                 self._handle(*item)
+            if self.collect and self.q.empty():
+                self.collect = False
+                self._report()
             self._due()
             self._publish_status()
 
@@ -260,7 +286,7 @@ class NodeDriver:
         elif isinstance(msg, Quiesce):
             self.quiesced = True
         elif isinstance(msg, Collect):
-            self._report()
+            self.collect = True  # answered once every data frame already queued is counted
         elif isinstance(msg, Stop):
             self.stopped = True
 
@@ -338,7 +364,7 @@ class NodeDriver:
         put = self.q.put
         for j in want - have:
             self.subs[j] = self.session.declare_subscriber(
-                self.keys.tx(j), lambda x: put((_DATA, x.payload.to_bytes()))
+                self.keys.tx(j), direct(lambda x: put((_DATA, x.payload.to_bytes())))
             )
         for j in have - want:
             self.subs.pop(j).undeclare()
@@ -351,6 +377,7 @@ class NodeDriver:
             self.node.solved,
             len(host.residents) if host else 0,
             self.iterations >= self.p.iterations,
+            self.quiesced,
         )
         if state != self.last_status:
             self.last_status = state
@@ -360,6 +387,7 @@ class NodeDriver:
                 solved=state[0],
                 residents=state[1],
                 done=state[2],
+                quiesced=state[3],
             )
             self.status_pub.put(self.ctl.seal(ControlEnvelope(self.me, status)))
 
@@ -384,6 +412,7 @@ class NodeDriver:
             hello_rounds=host.hellos if host else 0,
             undeliverable=self.undeliverable,
             rejected=dict(rejected),
+            cpu_s=time.process_time(),
         )
         self.session.put(
             self.keys.report(me),
@@ -401,6 +430,10 @@ def main(args: NodeArgs, launched: bool = True) -> None:
     session on the way out. Errors are one line on stderr and exit status 2."""
     if launched:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A node sends a few small messages per iteration: one pool of two zenoh worker threads is
+    # plenty, where zenoh's default of several pools costs ~17 threads (and their malloc
+    # arenas) per process. Read when the first session opens; an explicit setting wins.
+    os.environ.setdefault("ZENOH_RUNTIME", _NODE_RUNTIME)
     signal.signal(signal.SIGTERM, _terminate)
     try:
         NodeDriver(args).run()
