@@ -159,10 +159,10 @@ class NodeDriver:
             )
         )
         self.tx = s.declare_publisher(
-            k.tx(self.me), congestion_control=zenoh.CongestionControl.BLOCK, express=True
+            k.tx(self.me), congestion_control=zenoh.CongestionControl.BLOCK
         )
         self.status_pub = s.declare_publisher(
-            k.status(self.me), congestion_control=zenoh.CongestionControl.BLOCK, express=True
+            k.status(self.me), congestion_control=zenoh.CongestionControl.BLOCK
         )
         self._closers += [self.tx, self.status_pub]
         for reply in s.get(k.topo, timeout=self.args.spec_timeout):
@@ -346,7 +346,7 @@ class NodeDriver:
         pub = self.rx_pubs.get(dst)
         if pub is None:
             pub = self.session.declare_publisher(
-                self.keys.rx(dst), congestion_control=zenoh.CongestionControl.BLOCK, express=True
+                self.keys.rx(dst), congestion_control=zenoh.CongestionControl.BLOCK
             )
             self.rx_pubs[dst] = pub
         return pub
