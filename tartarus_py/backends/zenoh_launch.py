@@ -19,6 +19,7 @@ import secrets
 import threading
 import time
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from multiprocessing import forkserver
 from typing import Any
 
@@ -214,11 +215,14 @@ class _Run:
         z = self.l.z
         user = z.node_user or z.user
         password = z.node_password or (z.password if not z.node_user else "")
-        for i in range(self.n):
-            args = NodeArgs(self.l.endpoint, self.run_id, i, self.key, z, user, password)
-            proc = self.ctx_process(args)
-            proc.start()
-            self.procs.append(proc)
+        self.procs = [
+            self.ctx_process(NodeArgs(self.l.endpoint, self.run_id, i, self.key, z, user, password))
+            for i in range(self.n)
+        ]
+        # Each start() waits for the forkserver to report the new pid; a few at a time overlap
+        # that wait with the forking (100 nodes: 1.4-1.7 s serially).
+        with ThreadPoolExecutor(max_workers=4) as pool:
+            list(pool.map(lambda proc: proc.start(), self.procs))
         deadline = time.monotonic() + z.launch_timeout
         while len(self.alive) < self.n:
             self._pump(0.05)
@@ -350,13 +354,14 @@ class _Run:
                 self.ctl_pub.put(self._seal(Stop()))
         except Exception:  # noqa: BLE001 - the session may already be gone
             pass
+        started = [proc for proc in self.procs if proc.pid is not None]
         deadline = time.monotonic() + _STOP_S
-        for proc in self.procs:
+        for proc in started:
             proc.join(max(0.0, deadline - time.monotonic()))
-        for proc in self.procs:
+        for proc in started:
             if proc.is_alive():
                 proc.terminate()
-        for proc in self.procs:
+        for proc in started:
             proc.join(1.0)
             if proc.is_alive():
                 proc.kill()

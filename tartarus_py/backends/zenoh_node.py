@@ -6,10 +6,12 @@ epochs from the controller, builds its own node from the run seed, declares its 
 token, and waits for `go`. Zenoh callbacks only put raw bytes on a queue; one thread decodes
 them and calls the node, so node logic is never entered concurrently.
 
-Links: the node subscribes to the `tx` key of every node that is its neighbour in the previous,
-current or next epoch. Every frame carries the epoch its sender was in; it is taken as received
-only if the sender was a neighbour in that epoch, so delivery follows the edges at send time
-whatever the delay, and sends and receives are counted alike on both sides.
+Links: the node subscribes to the `tx` key of every node that is its neighbour in the next
+epoch, the current one or the three before it (under load a frame can sit in its sender's
+zenoh queue for over an epoch; a narrower window lost 0.1-0.45 % of frames with 100 nodes).
+Every frame carries the epoch its sender was in; it is taken as received only if the sender
+was a neighbour in that epoch, so delivery follows the edges at send time whatever the delay,
+and sends and receives are counted alike on both sides.
 """
 
 from __future__ import annotations
@@ -352,11 +354,11 @@ class NodeDriver:
         return pub
 
     def _resubscribe(self) -> None:
-        """Listen to exactly the nodes that are my neighbours in the previous, current or next
-        epoch, so zenoh delivers along the emulated edges."""
+        """Listen only to nodes that are my neighbours in the next epoch, the current one or
+        the three before it, so zenoh delivers along the emulated edges (module docstring)."""
         e = self._epoch() if self.adj else 0
         want: set[int] = set()
-        for k in (e - 1, e, e + 1):
+        for k in (e - 3, e - 2, e - 1, e, e + 1):
             want |= self.adj.get(k, frozenset())
         have = set(self.subs)
         if want == have:
