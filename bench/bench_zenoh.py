@@ -165,13 +165,19 @@ def _launch(launcher) -> None:
 
 
 def _throughput() -> None:
+    # Alternate raw and project runs and take the median ratio: a single burst of tiny puts
+    # finishes in tens of ms, and one disturbance on this machine changes it several-fold.
     with open_session(router_config(ZenohSettings())) as r:
         ep = router_locators(r)[0]
-        for size in (100, 2000):
-            raw, ours = throughput(ep, size, 20000)
+        for size, count in ((100, 60000), (2000, 20000)):
+            pairs = [throughput(ep, size, count) for _ in range(3)]
+            ratios = sorted(ours / raw for raw, ours in pairs)
+            raw = sorted(p[0] for p in pairs)[1]
+            ours = sorted(p[1] for p in pairs)[1]
             print(
                 f"throughput {size:>4} B: raw zenoh {raw:,.0f} msg/s, project transport "
-                f"{ours:,.0f} msg/s = {ours / raw:.2f} x raw"
+                f"{ours:,.0f} msg/s (medians of 3); ratio median {ratios[1]:.2f} x raw "
+                f"(runs: {', '.join(f'{x:.2f}' for x in ratios)})"
             )
 
 
