@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import uuid
 from pathlib import Path
 
 import pytest
@@ -41,6 +42,12 @@ def marked_processes(marker: str) -> list[int]:
         except OSError:
             continue
     return found
+
+
+def marked_env() -> tuple[str, dict[str, str]]:
+    """A unique marker and an environment holding it, for the processes a test starts."""
+    marker = f"TARTARUS_TEST_{uuid.uuid4().hex}"
+    return marker, {**os.environ, marker: "1"}
 
 
 @pytest.fixture(autouse=True)

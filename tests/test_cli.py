@@ -6,10 +6,9 @@ import signal
 import subprocess
 import sys
 import time
-import uuid
 
 import pytest
-from conftest import marked_processes
+from conftest import marked_env, marked_processes
 
 from tartarus_py.cli import main
 
@@ -172,17 +171,12 @@ def _cli(*args, env=None, **kw):
     )
 
 
-LONG = ["emulate", "--nodes", "60", "--runs", "12", "--ipkts", "10%", "--jobs", "2", "--quiet"]
-
-
-def _marked_env():
-    marker = f"TARTARUS_TEST_{uuid.uuid4().hex}"
-    return marker, {**os.environ, marker: "1"}
+LONG = ["emulate", "--nodes", "60", "--runs", "40", "--ipkts", "10%", "--jobs", "2", "--quiet"]
 
 
 def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
     out = tmp_path / "o"
-    marker, env = _marked_env()
+    marker, env = marked_env()
     args = [*LONG, "--out", str(out)]
     proc = _cli(*args, env=env, start_new_session=True)
     runs = out / "runs.jsonl"
@@ -201,7 +195,7 @@ def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
     data = runs.read_bytes()
     assert data.endswith(b"\n")
     first = [json.loads(line) for line in data.splitlines()]
-    assert 3 <= len(first) < 24
+    assert 3 <= len(first) < 80  # interrupted mid-sweep
     deadline = time.monotonic() + 5
     while marked_processes(marker) and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -212,7 +206,7 @@ def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
     assert again.returncode == 0, err
     rows = [json.loads(line) for line in runs.read_text().splitlines()]
     keys = [(r["nodes"], r["scheme"], r["ipkts"], r["run"]) for r in rows]
-    assert len(keys) == len(set(keys)) == 24
+    assert len(keys) == len(set(keys)) == 80
     assert rows[: len(first)] == first  # what was written is kept, not recomputed
     assert marked_processes(marker) == []
 
@@ -224,7 +218,7 @@ def _ppid(pid: int) -> int:
 
 def test_a_killed_worker_is_reported_in_one_line_and_finished_runs_are_kept(tmp_path):
     out = tmp_path / "o"
-    marker, env = _marked_env()
+    marker, env = marked_env()
     proc = _cli(*LONG, "--out", str(out), env=env)
     runs = out / "runs.jsonl"
     deadline = time.monotonic() + 60

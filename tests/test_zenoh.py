@@ -19,12 +19,11 @@ import socket
 import subprocess
 import sys
 import time
-import uuid
 from contextlib import contextmanager
 from statistics import fmean
 
 import pytest
-from conftest import marked_processes
+from conftest import marked_env, marked_processes
 
 from tartarus_py.codec import Codec
 from tartarus_py.config import RunParams, RunSpec, ZenohSettings
@@ -34,12 +33,22 @@ from tartarus_py.messages import Hello
 from tartarus_py.zsession import ZenohError, client_config, open_session
 
 USERS = "controller:cpw\nnode:npw\n"
+SECURE_ACCOUNTS = [
+    "--user",
+    "controller",
+    "--password",
+    "cpw",
+    "--node-user",
+    "node",
+    "--node-password",
+    "npw",
+]
 
 
 @pytest.fixture
 def marker():
-    mark = f"TARTARUS_TEST_{uuid.uuid4().hex}"
-    yield mark, {**os.environ, mark: "1"}
+    mark, env = marked_env()
+    yield mark, env
     deadline = time.monotonic() + 10
     while marked_processes(mark) and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -284,14 +293,7 @@ def test_wrong_password_cannot_join_and_says_so(tmp_path, marker):
             tmp_path / "ok",
             "--connect",
             loc,
-            "--user",
-            "controller",
-            "--password",
-            "cpw",
-            "--node-user",
-            "node",
-            "--node-password",
-            "npw",
+            *SECURE_ACCOUNTS,
             "--nodes",
             "4",
             "--runs",
@@ -344,14 +346,7 @@ def test_acl_lets_only_the_controller_publish_control_keys(tmp_path, marker):
             tmp_path / "o",
             "--connect",
             loc,
-            "--user",
-            "controller",
-            "--password",
-            "cpw",
-            "--node-user",
-            "node",
-            "--node-password",
-            "npw",
+            *SECURE_ACCOUNTS,
             "--nodes",
             "4",
             "--runs",

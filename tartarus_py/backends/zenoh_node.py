@@ -272,16 +272,20 @@ class NodeDriver:
         if not self.quiesced and self.t0 is not None:
             self._dispatch(self.node.on_message(self.now(), env.src, msg))
 
-    def _on_ctl(self, frame: bytes) -> None:
+    def _control(self, frame: bytes) -> Any:
+        """The message of a control frame from the controller, or None (refusal counted)."""
         try:
             env = self.ctl.decode(frame)
         except Rejected as exc:
             self.rejected["control-" + exc.reason] += 1
-            return
+            return None
         if env.src != CONTROLLER:
             self.rejected["control-source"] += 1
-            return
-        msg = env.msg
+            return None
+        return env.msg
+
+    def _on_ctl(self, frame: bytes) -> None:
+        msg = self._control(frame)
         if isinstance(msg, Go) and self.t0 is None:
             self.t0, self.period = msg.t0, msg.period
             self.next_at = float(self.timing.random())  # start phase, as in the sim backend
@@ -293,15 +297,10 @@ class NodeDriver:
             self.stopped = True
 
     def _on_topo(self, frame: bytes) -> None:
-        try:
-            env = self.ctl.decode(frame)
-        except Rejected as exc:
-            self.rejected["control-" + exc.reason] += 1
+        msg = self._control(frame)
+        if msg is None:
             return
-        if env.src != CONTROLLER:
-            self.rejected["control-source"] += 1
-            return
-        epochs = env.msg.epochs if isinstance(env.msg, Epochs) else [env.msg]
+        epochs = msg.epochs if isinstance(msg, Epochs) else [msg]
         for ep in epochs:
             if isinstance(ep, Epoch) and self.me < len(ep.adj):
                 self.adj[ep.epoch] = frozenset(ep.adj[self.me])
