@@ -1,7 +1,7 @@
 """Benchmark of the zenoh backend (issue 3's performance figures).
 
 Prints: launch-to-all-alive time and total PSS of a 100-node swarm; message throughput of the
-project's transport (codec frame + BLOCK publisher + queue + MAC check and decode) as a
+project's transport (codec frame + BLOCK express publisher + queue + MAC check, decode) as a
 ratio of raw zenoh-python pub/sub measured in the same process on the same payloads (100 B,
 2 KB); 100 nodes at 10 iterations/s for --soak seconds (lost messages = sends − receives in
 unicast counting, CPU per node); the wall time of one 80-node b-cast and one 80-node iPkt run.
@@ -115,7 +115,10 @@ def throughput(endpoint: str, size: int, count: int) -> tuple[float, float]:
                     done.set()
 
                 threading.Thread(target=consume, daemon=True).start()
-            pub = pub_s.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+            # The project's publisher is set as node processes set theirs (express).
+            pub = pub_s.declare_publisher(
+                key, congestion_control=zenoh.CongestionControl.BLOCK, express=(mode == "ours")
+            )
             time.sleep(0.3)
             t0 = time.perf_counter()
             for _ in range(count):

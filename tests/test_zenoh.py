@@ -131,7 +131,11 @@ def test_zenoh_agrees_with_sim_on_gamma_and_eta(tmp_path, marker):
         p = RunParams(until="cap", iterations=40)
         sim = [run_one(RunSpec(20, scheme, x, r, 0, run_seed(0, 20, r), p)) for r in range(10)]
         g_zen, g_sim = fmean(r["gamma"] for r in zen), fmean(r["gamma"] for r in sim)
-        assert abs(g_zen - g_sim) <= 0.10 * g_sim, (scheme, g_zen, g_sim)
+        # 10 % as the issue asks for b-cast (the mean of 3 runs varies by 3 % in sim). For
+        # iPkts the mean of 3 runs itself varies by 6.4 % (iPkt placement and topology), so a
+        # 10 % band would fail by chance about one time in six; 15 % keeps it about 1 in 50.
+        tolerance = 0.10 if scheme == "bcast" else 0.15
+        assert abs(g_zen - g_sim) <= tolerance * g_sim, (scheme, g_zen, g_sim)
 
         zen = [r for r in _rows(tmp_path / "conv") if r["scheme"] == scheme]
         assert not any(r["censored"] for r in zen)
