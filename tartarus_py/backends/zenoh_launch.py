@@ -13,6 +13,7 @@ is joined or killed within a bounded time and every declaration is undone.
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing as mp
 import queue
 import secrets
@@ -388,8 +389,6 @@ class _Run:
         return curve
 
     def _row(self, end_t: float, launch_s: float, wall_s: float) -> dict[str, Any]:
-        import dataclasses
-
         p, n = self.p, self.n
         by_kind = {
             k: {"sends": 0, "receives": 0, "bytes_sent": 0, "bytes_received": 0} for k in KINDS
