@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import uuid
 from pathlib import Path
 
@@ -48,6 +50,18 @@ def marked_env() -> tuple[str, dict[str, str]]:
     """A unique marker and an environment holding it, for the processes a test starts."""
     marker = f"TARTARUS_TEST_{uuid.uuid4().hex}"
     return marker, {**os.environ, marker: "1"}
+
+
+def cli(*args: str, env: dict[str, str] | None = None, **kw) -> subprocess.Popen:
+    """`python -m tartarus_py ARGS` as a user runs it, with text stdout and stderr pipes."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "tartarus_py", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
 
 
 @pytest.fixture(autouse=True)

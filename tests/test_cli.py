@@ -3,12 +3,10 @@
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 
 import pytest
-from conftest import marked_env, marked_processes
+from conftest import cli, marked_env, marked_processes
 
 from tartarus_py.cli import main
 
@@ -149,7 +147,7 @@ def test_resume_refuses_a_different_sweep_and_keeps_the_results(tmp_path, capsys
 def test_same_command_same_results_for_any_jobs(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert main(["emulate", *SMALL, "--out", str(a)]) == 0
-    proc = _cli("emulate", *SMALL, "--jobs", "2", "--out", str(b))  # the later --jobs wins
+    proc = cli("emulate", *SMALL, "--jobs", "2", "--out", str(b))  # the later --jobs wins
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
 
@@ -160,17 +158,6 @@ def test_same_command_same_results_for_any_jobs(tmp_path):
     assert metrics(a) == metrics(b)
 
 
-def _cli(*args, env=None, **kw):
-    return subprocess.Popen(
-        [sys.executable, "-m", "tartarus_py", *args],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        **kw,
-    )
-
-
 LONG = ["emulate", "--nodes", "60", "--runs", "40", "--ipkts", "10%", "--jobs", "2", "--quiet"]
 
 
@@ -178,7 +165,7 @@ def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
     out = tmp_path / "o"
     marker, env = marked_env()
     args = [*LONG, "--out", str(out)]
-    proc = _cli(*args, env=env, start_new_session=True)
+    proc = cli(*args, env=env, start_new_session=True)
     runs = out / "runs.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
@@ -201,7 +188,7 @@ def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
         time.sleep(0.05)
     assert marked_processes(marker) == [], "workers survived Ctrl-C"
 
-    again = _cli(*args, env=env)
+    again = cli(*args, env=env)
     _, err = again.communicate(timeout=120)
     assert again.returncode == 0, err
     rows = [json.loads(line) for line in runs.read_text().splitlines()]
@@ -219,7 +206,7 @@ def _ppid(pid: int) -> int:
 def test_a_killed_worker_is_reported_in_one_line_and_finished_runs_are_kept(tmp_path):
     out = tmp_path / "o"
     marker, env = marked_env()
-    proc = _cli(*LONG, "--out", str(out), env=env)
+    proc = cli(*LONG, "--out", str(out), env=env)
     runs = out / "runs.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (runs.exists() and runs.read_bytes()):

@@ -17,13 +17,12 @@ import queue
 import signal
 import socket
 import subprocess
-import sys
 import time
 from contextlib import contextmanager
 from statistics import fmean
 
 import pytest
-from conftest import marked_env, marked_processes
+from conftest import cli, marked_env, marked_processes
 
 from tartarus_py.codec import Codec
 from tartarus_py.config import RunParams, RunSpec, ZenohSettings
@@ -58,21 +57,10 @@ def marker():
     assert left == [], "a process of this test outlived it"
 
 
-def _cli(*args, env, **kw):
-    return subprocess.Popen(
-        [sys.executable, "-m", "tartarus_py", *args],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        **kw,
-    )
-
-
 @contextmanager
 def router(env, *extra):
     """`tartarus router` on a free loopback port; yields its locator."""
-    proc = _cli("router", "--listen", extra[0] if extra else "tcp/127.0.0.1:0", *extra[1:], env=env)
+    proc = cli("router", "--listen", extra[0] if extra else "tcp/127.0.0.1:0", *extra[1:], env=env)
     try:
         line = proc.stdout.readline()
         assert line.startswith("tartarus router: listening on "), proc.stderr.read()
@@ -91,7 +79,7 @@ def _rows(out):
 
 
 def _emulate(env, out, *args, timeout=240):
-    proc = _cli("emulate", "--backend", "zenoh", "--quiet", "--out", str(out), *args, env=env)
+    proc = cli("emulate", "--backend", "zenoh", "--quiet", "--out", str(out), *args, env=env)
     _, err = proc.communicate(timeout=timeout)
     return proc.returncode, err
 
@@ -156,7 +144,7 @@ def test_zenoh_agrees_with_sim_on_gamma_and_eta(tmp_path, marker):
 def test_forged_and_corrupt_packets_are_counted_and_the_nodes_run_on(tmp_path, marker):
     _, env = marker
     with router(env) as loc:
-        proc = _cli(
+        proc = cli(
             "emulate",
             "--backend",
             "zenoh",
@@ -208,7 +196,7 @@ def _ppid(pid: int) -> int:
 def test_a_node_killed_mid_run_is_reported_and_the_run_completes(tmp_path, marker):
     mark, env = marker
     with router(env) as loc:
-        proc = _cli(
+        proc = cli(
             "emulate",
             "--backend",
             "zenoh",
@@ -275,7 +263,7 @@ def test_wrong_password_cannot_join_and_says_so(tmp_path, marker):
         assert rc == 2 and err.count("\n") == 1, err
         assert "refused this session (wrong user or password" in err
         key = {**env, "TARTARUS_SWARM_KEY": "ab" * 16}
-        node = _cli(
+        node = cli(
             "node",
             "--connect",
             loc,
@@ -468,7 +456,7 @@ def test_user_errors_are_one_line_and_exit_2(tmp_path, marker):
         held.bind(("127.0.0.1", 0))
         held.listen()
         port = held.getsockname()[1]
-        proc = _cli("router", "--listen", f"tcp/127.0.0.1:{port}", env=env)
+        proc = cli("router", "--listen", f"tcp/127.0.0.1:{port}", env=env)
         _, err = proc.communicate(timeout=30)
         assert proc.returncode == 2 and err.count("\n") == 1 and "already in use" in err
         rc, err = _emulate(
