@@ -32,6 +32,19 @@ from tartarus_py.messages import Hello
 from tartarus_py.zsession import ZenohError, client_config, open_session
 
 USERS = "controller:cpw\nnode:npw\n"
+# A short broadcast run, for tests that only need a whole run to work end to end.
+TINY_BCAST = [
+    "--nodes",
+    "4",
+    "--runs",
+    "1",
+    "--schemes",
+    "bcast",
+    "--until",
+    "cap",
+    "--iterations",
+    "20",
+]
 SECURE_ACCOUNTS = [
     "--user",
     "controller",
@@ -286,16 +299,7 @@ def test_wrong_password_cannot_join_and_says_so(tmp_path, marker):
             "--connect",
             loc,
             *SECURE_ACCOUNTS,
-            "--nodes",
-            "4",
-            "--runs",
-            "1",
-            "--schemes",
-            "bcast",
-            "--until",
-            "cap",
-            "--iterations",
-            "20",
+            *TINY_BCAST,
         )
         assert rc == 0, err
         assert "cpw" not in (tmp_path / "ok" / "config.toml").read_text()  # no secrets written
@@ -425,16 +429,7 @@ def test_tls_router_and_a_run_over_it(tmp_path, marker):
             loc,
             "--tls-root-ca",
             c["ca.pem"],
-            "--nodes",
-            "4",
-            "--runs",
-            "1",
-            "--schemes",
-            "bcast",
-            "--until",
-            "cap",
-            "--iterations",
-            "20",
+            *TINY_BCAST,
         )
         assert rc == 0, err
         (row,) = _rows(tmp_path / "o")

@@ -102,6 +102,7 @@ class NodeDriver:
         self.iterations = 0
         self.last_status: tuple | None = None
         self.collect = False
+        self.sub_epoch: int | None = None
         self._closers: list[Any] = []
 
     # --- lifecycle -------------------------------------------------------------------------
@@ -241,7 +242,8 @@ class NodeDriver:
         while self.timers and self.timers[0][0] <= now and not self.quiesced:
             _, _, event = heapq.heappop(self.timers)
             self._dispatch(self.node.on_timer(now, event))
-        self._resubscribe()
+        if self._epoch() != self.sub_epoch:  # the wanted set changes only with the epoch
+            self._resubscribe()
 
     # --- incoming ------------------------------------------------------------------------------
 
@@ -356,6 +358,7 @@ class NodeDriver:
         """Listen only to nodes that are my neighbours in the next epoch, the current one or
         the three before it, so zenoh delivers along the emulated edges (module docstring)."""
         e = self._epoch() if self.adj else 0
+        self.sub_epoch = e
         want: set[int] = set()
         for k in (e - 3, e - 2, e - 1, e, e + 1):
             want |= self.adj.get(k, frozenset())
