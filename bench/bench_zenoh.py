@@ -1,9 +1,10 @@
 """Benchmark of the zenoh backend (issue 3's performance figures).
 
 Prints: launch-to-all-alive time and total PSS of a 100-node swarm; message throughput of the
-project's transport (codec frame + BLOCK express publisher + queue + MAC check, decode) as a
-ratio of raw zenoh-python pub/sub measured in the same process on the same payloads (100 B,
-2 KB); 100 nodes at 10 iterations/s for --soak seconds (lost messages = sends − receives in
+project's transport as a node runs it (codec frame + BLOCK publisher + direct callback + queue
++ MAC check and decode on the node's thread) as a ratio of raw zenoh-python pub/sub measured in
+the same process on the same frame sizes (100 B, 2 KB), with its default callback and a direct
+one; 100 nodes at 10 iterations/s for --soak seconds (lost messages = sends − receives in
 unicast counting, CPU per node); the wall time of one 80-node b-cast and one 80-node iPkt run.
 Run: .venv/bin/python bench/bench_zenoh.py [--soak 60]
 """
@@ -22,7 +23,13 @@ import zenoh
 from tartarus_py.codec import Codec
 from tartarus_py.config import RunParams, RunSpec, ZenohSettings
 from tartarus_py.emulate import run_seed
-from tartarus_py.zsession import client_config, open_session, router_config, router_locators
+from tartarus_py.zsession import (
+    client_config,
+    direct,
+    open_session,
+    router_config,
+    router_locators,
+)
 
 
 def _descendants(root: int) -> list[int]:
@@ -75,27 +82,29 @@ def swarm_launch_and_pss(launcher, n: int = 100) -> dict:
     return {"launch_s": row["launch_s"], "pss_mb": peak["kb"] / 1024, "procs": peak["procs"]}
 
 
-def throughput(endpoint: str, size: int, count: int) -> tuple[float, float]:
-    """Messages per second: raw zenoh pub/sub vs the project's transport, same payload size."""
+def throughput(endpoint: str, size: int, count: int) -> dict[str, float]:
+    """Messages per second on one key, same frame size: raw zenoh-python pub/sub (its default
+    callback, and a direct one) against the project's transport as a node runs it."""
     z = ZenohSettings()
     codec = Codec(b"k" * 32)
     from ipm.ipkt import Payload
     from tartarus_py.messages import Controller
 
-    # A controller message whose frame is about `size` bytes.
+    # A controller message whose frame is about `size` bytes; the application builds it once,
+    # the transport encodes, MACs, sends, receives, checks and decodes it every time.
     k = max(1, (size - 60) // 9)
-    frame = codec.encode(1, Controller(payload=Payload(weights=[0.5] * k, fitness=3.0)), 0)
-    raw_payload = b"x" * len(frame)
-    results = []
+    msg = Controller(payload=Payload(weights=[0.5] * k, fitness=3.0))
+    raw_payload = b"x" * len(codec.encode(1, msg, 0))
+    results = {}
     with (
         open_session(client_config(z, endpoint), joining=endpoint) as pub_s,
         open_session(client_config(z, endpoint), joining=endpoint) as sub_s,
     ):
-        for mode in ("raw", "ours"):
+        for mode in ("raw", "raw-direct", "ours"):
             key = f"bench/{mode}/{size}"
             done = threading.Event()
             got = [0]
-            if mode == "raw":
+            if mode != "ours":
 
                 def cb(sample, got=got, done=done):
                     sample.payload.to_bytes()
@@ -103,10 +112,14 @@ def throughput(endpoint: str, size: int, count: int) -> tuple[float, float]:
                     if got[0] == count:
                         done.set()
 
-                sub = sub_s.declare_subscriber(key, cb)
+                sub = sub_s.declare_subscriber(key, cb if mode == "raw" else direct(cb))
             else:
+                # As NodeDriver does: a direct callback queues the bytes, the node's one
+                # thread checks and decodes them.
                 q: queue.SimpleQueue = queue.SimpleQueue()
-                sub = sub_s.declare_subscriber(key, lambda s, q=q: q.put(s.payload.to_bytes()))
+                sub = sub_s.declare_subscriber(
+                    key, direct(lambda s, q=q: q.put(s.payload.to_bytes()))
+                )
 
                 def consume(q=q, got=got, done=done):
                     while got[0] < count:
@@ -115,26 +128,21 @@ def throughput(endpoint: str, size: int, count: int) -> tuple[float, float]:
                     done.set()
 
                 threading.Thread(target=consume, daemon=True).start()
-            # The project's publisher is set as node processes set theirs (express).
-            pub = pub_s.declare_publisher(
-                key, congestion_control=zenoh.CongestionControl.BLOCK, express=(mode == "ours")
-            )
+            # Publishers as node processes set theirs: BLOCK, zenoh's batching on.
+            pub = pub_s.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
             time.sleep(0.3)
             t0 = time.perf_counter()
-            for _ in range(count):
-                if mode == "raw":
+            if mode == "ours":
+                for _ in range(count):
+                    pub.put(codec.encode(1, msg, 0))
+            else:
+                for _ in range(count):
                     pub.put(raw_payload)
-                else:
-                    pub.put(
-                        codec.encode(
-                            1, Controller(payload=Payload(weights=[0.5] * k, fitness=3.0)), 0
-                        )
-                    )
             done.wait(60)
-            results.append(got[0] / (time.perf_counter() - t0))
+            results[mode] = got[0] / (time.perf_counter() - t0)
             sub.undeclare()
             pub.undeclare()
-    return results[0], results[1]
+    return results
 
 
 def main() -> None:
@@ -167,20 +175,40 @@ def _launch(launcher) -> None:
     )
 
 
+def codec_cost(size: int, n: int = 20000) -> tuple[float, float]:
+    """Microseconds to encode and to decode one frame of about `size` bytes (best of 5)."""
+    import timeit
+
+    from ipm.ipkt import Payload
+    from tartarus_py.messages import Controller
+
+    codec = Codec(b"k" * 32)
+    msg = Controller(payload=Payload(weights=[0.5] * max(1, (size - 60) // 9), fitness=3.0))
+    frame = codec.encode(1, msg, 0)
+    enc = min(timeit.repeat(lambda: codec.encode(1, msg, 0), number=n, repeat=5))
+    dec = min(timeit.repeat(lambda: codec.decode(frame), number=n, repeat=5))
+    return enc / n * 1e6, dec / n * 1e6
+
+
 def _throughput() -> None:
-    # Alternate raw and project runs and take the median ratio: a single burst of tiny puts
-    # finishes in tens of ms, and one disturbance on this machine changes it several-fold.
+    # Alternate the modes and take medians: a burst of tiny puts finishes in tens of ms, and
+    # one disturbance on this machine changes it several-fold.
     with open_session(router_config(ZenohSettings())) as r:
         ep = router_locators(r)[0]
         for size, count in ((100, 60000), (2000, 20000)):
-            pairs = [throughput(ep, size, count) for _ in range(3)]
-            ratios = sorted(ours / raw for raw, ours in pairs)
-            raw = sorted(p[0] for p in pairs)[1]
-            ours = sorted(p[1] for p in pairs)[1]
+            runs = [throughput(ep, size, count) for _ in range(3)]
+            med = {m: sorted(r[m] for r in runs)[1] for m in runs[0]}
+            ratio = sorted(r["ours"] / r["raw"] for r in runs)[1]
+            ratio_d = sorted(r["ours"] / r["raw-direct"] for r in runs)[1]
+            enc, dec = codec_cost(size)
             print(
-                f"throughput {size:>4} B: raw zenoh {raw:,.0f} msg/s, project transport "
-                f"{ours:,.0f} msg/s (medians of 3); ratio median {ratios[1]:.2f} x raw "
-                f"(runs: {', '.join(f'{x:.2f}' for x in ratios)})"
+                f"throughput {size:>4} B: raw zenoh {med['raw']:,.0f} msg/s (direct callback "
+                f"{med['raw-direct']:,.0f}), project transport {med['ours']:,.0f} msg/s (medians "
+                f"of 3); ratio {ratio:.2f} x raw, {ratio_d:.2f} x raw with a direct callback"
+            )
+            print(
+                f"  per message: raw zenoh put+callback {1e6 / med['raw']:.1f} us; the project's "
+                f"codec alone {enc:.1f} us to encode+MAC, {dec:.1f} us to check+decode"
             )
 
 

@@ -34,7 +34,10 @@ class Payload(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
     def __post_init__(self) -> None:
         # msgspec's range checks let NaN through; a NaN fitness would win or lose every comparison.
-        if not math.isfinite(self.fitness) or not all(map(math.isfinite, self.weights)):
+        # One C-level sum finds a NaN or an infinity anywhere in the weights (both propagate);
+        # the schema bounds every weight to 1e6, so a sum of finite weights cannot overflow.
+        # A per-element check cost ~3 us per 2 KB message, most of a frame's decoding time.
+        if not math.isfinite(self.fitness) or not math.isfinite(sum(self.weights)):
             raise ValueError("payload holds a non-finite number")
 
 

@@ -8,6 +8,7 @@ Both backends put exactly these bytes on their links, and byte counters count th
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 import secrets
 from typing import Any
@@ -39,10 +40,26 @@ class Codec:
             raise ValueError("the swarm key must be at least 16 bytes")
         self._enc = msgspec.msgpack.Encoder()
         self._dec = msgspec.msgpack.Decoder(schema)
+        # HMAC-SHA256 (RFC 2104) with the keyed inner and outer hash states computed once:
+        # `hmac.digest` redoes the key schedule and OpenSSL 3's digest lookup on every call,
+        # twice the cost for a small frame. Same bytes (tests/test_codec.py checks).
+        block = (hashlib.sha256(self.key).digest() if len(self.key) > 64 else self.key).ljust(
+            64, b"\0"
+        )
+        self._inner = hashlib.sha256(bytes(b ^ 0x36 for b in block))
+        self._outer = hashlib.sha256(bytes(b ^ 0x5C for b in block))
+
+    def mac(self, body: bytes | memoryview) -> bytes:
+        """HMAC-SHA256 of `body` with the swarm key."""
+        inner = self._inner.copy()
+        inner.update(body)
+        outer = self._outer.copy()
+        outer.update(inner.digest())
+        return outer.digest()
 
     def seal(self, envelope: Any) -> bytes:
         body = self._enc.encode(envelope)
-        return hmac.digest(self.key, body, "sha256") + body
+        return self.mac(body) + body
 
     def encode(self, src: int, msg: Message, epoch: int = 0) -> bytes:
         return self.seal(Envelope(src, epoch, msg))
@@ -50,8 +67,9 @@ class Codec:
     def decode(self, frame: bytes) -> Any:
         if len(frame) <= MAC_SIZE:
             raise Rejected("short", f"{len(frame)} bytes")
-        mac, body = frame[:MAC_SIZE], frame[MAC_SIZE:]
-        if not hmac.compare_digest(mac, hmac.digest(self.key, body, "sha256")):
+        view = memoryview(frame)  # no copies of the body on the way to the parser
+        body = view[MAC_SIZE:]
+        if not hmac.compare_digest(view[:MAC_SIZE], self.mac(body)):
             raise Rejected("mac")
         try:
             return self._dec.decode(body)

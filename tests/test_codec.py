@@ -80,6 +80,12 @@ def _signed(body: bytes) -> bytes:
         msgspec.msgpack.encode(
             [1, 0, {"type": "ctl", "payload": {"weights": [1.0], "fitness": math.nan}}]
         ),
+        msgspec.msgpack.encode(
+            [1, 0, {"type": "ctl", "payload": {"weights": [1.0, math.nan, 2.0], "fitness": 1.0}}]
+        ),
+        msgspec.msgpack.encode(
+            [1, 0, {"type": "ctl", "payload": {"weights": [math.inf, -math.inf], "fitness": 1.0}}]
+        ),
         msgspec.msgpack.encode({"__reduce__": "os.system"}),
     ],
 )
@@ -95,6 +101,15 @@ def test_frame_layout_and_short_frames():
     assert len(frame) > MAC_SIZE
     with pytest.raises(Rejected, match="short"):
         codec.decode(frame[:MAC_SIZE])
+
+
+@given(key=st.binary(min_size=16, max_size=200), body=st.binary(max_size=3000))
+def test_mac_is_standard_hmac_sha256(key, body):
+    """The precomputed-state MAC gives RFC 2104 HMAC-SHA256's bytes, so other implementations
+    (a robot's own code) can check our frames."""
+    import hmac
+
+    assert Codec(key).mac(body) == hmac.digest(key, body, "sha256")
 
 
 def test_weak_key_is_refused():
