@@ -17,8 +17,9 @@ from typing import Any
 import msgspec
 import numpy as np
 
-from ipm.ipkt import IPkt, Payload
+from ipm.ipkt import IPkt
 from ipm.registry import ProgramRegistry, Untrusted
+from ipm.sharing import ChampionSharing
 from tartarus_py.events import Action, Broadcast, Schedule, Send
 from tartarus_py.messages import Hello, Migrate
 
@@ -49,9 +50,11 @@ class IPktHost:
         *,
         program_params: dict[str, float],
         hello_timeout: float,
+        sharing: Any = None,
     ) -> None:
         self.id = node_id
         self.learner = learner
+        self.sharing = sharing if sharing is not None else ChampionSharing(learner)
         self.registry = registry
         self.rng = rng
         self.params = program_params
@@ -64,21 +67,21 @@ class IPktHost:
         self.migrations = 0
         self._leaving: dict[int, int] = {}  # iPkt id -> dwell when it left (to restore on failure)
 
-    def _champion(self) -> Payload:
-        es = self.learner.es
-        return Payload(weights=es.champion.tolist(), fitness=es.fitness)
-
-    def launch(self, ipkt_id: int, policy: str, now: float) -> None:
-        """Create an iPkt here at the start of a run, carrying the host's champion."""
+    def launch(self, ipkt_id: int, policy: str, now: float) -> bool:
+        """Create an iPkt here, carrying the host's champion (False: nothing to carry yet)."""
+        payload = self.sharing.carried(None)
+        if payload is None:
+            return False
         ipkt = IPkt(
             id=ipkt_id,
             program=self.registry.program(policy),
-            payload=self._champion(),
+            payload=payload,
             visited=[self.id],
             hops=0,
             born=now,
         )
         self.residents.append(Resident(ipkt, self.registry.load(ipkt.program)))
+        return True
 
     def arrive(self, ipkt: IPkt) -> bool:
         """An iPkt migrated here: verify its program (False: refused), then run its exchange."""
@@ -86,10 +89,11 @@ class IPktHost:
             code = self.registry.load(ipkt.program)
         except Untrusted:
             return False
-        if code.exchange(ipkt.payload.fitness, self.learner.es.fitness) == "offer":
-            self.learner.offer(np.asarray(ipkt.payload.weights, dtype=float), ipkt.payload.fitness)
+        share = self.sharing
+        if code.exchange(ipkt.payload.fitness, share.host_fitness(ipkt.payload)) == "offer":
+            share.offer(ipkt.payload, ipkt.visited[-2] if len(ipkt.visited) > 1 else -1)
         else:
-            ipkt = msgspec.structs.replace(ipkt, payload=self._champion())
+            ipkt = msgspec.structs.replace(ipkt, payload=share.carried(ipkt.payload))
         # The host's iteration under way does not count towards the dwell: the offer is
         # evaluated in the next one, and the iPkt leaves after that (DESIGN.md §7).
         self.residents.append(Resident(ipkt, code, dwell=-1))
@@ -97,11 +101,11 @@ class IPktHost:
 
     def after_iteration(self) -> list[Action]:
         """The host evaluated once: update payloads and dwell, start a hello round if needed."""
-        fitness = self.learner.es.fitness
+        share = self.sharing
         ready = False
         for r in self.residents:
-            if fitness > r.ipkt.payload.fitness:
-                r.ipkt = msgspec.structs.replace(r.ipkt, payload=self._champion())
+            if share.host_fitness(r.ipkt.payload) > r.ipkt.payload.fitness:
+                r.ipkt = msgspec.structs.replace(r.ipkt, payload=share.carried(r.ipkt.payload))
             r.dwell += 1
             ready = ready or bool(r.code.ready(r.dwell, r.ipkt.payload.fitness, self.params))
         if not ready or self.awaiting is not None:

@@ -26,18 +26,26 @@ class Program(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     sha256: Annotated[str, msgspec.Meta(pattern="^[0-9a-f]{64}$")]
 
 
-class Payload(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    """A controller: flat ANN weights and the fitness its owner measured for them."""
+class Payload(msgspec.Struct, frozen=True, forbid_unknown_fields=True, omit_defaults=True):
+    """A controller: flat ANN weights and the fitness its owner measured for them; for an
+    antibody (immune learner) also its paratope, and `fitness` is its concentration C."""
 
     weights: Weights
     fitness: _Float
+    paratope: Annotated[
+        list[Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]], msgspec.Meta(max_length=16)
+    ] = []
 
     def __post_init__(self) -> None:
         # msgspec's range checks let NaN through; a NaN fitness would win or lose every comparison.
         # One C-level sum finds a NaN or an infinity anywhere in the weights (both propagate);
         # the schema bounds every weight to 1e6, so a sum of finite weights cannot overflow.
         # A per-element check cost ~3 us per 2 KB message, most of a frame's decoding time.
-        if not math.isfinite(self.fitness) or not math.isfinite(sum(self.weights)):
+        if (
+            not math.isfinite(self.fitness)
+            or not math.isfinite(sum(self.weights))
+            or not math.isfinite(sum(self.paratope))
+        ):
             raise ValueError("payload holds a non-finite number")
 
 

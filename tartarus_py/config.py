@@ -15,6 +15,12 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "LEARN_CONFIG_FIELDS",
+    "LEARN_FIELDS",
+    "LearnConfig",
+    "LearnParams",
+    "learn_from_mapping",
+    "learn_to_toml_mapping",
     "ZENOH_FIELDS",
     "RunSpec",
     "ConfigError",
@@ -43,6 +49,7 @@ def _p(
     lo_open: bool = False,
     choices: tuple[str, ...] | None = None,
     secret: bool = False,
+    typ: type | None = None,
 ) -> Any:
     meta = {
         "help": help,
@@ -51,6 +58,7 @@ def _p(
         "lo_open": lo_open,
         "choices": choices,
         "secret": secret,
+        "type": typ,  # for a default of None ("the scenario's value")
     }
     if isinstance(default, (list, tuple)):
         return field(default=tuple(default), metadata=meta)
@@ -59,6 +67,60 @@ def _p(
 
 SCHEMES = ("bcast", "ipkt")
 POLICIES = ("conscientious", "least-recent", "random", "fitness-triggered")
+
+
+# Parameters that emulation runs and learning runs both have: one definition each.
+_SHARED: dict[str, Any] = {
+    "rewire_every": lambda: _p(
+        5.0, "iterations between topology rewirings (R)", lo=0, lo_open=True
+    ),
+    "rewire": lambda: _p(
+        "global",
+        "'global': a fresh random graph every R iterations; 'per-node': "
+        "every R iterations each node rewires with probability --rewire-fraction",
+        choices=("global", "per-node"),
+    ),
+    "rewire_fraction": lambda: _p(
+        0.2, "share of nodes rewired per epoch with --rewire per-node", lo=0, hi=1
+    ),
+    "max_degree": lambda: _p(
+        5, "maximum node degree; degree targets are uniform on 0..max", lo=0, hi=10_000
+    ),
+    "counting": lambda: _p(
+        "unicast",
+        "'unicast': a broadcast to k neighbours is k sends; 'radio': "
+        "it is 1 send (receives are k either way)",
+        choices=("unicast", "radio"),
+    ),
+    "policy": lambda: _p("conscientious", "iPkt migration policy", choices=POLICIES),
+    "latency": lambda: _p(0.01, "message latency, in iterations", lo=0),
+    "jitter": lambda: _p(
+        0.1, "an iteration lasts 1 +/- jitter (uniform, drawn per iteration)", lo=0, hi=0.99
+    ),
+    "hello_timeout": lambda: _p(
+        0.1, "how long an iPkt host waits for hello replies, in iterations", lo=0, lo_open=True
+    ),
+    "distance_m": lambda: _p(
+        10.0, "radio distance d of the first-order energy model, metres", lo=0
+    ),
+    "e_elec": lambda: _p(50e-9, "radio electronics energy, J/bit", lo=0),
+    "e_amp": lambda: _p(100e-12, "radio amplifier energy, J/bit/m^2", lo=0),
+    "p_reeval": lambda: _p(
+        0.2, "probability that an evaluation re-evaluates the champion", lo=0, hi=1
+    ),
+    "reeval": lambda: _p(
+        "replace",
+        "re-evaluated fitness replaces the old one ('replace') or is "
+        "blended 0.8*old + 0.2*new ('blend')",
+        choices=("replace", "blend"),
+    ),
+    "sigma0": lambda: _p(1.0, "initial ES mutation step", lo=0, lo_open=True),
+    "sigma_min": lambda: _p(0.01, "ES step after a successful challenger", lo=0, lo_open=True),
+    "sigma_max": lambda: _p(4.0, "largest ES step", lo=0, lo_open=True),
+    "weight_bound": lambda: _p(4.0, "genes are clipped to [-bound, bound]", lo=0, lo_open=True),
+    "init_range": lambda: _p(1.0, "initial weights uniform on [-range, range]", lo=0),
+    "dwell": lambda: _p(1, "host iterations an iPkt stays before it moves", lo=1, hi=1_000_000),
+}
 
 
 @dataclass(frozen=True)
@@ -72,53 +134,28 @@ class RunParams:
         "or only at the iteration cap ('cap')",
         choices=("converged", "cap"),
     )
-    rewire_every: float = _p(5.0, "iterations between topology rewirings (R)", lo=0, lo_open=True)
-    rewire: str = _p(
-        "global",
-        "'global': a fresh random graph every R iterations; 'per-node': "
-        "every R iterations each node rewires with probability --rewire-fraction",
-        choices=("global", "per-node"),
-    )
-    rewire_fraction: float = _p(
-        0.2, "share of nodes rewired per epoch with --rewire per-node", lo=0, hi=1
-    )
-    max_degree: int = _p(
-        5, "maximum node degree; degree targets are uniform on 0..max", lo=0, hi=10_000
-    )
-    counting: str = _p(
-        "unicast",
-        "'unicast': a broadcast to k neighbours is k sends; 'radio': "
-        "it is 1 send (receives are k either way)",
-        choices=("unicast", "radio"),
-    )
-    policy: str = _p("conscientious", "iPkt migration policy", choices=POLICIES)
+    rewire_every: float = _SHARED["rewire_every"]()
+    rewire: str = _SHARED["rewire"]()
+    rewire_fraction: float = _SHARED["rewire_fraction"]()
+    max_degree: int = _SHARED["max_degree"]()
+    counting: str = _SHARED["counting"]()
+    policy: str = _SHARED["policy"]()
     tolerance: float = _p(
         0.1, "OR gate solved when every |output - target| < tolerance", lo=0, hi=1, lo_open=True
     )
     solved_share: float = _p(
         0.9, "share of nodes that must hold a solution for t90", lo=0, hi=1, lo_open=True
     )
-    latency: float = _p(0.01, "message latency, in iterations", lo=0)
-    jitter: float = _p(
-        0.1, "an iteration lasts 1 +/- jitter (uniform, drawn per iteration)", lo=0, hi=0.99
-    )
+    latency: float = _SHARED["latency"]()
+    jitter: float = _SHARED["jitter"]()
     # 0.1 iterations = 10 ms at the zenoh default period: a reply crosses two processes and
     # the router, and a narrow window loses replies there (docs/interpretations.md).
-    hello_timeout: float = _p(
-        0.1, "how long an iPkt host waits for hello replies, in iterations", lo=0, lo_open=True
-    )
-    distance_m: float = _p(10.0, "radio distance d of the first-order energy model, metres", lo=0)
-    e_elec: float = _p(50e-9, "radio electronics energy, J/bit", lo=0)
-    e_amp: float = _p(100e-12, "radio amplifier energy, J/bit/m^2", lo=0)
-    p_reeval: float = _p(
-        0.2, "probability that an evaluation re-evaluates the champion", lo=0, hi=1
-    )
-    reeval: str = _p(
-        "replace",
-        "re-evaluated fitness replaces the old one ('replace') or is "
-        "blended 0.8*old + 0.2*new ('blend')",
-        choices=("replace", "blend"),
-    )
+    hello_timeout: float = _SHARED["hello_timeout"]()
+    distance_m: float = _SHARED["distance_m"]()
+    e_elec: float = _SHARED["e_elec"]()
+    e_amp: float = _SHARED["e_amp"]()
+    p_reeval: float = _SHARED["p_reeval"]()
+    reeval: str = _SHARED["reeval"]()
     p_social: float = _p(
         0.3, "bcast: probability of a social step (challenger from the inbox)", lo=0, hi=1
     )
@@ -126,12 +163,12 @@ class RunParams:
         0.3, "bcast: send the champion when fitness/max exceeds this", lo=0, hi=1
     )
     inbox_size: int = _p(20, "bcast: controllers kept in the inbox", lo=1, hi=100_000)
-    sigma0: float = _p(1.0, "initial ES mutation step", lo=0, lo_open=True)
-    sigma_min: float = _p(0.01, "ES step after a successful challenger", lo=0, lo_open=True)
-    sigma_max: float = _p(4.0, "largest ES step", lo=0, lo_open=True)
-    weight_bound: float = _p(4.0, "genes are clipped to [-bound, bound]", lo=0, lo_open=True)
-    init_range: float = _p(1.0, "initial weights uniform on [-range, range]", lo=0)
-    dwell: int = _p(1, "host iterations an iPkt stays before it moves", lo=1, hi=1_000_000)
+    sigma0: float = _SHARED["sigma0"]()
+    sigma_min: float = _SHARED["sigma_min"]()
+    sigma_max: float = _SHARED["sigma_max"]()
+    weight_bound: float = _SHARED["weight_bound"]()
+    init_range: float = _SHARED["init_range"]()
+    dwell: int = _SHARED["dwell"]()
     trigger_fitness: float = _p(
         0.9, "fitness-triggered policy: move once the carried fitness/max reaches this", lo=0, hi=1
     )
@@ -258,11 +295,152 @@ class RunSpec:
         return (self.nodes, self.scheme, self.ipkts, self.run)
 
 
+SCENARIO_NAMES = ("s1", "s2", "s3")
+SHARINGS = ("none", "bcast", "ipkt")
+
+
+@dataclass(frozen=True)
+class LearnParams:
+    """Parameters of one learning run (DESIGN.md §8, §9); every runs.jsonl row carries them.
+
+    None means the scenario's value from the paper (ε 0.45/0.40/0.25; 200 iterations in S1,
+    500 in S2/S3 for the immune learner, 400 for the single controller); rows hold the value
+    used.
+    """
+
+    scenario: str = _p("s1", "task: s1, s2 or s3 (DESIGN.md §9)", choices=SCENARIO_NAMES)
+    controller: str = _p(
+        "immune",
+        "'immune': Algorithm 1's antibody repertoire; 'single': one monolithic controller",
+        choices=("immune", "single"),
+    )
+    epsilon: float | None = _p(
+        None,
+        "cross-reactivity threshold ε (default: the scenario's, 0.45/0.40/0.25)",
+        lo=0,
+        lo_open=True,
+        hi=2,
+        typ=float,
+    )
+    iterations: int | None = _p(
+        None,
+        "training iterations (default: 200 in S1, 500 in S2/S3, 400 for --controller single "
+        "in S2/S3)",
+        lo=1,
+        hi=10_000_000,
+        typ=int,
+    )
+    light: str = _p(
+        "",
+        "light schedule: on, off, fixed (S3's: off 1-176, on to 325, off after) or random "
+        "(asynchronous, each condition at least 5 iterations); default: fixed in S3, else on",
+        choices=("", "on", "off", "fixed", "random"),
+    )
+    tau: int = _p(100, "scored control steps of one evaluation (τ)", lo=1, hi=1_000_000)
+    recovery: int = _p(10, "unscored control steps before each evaluation", lo=0, hi=1_000_000)
+    min_steps: int = _p(
+        10,
+        "an evaluation cut short before this many scored steps is scored over all its "
+        "steps, recovery included",
+        lo=1,
+        hi=1_000_000,
+    )
+    c_min: float = _p(0.01, "concentration of a new antibody (C_min)", lo=0, lo_open=True)
+    stimulation: float = _p(0.1, "stimulation gain k of a candidate antibody", lo=0)
+    stimulation_mode: str = _p(
+        "closeness",
+        "'closeness': C += k(1 - ψ/ε); 'proportional': C += kψ/ε (the paper's literal wording)",
+        choices=("closeness", "proportional"),
+    )
+    p_sharing: float = _p(
+        0.7, "probability of choosing from the own candidates rather than XRep", lo=0, hi=1
+    )
+    decay: float = _p(0.0, "stimulation lost by every antibody per iteration", lo=0)
+    share_concentration: float = _p(
+        0.3,
+        "share antibodies whose C exceeds this share of the scenario's maximum fitness",
+        lo=0,
+    )
+    xrep_size: int = _p(50, "foreign antibodies kept in XRep", lo=1, hi=1_000_000)
+    test_steps: int = _p(
+        1500, "control steps of the testing phase (per light condition in S3)", lo=1
+    )
+    start: str = _p(
+        "",
+        "robots' start pose 'x,y,heading' (metres, degrees; default: random per run)",
+    )
+    robots: int = _p(1, "robots, each in its own arena, sharing by --sharing", lo=1, hi=100_000)
+    sharing: str = _p("none", "how robots share antibodies: none, bcast or ipkt", choices=SHARINGS)
+    ipkts: int = _p(1, "--sharing ipkt: iPkts in the swarm", lo=1, hi=100_000)
+    rewire_every: float = _SHARED["rewire_every"]()
+    rewire: str = _SHARED["rewire"]()
+    rewire_fraction: float = _SHARED["rewire_fraction"]()
+    max_degree: int = _SHARED["max_degree"]()
+    counting: str = _SHARED["counting"]()
+    policy: str = _SHARED["policy"]()
+    latency: float = _SHARED["latency"]()
+    jitter: float = _SHARED["jitter"]()
+    hello_timeout: float = _SHARED["hello_timeout"]()
+    distance_m: float = _SHARED["distance_m"]()
+    e_elec: float = _SHARED["e_elec"]()
+    e_amp: float = _SHARED["e_amp"]()
+    p_reeval: float = _SHARED["p_reeval"]()
+    reeval: str = _SHARED["reeval"]()
+    sigma0: float = _SHARED["sigma0"]()
+    sigma_min: float = _SHARED["sigma_min"]()
+    sigma_max: float = _SHARED["sigma_max"]()
+    weight_bound: float = _SHARED["weight_bound"]()
+    init_range: float = _SHARED["init_range"]()
+    dwell: int = _SHARED["dwell"]()
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
+        if self.sigma_min > self.sigma_max:
+            raise ConfigError(f"sigma-min ({self.sigma_min}) exceeds sigma-max ({self.sigma_max})")
+        if self.sharing == "ipkt" and self.ipkts > self.robots:
+            raise ConfigError(
+                f"--ipkts: {self.ipkts} iPkts for {self.robots} robots (at most one per robot)"
+            )
+        self.start_pose()  # raises on a malformed --start
+
+    def start_pose(self) -> tuple[float, float, float] | None:
+        """--start as (x, y, heading in radians), or None for a random start."""
+        if not self.start:
+            return None
+        try:
+            parts = [float(v) for v in self.start.split(",")]
+        except ValueError:
+            parts = []
+        if len(parts) not in (2, 3) or not all(map(math.isfinite, parts)):
+            raise ConfigError(f"--start: expected 'x,y' or 'x,y,heading', got {self.start!r}")
+        heading = math.radians(parts[2]) if len(parts) == 3 else 0.0
+        return parts[0], parts[1], heading
+
+
+@dataclass(frozen=True)
+class LearnConfig:
+    """Which runs `tartarus learn` makes, and where their results go."""
+
+    runs: int = _p(10, "independent runs (the paper made 10 per scenario)", lo=1, hi=1_000_000)
+    seed: int = _p(
+        0, "seed; run r uses the same derived seed for both controllers", lo=0, hi=2**63 - 1
+    )
+    jobs: int = _p(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
+    out: str = _p("", "results folder (default: a new timestamped folder under results/)")
+    params: LearnParams = field(default_factory=LearnParams, metadata={"help": ""})
+
+    def __post_init__(self) -> None:
+        _check_fields(self)
+
+
 RUN_FIELDS = tuple(f for f in dataclasses.fields(RunParams))
 ZENOH_FIELDS = tuple(f for f in dataclasses.fields(ZenohSettings))
 SWEEP_FIELDS = tuple(
     f for f in dataclasses.fields(SweepConfig) if f.name not in ("params", "zenoh")
 )
+LEARN_FIELDS = tuple(dataclasses.fields(LearnParams))
+LEARN_CONFIG_FIELDS = tuple(f for f in dataclasses.fields(LearnConfig) if f.name != "params")
+LEARN_TABLE = {f.name: f for f in LEARN_FIELDS + LEARN_CONFIG_FIELDS}
 
 
 def _check_fields(obj: Any) -> None:
@@ -277,6 +455,8 @@ def _check_fields(obj: Any) -> None:
 def _check_value(f: dataclasses.Field, v: Any) -> None:
     flag = "--" + f.name.replace("_", "-")
     m = f.metadata
+    if v is None and m.get("type") is not None:
+        return  # "use the scenario's default"
     if isinstance(v, bool):
         raise ConfigError(f"{flag}: expected a number, got {v!r}")
     if isinstance(v, float) and not math.isfinite(v):
@@ -329,15 +509,17 @@ _ALL = {f.name: f for f in RUN_FIELDS + SWEEP_FIELDS + ZENOH_FIELDS}
 
 
 def _scalar_type(f: dataclasses.Field) -> type:
+    if f.metadata.get("type") is not None:
+        return f.metadata["type"]
     default = f.default
     if isinstance(default, tuple):
         default = default[0]
     return type(default)
 
 
-def convert(name: str, raw: Any) -> Any:
+def convert(name: str, raw: Any, table: dict[str, dataclasses.Field] | None = None) -> Any:
     """Turn a CLI string or a TOML value into the field's type, or raise ConfigError."""
-    f = _ALL[name]
+    f = (_ALL if table is None else table)[name]
     flag = "--" + name.replace("_", "-")
     is_list = isinstance(f.default, tuple)
     typ = _scalar_type(f)
@@ -386,6 +568,30 @@ def sweep_from_mapping(values: dict[str, Any]) -> SweepConfig:
     return SweepConfig(**sweep_kw, params=RunParams(**run_kw), zenoh=ZenohSettings(**zenoh_kw))
 
 
+def learn_from_mapping(values: dict[str, Any]) -> LearnConfig:
+    """A validated LearnConfig from {name: raw value}; unknown names are errors."""
+    run_kw, cfg_kw = {}, {}
+    run_names = {f.name for f in LEARN_FIELDS}
+    for key, raw in values.items():
+        name = key.replace("-", "_")
+        if name not in LEARN_TABLE:
+            raise ConfigError(f"unknown parameter {key!r}")
+        (run_kw if name in run_names else cfg_kw)[name] = convert(name, raw, LEARN_TABLE)
+    return LearnConfig(**cfg_kw, params=LearnParams(**run_kw))
+
+
+def learn_to_toml_mapping(cfg: LearnConfig) -> dict[str, Any]:
+    """The resolved learning config as flat {flag-name: value} (None values left out)."""
+    out: dict[str, Any] = {}
+    for f in LEARN_CONFIG_FIELDS:
+        out[f.name.replace("_", "-")] = getattr(cfg, f.name)
+    for f in LEARN_FIELDS:
+        v = getattr(cfg.params, f.name)
+        if v is not None:
+            out[f.name.replace("_", "-")] = v
+    return out
+
+
 def zenoh_from_mapping(values: dict[str, Any]) -> ZenohSettings:
     """ZenohSettings from {name: raw value}, ignoring names that are not zenoh settings."""
     names = {f.name for f in ZENOH_FIELDS}
@@ -393,8 +599,10 @@ def zenoh_from_mapping(values: dict[str, Any]) -> ZenohSettings:
     return ZenohSettings(**{k: convert(k, v) for k, v in kw.items() if k in names})
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read a config file into {name: value}; malformed TOML or nested tables are ConfigErrors."""
+def load_toml(path: str | Path, known: set[str] | None = None) -> dict[str, Any]:
+    """Read a config file into {name: value}; malformed TOML, nested tables or keys not in
+    `known` (default: the emulator's parameters) are ConfigErrors."""
+    known = set(_ALL) if known is None else known
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
@@ -407,7 +615,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     for key, value in data.items():
         if isinstance(value, dict):
             raise ConfigError(f"config file {str(path)!r}: unknown table [{key}]")
-        if key.replace("-", "_") not in _ALL:
+        if key.replace("-", "_") not in known:
             raise ConfigError(f"config file {str(path)!r}: unknown key {key!r}")
     return data
 

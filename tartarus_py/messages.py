@@ -8,7 +8,17 @@ import msgspec
 
 from ipm.ipkt import IPkt, Payload
 
-__all__ = ["KIND", "KINDS", "Controller", "Envelope", "Hello", "HelloReply", "Message", "Migrate"]
+__all__ = [
+    "KIND",
+    "KINDS",
+    "Antibodies",
+    "Controller",
+    "Envelope",
+    "Hello",
+    "HelloReply",
+    "Message",
+    "Migrate",
+]
 
 _Seq = Annotated[int, msgspec.Meta(ge=0, le=2**62)]
 
@@ -37,7 +47,13 @@ class Migrate(msgspec.Struct, frozen=True, tag="ipkt", forbid_unknown_fields=Tru
     ipkt: IPkt
 
 
-Message = Controller | Hello | HelloReply | Migrate
+class Antibodies(msgspec.Struct, frozen=True, tag="abs", forbid_unknown_fields=True):
+    """Immune learner, broadcast sharing: antibodies as (paratope, weights, C) payloads."""
+
+    items: Annotated[list[Payload], msgspec.Meta(min_length=1, max_length=256)]
+
+
+Message = Controller | Hello | HelloReply | Migrate | Antibodies
 
 
 class Envelope(msgspec.Struct, frozen=True, forbid_unknown_fields=True, array_like=True):
@@ -58,5 +74,6 @@ KIND = {
     Hello: "hello",
     HelloReply: "hello-reply",
     Migrate: "ipkt-migration",
+    Antibodies: "antibodies",
 }
 KINDS = tuple(KIND.values())

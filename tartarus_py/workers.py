@@ -76,6 +76,8 @@ def run_parallel(
             if p.is_alive():
                 p.terminate()
         for p in procs:
+            if p.pid is None:  # never started (the start itself failed)
+                continue
             p.join(_JOIN_S)
             if p.is_alive():
                 p.kill()

@@ -1,0 +1,452 @@
+"""The immune action-evolution-cum-selection learner (Algorithm 1; DESIGN.md §8), sans-I/O.
+
+Each robot grows a repertoire of antibodies: a paratope (the epitope it was created for), a
+4-5-2 controller evolved by its own (1+1)-online ES, and a concentration C. The learner never
+touches a body: per control step it is asked `act(reading)` for motor commands and told
+`feedback(reading, reward)`; an iteration is one evaluation of the selected antibody's
+controller (recovery steps, then up to τ scored steps, cut short when the epitope leaves the
+antibody's active region). So the same object learns in the arena, in a zenoh node process
+and on a real NXT. Every choice the paper leaves open is a named parameter; see
+docs/interpretations.md ("Immune learner").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from agents.es import OnlineES
+from scenarios.body import Reading
+
+__all__ = ["SIZES", "Antibody", "Controller", "ImmuneLearner", "SharedAntibody", "SingleLearner"]
+
+SIZES = (4, 5, 2)  # inputs: LS left, LS right, US, CS (normalised); outputs: left, right motors
+N_WEIGHTS = sum((a + 1) * b for a, b in zip(SIZES[:-1], SIZES[1:], strict=False))
+
+
+class Controller:
+    """A 4-5-2 tanh network with its weights unpacked once (it runs every control step)."""
+
+    __slots__ = ("weights", "w1", "b1", "w2", "b2")
+
+    def __init__(self, weights: np.ndarray) -> None:
+        self.weights = weights
+        self.w1 = weights[0:20].reshape(4, 5)
+        self.b1 = weights[20:25]
+        self.w2 = weights[25:35].reshape(5, 2)
+        self.b2 = weights[35:37]
+
+    def __call__(self, x: np.ndarray) -> tuple[float, float]:
+        out = np.tanh(np.tanh(x @ self.w1 + self.b1) @ self.w2 + self.b2)
+        return float(out[0]), float(out[1])
+
+
+@dataclass(frozen=True)
+class SharedAntibody:
+    """An antibody as it travels between robots: (Pt, weights, C), and who sent it."""
+
+    paratope: tuple[float, ...]
+    weights: np.ndarray
+    concentration: float
+    src: int = -1
+
+
+@dataclass
+class Antibody:
+    id: int
+    paratope: tuple[float, ...]  # Pt = the epitope it was created for; fixed
+    es: OnlineES  # fitness -inf until its controller is first evaluated
+    created: int  # iteration of creation
+    stim: float = 0.0  # accumulated antigenic stimulation (minus decay)
+    origin: int = -1  # robot it was copied from (-1: grown here)
+    c_min: float = 0.01
+    selected: int = 0  # times selected
+
+    @property
+    def evaluated(self) -> bool:
+        return self.es.fitness > -math.inf
+
+    @property
+    def concentration(self) -> float:
+        """C follows fitness: champion fitness (C_min before the first evaluation) plus
+        stimulation (DESIGN.md §8)."""
+        return (self.es.fitness if self.evaluated else self.c_min) + self.stim
+
+
+def _new_es(weights: np.ndarray, p: dict[str, Any]) -> OnlineES:
+    return OnlineES(
+        weights,
+        -math.inf,
+        False,
+        p["sigma0"],
+        p["sigma_min"],
+        p["sigma_max"],
+        p["weight_bound"],
+        blend=p["reeval"] == "blend",
+    )
+
+
+class _Evaluation:
+    """Shared by both learners: recovery steps, then up to τ scored steps."""
+
+    def _start_eval(self, weights: np.ndarray) -> None:
+        self.ctl = Controller(weights)
+        self.phase = "recovery"
+        self.left = self.recovery
+        self.total = self.total_recovery = 0.0
+        self.n = 0
+
+    def _score(self, reward: float) -> bool:
+        """Count one step; True when the evaluation has run its τ scored steps."""
+        if self.phase == "recovery":
+            self.total_recovery += reward
+            self.left -= 1
+            if self.left <= 0:
+                self.phase = "eval"
+            return False
+        self.total += reward
+        self.n += 1
+        return self.n >= self.tau
+
+    def _fitness(self) -> float:
+        # An evaluation cut short counts its mean step reward over τ steps (DESIGN.md §8).
+        return self.total / self.n * self.tau if self.n else 0.0
+
+
+class ImmuneLearner(_Evaluation):
+    """Algorithm 1 for one robot. `log` gets one record per iteration (see `_end`)."""
+
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        *,
+        epsilon: float,
+        tau: int,
+        recovery: int,
+        min_steps: int,
+        c_min: float,
+        stimulation: float,
+        stimulation_mode: str,
+        p_sharing: float,
+        decay: float,
+        p_reeval: float,
+        reeval: str,
+        sigma0: float,
+        sigma_min: float,
+        sigma_max: float,
+        weight_bound: float,
+        init_range: float,
+        xrep_size: int,
+        robot: int = 0,
+    ) -> None:
+        self.rng = rng
+        self.epsilon = epsilon
+        self.tau, self.recovery = tau, recovery
+        self.min_steps = min_steps
+        self.c_min = c_min
+        self.stimulation, self.stimulation_mode = stimulation, stimulation_mode
+        self.p_sharing, self.decay = p_sharing, decay
+        self.p_reeval = p_reeval
+        self.init_range = init_range
+        self.xrep_size = xrep_size
+        self.robot = robot
+        self.es_params = {
+            "sigma0": sigma0,
+            "sigma_min": sigma_min,
+            "sigma_max": sigma_max,
+            "weight_bound": weight_bound,
+            "reeval": reeval,
+        }
+        self.irep: list[Antibody] = []
+        self.xrep: list[SharedAntibody] = []
+        self.next_id = 1
+        self.iteration = 0  # iterations completed
+        self.evaluations = 0
+        self.phase = "idle"
+        self.best: Antibody | None = None
+        self.previous: int | None = None
+        self.log: list[dict[str, Any]] = []
+        self.purged = 0
+        self.adopted = 0
+        self.received = 0  # foreign antibodies that reached XRep
+        self.sources: set[int] = set()  # robots they came from
+
+    # --- the control loop --------------------------------------------------------------------
+
+    def act(self, reading: Reading) -> tuple[float, float]:
+        """Motor commands for the next control step (starting an iteration if none is on)."""
+        x = reading.epitope()
+        if self.phase == "idle":
+            self._select(x)
+        return self.ctl(x)
+
+    def feedback(self, reading: Reading, reward: float) -> bool:
+        """The reward of the step just taken and the reading after it; True if the iteration
+        ended (its record is then `log[-1]`)."""
+        if self.phase == "recovery":
+            self._score(reward)
+            return False
+        done = self._score(reward)
+        if not done and math.dist(reading.epitope(), self.best.paratope) > self.epsilon:
+            return self._end(aborted=True)
+        return self._end(aborted=False) if done else False
+
+    def receive(self, items: list[SharedAntibody]) -> None:
+        """Antibodies from peers join XRep until the end of this iteration (oldest dropped)."""
+        self.received += len(items)
+        self.sources.update(s.src for s in items)
+        self.xrep.extend(items)
+        if len(self.xrep) > self.xrep_size:
+            del self.xrep[: len(self.xrep) - self.xrep_size]
+
+    def shareable(self, threshold: float) -> list[SharedAntibody]:
+        """Evaluated antibodies with C above `threshold`, as they are sent to peers."""
+        return [
+            SharedAntibody(ab.paratope, ab.es.champion, ab.concentration, self.robot)
+            for ab in self.irep
+            if ab.evaluated and ab.concentration > threshold
+        ]
+
+    # --- Algorithm 1 -------------------------------------------------------------------------
+
+    def _affinity_candidates(self, ep: tuple[float, ...]) -> list[Antibody]:
+        eps = self.epsilon
+        cands = []
+        for ab in self.irep:
+            psi = math.dist(ep, ab.paratope)
+            if psi <= eps:
+                if self.stimulation_mode == "closeness":
+                    ab.stim += self.stimulation * (1.0 - psi / eps)
+                else:  # the paper's literal wording: "proportional to ψ"
+                    ab.stim += self.stimulation * psi / eps
+                cands.append(ab)
+        return cands
+
+    def _create(self, paratope: tuple[float, ...], weights: np.ndarray, origin: int) -> Antibody:
+        ab = Antibody(
+            self.next_id,
+            paratope,
+            _new_es(weights, self.es_params),
+            created=self.iteration + 1,
+            origin=origin,
+            c_min=self.c_min,
+        )
+        self.next_id += 1
+        self.irep.append(ab)
+        return ab
+
+    def _select(self, x: np.ndarray) -> None:
+        ep = tuple(float(v) for v in x)
+        self.ep = ep
+        cands = self._affinity_candidates(ep)
+        event = None
+        if not cands:
+            w = self.rng.uniform(-self.init_range, self.init_range, N_WEIGHTS)
+            cands = [self._create(ep, w, -1)]
+            event = "created"
+        best = None
+        if self.xrep and self.rng.random() >= self.p_sharing:
+            matching = [s for s in self.xrep if math.dist(ep, s.paratope) <= self.epsilon]
+            if matching:
+                s = max(matching, key=lambda s: s.concentration)
+                # A foreign antibody that is executed is copied into IRep under a new id.
+                best = self._create(s.paratope, np.array(s.weights, dtype=float), s.src)
+                event = "adopted"
+                self.adopted += 1
+        if best is None:
+            best = max(cands, key=lambda ab: ab.concentration)
+        if event is None:
+            event = "reselected" if best.id == self.previous else "switched"
+        self.event = event
+        self.best = best
+        best.selected += 1
+        es = best.es
+        if not best.evaluated:
+            self.kind = "first"
+            self._start_eval(es.champion)
+        elif self.rng.random() < self.p_reeval:
+            self.kind = "reeval"
+            self._start_eval(es.champion)
+        else:
+            self.kind = "mutant"
+            self._start_eval(es.mutant(self.rng))
+
+    def _end(self, aborted: bool) -> bool:
+        best = self.best
+        fitness = self._fitness()
+        es = best.es
+        # An evaluation cut short before min_steps scored steps is scored over every step its
+        # controller ran, recovery included: a third of S1's would otherwise be judged on 1-2
+        # steps (the epitope left the active region during recovery, often because the
+        # controller did its job, e.g. turned away from a wall).
+        scored = self.n >= self.min_steps
+        if not scored:
+            fitness = (self.total + self.total_recovery) / (self.n + self.recovery) * self.tau
+        if self.kind == "first":
+            es.fitness = fitness
+        elif self.kind == "reeval":
+            es.reevaluated(fitness)
+        else:
+            es.tell(self.ctl.weights, fitness, False, mutant=True)
+        self.evaluations += 1
+        self.iteration += 1
+        if self.decay:
+            for ab in self.irep:
+                ab.stim -= self.decay
+        before = len(self.irep)
+        self.irep = [ab for ab in self.irep if ab.concentration > 0]
+        self.purged += before - len(self.irep)
+        self.xrep = []
+        self.log.append(
+            {
+                "iteration": self.iteration,
+                "antibody": best.id,
+                "event": self.event,
+                "kind": self.kind,
+                "fitness": round(fitness, 4),
+                "champion": round(es.fitness, 4),
+                "concentration": round(best.concentration, 4),
+                "steps": self.n,
+                "aborted": aborted,
+                "scored": scored,
+                "epitope": [round(v, 4) for v in self.ep],
+                "repertoire": len(self.irep),
+            }
+        )
+        self.previous = best.id
+        self.phase = "idle"
+        return True
+
+    # --- testing phase -----------------------------------------------------------------------
+
+    def policy(self) -> TestPolicy:
+        """The trained repertoire without evolution, for the testing phase."""
+        return TestPolicy([ab for ab in self.irep if ab.evaluated] or self.irep, self.epsilon)
+
+
+@dataclass
+class TestPolicy:
+    """Runs the best antibodies without evolution: keep the current one while the epitope is in
+    its active region, else pick the highest-C candidate (the nearest paratope if none)."""
+
+    antibodies: list[Antibody]
+    epsilon: float
+    current: Antibody | None = None
+    switches: int = 0
+    used: dict[int, int] = field(default_factory=dict)
+    _ctl: dict[int, Controller] = field(default_factory=dict)
+
+    def __call__(self, reading: Reading) -> tuple[float, float]:
+        x = reading.epitope()
+        ep = tuple(float(v) for v in x)
+        cur = self.current
+        if cur is None or math.dist(ep, cur.paratope) > self.epsilon:
+            cands = [ab for ab in self.antibodies if math.dist(ep, ab.paratope) <= self.epsilon]
+            if cands:
+                nxt = max(cands, key=lambda ab: ab.concentration)
+            else:
+                nxt = min(self.antibodies, key=lambda ab: math.dist(ep, ab.paratope))
+            if cur is not None and nxt.id != cur.id:
+                self.switches += 1
+            self.current = cur = nxt
+        self.used[cur.id] = self.used.get(cur.id, 0) + 1
+        ctl = self._ctl.get(cur.id)
+        if ctl is None:
+            ctl = self._ctl[cur.id] = Controller(cur.es.champion)
+        return ctl(x)
+
+
+class SingleLearner(_Evaluation):
+    """The baseline: one monolithic controller under the same ES and evaluation (no abort)."""
+
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        *,
+        tau: int,
+        recovery: int,
+        p_reeval: float,
+        reeval: str,
+        sigma0: float,
+        sigma_min: float,
+        sigma_max: float,
+        weight_bound: float,
+        init_range: float,
+        robot: int = 0,
+        **_: Any,
+    ) -> None:
+        self.rng = rng
+        self.tau, self.recovery = tau, recovery
+        self.p_reeval = p_reeval
+        self.robot = robot
+        params = {
+            "sigma0": sigma0,
+            "sigma_min": sigma_min,
+            "sigma_max": sigma_max,
+            "weight_bound": weight_bound,
+            "reeval": reeval,
+        }
+        self.es = _new_es(rng.uniform(-init_range, init_range, N_WEIGHTS), params)
+        self.iteration = 0
+        self.evaluations = 0
+        self.phase = "idle"
+        self.log: list[dict[str, Any]] = []
+        self.irep: list[Antibody] = []
+        self.received = 0
+        self.sources: set[int] = set()
+
+    def act(self, reading: Reading) -> tuple[float, float]:
+        x = reading.epitope()
+        if self.phase == "idle":
+            es = self.es
+            if es.fitness == -math.inf:
+                self.kind = "first"
+                self._start_eval(es.champion)
+            elif self.rng.random() < self.p_reeval:
+                self.kind = "reeval"
+                self._start_eval(es.champion)
+            else:
+                self.kind = "mutant"
+                self._start_eval(es.mutant(self.rng))
+        return self.ctl(x)
+
+    def feedback(self, reading: Reading, reward: float) -> bool:
+        if not self._score(reward):
+            return False
+        fitness = self._fitness()
+        es = self.es
+        if self.kind == "first":
+            es.fitness = fitness
+        elif self.kind == "reeval":
+            es.reevaluated(fitness)
+        else:
+            es.tell(self.ctl.weights, fitness, False, mutant=True)
+        self.iteration += 1
+        self.evaluations += 1
+        self.log.append(
+            {
+                "iteration": self.iteration,
+                "antibody": 0,
+                "event": "single",
+                "kind": self.kind,
+                "fitness": round(fitness, 4),
+                "champion": round(es.fitness, 4),
+                "steps": self.n,
+                "aborted": False,
+            }
+        )
+        self.phase = "idle"
+        return True
+
+    def receive(self, items: list[SharedAntibody]) -> None:
+        """A single controller has no repertoire to share into."""
+
+    def shareable(self, threshold: float) -> list[SharedAntibody]:
+        return []
+
+    def policy(self):
+        ctl = Controller(self.es.champion)
+        return lambda reading: ctl(reading.epitope())

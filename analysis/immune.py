@@ -1,0 +1,235 @@
+"""The immune learner's claims (DESIGN.md §10, claims 3 and 4), checked on learning results.
+
+Inputs are what `tartarus learn` writes: runs.jsonl rows and events.jsonl records. Each
+check returns a `Claim` with the figures it rests on, so the CLI, the tests and the bench
+print the same thing.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+__all__ = [
+    "Claim",
+    "OPEN",
+    "beats_baseline",
+    "check_learning_claims",
+    "s1_claim",
+    "s2_claim",
+    "s3_claim",
+]
+
+OPEN = 0.5  # an open-space antibody's paratope sees at least 1 m free (US/200 >= 0.5)
+PUCK_CS = 3 / 9  # the colour component of a puck in the gripper
+NEAR_SHARE = np.pi * 0.5**2 / 4.0  # share of the 2 m arena within 0.5 m of the light
+
+
+@dataclass
+class Claim:
+    name: str
+    holds: bool
+    detail: str
+
+    def line(self) -> str:
+        return f"[{'holds' if self.holds else 'FAILS'}] {self.name}: {self.detail}"
+
+
+def _by_run(events: list[dict[str, Any]], controller: str = "immune") -> dict[tuple, list]:
+    runs: dict[tuple, list] = defaultdict(list)
+    for e in events:
+        if e.get("controller") == controller:
+            runs[(e["run"], e["robot"])].append(e)
+    return runs
+
+
+def _repertoire(row: dict[str, Any]) -> list[dict[str, Any]]:
+    return [ab for r in row["robots_detail"] for ab in r["repertoire"]]
+
+
+def s1_claim(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> list[Claim]:
+    """At least two antibodies, one selected in open space and one with an obstacle ahead,
+    with switching between them; phototaxis with obstacle avoidance in the test phase.
+
+    An obstacle antibody's active region reaches a wall in contact: its paratope's US
+    component is below ε. An open-space antibody's region does not, and its paratope sees
+    at least 1 m free."""
+    immune = [r for r in rows if r["controller"] == "immune" and r["scenario"] == "s1"]
+    eps = immune[0]["epsilon"] if immune else 0.45
+    ok = 0
+    for (_, _), evs in _by_run(events).items():
+        # An antibody's kind is its paratope: the epitope it was created for.
+        pt = {e["antibody"]: e["epitope"] for e in evs if e["event"] == "created"}
+        open_ids = {a for a, ep in pt.items() if ep[2] >= max(OPEN, eps)}
+        obst_ids = {a for a, ep in pt.items() if ep[2] < eps}
+        switches = sum(
+            1
+            for a, b in zip(evs, evs[1:], strict=False)
+            if a["antibody"] != b["antibody"]
+            and (
+                (a["antibody"] in open_ids and b["antibody"] in obst_ids)
+                or (a["antibody"] in obst_ids and b["antibody"] in open_ids)
+            )
+        )
+        ok += bool(open_ids and obst_ids and switches)
+    n = len(_by_run(events))
+    near = [r["test"]["on"]["near_light"] for r in immune]
+    wall = [r["test"]["on"]["wall_time"] for r in immune]
+    p = stats.wilcoxon(np.array(near) - NEAR_SHARE, alternative="greater").pvalue if near else 1
+    stuck = sum(w > 0.3 for w in wall)
+    return [
+        Claim(
+            "S1 open-space and obstacle antibodies, switching between them",
+            n > 0 and ok == n,
+            f"{ok}/{n} runs; antibodies per run {np.mean([r['antibodies'] for r in immune]):.1f}",
+        ),
+        Claim(
+            "S1 test phase: phototaxis with obstacle avoidance",
+            bool(near) and p < 0.05 and float(np.median(wall)) < 0.05,
+            f"time near the light {np.mean(near):.2f} vs {NEAR_SHARE:.2f} by chance "
+            f"(Wilcoxon p = {p:.2g}, {len(near)} runs); time against a wall: median "
+            f"{np.median(wall):.3f}, {stuck} runs stuck at a wall over 30 % of the time",
+        ),
+    ]
+
+
+def s2_claim(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> list[Claim]:
+    """More antibodies than S1, including one selected with a puck in the gripper."""
+    s1 = [r["antibodies"] for r in rows if r["controller"] == "immune" and r["scenario"] == "s1"]
+    s2 = [r["antibodies"] for r in rows if r["controller"] == "immune" and r["scenario"] == "s2"]
+    runs = _by_run([e for e in events if e.get("scenario", "s2") == "s2"])
+    puck = sum(any(abs(e["epitope"][3] - PUCK_CS) < 0.05 for e in evs) for evs in runs.values())
+    claims = [
+        Claim(
+            "S2 an antibody selected with a puck in the gripper",
+            bool(runs) and puck == len(runs),
+            f"{puck}/{len(runs)} runs",
+        )
+    ]
+    if s1 and s2:
+        p = stats.mannwhitneyu(s2, s1, alternative="greater").pvalue
+        claims.append(
+            Claim(
+                "S2 grows more antibodies than S1",
+                p < 0.05,
+                f"{np.mean(s2):.1f} vs {np.mean(s1):.1f} (Mann-Whitney p = {p:.2g})",
+            )
+        )
+    return claims
+
+
+def s3_claim(
+    rows: list[dict[str, Any]],
+    events: list[dict[str, Any]],
+    off_until: int = 176,
+    on_until: int = 325,
+) -> list[Claim]:
+    """Antibodies created while the light is ON differ from the OFF ones (their paratopes see
+    more light), and OFF antibodies are selected again after the light goes OFF."""
+    differ = reselect = n = 0
+    shares = []
+    for evs in _by_run(events).values():
+        n += 1
+        created = {e["antibody"]: e for e in evs if e["event"] in ("created", "adopted")}
+        on = [e for e in created.values() if off_until < e["iteration"] <= on_until]
+        off = [e for e in created.values() if e["iteration"] <= off_until]
+        light = lambda es: np.mean([max(e["epitope"][0], e["epitope"][1]) for e in es])  # noqa: E731
+        if (
+            on
+            and off
+            and light(on) > light(off)
+            and not {e["antibody"] for e in on} & {e["antibody"] for e in off}
+        ):
+            differ += 1
+        off_ids = {e["antibody"] for e in off}
+        after = [e for e in evs if e["iteration"] > on_until]
+        share = np.mean([e["antibody"] in off_ids for e in after]) if after else 0.0
+        shares.append(share)
+        reselect += share > 0
+    return [
+        Claim(
+            "S3 antibodies created while the light is ON differ from the OFF ones",
+            n > 0 and differ == n,
+            f"{differ}/{n} runs (new antibodies, brighter paratopes)",
+        ),
+        Claim(
+            "S3 OFF antibodies selected again after the light goes OFF",
+            n > 0 and reselect == n,
+            f"{reselect}/{n} runs; share of selections after iteration {on_until} that are "
+            f"OFF antibodies {np.mean(shares):.2f}",
+        ),
+    ]
+
+
+def beats_baseline(rows: list[dict[str, Any]], scenario: str) -> list[Claim]:
+    """Immune vs single controller on the test-phase measures (one-sided Mann-Whitney)."""
+    imm = [r for r in rows if r["scenario"] == scenario and r["controller"] == "immune"]
+    one = [r for r in rows if r["scenario"] == scenario and r["controller"] == "single"]
+    if not imm or not one:
+        return []
+    claims = []
+    for cond in imm[0]["test"]:
+        a = [r["test"][cond]["reward"] for r in imm]
+        b = [r["test"][cond]["reward"] for r in one]
+        p = stats.mannwhitneyu(a, b, alternative="greater").pvalue
+        claims.append(
+            Claim(
+                f"{scenario.upper()} immune beats the single controller (test, light {cond})",
+                p < 0.05,
+                f"reward per step {np.mean(a):.2f} vs {np.mean(b):.2f} "
+                f"(Mann-Whitney p = {p:.2g}, {len(a)} vs {len(b)} runs)",
+            )
+        )
+    return claims
+
+
+def measures_table(rows: list[dict[str, Any]]) -> list[tuple[str, ...]]:
+    """Mean test-phase measures per (scenario, controller, light condition)."""
+    keys = (
+        "reward",
+        "near_light",
+        "wall_contacts",
+        "wall_time",
+        "holding",
+        "pucks_delivered",
+        "puck_push_away",
+    )
+    groups: dict[tuple, list] = defaultdict(list)
+    for r in rows:
+        for cond, m in r["test"].items():
+            groups[(r["scenario"], r["controller"], cond)].append(m)
+    out = [("scenario", "controller", "light", "runs", "antibodies", *keys)]
+    for (sc, ctrl, cond), ms in sorted(groups.items()):
+        abs_ = [r["antibodies"] for r in rows if r["scenario"] == sc and r["controller"] == ctrl]
+        out.append(
+            (
+                sc,
+                ctrl,
+                cond,
+                str(len(ms)),
+                f"{np.mean(abs_):.1f}",
+                *(f"{np.mean([m[k] for m in ms]):.3f}" for k in keys),
+            )
+        )
+    return out
+
+
+def check_learning_claims(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> list[Claim]:
+    """Every claim the given results can speak to."""
+    scen = {r["scenario"] for r in rows}
+    out: list[Claim] = []
+    if "s1" in scen:
+        out += s1_claim(rows, [e for e in events if e.get("scenario") == "s1"])
+    if "s2" in scen:
+        out += s2_claim(rows, [e for e in events if e.get("scenario") == "s2"])
+        out += beats_baseline(rows, "s2")
+    if "s3" in scen:
+        s3rows = [r for r in rows if r["scenario"] == "s3" and r["light"] == "fixed"]
+        if s3rows:
+            out += s3_claim(s3rows, [e for e in events if e.get("scenario") == "s3"])
+        out += beats_baseline(rows, "s3")
+    return out

@@ -1,0 +1,397 @@
+"""The 2-D arena of the paper's robot experiments (DESIGN.md §9), fast enough to train in.
+
+A square arena whose walls are the only obstacles, an incandescent light at the centre (on or
+off), 8–12 yellow pucks, and differential-drive robots with the paper's sensors: ultrasonic in
+front, two light sensors facing left and right, a colour sensor behind a gripper. A puck that
+enters the gripper is carried and released when the robot backs away; any other contact
+pushes it. All geometry is scalar Python (at one robot a numpy call per quantity costs more
+than the arithmetic); a uniform grid finds neighbours when many robots share the arena.
+Everything random comes from the seed given to `reset`. Modelling choices are listed in
+docs/interpretations.md ("Arena").
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
+
+__all__ = ["Arena", "ArenaConfig", "SimBody"]
+
+
+@dataclass(frozen=True)
+class ArenaConfig:
+    """The world and the robot; lengths in metres, speeds in m/s, time in seconds."""
+
+    size: float = 2.0  # side of the square arena
+    pucks_min: int = 8
+    pucks_max: int = 12
+    puck_radius: float = 0.03
+    robot_radius: float = 0.09
+    wheel_base: float = 0.12
+    v_max: float = 0.3  # wheel speed at full power
+    speed_cap: float = 0.7  # the paper's 70 % of maximum speed
+    dt: float = 0.1  # control step
+    gripper_half_width: float = 0.04
+    light_d0: float = 0.8  # brightness 1 / (1 + (d / d0)^2)
+    ambient: float = 5.0  # light sensor reading with the light off, far from everything
+    us_noise: float = 1.0  # cm, sd
+    ls_noise: float = 1.0  # sd
+    near_light: float = 0.5  # "near the light" for task measures
+    ls_angle: float = 45.0  # degrees between the heading and each light sensor's axis
+
+    def __post_init__(self) -> None:
+        if not (self.size > 2 * self.robot_radius and 0 <= self.pucks_min <= self.pucks_max):
+            raise ValueError("arena too small for a robot, or pucks_min > pucks_max")
+
+
+class Arena:
+    """Robots, pucks and the light. `step(commands)` moves every robot by one control step."""
+
+    def __init__(self, config: ArenaConfig | None = None, robots: int = 1) -> None:
+        self.cfg = config or ArenaConfig()
+        if robots < 1:
+            raise ValueError("an arena needs at least one robot")
+        self.k = robots
+        self.light_on = True
+        self._ls_cos = math.cos(math.radians(self.cfg.ls_angle))
+        self._ls_sin = math.sin(math.radians(self.cfg.ls_angle))
+        self.reset(0)
+
+    # --- set-up ------------------------------------------------------------------------------
+
+    def reset(
+        self, seed: int | None = None, poses: Sequence[tuple[float, float, float]] | None = None
+    ) -> None:
+        """Scatter the pucks and place the robots (at random, or at the given (x, y, heading))."""
+        c = self.cfg
+        ss = np.random.SeedSequence(seed)
+        self.rng = random.Random(int(ss.generate_state(1)[0]))
+        rng = self.rng
+        lo, hi = c.robot_radius, c.size - c.robot_radius
+        if poses is not None:
+            if len(poses) != self.k:
+                raise ValueError(f"{len(poses)} poses for {self.k} robots")
+            for x, y, _ in poses:
+                if not (lo <= x <= hi and lo <= y <= hi):
+                    raise ValueError(
+                        f"robot at ({x:g}, {y:g}) is outside the arena "
+                        f"({lo:g}..{hi:g} m on each axis)"
+                    )
+            self.x = [float(p[0]) for p in poses]
+            self.y = [float(p[1]) for p in poses]
+            self.th = [float(p[2]) for p in poses]
+        else:
+            self.x, self.y, self.th = [], [], []
+            for _ in range(self.k):
+                x, y = self._free_spot(rng, c.robot_radius)
+                self.x.append(x)
+                self.y.append(y)
+                self.th.append(rng.uniform(-math.pi, math.pi))
+        n = rng.randint(c.pucks_min, c.pucks_max)
+        self.px, self.py = [], []
+        for _ in range(n):
+            x, y = self._free_spot(rng, c.puck_radius)
+            self.px.append(x)
+            self.py.append(y)
+        self.held_by = [-1] * n  # puck -> robot carrying it
+        self.holding = [-1] * self.k  # robot -> puck it carries
+        self.touching = [False] * self.k
+        self.wall_contacts = [0] * self.k  # new contacts with a wall
+        self.wall_steps = [0] * self.k  # control steps spent against a wall
+        self.v = [(0.0, 0.0)] * self.k  # measured wheel speeds of the last step, in [-1, 1]
+        self._w = [0.0] * self.k  # commanded turn rate of the last step
+        self.steps = 0
+        self._grid = self.k > 8 or n > 40
+
+    def _free_spot(self, rng: random.Random, radius: float) -> tuple[float, float]:
+        """A random point at least a robot's width from every robot placed so far."""
+        c = self.cfg
+        lo, hi = radius, c.size - radius
+        gap = c.robot_radius + max(radius, c.robot_radius)
+        for _ in range(1000):
+            x, y = rng.uniform(lo, hi), rng.uniform(lo, hi)
+            if all(
+                (x - a) ** 2 + (y - b) ** 2 >= gap * gap
+                for a, b in zip(self.x, self.y, strict=True)
+            ):
+                return x, y
+        return x, y  # crowded: accept an overlap, the first step separates them
+
+    # --- dynamics ----------------------------------------------------------------------------
+
+    def step(self, commands: Sequence[tuple[float, float]]) -> None:
+        c = self.cfg
+        vmax = c.v_max * c.speed_cap
+        dt = c.dt
+        x0, y0 = list(self.x), list(self.y)
+        for i, (left, right) in enumerate(commands):
+            check_commands(left, right)
+            vl, vr = left * vmax, right * vmax
+            v = 0.5 * (vl + vr)
+            w = self._w[i] = (vr - vl) / c.wheel_base
+            th = self.th[i] + 0.5 * w * dt  # midpoint heading: exact enough for 0.1 s
+            self.x[i] += v * dt * math.cos(th)
+            self.y[i] += v * dt * math.sin(th)
+            self.th[i] = math.remainder(self.th[i] + w * dt, math.tau)
+            if v < 0 and self.holding[i] >= 0:  # backing away leaves the puck behind
+                self.held_by[self.holding[i]] = -1
+                self.holding[i] = -1
+        if self.k > 1:
+            self._separate_robots()
+        grid = self._puck_grid() if self._grid else None
+        for i in range(self.k):
+            self._pucks(i, grid)
+            self._walls(i)
+            # Measured wheel speeds: what the robot really moved, walls and robots included
+            # (a circular robot still turns in place against a wall).
+            v = (
+                (self.x[i] - x0[i]) * math.cos(self.th[i])
+                + (self.y[i] - y0[i]) * math.sin(self.th[i])
+            ) / (dt * vmax)
+            turn = self._w[i] * c.wheel_base * 0.5 / vmax
+            self.v[i] = (min(max(v - turn, -1.0), 1.0), min(max(v + turn, -1.0), 1.0))
+        self.steps += 1
+
+    def _separate_robots(self) -> None:
+        d = 2 * self.cfg.robot_radius
+        x, y = self.x, self.y
+        for i, j in self._pairs(x, y, d):
+            dx, dy = x[j] - x[i], y[j] - y[i]
+            dist = math.hypot(dx, dy)
+            if dist >= d:
+                continue
+            if dist < 1e-9:
+                dx, dy, dist = 1.0, 0.0, 1.0
+            push = 0.5 * (d - dist) / dist
+            x[i] -= dx * push
+            y[i] -= dy * push
+            x[j] += dx * push
+            y[j] += dy * push
+
+    def _pairs(self, x: list[float], y: list[float], d: float):
+        if not self._grid:
+            for i in range(self.k):
+                for j in range(i + 1, self.k):
+                    yield i, j
+            return
+        cells: dict[tuple[int, int], list[int]] = {}
+        for i in range(self.k):
+            cells.setdefault((int(x[i] // d), int(y[i] // d)), []).append(i)
+        for (cx, cy), members in cells.items():
+            for ox, oy in ((0, 0), (1, 0), (0, 1), (1, 1), (1, -1)):
+                other = cells.get((cx + ox, cy + oy))
+                if other is None:
+                    continue
+                for i in members:
+                    for j in other:
+                        if (ox or oy) or j > i:
+                            yield i, j
+
+    def _puck_grid(self) -> dict[tuple[int, int], list[int]]:
+        cell = self._cell = 2 * (self.cfg.robot_radius + 2 * self.cfg.puck_radius)
+        cells: dict[tuple[int, int], list[int]] = {}
+        for p, (a, b) in enumerate(zip(self.px, self.py, strict=True)):
+            cells.setdefault((int(a // cell), int(b // cell)), []).append(p)
+        return cells
+
+    def _near_pucks(self, i: int, grid: dict | None):
+        if grid is None:
+            return range(len(self.px))
+        cell = self._cell
+        cx, cy = int(self.x[i] // cell), int(self.y[i] // cell)
+        out: list[int] = []
+        for ox in (-1, 0, 1):
+            for oy in (-1, 0, 1):
+                out += grid.get((cx + ox, cy + oy), ())
+        return out
+
+    def _pucks(self, i: int, grid: dict | None) -> None:
+        """Carry the held puck, capture one that enters the gripper, push the others."""
+        c = self.cfg
+        r, rp = c.robot_radius, c.puck_radius
+        x, y = self.x[i], self.y[i]
+        ch, sh = math.cos(self.th[i]), math.sin(self.th[i])
+        held = self.holding[i]
+        if held >= 0:
+            self.px[held] = x + (r + rp) * ch
+            self.py[held] = y + (r + rp) * sh
+        reach = r + 2 * rp + 0.01
+        for p in self._near_pucks(i, grid):
+            if p == held:
+                continue
+            dx, dy = self.px[p] - x, self.py[p] - y
+            if dx * dx + dy * dy >= (reach + rp) ** 2:
+                continue
+            fx, fy = dx * ch + dy * sh, -dx * sh + dy * ch  # in the robot's frame
+            if (
+                held < 0
+                and self.held_by[p] < 0
+                and r <= fx <= reach
+                and abs(fy) < c.gripper_half_width
+            ):
+                self.holding[i] = held = p
+                self.held_by[p] = i
+                self.px[p] = x + (r + rp) * ch
+                self.py[p] = y + (r + rp) * sh
+                continue
+            dist = math.sqrt(dx * dx + dy * dy)
+            if dist < r + rp:  # body contact: push the puck out along the line of centres
+                if dist < 1e-9:
+                    dx, dy, dist = ch, sh, 1.0
+                k = (r + rp) / dist
+                self.px[p] = x + dx * k
+                self.py[p] = y + dy * k
+                if self.held_by[p] >= 0:  # knocked out of another robot's gripper
+                    self.holding[self.held_by[p]] = -1
+                    self.held_by[p] = -1
+        # Pucks stay inside the walls.
+        lo, hi = rp, c.size - rp
+        for p in self._near_pucks(i, grid):
+            self.px[p] = min(max(self.px[p], lo), hi)
+            self.py[p] = min(max(self.py[p], lo), hi)
+
+    def _walls(self, i: int) -> None:
+        """Keep the robot (and the puck in its gripper) inside; count contacts."""
+        c = self.cfg
+        r = c.robot_radius
+        lo, hi = r, c.size - r
+        x, y = self.x[i], self.y[i]
+        nx, ny = min(max(x, lo), hi), min(max(y, lo), hi)
+        held = self.holding[i]
+        if held >= 0:  # the puck ahead reaches the wall first
+            rp = c.puck_radius
+            ox, oy = self.px[held] - x, self.py[held] - y
+            nx = min(max(nx, rp - ox), c.size - rp - ox)
+            ny = min(max(ny, rp - oy), c.size - rp - oy)
+            self.px[held], self.py[held] = nx + ox, ny + oy
+        touching = nx != x or ny != y
+        self.x[i], self.y[i] = nx, ny
+        if touching:
+            self.wall_steps[i] += 1
+            if not self.touching[i]:
+                self.wall_contacts[i] += 1
+        self.touching[i] = touching
+
+    # --- sensing -----------------------------------------------------------------------------
+
+    def read(self, i: int) -> Reading:
+        """Robot i's sensors on the paper's scales, with Gaussian noise from the arena's seed."""
+        c = self.cfg
+        rng = self.rng
+        x, y, th = self.x[i], self.y[i], self.th[i]
+        ch, sh = math.cos(th), math.sin(th)
+        us = min(self._range(i, x, y, ch, sh) * 100.0, US_MAX)
+        us = min(max(us + rng.gauss(0.0, c.us_noise), 0.0), US_MAX)
+        dx, dy = c.size / 2 - x, c.size / 2 - y
+        d2 = dx * dx + dy * dy
+        if self.light_on:
+            b = (LS_MAX - c.ambient) / (1.0 + d2 / (c.light_d0 * c.light_d0))
+            # Each sensor looks ls_angle to its side of the heading; its gain is
+            # (1 + cos(angle to the light))/2.
+            if d2 > 1e-12:
+                dist = math.sqrt(d2)
+                fwd = (dx * ch + dy * sh) / dist  # cos of the light's bearing
+                side = (dy * ch - dx * sh) / dist  # sin of it (left positive)
+                ca, sa = self._ls_cos, self._ls_sin
+                left = c.ambient + b * 0.5 * (1 + fwd * ca + side * sa)
+                right = c.ambient + b * 0.5 * (1 + fwd * ca - side * sa)
+            else:
+                left = right = c.ambient + b
+        else:
+            left = right = c.ambient
+        left = min(max(left + rng.gauss(0.0, c.ls_noise), 0.0), LS_MAX)
+        right = min(max(right + rng.gauss(0.0, c.ls_noise), 0.0), LS_MAX)
+        sl, sr = self.v[i]
+        return Reading(us, left, right, CS_PUCK if self.holding[i] >= 0 else CS_DEFAULT, sl, sr)
+
+    def _range(self, i: int, x: float, y: float, ch: float, sh: float) -> float:
+        """Metres from the robot's front to the nearest wall or robot straight ahead."""
+        c = self.cfg
+        t = math.inf
+        if ch > 1e-12:
+            t = (c.size - x) / ch
+        elif ch < -1e-12:
+            t = -x / ch
+        if sh > 1e-12:
+            t = min(t, (c.size - y) / sh)
+        elif sh < -1e-12:
+            t = min(t, -y / sh)
+        r = c.robot_radius
+        for j in range(self.k) if self.k > 1 else ():
+            if j == i:
+                continue
+            dx, dy = self.x[j] - x, self.y[j] - y
+            along = dx * ch + dy * sh
+            if along <= 0:
+                continue
+            across2 = dx * dx + dy * dy - along * along
+            if across2 < r * r:
+                t = min(t, along - math.sqrt(r * r - across2))
+        return max(t - r, 0.0)
+
+    # --- ground truth for task measures ------------------------------------------------------
+
+    def light_distance(self, i: int) -> float:
+        h = self.cfg.size / 2
+        return math.hypot(self.x[i] - h, self.y[i] - h)
+
+    def puck_light_distances(self) -> list[float]:
+        h = self.cfg.size / 2
+        return [math.hypot(a - h, b - h) for a, b in zip(self.px, self.py, strict=True)]
+
+    def light_threshold(self) -> float:
+        """b_light's threshold: halfway between the light-off level and the mean light-on level
+        of max(LS) over the arena (docs/interpretations.md: the literal mean would call half the
+        lit arena dark)."""
+        c = self.cfg
+        g = np.linspace(c.robot_radius, c.size - c.robot_radius, 15)
+        xs, ys = np.meshgrid(g, g)
+        d2 = (xs - c.size / 2) ** 2 + (ys - c.size / 2) ** 2
+        b = (LS_MAX - c.ambient) / (1.0 + d2 / c.light_d0**2)
+        # Averaged over headings, max of the two sideways sensors' gains is 0.5 + 1/pi.
+        mean_on = float(np.mean(c.ambient + b * (0.5 + 1 / math.pi)))
+        return 0.5 * (c.ambient + mean_on)
+
+
+class SimBody:
+    """Robot `index` of an arena behind the body contract. With one robot per arena (the
+    default) `step` advances the whole world; robots sharing an arena are stepped together
+    by `Arena.step`."""
+
+    def __init__(self, arena: Arena | None = None, index: int = 0) -> None:
+        self.arena = arena if arena is not None else Arena()
+        if not 0 <= index < self.arena.k:
+            raise ValueError(f"robot {index} is not in an arena of {self.arena.k}")
+        self.index = index
+        self.pose: tuple[float, float, float] | None = None  # placement for reset, if fixed
+
+    def reset(self, seed: int | None = None) -> Reading:
+        a = self.arena
+        a.reset(seed, None if self.pose is None else [self.pose])
+        return a.read(self.index)
+
+    def step(self, left: float, right: float) -> Reading:
+        a = self.arena
+        if a.k == 1:
+            a.step(((left, right),))
+        else:
+            raise RuntimeError("robots sharing an arena are stepped by Arena.step")
+        return a.read(self.index)
+
+    def stop(self) -> None:
+        self.arena.v[self.index] = (0.0, 0.0)
+
+    def close(self) -> None:
+        self.stop()
+
+    def __enter__(self) -> SimBody:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

@@ -1,0 +1,96 @@
+"""The paper's three robot scenarios as named objects: per-step reward and light schedule.
+
+DESIGN.md §9. Every reward term is in [0, 1] and computed from what the robot itself senses
+(ultrasonic, light, colour, and the wheels' measured speeds), so the same scenario scores a
+simulated body and a real NXT. v_trans and v_rot are normalised so that 1 is the 70 % cap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenarios.body import CS_PUCK, LS_MAX, US_MAX, Reading
+
+__all__ = ["SCENARIOS", "LightSchedule", "Scenario", "light_schedule"]
+
+
+@dataclass(frozen=True)
+class LightSchedule:
+    """Whether the light is on at each 1-based iteration. `kind`: on, fixed (the paper's S3:
+    off for 1..off_until, on until on_until, off after) or random (asynchronous switching,
+    each condition lasting min_len..max_len iterations, drawn from `seed`)."""
+
+    kind: str = "on"
+    off_until: int = 176
+    on_until: int = 325
+    min_len: int = 5
+    max_len: int = 60
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.kind == "random":
+            rng = np.random.default_rng(self.seed)
+            flips, t, on = [], 0, bool(rng.integers(2))
+            while t < 1_000_000:
+                t += int(rng.integers(self.min_len, self.max_len + 1))
+                flips.append(t)
+                if len(flips) > 20_000:
+                    break
+            object.__setattr__(self, "_flips", np.array(flips))
+            object.__setattr__(self, "_start_on", on)
+
+    def on(self, iteration: int) -> bool:
+        if self.kind == "on":
+            return True
+        if self.kind == "off":
+            return False
+        if self.kind == "fixed":
+            return self.off_until < iteration <= self.on_until
+        # random: the condition flips after each drawn length
+        n = int(np.searchsorted(self._flips, iteration - 1, side="right"))
+        return self._start_on ^ bool(n % 2)
+
+
+def light_schedule(kind: str, seed: int = 0) -> LightSchedule:
+    return LightSchedule(kind=kind, seed=seed)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A task: its reward per control step and the paper's defaults for it."""
+
+    name: str
+    epsilon: float  # cross-reactivity threshold ε (paper, §4)
+    iterations: int  # immune learner's training iterations
+    baseline_iterations: int  # single controller's
+    pucks: bool  # reward terms for pucks
+    switching: bool  # S3: the light goes on and off
+    max_reward: float  # upper bound of the per-step reward
+
+    def reward(self, r: Reading, light_threshold: float) -> float:
+        v_trans = abs(r.speed_left + r.speed_right) * 0.5
+        v_rot = abs(r.speed_left - r.speed_right) * 0.5
+        f_obs = v_trans * (1.0 - v_rot) * (r.us / US_MAX)
+        f_light = max(r.ls_left, r.ls_right) / LS_MAX
+        total = f_obs + f_light
+        if not self.pucks:
+            return total
+        b_puck = 1.0 if r.cs == CS_PUCK else 0.0
+        if not self.switching:
+            return total + b_puck + v_trans
+        # S3: push pucks while the light is sensed ON, repel them while it is OFF.
+        if max(r.ls_left, r.ls_right) > light_threshold:
+            return total + b_puck + v_trans
+        return total + (1.0 - b_puck) + v_trans
+
+    def default_light(self) -> str:
+        return "fixed" if self.switching else "on"
+
+
+SCENARIOS = {
+    "s1": Scenario("s1", 0.45, 200, 200, pucks=False, switching=False, max_reward=2.0),
+    "s2": Scenario("s2", 0.40, 500, 400, pucks=True, switching=False, max_reward=4.0),
+    "s3": Scenario("s3", 0.25, 500, 400, pucks=True, switching=True, max_reward=4.0),
+}
