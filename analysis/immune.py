@@ -165,26 +165,36 @@ def s3_claim(
     ]
 
 
+def _score(row: dict[str, Any]) -> float:
+    """A run's test-phase task score: reward per step, averaged over its light conditions
+    (S3's task is both: push pucks to the light when it is on, repel them when it is off)."""
+    return float(np.mean([m["reward"] for m in row["test"].values()]))
+
+
 def beats_baseline(rows: list[dict[str, Any]], scenario: str) -> list[Claim]:
-    """Immune vs single controller on the test-phase measures (one-sided Mann-Whitney)."""
+    """Immune vs single controller on the test-phase task score (one-sided Mann-Whitney);
+    the detail gives each light condition's figures as well."""
     imm = [r for r in rows if r["scenario"] == scenario and r["controller"] == "immune"]
     one = [r for r in rows if r["scenario"] == scenario and r["controller"] == "single"]
     if not imm or not one:
         return []
-    claims = []
-    for cond in imm[0]["test"]:
-        a = [r["test"][cond]["reward"] for r in imm]
-        b = [r["test"][cond]["reward"] for r in one]
-        p = stats.mannwhitneyu(a, b, alternative="greater").pvalue
-        claims.append(
-            Claim(
-                f"{scenario.upper()} immune beats the single controller (test, light {cond})",
-                p < 0.05,
-                f"reward per step {np.mean(a):.2f} vs {np.mean(b):.2f} "
-                f"(Mann-Whitney p = {p:.2g}, {len(a)} vs {len(b)} runs)",
-            )
-        )
-    return claims
+    a, b = [_score(r) for r in imm], [_score(r) for r in one]
+    p = stats.mannwhitneyu(a, b, alternative="greater").pvalue
+    parts = []
+    conds = list(imm[0]["test"])
+    if len(conds) > 1:
+        for cond in conds:
+            ca = [r["test"][cond]["reward"] for r in imm]
+            cb = [r["test"][cond]["reward"] for r in one]
+            pc = stats.mannwhitneyu(ca, cb, alternative="greater").pvalue
+            parts.append(f"light {cond}: {np.mean(ca):.2f} vs {np.mean(cb):.2f}, p = {pc:.2g}")
+    detail = (
+        f"test reward per step {np.mean(a):.2f} vs {np.mean(b):.2f} "
+        f"(Mann-Whitney p = {p:.2g}, {len(a)} vs {len(b)} runs)"
+    )
+    if parts:
+        detail += "; " + "; ".join(parts)
+    return [Claim(f"{scenario.upper()} immune beats the single controller", p < 0.05, detail)]
 
 
 def measures_table(rows: list[dict[str, Any]]) -> list[tuple[str, ...]]:

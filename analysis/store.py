@@ -11,13 +11,15 @@ import os
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["REQUIRED", "RunWriter", "read_runs", "repair"]
+__all__ = ["LEARN_REQUIRED", "REQUIRED", "RunWriter", "read_runs", "repair"]
 
 REQUIRED = ("nodes", "scheme", "ipkts", "run", "seed", "gamma", "eta", "censored")
+LEARN_REQUIRED = ("scenario", "controller", "run", "seed", "antibodies", "test")
 
 
-def read_runs(path: str | Path) -> list[dict[str, Any]]:
-    """Every complete, well-formed row of a runs.jsonl file (torn or foreign lines skipped)."""
+def read_runs(path: str | Path, required: tuple[str, ...] = REQUIRED) -> list[dict[str, Any]]:
+    """Every complete, well-formed row of a runs.jsonl file (torn or foreign lines skipped);
+    a row must hold the `required` keys (default: an emulation row's)."""
     rows = []
     with open(path, "rb") as fh:
         for line in fh:
@@ -27,7 +29,7 @@ def read_runs(path: str | Path) -> list[dict[str, Any]]:
                 row = json.loads(line)
             except ValueError:
                 continue
-            if isinstance(row, dict) and all(k in row for k in REQUIRED):
+            if isinstance(row, dict) and all(k in row for k in required):
                 rows.append(row)
     return rows
 
@@ -52,6 +54,14 @@ class RunWriter:
 
     def write(self, row: dict[str, Any]) -> None:
         self._fh.write(json.dumps(row, separators=(",", ":")) + "\n")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def write_nosync(self, row: dict[str, Any]) -> None:
+        """Append a row without syncing (many small records; `sync()` after the batch)."""
+        self._fh.write(json.dumps(row, separators=(",", ":")) + "\n")
+
+    def sync(self) -> None:
         self._fh.flush()
         os.fsync(self._fh.fileno())
 

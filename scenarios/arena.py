@@ -106,6 +106,7 @@ class Arena:
         self.wall_steps = [0] * self.k  # control steps spent against a wall
         self.v = [(0.0, 0.0)] * self.k  # measured wheel speeds of the last step, in [-1, 1]
         self._w = [0.0] * self.k  # commanded turn rate of the last step
+        self._rev = [False] * self.k  # backing up in the last step: the gripper takes nothing
         self.steps = 0
         self._grid = self.k > 8 or n > 40
 
@@ -139,6 +140,7 @@ class Arena:
             self.x[i] += v * dt * math.cos(th)
             self.y[i] += v * dt * math.sin(th)
             self.th[i] = math.remainder(self.th[i] + w * dt, math.tau)
+            self._rev[i] = v < 0
             if v < 0 and self.holding[i] >= 0:  # backing away leaves the puck behind
                 self.held_by[self.holding[i]] = -1
                 self.holding[i] = -1
@@ -231,6 +233,7 @@ class Arena:
             fx, fy = dx * ch + dy * sh, -dx * sh + dy * ch  # in the robot's frame
             if (
                 held < 0
+                and not self._rev[i]
                 and self.held_by[p] < 0
                 and r <= fx <= reach
                 and abs(fy) < c.gripper_half_width

@@ -1,4 +1,5 @@
-"""The `tartarus` command: `emulate` runs the sharing sweep, `plot` redraws its figure.
+"""The `tartarus` command: `emulate` runs the sharing sweep, `learn` trains robots in the
+arena, `plot` redraws a results folder's figures.
 
 Every flag of `emulate` comes from `tartarus_py.config` (one definition per parameter); a
 `--config FILE.toml` uses the same names, and flags override it. User errors (bad values,
@@ -17,11 +18,16 @@ from typing import Any, NoReturn
 
 from tartarus_py import __version__
 from tartarus_py.config import (
+    LEARN_CONFIG_FIELDS,
+    LEARN_FIELDS,
+    LEARN_TABLE,
     RUN_FIELDS,
     SWEEP_FIELDS,
     ZENOH_FIELDS,
     ConfigError,
+    LearnConfig,
     SweepConfig,
+    learn_from_mapping,
     load_toml,
     sweep_from_mapping,
 )
@@ -65,6 +71,19 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fields(emu.add_argument_group("run parameters (DESIGN.md §4–§7)"), RUN_FIELDS)
     _add_fields(emu.add_argument_group("zenoh backend: router, security"), ZENOH_FIELDS)
     emu.set_defaults(func=_emulate)
+
+    learn = sub.add_parser(
+        "learn",
+        help="train the immune learner (or the single-controller baseline) in the arena",
+        description="Train robots in the simulated arena on scenario S1, S2 or S3 for --runs "
+        "runs, then test them; write config.toml, runs.jsonl, events.jsonl, summary.csv and "
+        "the figures (evolution-selection curve, repertoire, test trajectory).",
+    )
+    _config_flag(learn)
+    learn.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_fields(learn.add_argument_group("runs"), LEARN_CONFIG_FIELDS)
+    _add_fields(learn.add_argument_group("run parameters (DESIGN.md §8, §9)"), LEARN_FIELDS)
+    learn.set_defaults(func=_learn)
 
     node = sub.add_parser(
         "node",
@@ -198,14 +217,101 @@ def _router(args: argparse.Namespace) -> int:
     return 0
 
 
-def _default_out() -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
+def _default_out(prefix: str = "") -> Path:
+    stamp = prefix + time.strftime("%Y%m%d-%H%M%S")
     out = Path("results") / stamp
     k = 1
     while out.exists():
         k += 1
         out = Path("results") / f"{stamp}-{k}"
     return out
+
+
+def _resolve_learn(args: argparse.Namespace) -> LearnConfig:
+    values: dict[str, Any] = {}
+    if args.config:
+        values.update(
+            {k.replace("-", "_"): v for k, v in load_toml(args.config, set(LEARN_TABLE)).items()}
+        )
+    values.update({k: v for k, v in vars(args).items() if k in LEARN_TABLE})
+    return learn_from_mapping(values)
+
+
+def _learn(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from tartarus_py.learn_sweep import plan_learn, run_learn_sweep
+    from tartarus_py.workers import WorkerDied
+
+    cfg = _resolve_learn(args)
+    plan_learn(cfg)  # every parameter checked before anything is written
+    out = Path(cfg.out) if cfg.out else _default_out("learn-")
+
+    def progress(total: int, done: int) -> Any:
+        return tqdm(
+            total=total,
+            initial=done,
+            unit="run",
+            file=sys.stderr,
+            disable=args.quiet,
+            desc=f"learn {cfg.params.scenario}",
+            dynamic_ncols=True,
+        )
+
+    resume = f"finished runs are in {out / 'runs.jsonl'}; run the same command with --out {out}"
+    try:
+        rows, events = run_learn_sweep(cfg, out, progress)
+    except KeyboardInterrupt:
+        print(f"tartarus: interrupted; {resume} to resume", file=sys.stderr)
+        return 130
+    except WorkerDied as exc:
+        print(f"tartarus: error: {exc}; {resume} to resume", file=sys.stderr)
+        return 1
+    _write_learn_outputs(rows, events, out)
+    print(
+        f"\nresults: {out}/  (config.toml, runs.jsonl, events.jsonl, summary.csv, "
+        "evolution.png, repertoire.png, trajectory.png)"
+    )
+    return 0
+
+
+def _write_learn_outputs(
+    rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path
+) -> None:
+    from analysis.immune import check_learning_claims, measures_table
+    from analysis.learn_plots import evolution_figure, repertoire_figure, trajectory_figure
+    from scenarios.arena import ArenaConfig
+
+    table = measures_table(rows)
+    with open(out / "summary.csv", "w", newline="") as fh:
+        csv.writer(fh).writerows(table)
+    widths = [max(len(r[i]) for r in table) for i in range(len(table[0]))]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in table]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    print("Testing phase, means over runs (reward per step; shares of the test time):")
+    print("\n".join(lines))
+    claims = check_learning_claims(rows, events)
+    if claims:
+        print("\nClaims (DESIGN.md §10), over these runs:")
+        for c in claims:
+            print("  " + c.line())
+    # Figures of the first run's first robot, the immune learner's if there is one.
+    first = min(rows, key=lambda r: (r["controller"] != "immune", r["run"]))
+    ctrl, run = first["controller"], first["run"]
+    evs = [e for e in events if e["controller"] == ctrl and e["run"] == run and e["robot"] == 0]
+    name = f"{first['scenario'].upper()}, {ctrl}, run {run}, robot 0"
+    evolution_figure(evs, out / "evolution", title=f"Evolution and selection ({name})")
+    robot = first["robots_detail"][0]
+    if robot["repertoire"]:
+        repertoire_figure(
+            robot["repertoire"],
+            first["epsilon"],
+            out / "repertoire",
+            title=f"Repertoire in epitope space ({name}, ε = {first['epsilon']:g})",
+        )
+    trajectory_figure(
+        robot["test"], ArenaConfig().size, out / "trajectory", title=f"Testing phase ({name})"
+    )
 
 
 def _emulate(args: argparse.Namespace) -> int:
@@ -254,12 +360,21 @@ def _emulate(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from analysis.store import read_runs
+    from analysis.store import LEARN_REQUIRED, read_runs
 
     out = Path(args.dir)
     runs = out / "runs.jsonl"
     if not runs.is_file():
         raise ConfigError(f"{str(runs)!r} does not exist")
+    if (out / "events.jsonl").is_file():  # a `tartarus learn` folder
+        from tartarus_py.learn_sweep import read_events
+
+        rows = read_runs(runs, LEARN_REQUIRED)
+        if not rows:
+            raise ConfigError(f"{str(runs)!r} holds no complete run")
+        _write_learn_outputs(rows, read_events(out / "events.jsonl"), out)
+        print(f"figures: {out}/evolution.png, repertoire.png, trajectory.png")
+        return 0
     rows = read_runs(runs)
     if not rows:
         raise ConfigError(f"{str(runs)!r} holds no complete run")

@@ -311,8 +311,9 @@ class LearnParams:
     scenario: str = _p("s1", "task: s1, s2 or s3 (DESIGN.md §9)", choices=SCENARIO_NAMES)
     controller: str = _p(
         "immune",
-        "'immune': Algorithm 1's antibody repertoire; 'single': one monolithic controller",
-        choices=("immune", "single"),
+        "'immune': Algorithm 1's antibody repertoire; 'single': one monolithic controller; "
+        "'both': each run with each, paired by seed",
+        choices=("immune", "single", "both"),
     )
     epsilon: float | None = _p(
         None,
@@ -363,7 +364,13 @@ class LearnParams:
     )
     xrep_size: int = _p(50, "foreign antibodies kept in XRep", lo=1, hi=1_000_000)
     test_steps: int = _p(
-        1500, "control steps of the testing phase (per light condition in S3)", lo=1
+        1500, "control steps of one testing episode (per light condition in S3)", lo=1
+    )
+    test_episodes: int = _p(
+        3,
+        "testing episodes, each from a fresh placement; measures are their means",
+        lo=1,
+        hi=10_000,
     )
     start: str = _p(
         "",

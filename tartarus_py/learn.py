@@ -260,12 +260,18 @@ def _mean_measures(tests: list[dict[str, Any]]) -> dict[str, Any]:
 
 def test_phase(trainer: Trainer, seed: int, p: LearnParams, sc: Scenario) -> dict[str, Any]:
     """The best antibodies (or the single champion) run without evolution for `test_steps`
-    control steps from a fresh placement; in S3 once with the light on and once with it off.
-    Measures come from the arena's ground truth (DESIGN.md §9, Testing phase)."""
+    control steps from each of `test_episodes` fresh placements; in S3 with the light on and
+    with it off. Measures come from the arena's ground truth (DESIGN.md §9, Testing phase)
+    and are means over the episodes; the path and pucks drawn are the first episode's."""
     conditions = {"on": True, "off": False} if sc.switching else {"on": True}
     out = {}
     for j, (name, on) in enumerate(conditions.items()):
-        out[name] = _test_once(trainer, seed + j, p, sc, on)
+        eps = [_test_once(trainer, seed + 1000 * j + e, p, sc, on) for e in range(p.test_episodes)]
+        merged = dict(eps[0])
+        for k, v in eps[0].items():
+            if isinstance(v, (int, float)):
+                merged[k] = float(np.mean([ep[k] for ep in eps]))
+        out[name] = merged
     return out
 
 

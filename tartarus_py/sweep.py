@@ -27,7 +27,7 @@ from tartarus_py.config import (
 from tartarus_py.emulate import RunSpec, run_one, run_seed
 from tartarus_py.workers import run_parallel
 
-__all__ = ["plan", "prepare_out", "run_sweep"]
+__all__ = ["open_results", "plan", "prepare_out", "run_sweep"]
 
 # What a results folder must agree on to be resumed: everything that changes a run's outcome.
 _SHAPE_ONLY = (
@@ -63,8 +63,10 @@ def plan(cfg: SweepConfig) -> list[RunSpec]:
     return specs
 
 
-def prepare_out(cfg: SweepConfig, out: Path) -> list[dict[str, Any]]:
-    """Create or reopen a results folder; return the rows already in it."""
+def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]) -> None:
+    """Create or reopen a results folder for the config `mapping` (flat, flag names): a folder
+    holding another config (other than in `shape_only` keys) is refused, so results of
+    different runs never mix."""
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / ".write-test"
@@ -72,15 +74,14 @@ def prepare_out(cfg: SweepConfig, out: Path) -> list[dict[str, Any]]:
         probe.unlink()
     except OSError as exc:
         raise ConfigError(f"--out {str(out)!r} is not writable: {exc.strerror}") from None
-    mapping = to_toml_mapping(cfg)
     cfg_path = out / "config.toml"
     if cfg_path.exists():
         try:
             old = tomllib.loads(cfg_path.read_text())
         except (OSError, ValueError):
             old = None
-        mine = {k: v for k, v in mapping.items() if k not in _SHAPE_ONLY}
-        theirs = {k: v for k, v in (old or {}).items() if k not in _SHAPE_ONLY}
+        mine = {k: v for k, v in mapping.items() if k not in shape_only}
+        theirs = {k: v for k, v in (old or {}).items() if k not in shape_only}
         if old is None or mine != theirs:
             diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
             raise ConfigError(
@@ -88,6 +89,11 @@ def prepare_out(cfg: SweepConfig, out: Path) -> list[dict[str, Any]]:
                 f"{', '.join(diff) or 'config.toml'}); choose another --out"
             )
     cfg_path.write_text(tomli_w.dumps(mapping))
+
+
+def prepare_out(cfg: SweepConfig, out: Path) -> list[dict[str, Any]]:
+    """Create or reopen a results folder; return the rows already in it."""
+    open_results(out, to_toml_mapping(cfg), _SHAPE_ONLY)
     runs = out / "runs.jsonl"
     return read_runs(runs) if runs.exists() else []
 

@@ -1,0 +1,164 @@
+"""Figures of the immune learner, drawn from runs.jsonl rows and events.jsonl records.
+
+- `evolution_figure`: the paper's Fig. 5, the evolution-selection curve: fitness per
+  iteration, a colour per antibody, red arrows for switches between antibodies, green for
+  re-selection of the same one, the best antibodies' markers filled black, the light's ON
+  iterations shaded.
+- `repertoire_figure`: the repertoire in epitope space (paratopes, size by concentration).
+- `trajectory_figure`: the testing phase in the arena (path, light, pucks before and after).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.patches import Circle, Rectangle  # noqa: E402
+
+__all__ = ["evolution_figure", "repertoire_figure", "trajectory_figure"]
+
+
+def _save(fig: Any, stem: Path) -> list[Path]:
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
+    fig.savefig(paths[0], dpi=150)
+    fig.savefig(paths[1])
+    plt.close(fig)
+    return paths
+
+
+def evolution_figure(
+    events: list[dict[str, Any]], stem: str | Path, *, best: int = 2, title: str = ""
+) -> list[Path]:
+    """Fig. 5 for one robot's run: `events` are its records, in iteration order."""
+    evs = sorted(events, key=lambda e: e["iteration"])
+    fig, ax = plt.subplots(figsize=(11, 4.6), layout="constrained")
+    ids = sorted({e["antibody"] for e in evs})
+    cmap = plt.get_cmap("tab20")
+    colour = {a: cmap(i % 20) for i, a in enumerate(ids)}
+    # The best antibodies: highest fitness of their champion at the end.
+    last: dict[int, float] = {}
+    for e in evs:
+        last[e["antibody"]] = e["champion"]
+    top = set(sorted(last, key=last.get, reverse=True)[:best])
+    on = [e["iteration"] for e in evs if e.get("light")]
+    if on and len(on) < len(evs):
+        start = prev = on[0]
+        for it in on[1:] + [None]:
+            if it is None or it != prev + 1:
+                ax.axvspan(start - 0.5, prev + 0.5, color="#fff3b0", zorder=0, lw=0)
+                if it is not None:
+                    start = it
+            if it is not None:
+                prev = it
+    for a, b in zip(evs, evs[1:], strict=False):
+        same = a["antibody"] == b["antibody"]
+        ax.annotate(
+            "",
+            xy=(b["iteration"], b["fitness"]),
+            xytext=(a["iteration"], a["fitness"]),
+            arrowprops={
+                "arrowstyle": "->",
+                "color": "#2a9d3a" if same else "#d62828",
+                "lw": 0.6,
+                "alpha": 0.55,
+            },
+            zorder=1,
+        )
+    for a in ids:
+        pts = [e for e in evs if e["antibody"] == a]
+        ax.scatter(
+            [e["iteration"] for e in pts],
+            [e["fitness"] for e in pts],
+            s=22,
+            color="black" if a in top else colour[a],
+            edgecolors=colour[a],
+            linewidths=1.2,
+            label=f"Ab{a}" + (" (best)" if a in top else ""),
+            zorder=2,
+        )
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("fitness of the evaluation")
+    ax.set_title(title or "Evolution and selection of antibodies")
+    if len(ids) <= 24:
+        ax.legend(
+            ncol=min(8, len(ids)), fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14)
+        )
+    return _save(fig, Path(stem))
+
+
+def repertoire_figure(
+    repertoire: list[dict[str, Any]], epsilon: float, stem: str | Path, title: str = ""
+) -> list[Path]:
+    """Paratopes in two projections of epitope space: light (left vs right) and
+    ultrasonic vs colour; marker size by concentration, a circle of radius ε per antibody."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.8), layout="constrained")
+    cmax = max([ab["concentration"] for ab in repertoire] + [1e-9])
+    for ax, (i, j), (xl, yl) in zip(
+        axes,
+        ((0, 1), (2, 3)),
+        (("LS left / 100", "LS right / 100"), ("US / 200", "CS / 9")),
+        strict=True,
+    ):
+        for ab in repertoire:
+            x, y = ab["paratope"][i], ab["paratope"][j]
+            ax.add_patch(Circle((x, y), epsilon, fill=False, lw=0.4, alpha=0.35))
+            ax.scatter(x, y, s=20 + 180 * max(ab["concentration"], 0) / cmax, alpha=0.8)
+            ax.annotate(str(ab["id"]), (x, y), fontsize=7, ha="center", va="center")
+        ax.set_xlim(-0.05, 1.05)
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_aspect("equal")
+        ax.set_xlabel(xl)
+        ax.set_ylabel(yl)
+    fig.suptitle(title or "Repertoire in epitope space (circles: active regions)")
+    return _save(fig, Path(stem))
+
+
+def trajectory_figure(
+    test: dict[str, Any], size: float, stem: str | Path, title: str = ""
+) -> list[Path]:
+    """One testing phase: the robot's path coloured by time, the light, the pucks before
+    (hollow) and after (filled)."""
+    conds = list(test)
+    fig, axes = plt.subplots(1, len(conds), figsize=(5 * len(conds), 5), layout="constrained")
+    axes = [axes] if len(conds) == 1 else list(axes)
+    for ax, cond in zip(axes, conds, strict=True):
+        t = test[cond]
+        ax.add_patch(Rectangle((0, 0), size, size, fill=False, lw=2))
+        ax.add_patch(
+            Circle(
+                (size / 2, size / 2),
+                0.5,
+                color="#ffd60a" if cond == "on" else "#adb5bd",
+                alpha=0.25,
+            )
+        )
+        ax.scatter(
+            [size / 2],
+            [size / 2],
+            marker="*",
+            s=200,
+            color="#ffb703" if cond == "on" else "#6c757d",
+            zorder=3,
+        )
+        path = t.get("path", [])
+        if path:
+            xs, ys = zip(*path, strict=True)
+            ax.scatter(xs, ys, c=range(len(xs)), cmap="viridis", s=3, zorder=2)
+            ax.plot(xs[:1], ys[:1], "o", color="black", ms=6, zorder=4)
+        for x, y in t.get("pucks_start", []):
+            ax.add_patch(Circle((x, y), 0.03, fill=False, color="#e09f3e"))
+        for x, y in t.get("pucks_end", []):
+            ax.add_patch(Circle((x, y), 0.03, color="#e09f3e"))
+        ax.set_xlim(-0.05, size + 0.05)
+        ax.set_ylim(-0.05, size + 0.05)
+        ax.set_aspect("equal")
+        ax.set_title(
+            f"light {cond}: near the light {t['near_light']:.0%}, "
+            f"wall contacts {t['wall_contacts']}"
+        )
+    fig.suptitle(title or "Testing phase (start: black dot; pucks hollow before, filled after)")
+    return _save(fig, Path(stem))

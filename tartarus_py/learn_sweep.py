@@ -1,0 +1,92 @@
+"""`tartarus learn`'s set of runs: plan them, run the missing ones in parallel, record them.
+
+Results go to `out/`: config.toml (the resolved config), runs.jsonl (a row per finished run),
+events.jsonl (one record per robot iteration: antibody, event, fitness, concentration,
+epitope). The same command with the same `--out` resumes: finished runs are kept.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+from analysis.store import LEARN_REQUIRED, RunWriter, read_runs
+from tartarus_py.config import LearnConfig, learn_to_toml_mapping
+from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
+from tartarus_py.sweep import open_results
+from tartarus_py.workers import run_parallel
+
+__all__ = ["plan_learn", "read_events", "run_learn_sweep"]
+
+_SHAPE_ONLY = ("runs", "jobs", "out")
+
+
+def plan_learn(cfg: LearnConfig) -> list[LearnSpec]:
+    """Runs 0..R-1, for one controller or (--controller both) the two, paired by seed."""
+    p = cfg.params
+    controllers = ("immune", "single") if p.controller == "both" else (p.controller,)
+    return [
+        LearnSpec(resolve(p, c), c, r, cfg.seed, learn_seed(cfg.seed, r))
+        for r in range(cfg.runs)
+        for c in controllers
+    ]
+
+
+def read_events(path: Path) -> list[dict[str, Any]]:
+    """events.jsonl records, the last one kept where a run was restarted."""
+    import json
+
+    if not path.exists():
+        return []
+    seen: dict[tuple, dict[str, Any]] = {}
+    with open(path, "rb") as fh:
+        for line in fh:
+            if not line.endswith(b"\n"):
+                break
+            try:
+                e = json.loads(line)
+                seen[(e["controller"], e["run"], e["robot"], e["iteration"])] = e
+            except (ValueError, KeyError, TypeError):
+                continue
+    return list(seen.values())
+
+
+def _results(cfg: LearnConfig, todo: list[LearnSpec]) -> Iterator[tuple[int, Any]]:
+    jobs = cfg.jobs or os.cpu_count() or 1
+    if jobs <= 1 or len(todo) <= 1:
+        for i, spec in enumerate(todo):
+            yield i, run_learn(spec)
+    else:
+        yield from run_parallel(run_learn, todo, jobs)
+
+
+def run_learn_sweep(
+    cfg: LearnConfig, out: Path, progress: Callable[[int, int], Any] | None = None
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Run what is missing from `out`; return every row and event record of the sweep."""
+    specs = plan_learn(cfg)  # resolves (and so checks) the parameters first
+    open_results(out, learn_to_toml_mapping(cfg), _SHAPE_ONLY)
+    runs_path, events_path = out / "runs.jsonl", out / "events.jsonl"
+    rows = read_runs(runs_path, LEARN_REQUIRED) if runs_path.exists() else []
+    done = {(r["controller"], r["run"]) for r in rows}
+    todo = [s for s in specs if s.key not in done]
+    bar = progress(len(specs), len(specs) - len(todo)) if progress else None
+    with RunWriter(events_path) as ev_writer, RunWriter(runs_path) as writer:
+        try:
+            for _, (row, events) in _results(cfg, todo):
+                for e in events:  # the run's events first: a row is only there when they are
+                    ev_writer.write_nosync(e)
+                ev_writer.sync()
+                writer.write(row)
+                rows.append(row)
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
+    keys = {s.key for s in specs}
+    rows = [r for r in rows if (r["controller"], r["run"]) in keys]
+    events = [e for e in read_events(events_path) if (e["controller"], e["run"]) in keys]
+    return rows, events

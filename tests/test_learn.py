@@ -1,0 +1,131 @@
+"""Learning runs (tartarus_py/learn.py): the paper's claims 3 and 4 over >= 10 seeds, sharing
+between robots, reproducibility."""
+
+import pytest
+from conftest import cli
+
+from analysis.immune import beats_baseline, s1_claim, s2_claim, s3_claim
+from analysis.store import LEARN_REQUIRED, read_runs
+from tartarus_py.config import ConfigError, LearnParams
+from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
+from tartarus_py.learn_sweep import read_events
+
+
+def _runs(tmp, scenario, controller, runs):
+    """`tartarus learn` as a user runs it (2 workers), its results read back from disk."""
+    out = tmp / scenario
+    proc = cli(
+        "learn",
+        "--scenario",
+        scenario,
+        "--controller",
+        controller,
+        "--runs",
+        str(runs),
+        "--jobs",
+        "2",
+        "--quiet",
+        "--out",
+        str(out),
+    )
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    return read_runs(out / "runs.jsonl", LEARN_REQUIRED), read_events(out / "events.jsonl")
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """20 runs per scenario (and controller): the claims are statistical, and with 10 runs
+    the S2 comparison's p-value ranges over 0.04-0.11 between seeds (docs/immune.md)."""
+    tmp = tmp_path_factory.mktemp("learn")
+    return {
+        sc: _runs(tmp, sc, c, 20) for sc, c in (("s1", "immune"), ("s2", "both"), ("s3", "both"))
+    }
+
+
+def test_s1_grows_open_space_and_obstacle_antibodies_and_switches_between_them(results):
+    rows, events = results["s1"]
+    claims = s1_claim(rows, events)
+    assert all(c.holds for c in claims), [c.line() for c in claims]
+
+
+def test_s2_grows_more_antibodies_than_s1_with_one_for_a_puck_in_the_gripper(results):
+    rows = results["s1"][0] + results["s2"][0]
+    claims = s2_claim(rows, results["s2"][1])
+    assert len(claims) == 2 and all(c.holds for c in claims), [c.line() for c in claims]
+
+
+def test_s3_grows_a_new_set_under_the_light_and_reselects_the_off_set(results):
+    rows, events = results["s3"]
+    claims = s3_claim([r for r in rows if r["controller"] == "immune"], events)
+    assert all(c.holds for c in claims), [c.line() for c in claims]
+
+
+@pytest.mark.parametrize("scenario", ["s2", "s3"])
+def test_the_immune_learner_beats_the_single_controller_in_the_test_phase(results, scenario):
+    claims = beats_baseline(results[scenario][0], scenario)
+    assert claims and all(c.holds for c in claims), [c.line() for c in claims]
+
+
+def test_the_claim_checks_can_fail():
+    """Swap the controllers' results: the comparison must then fail."""
+    rows = [
+        {"scenario": "s2", "controller": c, "test": {"on": {"reward": v + 0.01 * i}}}
+        for c, vals in (("immune", [1.0] * 10), ("single", [2.0] * 10))
+        for i, v in enumerate(vals)
+    ]
+    assert not any(c.holds for c in beats_baseline(rows, "s2"))
+
+
+def test_same_seed_same_run():
+    p = resolve(LearnParams(scenario="s2", iterations=30, test_steps=100), "immune")
+    spec = LearnSpec(p, "immune", 0, 5, learn_seed(5, 0))
+    a, ea = run_learn(spec)
+    b, eb = run_learn(spec)
+    for row in (a, b):
+        row.pop("wall_s"), row.pop("train_s")
+    assert a == b and ea == eb
+    other, _ = run_learn(LearnSpec(p, "immune", 1, 5, learn_seed(5, 1)))
+    assert other["robots_detail"][0]["curve"] != a["robots_detail"][0]["curve"]
+
+
+@pytest.mark.parametrize("sharing", ["bcast", "ipkt"])
+def test_three_robots_share_antibodies_each_xrep_receives_the_others(sharing):
+    p = resolve(
+        LearnParams(
+            scenario="s3",
+            robots=3,
+            sharing=sharing,
+            ipkts=2,
+            iterations=120,
+            max_degree=2,
+            test_steps=50,
+        ),
+        "immune",
+    )
+    row, _ = run_learn(LearnSpec(p, "immune", 0, 0, learn_seed(0, 0)))
+    for r in row["robots_detail"]:
+        others = {0, 1, 2} - {r["robot"]}
+        assert set(r["sources"]) == others, (sharing, r["robot"], r["sources"])
+        assert r["received"] > 0
+    kind = "antibodies" if sharing == "bcast" else "ipkt-migration"
+    assert row["by_kind"][kind]["sends"] > 0 and row["rejected"] == {}
+    assert sum(r["adopted"] for r in row["robots_detail"]) > 0
+
+
+def test_sharing_none_sends_nothing():
+    p = resolve(LearnParams(scenario="s1", robots=2, iterations=20, test_steps=10), "immune")
+    row, _ = run_learn(LearnSpec(p, "immune", 0, 0, learn_seed(0, 0)))
+    assert row["sends"] == 0 and all(r["received"] == 0 for r in row["robots_detail"])
+
+
+def test_scenario_defaults_are_filled_in_and_recorded():
+    s3 = resolve(LearnParams(scenario="s3"), "single")
+    assert (s3.epsilon, s3.iterations, s3.light) == (0.25, 400, "fixed")
+    s1 = resolve(LearnParams(scenario="s1", epsilon=0.3, iterations=7), "immune")
+    assert (s1.epsilon, s1.iterations, s1.light) == (0.3, 7, "on")
+
+
+def test_a_start_outside_the_arena_is_refused():
+    with pytest.raises(ConfigError, match="outside the arena"):
+        resolve(LearnParams(start="2.5,1"), "immune")
