@@ -37,7 +37,8 @@ class ArenaConfig:
     v_max: float = 0.3  # wheel speed at full power
     speed_cap: float = 0.7  # the paper's 70 % of maximum speed
     dt: float = 0.1  # control step
-    gripper_half_width: float = 0.04
+    gripper_half_width: float = 0.06  # a 12 cm opening, two-thirds of the robot's width
+    grip_turn: float = 0.5  # v_rot above which a carried puck slips out
     light_d0: float = 0.8  # brightness 1 / (1 + (d / d0)^2)
     ambient: float = 5.0  # light sensor reading with the light off, far from everything
     us_noise: float = 1.0  # cm, sd
@@ -72,6 +73,8 @@ class Arena:
         c = self.cfg
         ss = np.random.SeedSequence(seed)
         self.rng = random.Random(int(ss.generate_state(1)[0]))
+        self._normals = np.random.default_rng(ss.spawn(1)[0])
+        self._noise: list[float] = []
         rng = self.rng
         lo, hi = c.robot_radius, c.size - c.robot_radius
         if poses is not None:
@@ -106,9 +109,11 @@ class Arena:
         self.wall_steps = [0] * self.k  # control steps spent against a wall
         self.v = [(0.0, 0.0)] * self.k  # measured wheel speeds of the last step, in [-1, 1]
         self._w = [0.0] * self.k  # commanded turn rate of the last step
-        self._rev = [False] * self.k  # backing up in the last step: the gripper takes nothing
+        # Backing up or turning sharply in the last step: the gripper takes nothing.
+        self._rev = [False] * self.k
         self.steps = 0
         self._grid = self.k > 8 or n > 40
+        self._cells_at = -1
 
     def _free_spot(self, rng: random.Random, radius: float) -> tuple[float, float]:
         """A random point at least a robot's width from every robot placed so far."""
@@ -140,8 +145,12 @@ class Arena:
             self.x[i] += v * dt * math.cos(th)
             self.y[i] += v * dt * math.sin(th)
             self.th[i] = math.remainder(self.th[i] + w * dt, math.tau)
-            self._rev[i] = v < 0
-            if v < 0 and self.holding[i] >= 0:  # backing away leaves the puck behind
+            # A passive gripper keeps its puck going forward and in gentle turns; backing
+            # away or turning sharply (v_rot above grip_turn) leaves it behind (the paper's
+            # robot had to learn to avoid walls "without mislaying or losing" its puck).
+            loses = v < 0 or abs(right - left) * 0.5 > c.grip_turn
+            self._rev[i] = loses
+            if loses and self.holding[i] >= 0:
                 self.held_by[self.holding[i]] = -1
                 self.holding[i] = -1
         if self.k > 1:
@@ -196,7 +205,10 @@ class Arena:
                             yield i, j
 
     def _puck_grid(self) -> dict[tuple[int, int], list[int]]:
-        cell = self._cell = 2 * (self.cfg.robot_radius + 2 * self.cfg.puck_radius)
+        # A cell twice the reach of a robot (body, gripper, puck): the 2 x 2 block of cells
+        # nearest a robot holds every puck it can touch.
+        c = self.cfg
+        cell = self._cell = 2 * (c.robot_radius + 3 * c.puck_radius + 0.01)
         cells: dict[tuple[int, int], list[int]] = {}
         for p, (a, b) in enumerate(zip(self.px, self.py, strict=True)):
             cells.setdefault((int(a // cell), int(b // cell)), []).append(p)
@@ -206,12 +218,17 @@ class Arena:
         if grid is None:
             return range(len(self.px))
         cell = self._cell
-        cx, cy = int(self.x[i] // cell), int(self.y[i] // cell)
-        out: list[int] = []
-        for ox in (-1, 0, 1):
-            for oy in (-1, 0, 1):
-                out += grid.get((cx + ox, cy + oy), ())
-        return out
+        fx, fy = self.x[i] / cell, self.y[i] / cell
+        cx, cy = int(fx), int(fy)
+        ox = 1 if fx - cx >= 0.5 else -1  # the neighbour cells on the robot's side
+        oy = 1 if fy - cy >= 0.5 else -1
+        get = grid.get
+        return [
+            *get((cx, cy), ()),
+            *get((cx + ox, cy), ()),
+            *get((cx, cy + oy), ()),
+            *get((cx + ox, cy + oy), ()),
+        ]
 
     def _pucks(self, i: int, grid: dict | None) -> None:
         """Carry the held puck, capture one that enters the gripper, push the others."""
@@ -224,6 +241,7 @@ class Arena:
             self.px[held] = x + (r + rp) * ch
             self.py[held] = y + (r + rp) * sh
         reach = r + 2 * rp + 0.01
+        moved = [held] if held >= 0 else []
         for p in self._near_pucks(i, grid):
             if p == held:
                 continue
@@ -242,6 +260,7 @@ class Arena:
                 self.held_by[p] = i
                 self.px[p] = x + (r + rp) * ch
                 self.py[p] = y + (r + rp) * sh
+                moved.append(p)
                 continue
             dist = math.sqrt(dx * dx + dy * dy)
             if dist < r + rp:  # body contact: push the puck out along the line of centres
@@ -250,12 +269,13 @@ class Arena:
                 k = (r + rp) / dist
                 self.px[p] = x + dx * k
                 self.py[p] = y + dy * k
+                moved.append(p)
                 if self.held_by[p] >= 0:  # knocked out of another robot's gripper
                     self.holding[self.held_by[p]] = -1
                     self.held_by[p] = -1
         # Pucks stay inside the walls.
         lo, hi = rp, c.size - rp
-        for p in self._near_pucks(i, grid):
+        for p in moved:
             self.px[p] = min(max(self.px[p], lo), hi)
             self.py[p] = min(max(self.py[p], lo), hi)
 
@@ -283,14 +303,21 @@ class Arena:
 
     # --- sensing -----------------------------------------------------------------------------
 
+    def _gauss(self) -> float:
+        """A standard normal draw; drawn from numpy in blocks (random.gauss costs more than
+        the rest of a reading)."""
+        if not self._noise:
+            self._noise = self._normals.standard_normal(4096).tolist()
+        return self._noise.pop()
+
     def read(self, i: int) -> Reading:
         """Robot i's sensors on the paper's scales, with Gaussian noise from the arena's seed."""
         c = self.cfg
-        rng = self.rng
+        g = self._gauss
         x, y, th = self.x[i], self.y[i], self.th[i]
         ch, sh = math.cos(th), math.sin(th)
         us = min(self._range(i, x, y, ch, sh) * 100.0, US_MAX)
-        us = min(max(us + rng.gauss(0.0, c.us_noise), 0.0), US_MAX)
+        us = min(max(us + c.us_noise * g(), 0.0), US_MAX)
         dx, dy = c.size / 2 - x, c.size / 2 - y
         d2 = dx * dx + dy * dy
         if self.light_on:
@@ -308,8 +335,8 @@ class Arena:
                 left = right = c.ambient + b
         else:
             left = right = c.ambient
-        left = min(max(left + rng.gauss(0.0, c.ls_noise), 0.0), LS_MAX)
-        right = min(max(right + rng.gauss(0.0, c.ls_noise), 0.0), LS_MAX)
+        left = min(max(left + c.ls_noise * g(), 0.0), LS_MAX)
+        right = min(max(right + c.ls_noise * g(), 0.0), LS_MAX)
         sl, sr = self.v[i]
         return Reading(us, left, right, CS_PUCK if self.holding[i] >= 0 else CS_DEFAULT, sl, sr)
 
@@ -326,7 +353,7 @@ class Arena:
         elif sh < -1e-12:
             t = min(t, -y / sh)
         r = c.robot_radius
-        for j in range(self.k) if self.k > 1 else ():
+        for j in self._robots_near(i) if self.k > 1 else ():
             if j == i:
                 continue
             dx, dy = self.x[j] - x, self.y[j] - y
@@ -337,6 +364,24 @@ class Arena:
             if across2 < r * r:
                 t = min(t, along - math.sqrt(r * r - across2))
         return max(t - r, 0.0)
+
+    def _robots_near(self, i: int):
+        """Robots that could be in range of robot i's ultrasonic: all of them, or with many
+        robots those in the 3 x 3 block of grid cells one sensor range wide around it."""
+        if not self._grid:
+            return range(self.k)
+        cell = US_MAX / 100.0 + 2 * self.cfg.robot_radius
+        if self._cells_at != self.steps:  # one grid per step, built at the first reading
+            cells: dict[tuple[int, int], list[int]] = {}
+            for j in range(self.k):
+                cells.setdefault((int(self.x[j] // cell), int(self.y[j] // cell)), []).append(j)
+            self._cells, self._cells_at = cells, self.steps
+        cx, cy = int(self.x[i] // cell), int(self.y[i] // cell)
+        out: list[int] = []
+        for ox in (-1, 0, 1):
+            for oy in (-1, 0, 1):
+                out += self._cells.get((cx + ox, cy + oy), ())
+        return out
 
     # --- ground truth for task measures ------------------------------------------------------
 

@@ -6,8 +6,19 @@ import pytest
 
 from tartarus_py.cli import main
 
-TINY = ["--runs", "2", "--iterations", "15", "--test-steps", "60", "--test-episodes", "1",
-        "--jobs", "1", "--quiet"]
+TINY = [
+    "--runs",
+    "2",
+    "--iterations",
+    "15",
+    "--test-steps",
+    "60",
+    "--test-episodes",
+    "1",
+    "--jobs",
+    "1",
+    "--quiet",
+]
 
 
 @pytest.mark.parametrize(
@@ -46,17 +57,32 @@ def test_outputs_figures_and_resume(tmp_path, capsys):
     assert main(["learn", "--config", str(cfg), *TINY, "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "Testing phase" in text and "s3" in text
-    for name in ("config.toml", "runs.jsonl", "events.jsonl", "summary.csv", "evolution.png",
-                 "evolution.svg", "repertoire.png", "trajectory.png"):
+    for name in (
+        "config.toml",
+        "runs.jsonl",
+        "events.jsonl",
+        "summary.csv",
+        "evolution.png",
+        "evolution.svg",
+        "repertoire.png",
+        "trajectory.png",
+    ):
         assert (out / name).stat().st_size > 0, name
     rows = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
     assert sorted((r["controller"], r["run"]) for r in rows) == [
-        ("immune", 0), ("immune", 1), ("single", 0), ("single", 1)
+        ("immune", 0),
+        ("immune", 1),
+        ("single", 0),
+        ("single", 1),
     ]
     r = rows[0]
     # Every parameter of the run, resolved: the scenario's defaults and the flags given.
     assert (r["scenario"], r["epsilon"], r["iterations"], r["light"], r["tau"]) == (
-        "s3", 0.25, 15, "fixed", 100
+        "s3",
+        0.25,
+        15,
+        "fixed",
+        100,
     )
     assert set(r["test"]) == {"on", "off"} and len(r["robots_detail"][0]["curve"]) == 15
     events = (out / "events.jsonl").read_text().splitlines()

@@ -1,0 +1,151 @@
+"""Benchmark of the arena and the immune learner (issue 4's performance figures).
+
+Prints, each measured in this process:
+- arena steps per second for one robot (random motor commands, all sensors read each step),
+  as a multiple of real time (a step is 0.1 s) and as a ratio to IR-SIM on the same world
+  (2 m arena, its walls, 10 pucks, one diff-drive robot with a one-beam range sensor);
+- robot-steps per second for 100 robots sharing a 20 m arena with 100 pucks, against IR-SIM
+  on the same world;
+- the wall time of one S1 run (200 iterations) and one S3 run (500 iterations), training and
+  testing phase included, against the 5 s and 15 s budgets.
+IR-SIM is a bench-only dependency: `pip install -e '.[bench]'`.
+Run: .venv/bin/python bench/bench_learn.py [--seconds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from scenarios.arena import Arena, ArenaConfig
+from tartarus_py.config import LearnParams
+from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
+
+V_MAX = 0.3 * 0.7  # m/s at the 70 % cap
+W_MAX = 2 * V_MAX / 0.12  # rad/s, wheels in opposite directions
+
+
+def ours(robots: int, size: float, pucks: int, seconds: float) -> float:
+    """Robot-steps per second of our arena, sensors read for every robot every step."""
+    arena = Arena(ArenaConfig(size=size, pucks_min=pucks, pucks_max=pucks), robots=robots)
+    arena.reset(0)
+    rng = np.random.default_rng(0)
+    cmds = [[(float(a), float(b)) for a, b in rng.uniform(-1, 1, (robots, 2))] for _ in range(64)]
+    steps = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for c in cmds:
+            arena.step(c)
+            for i in range(robots):
+                arena.read(i)
+        steps += len(cmds)
+    return steps * robots / (time.perf_counter() - t0)
+
+
+def _irsim_world(path: Path, robots: int, size: float, pucks: int) -> None:
+    if robots == 1:
+        robot = "  - kinematics: {name: 'diff'}\n    state: [1, 1, 0]\n"
+    else:
+        robot = (
+            f"  - number: {robots}\n"
+            f"    distribution: {{name: 'random', range_low: [0.5, 0.5, -3.14], "
+            f"range_high: [{size - 0.5}, {size - 0.5}, 3.14]}}\n"
+            "    kinematics: {name: 'diff'}\n"
+        )
+    hi, s = size - 0.1, size
+    path.write_text(
+        f"""world:
+  height: {size}
+  width: {size}
+  step_time: 0.1
+  sample_time: 0.1
+  collision_mode: 'stop'
+robot:
+{robot}    shape: {{name: 'circle', radius: 0.09}}
+    vel_min: [-{V_MAX}, -{W_MAX}]
+    vel_max: [{V_MAX}, {W_MAX}]
+    sensors:
+      - type: 'lidar2d'
+        range_min: 0
+        range_max: 2.0
+        angle_range: 0.1
+        number: 1
+obstacle:
+  - number: {pucks}
+    distribution: {{name: 'random', range_low: [0.1, 0.1, 0], range_high: [{hi}, {hi}, 0]}}
+    shape: {{name: 'circle', radius: 0.03}}
+  - shape: {{name: 'linestring', vertices: [[0, 0], [{s}, 0], [{s}, {s}], [0, {s}], [0, 0]]}}
+    state: [0, 0, 0]
+"""
+    )
+
+
+def irsim(robots: int, size: float, pucks: int, seconds: float) -> float | None:
+    """Robot-steps per second of IR-SIM on the same world, rendering off; None if absent."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    try:
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            import irsim as ir  # it reports each GUI backend it fails to load
+    except ImportError:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        world = Path(tmp) / "world.yaml"
+        _irsim_world(world, robots, size, pucks)
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            env = ir.make(str(world), display=False, headless=True, log_level="ERROR", seed=0)
+        rng = np.random.default_rng(0)
+        acts = [
+            [np.array([[v * V_MAX], [w * W_MAX]]) for v, w in rng.uniform(-1, 1, (robots, 2))]
+            for _ in range(8)
+        ]
+        steps = 0
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            for a in acts:
+                env.step(a if robots > 1 else a[0], action_id=0)
+            steps += len(acts)
+        rate = steps * robots / (time.perf_counter() - t0)
+        with contextlib.redirect_stdout(io.StringIO()):
+            env.end()
+    return rate
+
+
+def one_run(scenario: str) -> float:
+    p = resolve(LearnParams(scenario=scenario), "immune")
+    t0 = time.perf_counter()
+    run_learn(LearnSpec(p, "immune", 0, 0, learn_seed(0, 0)))
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=3.0, help="seconds per measurement")
+    args = ap.parse_args()
+    for robots, size, pucks, label in ((1, 2.0, 10, "1 robot"), (100, 20.0, 100, "100 robots")):
+        mine = ours(robots, size, pucks, args.seconds)
+        theirs = irsim(robots, size, pucks, args.seconds)
+        line = f"{label:>10} ({size:g} m arena, {pucks} pucks): {mine:,.0f} robot-steps/s"
+        if robots == 1:
+            line += f" = {mine * 0.1:,.0f} x real time"
+        if theirs is None:
+            line += "; IR-SIM not installed (pip install -e '.[bench]')"
+        else:
+            line += f"; IR-SIM {theirs:,.0f} robot-steps/s; ratio {mine / theirs:.1f} x IR-SIM"
+        print(line, flush=True)
+    s1, s3 = one_run("s1"), one_run("s3")
+    for name, its, secs, budget in (("S1", 200, s1, 5), ("S3", 500, s3, 15)):
+        print(
+            f"one {name} run ({its} iterations, training + test): {secs:.2f} s "
+            f"= {secs / budget:.2f} x the {budget} s budget"
+        )
+
+
+if __name__ == "__main__":
+    main()
