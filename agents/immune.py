@@ -90,7 +90,43 @@ def _new_es(weights: np.ndarray, p: dict[str, Any]) -> OnlineES:
 
 
 class _Evaluation:
-    """Shared by both learners: recovery steps, then up to τ scored steps."""
+    """Shared by both learners: their ES and evaluation parameters; recovery steps, then up
+    to τ scored steps."""
+
+    def _setup(
+        self,
+        rng: np.random.Generator,
+        *,
+        tau: int,
+        recovery: int,
+        min_steps: int,
+        p_reeval: float,
+        reeval: str,
+        sigma0: float,
+        sigma_min: float,
+        sigma_max: float,
+        weight_bound: float,
+        init_range: float,
+        robot: int,
+    ) -> None:
+        self.rng = rng
+        self.tau, self.recovery, self.min_steps = tau, recovery, min_steps
+        self.p_reeval = p_reeval
+        self.init_range = init_range
+        self.robot = robot
+        self.es_params = {
+            "sigma0": sigma0,
+            "sigma_min": sigma_min,
+            "sigma_max": sigma_max,
+            "weight_bound": weight_bound,
+            "reeval": reeval,
+        }
+        self.iteration = 0  # iterations completed
+        self.evaluations = 0
+        self.phase = "idle"
+        self.log: list[dict[str, Any]] = []
+        self.received = 0  # foreign antibodies that reached XRep
+        self.sources: set[int] = set()  # robots they came from
 
     def _start_eval(self, weights: np.ndarray) -> None:
         self.ctl = Controller(weights)
@@ -117,62 +153,36 @@ class _Evaluation:
 
 
 class ImmuneLearner(_Evaluation):
-    """Algorithm 1 for one robot. `log` gets one record per iteration (see `_end`)."""
+    """Algorithm 1 for one robot. `log` gets one record per iteration (see `_end`); the
+    keyword parameters are those of `tartarus_py.config.LearnParams`, by the same names."""
 
     def __init__(
         self,
         rng: np.random.Generator,
         *,
         epsilon: float,
-        tau: int,
-        recovery: int,
-        min_steps: int,
         c_min: float,
         stimulation: float,
         stimulation_mode: str,
         p_sharing: float,
         decay: float,
-        p_reeval: float,
-        reeval: str,
-        sigma0: float,
-        sigma_min: float,
-        sigma_max: float,
-        weight_bound: float,
-        init_range: float,
         xrep_size: int,
         robot: int = 0,
+        **es_and_evaluation: Any,
     ) -> None:
-        self.rng = rng
+        self._setup(rng, robot=robot, **es_and_evaluation)
         self.epsilon = epsilon
-        self.tau, self.recovery = tau, recovery
-        self.min_steps = min_steps
         self.c_min = c_min
         self.stimulation, self.stimulation_mode = stimulation, stimulation_mode
         self.p_sharing, self.decay = p_sharing, decay
-        self.p_reeval = p_reeval
-        self.init_range = init_range
         self.xrep_size = xrep_size
-        self.robot = robot
-        self.es_params = {
-            "sigma0": sigma0,
-            "sigma_min": sigma_min,
-            "sigma_max": sigma_max,
-            "weight_bound": weight_bound,
-            "reeval": reeval,
-        }
         self.irep: list[Antibody] = []
         self.xrep: list[SharedAntibody] = []
         self.next_id = 1
-        self.iteration = 0  # iterations completed
-        self.evaluations = 0
-        self.phase = "idle"
         self.best: Antibody | None = None
         self.previous: int | None = None
-        self.log: list[dict[str, Any]] = []
         self.purged = 0
         self.adopted = 0
-        self.received = 0  # foreign antibodies that reached XRep
-        self.sources: set[int] = set()  # robots they came from
 
     # --- the control loop --------------------------------------------------------------------
 
@@ -360,43 +370,25 @@ class TestPolicy:
 
 
 class SingleLearner(_Evaluation):
-    """The baseline: one monolithic controller under the same ES and evaluation (no abort)."""
+    """The baseline: one monolithic controller under the same ES and evaluation (no abort).
+    Takes the immune learner's keywords and ignores those of the repertoire."""
 
-    def __init__(
-        self,
-        rng: np.random.Generator,
-        *,
-        tau: int,
-        recovery: int,
-        p_reeval: float,
-        reeval: str,
-        sigma0: float,
-        sigma_min: float,
-        sigma_max: float,
-        weight_bound: float,
-        init_range: float,
-        robot: int = 0,
-        **_: Any,
-    ) -> None:
-        self.rng = rng
-        self.tau, self.recovery = tau, recovery
-        self.p_reeval = p_reeval
-        self.robot = robot
-        params = {
-            "sigma0": sigma0,
-            "sigma_min": sigma_min,
-            "sigma_max": sigma_max,
-            "weight_bound": weight_bound,
-            "reeval": reeval,
-        }
-        self.es = _new_es(rng.uniform(-init_range, init_range, N_WEIGHTS), params)
-        self.iteration = 0
-        self.evaluations = 0
-        self.phase = "idle"
-        self.log: list[dict[str, Any]] = []
+    _REPERTOIRE = (
+        "epsilon",
+        "c_min",
+        "stimulation",
+        "stimulation_mode",
+        "p_sharing",
+        "decay",
+        "xrep_size",
+    )
+
+    def __init__(self, rng: np.random.Generator, *, robot: int = 0, **params: Any) -> None:
+        self._setup(
+            rng, robot=robot, **{k: v for k, v in params.items() if k not in self._REPERTOIRE}
+        )
+        self.es = _new_es(rng.uniform(-self.init_range, self.init_range, N_WEIGHTS), self.es_params)
         self.irep: list[Antibody] = []
-        self.received = 0
-        self.sources: set[int] = set()
 
     def act(self, reading: Reading) -> tuple[float, float]:
         x = reading.epitope()

@@ -217,6 +217,24 @@ def _router(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress(desc: str, quiet: bool) -> Any:
+    """A progress bar factory (total, already done) -> bar, on stderr."""
+    from tqdm import tqdm
+
+    def bar(total: int, done: int) -> Any:
+        return tqdm(
+            total=total,
+            initial=done,
+            unit="run",
+            file=sys.stderr,
+            disable=quiet,
+            desc=desc,
+            dynamic_ncols=True,
+        )
+
+    return bar
+
+
 def _default_out(prefix: str = "") -> Path:
     stamp = prefix + time.strftime("%Y%m%d-%H%M%S")
     out = Path("results") / stamp
@@ -238,8 +256,6 @@ def _resolve_learn(args: argparse.Namespace) -> LearnConfig:
 
 
 def _learn(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from tartarus_py.learn_sweep import plan_learn, run_learn_sweep
     from tartarus_py.workers import WorkerDied
 
@@ -247,16 +263,7 @@ def _learn(args: argparse.Namespace) -> int:
     plan_learn(cfg)  # every parameter checked before anything is written
     out = Path(cfg.out) if cfg.out else _default_out("learn-")
 
-    def progress(total: int, done: int) -> Any:
-        return tqdm(
-            total=total,
-            initial=done,
-            unit="run",
-            file=sys.stderr,
-            disable=args.quiet,
-            desc=f"learn {cfg.params.scenario}",
-            dynamic_ncols=True,
-        )
+    progress = _progress(f"learn {cfg.params.scenario}", args.quiet)
 
     resume = f"finished runs are in {out / 'runs.jsonl'}; run the same command with --out {out}"
     try:
@@ -315,8 +322,6 @@ def _write_learn_outputs(
 
 
 def _emulate(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from analysis.stats import check_claims
     from tartarus_py.sweep import run_sweep
     from tartarus_py.workers import WorkerDied
@@ -325,16 +330,7 @@ def _emulate(args: argparse.Namespace) -> int:
     cfg = _resolve(args)
     out = Path(cfg.out) if cfg.out else _default_out()
 
-    def progress(total: int, done: int) -> Any:
-        return tqdm(
-            total=total,
-            initial=done,
-            unit="run",
-            file=sys.stderr,
-            disable=args.quiet,
-            desc="emulate",
-            dynamic_ncols=True,
-        )
+    progress = _progress("emulate", args.quiet)
 
     resume = f"finished runs are in {out / 'runs.jsonl'}; run the same command with --out {out}"
     try:
