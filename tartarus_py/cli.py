@@ -92,11 +92,40 @@ def build_parser() -> argparse.ArgumentParser:
         "controller, and run node ID until the controller stops the run. Needs the swarm key "
         "(--swarm-key-file or $TARTARUS_SWARM_KEY).",
     )
-    node.add_argument("--run", required=True, help="the run id (as the launcher prints it)")
+    node.add_argument("--run", help="the run id (as the launcher prints it)")
     node.add_argument("--id", required=True, type=int, help="this node's id, 0..N-1")
     _config_flag(node)
     _add_fields(node.add_argument_group("zenoh"), ZENOH_FIELDS)
+    robot = node.add_argument_group(
+        "a learning robot (--body): the immune learner on a body, sharing over --connect"
+    )
+    robot.add_argument(
+        "--body",
+        choices=("nxt", "sim"),
+        help="run a learning robot: 'nxt' (a LEGO NXT through nxt-python) or 'sim' (an arena)",
+    )
+    robot.add_argument(
+        "--nxt-device",
+        default="",
+        help="the brick's device file (/dev/rfcomm0, or the emulator's pty); default: find "
+        "one over USB or Bluetooth",
+    )
+    robot.add_argument("--period", type=float, default=0.1, help="control period, s (default 0.1)")
+    robot.add_argument("--swarm", default="swarm", help="the swarm's name in zenoh keys")
+    robot.add_argument("--seed", type=int, default=0, help="the robot's seed (default 0)")
+    robot.add_argument("--out", default="", help="results folder (default: results/robot-<id>-…)")
+    _add_fields(robot, tuple(f for f in LEARN_FIELDS if f.name not in ("robots",)))
     node.set_defaults(func=_node)
+
+    emu_nxt = sub.add_parser(
+        "nxt-emulator",
+        help="an emulated NXT brick on a pseudo-terminal, for nxt-python's devfile backend",
+        description="Serve the NXT direct-command protocol on a new pseudo-terminal, backed by "
+        "the arena simulator; print the device path to give nxt-python (or --nxt-device), then "
+        "serve until Ctrl-C or SIGTERM.",
+        add_help=False,
+    )
+    emu_nxt.set_defaults(func=None)
 
     router = sub.add_parser(
         "router",
@@ -135,6 +164,11 @@ def _add_fields(group: Any, fields: tuple) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["nxt-emulator"]:  # its own small argparse (scenarios/nxt_emulator.py)
+        from scenarios.nxt_emulator import main as emulator_main
+
+        return emulator_main(argv[1:])
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -170,6 +204,49 @@ def _zenoh_settings(args: argparse.Namespace) -> Any:
     return zenoh_from_mapping(values)
 
 
+def _robot(args: argparse.Namespace, z: Any) -> int:
+    from tartarus_py.keys import valid_run_id
+    from tartarus_py.learn import resolve
+    from tartarus_py.robot_node import RobotArgs
+    from tartarus_py.robot_node import main as robot_main
+    from tartarus_py.zsession import ZenohError, swarm_key
+
+    values = {k: v for k, v in vars(args).items() if k in {f.name for f in LEARN_FIELDS}}
+    params = learn_from_mapping(values).params
+    if params.controller == "both":
+        raise ConfigError("--controller: a robot runs one controller, immune or single")
+    params = resolve(params, params.controller)
+    if not valid_run_id(args.swarm):
+        raise ConfigError(f"--swarm {args.swarm!r}: 1-64 letters, digits, '.', '_' or '-'")
+    if not (args.period >= 0 and args.period < 60):
+        raise ConfigError(f"--period {args.period} must be in [0, 60) seconds")
+    key = None
+    if z.connect:
+        try:
+            key = swarm_key(z)
+        except ZenohError as exc:
+            raise ConfigError(str(exc)) from None
+        if key is None:
+            raise ConfigError(
+                "sharing needs the swarm key: --swarm-key-file or $TARTARUS_SWARM_KEY"
+            )
+    out = args.out or str(_default_out(f"robot-{args.id}-"))
+    return robot_main(
+        RobotArgs(
+            params,
+            out,
+            args.id,
+            args.body,
+            args.nxt_device,
+            args.period,
+            args.seed,
+            args.swarm,
+            z,
+            key,
+        )
+    )
+
+
 def _node(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh_node import NodeArgs
     from tartarus_py.backends.zenoh_node import main as node_main
@@ -177,6 +254,12 @@ def _node(args: argparse.Namespace) -> int:
     from tartarus_py.zsession import ZenohError, swarm_key
 
     z = _zenoh_settings(args)
+    if args.id < 0:
+        raise ConfigError(f"--id {args.id} must be 0 or more")
+    if args.body:
+        return _robot(args, z)
+    if not args.run:
+        raise ConfigError("tartarus node needs --run RUN (or --body for a learning robot)")
     if not z.connect:
         raise ConfigError("tartarus node needs --connect ENDPOINT (the router to join)")
     if not valid_run_id(args.run):

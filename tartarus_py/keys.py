@@ -9,6 +9,8 @@ tartarus/<run>/report/<id>      a node's final counters
 tartarus/<run>/alive/<id>       a node's liveliness token
 tartarus/<run>/spec             the run's parameters (controller's queryable)
 tartarus/<run>/controller       the controller's liveliness token (nodes exit without it)
+
+A robot swarm (`tartarus node --body ...`) uses the same tx/rx keys under its swarm name.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ class Keys:
         self.alive_all = f"{self.root}/alive/*"
         self.spec = f"{self.root}/spec"
         self.controller = f"{self.root}/controller"
+        self.tx_all = f"{self.root}/node/*/tx"  # a robot swarm: every robot hears every robot
 
     def tx(self, node: int) -> str:
         return f"{self.root}/node/{node}/tx"

@@ -1,0 +1,294 @@
+"""The NXT body: the body contract (DESIGN.md §9) on a LEGO NXT through nxt-python.
+
+Motors on B (left) and C (right) at most at the paper's 70 % power; ultrasonic, two light
+sensors in percent mode and the colour sensor on S1–S4 (configurable). Readings are mapped to
+the paper's scales: ultrasonic 255 (no echo) and anything above 200 become 200; the NXT's
+colour numbers (yellow is 4 there) become the paper's (yellow 3, anything else the default
+7). Wheel speeds come from the motors' tachometers. Safety: the motors stop on `stop()`,
+`close()`, leaving the context manager whatever happened, on SIGTERM (see `run_safely`) and by
+a watchdog when `step()` is not called for `watchdog` seconds; the battery is read every
+`battery_every` steps and below `low_battery_mv` the body stops and raises `LowBattery`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import struct
+import termios
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+from scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
+
+__all__ = ["BrickError", "LowBattery", "NxtBody", "NxtPorts", "map_colour", "map_ultrasonic"]
+
+log = logging.getLogger(__name__)
+
+NXT_YELLOW = 4
+WHEEL_DIAMETER = 0.056  # m
+
+
+class BrickError(RuntimeError):
+    """The brick cannot be reached or stopped answering (one-line message)."""
+
+
+class LowBattery(BrickError):
+    """The battery fell below the configured minimum; the motors were stopped."""
+
+
+def map_ultrasonic(cm: int) -> float:
+    """NXT ultrasonic centimetres to the paper's 0–200 (255 = no echo = far)."""
+    return float(min(max(cm, 0), int(US_MAX)))
+
+
+def map_colour(nxt_colour: int) -> int:
+    """The NXT colour sensor's number to the paper's scale: yellow 3, everything else 7."""
+    return CS_PUCK if nxt_colour == NXT_YELLOW else CS_DEFAULT
+
+
+@dataclass(frozen=True)
+class NxtPorts:
+    left: str = "B"
+    right: str = "C"
+    us: str = "S1"
+    ls_left: str = "S2"
+    ls_right: str = "S3"
+    cs: str = "S4"
+
+
+class NxtBody:
+    """A robot behind `reset / step / stop / close`; `brick` is an nxt-python Brick."""
+
+    def __init__(
+        self,
+        brick: Any,
+        *,
+        ports: NxtPorts | None = None,
+        period: float = 0.1,
+        power_cap: int = 70,
+        watchdog: float = 1.0,
+        battery_every: int = 50,
+        low_battery_mv: int = 6500,
+        v_max: float = 0.3,
+    ) -> None:
+        import nxt.motor
+        import nxt.sensor
+        from nxt.sensor.generic import Color, Ultrasonic
+
+        self.brick = brick
+        p = ports or NxtPorts()
+        self._m = (nxt.motor.Port[p.left], nxt.motor.Port[p.right])
+        self._motor = nxt.motor
+        self._sensor = nxt.sensor
+        self.period, self.power_cap = period, power_cap
+        self.watchdog, self.battery_every, self.low_battery_mv = (
+            watchdog,
+            battery_every,
+            low_battery_mv,
+        )
+        # Degrees of wheel per second at full command (v_max at the cap).
+        self._deg_full = v_max * power_cap / 100 * 360 / (math.pi * WHEEL_DIAMETER)
+        self.faults: Counter[str] = Counter()
+        self.battery_mv: int | None = None
+        self.steps = 0
+        self.watchdog_stops = 0
+        self._lock = threading.Lock()
+        self._closed = False
+        self._moving = False
+        try:
+            self.us = Ultrasonic(brick, nxt.sensor.Port[p.us], check_compatible=False)
+            self._ls = (nxt.sensor.Port[p.ls_left], nxt.sensor.Port[p.ls_right])
+            for port in self._ls:
+                brick.set_input_mode(port, nxt.sensor.Type.LIGHT_INACTIVE, nxt.sensor.Mode.PERCENT)
+            self.cs = Color(brick, nxt.sensor.Port[p.cs])
+        except Exception as exc:  # noqa: BLE001 - whatever the transport raised
+            raise BrickError(f"cannot set up the brick's sensors: {_why(exc)}") from None
+        self._last = time.monotonic()
+        self._tacho = self._tachos()
+        self._beat = time.monotonic()
+        self._dog = threading.Thread(target=self._watch, name="nxt-watchdog", daemon=True)
+        self._dog.start()
+
+    # --- connecting --------------------------------------------------------------------------
+
+    @classmethod
+    def connect(cls, device: str | None = None, *, timeout: float = 2.0, **kw: Any) -> NxtBody:
+        """Open the brick on a device file (Bluetooth rfcomm, or the emulator's pty), or find
+        one over USB or Bluetooth; a device that is not a brick is a BrickError."""
+        import nxt.locator
+
+        try:
+            if device:
+                brick = nxt.locator.find(backends=["devfile"], filename=device, config=None)
+            else:
+                brick = nxt.locator.find(backends=["usb", "bluetooth"], config=None)
+        except Exception as exc:  # noqa: BLE001 - nxt-python raises many kinds
+            where = device or "USB or Bluetooth"
+            raise BrickError(f"no NXT brick at {where}: {_why(exc)}") from None
+        _read_timeout(brick, timeout)
+        try:
+            brick.keep_alive()
+        except Exception as exc:  # noqa: BLE001
+            brick.close()
+            raise BrickError(
+                f"{device or 'the device'} does not answer as an NXT brick: {_why(exc)}"
+            ) from None
+        return cls(brick, **kw)
+
+    # --- the contract ------------------------------------------------------------------------
+
+    def reset(self, seed: int | None = None) -> Reading:
+        """Stop, zero the tachometers and read the sensors (a real arena is not re-seeded)."""
+        self.stop()
+        self._tacho = self._tachos()
+        self._last = time.monotonic()
+        return self._read(0.0, 0.0)
+
+    def step(self, left: float, right: float) -> Reading:
+        check_commands(left, right)
+        if self._closed:
+            raise BrickError("the body is closed")
+        self._beat = time.monotonic()
+        self._set(round(left * self.power_cap), round(right * self.power_cap))
+        # Hold the commands for one control period, then sense.
+        wait = self._last + self.period - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        now = time.monotonic()
+        elapsed = max(now - self._last, 1e-3)
+        self._last = now
+        tacho = self._tachos()
+        speeds = [
+            max(-1.0, min(1.0, (t - t0) / elapsed / self._deg_full))
+            for t, t0 in zip(tacho, self._tacho, strict=True)
+        ]
+        self._tacho = tacho
+        self.steps += 1
+        if self.battery_every and self.steps % self.battery_every == 0:
+            self.check_battery()
+        return self._read(*speeds)
+
+    def stop(self) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            try:
+                self._set(0, 0, brake=True)
+                # Output commands get no reply: a keep-alive (which does) returns only once
+                # the brick has processed them, so "stopped" means stopped.
+                self.brick.keep_alive()
+            except Exception:  # noqa: BLE001 - BrickError or the transport's own
+                log.warning("could not stop the motors: the brick does not answer")
+
+    def close(self) -> None:
+        self.stop()
+        with self._lock:
+            if not self._closed:
+                self._closed = True
+                try:
+                    self.brick.close()
+                except Exception:  # noqa: BLE001 - closing anyway
+                    pass
+
+    def __enter__(self) -> NxtBody:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- safety ------------------------------------------------------------------------------
+
+    def check_battery(self) -> int:
+        try:
+            mv = int(self.brick.get_battery_level())
+        except Exception as exc:  # noqa: BLE001
+            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+        self.battery_mv = mv
+        log.info("battery %d mV", mv)
+        if mv < self.low_battery_mv:
+            self.stop()
+            raise LowBattery(f"battery at {mv} mV, below {self.low_battery_mv} mV: motors stopped")
+        return mv
+
+    def _watch(self) -> None:
+        while not self._closed:
+            time.sleep(min(0.05, self.watchdog / 4))
+            if self._moving and time.monotonic() - self._beat > self.watchdog:
+                log.warning("control loop stalled for %.1f s: stopping the motors", self.watchdog)
+                self.watchdog_stops += 1
+                self.stop()
+
+    # --- the brick ---------------------------------------------------------------------------
+
+    def _set(self, left: int, right: int, brake: bool = False) -> None:
+        m = self._motor
+        mode = m.Mode.ON | m.Mode.BRAKE if brake or (left == 0 and right == 0) else m.Mode.ON
+        try:
+            for port, power in zip(self._m, (left, right), strict=True):
+                self.brick.set_output_state(
+                    port,
+                    power,
+                    mode,
+                    m.RegulationMode.SPEED if power else m.RegulationMode.IDLE,
+                    0,
+                    m.RunState.RUNNING,
+                    0,
+                )
+        except Exception as exc:  # noqa: BLE001
+            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+        self._moving = bool(left or right)
+
+    def _tachos(self) -> list[int]:
+        try:
+            return [self.brick.get_output_state(p)[7] for p in self._m]
+        except Exception as exc:  # noqa: BLE001
+            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+
+    def _read(self, speed_left: float, speed_right: float) -> Reading:
+        try:
+            cm = self.us.get_distance()
+            ls = [self.brick.get_input_values(p)[7] for p in self._ls]  # scaled value
+            colour = int(self.cs.get_valid_input_values().scaled_value)
+        except Exception as exc:  # noqa: BLE001
+            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+        # Out-of-range readings are counted faults, clamped into the scale.
+        if not 0 <= cm <= 255:
+            self.faults["ultrasonic"] += 1
+        for i, v in enumerate(ls):
+            if not 0 <= v <= LS_MAX:
+                self.faults["light"] += 1
+                ls[i] = min(max(v, 0), LS_MAX)
+        if not 0 <= colour <= 17:
+            self.faults["colour"] += 1
+        return Reading(
+            map_ultrasonic(cm),
+            float(ls[0]),
+            float(ls[1]),
+            map_colour(colour),
+            speed_left,
+            speed_right,
+        )
+
+
+def _why(exc: BaseException) -> str:
+    text = str(exc) or type(exc).__name__
+    return text.splitlines()[0]
+
+
+def _read_timeout(brick: Any, seconds: float) -> None:
+    """Make a devfile brick's reads give up after `seconds` of silence: nxt-python opens the
+    device with VMIN=1, VTIME=0, so a brick that stops answering would block a read forever."""
+    device = getattr(getattr(brick, "_sock", None), "_device", None)
+    if device is None or not hasattr(device, "fileno"):
+        return
+    try:
+        attrs = termios.tcgetattr(device.fileno())
+        attrs[6][termios.VMIN] = 0
+        attrs[6][termios.VTIME] = max(1, min(255, round(seconds * 10)))
+        termios.tcsetattr(device.fileno(), termios.TCSANOW, attrs)
+    except (termios.error, OSError, struct.error):
+        pass

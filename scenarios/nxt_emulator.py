@@ -1,0 +1,396 @@
+"""An emulated LEGO NXT brick: the NXT direct-command protocol on a pseudo-terminal, backed by
+the arena, so the real NXT body is tested through the unmodified nxt-python library.
+
+nxt-python's `devfile` backend (the one for a Bluetooth serial port, /dev/rfcomm0) frames
+every telegram as a 2-byte little-endian length and the telegram; this program answers on
+the master side of a pty whose slave path is handed to it. `Brick` is the protocol as a
+state machine (bytes in, bytes out, sans-I/O); `serve` runs it on the pty. The robot moves in
+arena time: before each command the arena is advanced by the wall-clock time since the last
+one (times `time_scale`), at the motor powers then in force. Wiring (DESIGN.md §9): motors
+on B (left) and C (right), ultrasonic on S1, light sensors on S2 (left) and S3 (right), the
+colour sensor on S4.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import select
+import struct
+import sys
+import time
+import tty
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from scenarios.arena import Arena, ArenaConfig
+
+__all__ = ["Brick", "Wiring", "main", "open_pty", "serve"]
+
+# Direct and system opcodes this brick answers (nxt-python's Opcode values).
+PLAY_TONE, SET_OUT, SET_IN, GET_OUT, GET_IN, RESET_IN = 0x03, 0x04, 0x05, 0x06, 0x07, 0x08
+RESET_POS, BATTERY, STOP_SOUND, KEEP_ALIVE = 0x0A, 0x0B, 0x0C, 0x0D
+LS_STATUS, LS_WRITE, LS_READ = 0x0E, 0x0F, 0x10
+VERSIONS, DEVICE_INFO = 0x88, 0x9B
+OK, PENDING, BAD_OPCODE, BAD_PORT, BUS_ERROR = 0x00, 0x20, 0xBE, 0xF0, 0xDD
+TYPE_LOW_SPEED_9V, TYPE_COLOR_FULL = 0x0B, 0x0D
+MODE_RAW, MODE_BOOL, MODE_PERCENT = 0x00, 0x20, 0x80
+YELLOW, WHITE = 4, 6  # the NXT colour sensor's numbering
+WHEEL_DIAMETER = 0.056  # m, the NXT's standard wheel
+US_NO_ECHO = 255
+
+
+@dataclass(frozen=True)
+class Wiring:
+    """Which port holds what. Ports are 0..3 for S1..S4, 0..2 for A..C."""
+
+    left: int = 1  # B
+    right: int = 2  # C
+    us: int = 0  # S1
+    ls_left: int = 1  # S2
+    ls_right: int = 2  # S3
+    cs: int = 3  # S4
+
+
+@dataclass
+class _Output:
+    power: int = 0
+    mode: int = 0
+    regulation: int = 0
+    turn_ratio: int = 0
+    run_state: int = 0
+    tacho_limit: int = 0
+    tacho: float = 0.0  # degrees since the last reset
+    block: float = 0.0
+    rotation: float = 0.0
+
+
+@dataclass
+class _Input:
+    type: int = 0
+    mode: int = 0
+
+
+@dataclass
+class _I2C:
+    register: int = 0
+    rx: int = 0  # bytes the pending read returns
+    polls_left: int = -1  # -1: no transaction; >0: status polls still pending
+    data: bytes = b""
+
+
+@dataclass
+class Brick:
+    """The NXT brick's direct commands, backed by robot 0 of `arena`."""
+
+    arena: Arena
+    wiring: Wiring = field(default_factory=Wiring)
+    time_scale: float = 1.0
+    clock: Callable[[], float] = time.monotonic
+    battery_mv: int = 8000
+    battery_drain_mv_per_s: float = 0.0  # simulated discharge, per arena second
+    pending_polls: int = 1  # I2C status polls answered "pending" before data is ready
+    name: str = "TARTARUS"
+    outputs: list[_Output] = field(default_factory=lambda: [_Output() for _ in range(3)])
+    inputs: list[_Input] = field(default_factory=lambda: [_Input() for _ in range(4)])
+    i2c: list[_I2C] = field(default_factory=lambda: [_I2C() for _ in range(4)])
+    tones: int = 0
+    commands: int = 0
+
+    def __post_init__(self) -> None:
+        self._t = self.clock()
+        self._carry = 0.0
+        self.arena_seconds = 0.0
+
+    # --- time --------------------------------------------------------------------------------
+
+    def advance(self) -> None:
+        """Step the arena through the time elapsed since the last command."""
+        now = self.clock()
+        dt = self.arena.cfg.dt
+        self._carry += (now - self._t) * self.time_scale
+        self._t = now
+        steps = int(self._carry / dt)
+        self._carry -= steps * dt
+        for _ in range(min(steps, 10_000)):
+            self._step_once()
+
+    def _step_once(self) -> None:
+        a, w = self.arena, self.wiring
+        cap = a.cfg.speed_cap * 100.0
+        cmd = []
+        for port in (w.left, w.right):
+            o = self.outputs[port]
+            on = o.run_state != 0 and (o.mode & 0x01)  # RUNNING and MOTORON
+            cmd.append(max(-1.0, min(1.0, o.power / cap)) if on else 0.0)
+        a.step([tuple(cmd)])
+        vmax = a.cfg.v_max * a.cfg.speed_cap
+        deg_per_m = 360.0 / (math.pi * WHEEL_DIAMETER)
+        for port, speed in zip((w.left, w.right), a.v[0], strict=True):
+            deg = speed * vmax * a.cfg.dt * deg_per_m
+            o = self.outputs[port]
+            o.tacho += deg
+            o.block += deg
+            o.rotation += deg
+        self.arena_seconds += a.cfg.dt
+        self.battery_mv = max(0, int(self.battery_mv - self.battery_drain_mv_per_s * a.cfg.dt))
+
+    # --- the protocol ------------------------------------------------------------------------
+
+    def handle(self, telegram: bytes) -> bytes | None:
+        """One command telegram in; the reply telegram out (None if none was asked for)."""
+        if len(telegram) < 2:
+            return None
+        kind, op, body = telegram[0], telegram[1], telegram[2:]
+        want_reply = not kind & 0x80
+        self.commands += 1
+        self.advance()
+        try:
+            status, data = self._dispatch(op, body)
+        except (struct.error, IndexError, ValueError):
+            status, data = 0xFF, b""  # bad arguments
+        if not want_reply:
+            return None
+        return bytes((0x02, op, status)) + data
+
+    def _dispatch(self, op: int, b: bytes) -> tuple[int, bytes]:
+        if op == KEEP_ALIVE:
+            return OK, struct.pack("<I", 600_000)
+        if op == BATTERY:
+            return OK, struct.pack("<H", self.battery_mv)
+        if op in (PLAY_TONE, STOP_SOUND):
+            self.tones += op == PLAY_TONE
+            return OK, b""
+        if op == SET_OUT:
+            port, power, mode, reg, turn, state, limit = struct.unpack("<BbBBbBI", b[:10])
+            for o in self.outputs if port == 0xFF else [self._out(port)]:
+                o.power, o.mode, o.regulation = power, mode, reg
+                o.turn_ratio, o.run_state, o.tacho_limit = turn, state, limit
+            return OK, b""
+        if op == GET_OUT:
+            port = b[0]
+            o = self._out(port)
+            return OK, struct.pack(
+                "<BbBBbBIiii",
+                port,
+                o.power,
+                o.mode,
+                o.regulation,
+                o.turn_ratio,
+                o.run_state,
+                o.tacho_limit,
+                round(o.tacho),
+                round(o.block),
+                round(o.rotation),
+            )
+        if op == RESET_POS:
+            o = self._out(b[0])
+            if b[1]:
+                o.block = 0.0
+            else:
+                o.tacho = 0.0
+            return OK, b""
+        if op == SET_IN:
+            port, typ, mode = b[0], b[1], b[2]
+            inp = self._in(port)
+            inp.type, inp.mode = typ, mode
+            return OK, b""
+        if op == RESET_IN:
+            self._in(b[0])
+            return OK, b""
+        if op == GET_IN:
+            return OK, self._input_values(b[0])
+        if op == LS_WRITE:
+            return self._ls_write(b)
+        if op == LS_STATUS:
+            return self._ls_status(b[0])
+        if op == LS_READ:
+            return self._ls_read(b[0])
+        if op == DEVICE_INFO:
+            name = self.name.encode("ascii")[:14].ljust(15, b"\0")
+            return OK, name + bytes((0x00, 0x16, 0x53, 0x0E, 0x4B, 0x01, 0)) + bytes(
+                4
+            ) + struct.pack("<I", 40_000)
+        if op == VERSIONS:
+            return OK, bytes((124, 1, 28, 1))  # protocol 1.124, firmware 1.28
+        return BAD_OPCODE, b""
+
+    def _out(self, port: int) -> _Output:
+        if not 0 <= port < 3:
+            raise ValueError("bad output port")
+        return self.outputs[port]
+
+    def _in(self, port: int) -> _Input:
+        if not 0 <= port < 4:
+            raise ValueError("bad input port")
+        return self.inputs[port]
+
+    def _input_values(self, port: int) -> bytes:
+        inp = self._in(port)
+        w = self.wiring
+        reading = self.arena.read(0)
+        percent = 0
+        if port == w.ls_left:
+            percent = reading.ls_left
+        elif port == w.ls_right:
+            percent = reading.ls_right
+        if port == w.cs and inp.type == TYPE_COLOR_FULL:
+            scaled = raw = normalized = YELLOW if reading.cs == 3 else WHITE
+        else:
+            normalized = round(percent * 10.23)
+            raw = 1023 - normalized  # the NXT's ADC reads low for bright light
+            if inp.mode == MODE_PERCENT:
+                scaled = round(percent)
+            elif inp.mode == MODE_BOOL:
+                scaled = int(percent > 50)
+            else:
+                scaled = raw
+        valid = inp.type != 0
+        return struct.pack(
+            "<B??BBHHhh",
+            port,
+            valid,
+            False,
+            inp.type,
+            inp.mode,
+            raw,
+            normalized,
+            scaled,
+            normalized,
+        )
+
+    # The ultrasonic sensor's I2C registers (LEGO's "V1.0", "LEGO", "Sonar" identity).
+    def _registers(self) -> dict[int, bytes]:
+        a = self.arena
+        x, y, th = a.x[0], a.y[0], a.th[0]
+        metres = a._range(0, x, y, math.cos(th), math.sin(th))
+        cm = US_NO_ECHO if metres * 100 >= US_NO_ECHO else max(0, round(metres * 100))
+        regs = {0x00: b"V1.0\0\0\0\0", 0x08: b"LEGO\0\0\0\0", 0x10: b"Sonar\0\0\0"}
+        regs[0x14] = b"10E-2m\0"
+        regs[0x42] = bytes((cm, 0, 0, 0, 0, 0, 0, 0))
+        return regs
+
+    def _ls_write(self, b: bytes) -> tuple[int, bytes]:
+        port, tx_len, rx_len = b[0], b[1], b[2]
+        tx = b[3 : 3 + tx_len]
+        self._in(port)
+        bus = self.i2c[port]
+        if port != self.wiring.us or self.inputs[port].type != TYPE_LOW_SPEED_9V:
+            return BUS_ERROR, b""
+        if len(tx) < 2 or tx[0] != 0x02:
+            return BUS_ERROR, b""
+        bus.register, bus.rx = tx[1], rx_len
+        bus.polls_left = self.pending_polls
+        if rx_len:
+            regs = self._registers()
+            base = max((r for r in regs if r <= bus.register), default=0)
+            blob = regs.get(base, b"")
+            off = bus.register - base
+            bus.data = (blob[off:] + bytes(16))[:rx_len]
+        else:
+            bus.data = b""
+        return OK, b""
+
+    def _ls_status(self, port: int) -> tuple[int, bytes]:
+        self._in(port)
+        bus = self.i2c[port]
+        if bus.polls_left > 0:  # the transaction completes after a number of polls
+            bus.polls_left -= 1
+            return PENDING, b"\0"
+        return OK, bytes((len(bus.data),))
+
+    def _ls_read(self, port: int) -> tuple[int, bytes]:
+        self._in(port)
+        bus = self.i2c[port]
+        if bus.polls_left > 0:
+            return PENDING, bytes(17)
+        data = bus.data
+        bus.data, bus.polls_left = b"", -1
+        return OK, bytes((len(data),)) + data.ljust(16, b"\0")
+
+
+def open_pty() -> tuple[int, int, str]:
+    """A pseudo-terminal in raw mode: (master fd, slave fd, slave path). The slave stays
+    open here too, so the master keeps working while no client has it open."""
+    master, slave = os.openpty()
+    tty.setraw(slave)  # no echo: a reply written to the master must not come back to it
+    return master, slave, os.ttyname(slave)
+
+
+def serve(brick: Brick, master: int, stop: Callable[[], bool] = lambda: False) -> None:
+    """Answer telegrams on the pty master until `stop()` is true."""
+    buf = b""
+    while not stop():
+        ready, _, _ = select.select([master], [], [], 0.05)
+        if not ready:
+            continue
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:
+            return
+        if not chunk:
+            return
+        buf += chunk
+        while len(buf) >= 2:
+            (n,) = struct.unpack("<H", buf[:2])
+            if len(buf) < 2 + n:
+                break
+            telegram, buf = buf[2 : 2 + n], buf[2 + n :]
+            reply = brick.handle(telegram)
+            if reply is not None:
+                os.write(master, struct.pack("<H", len(reply)) + reply)  # one write per reply
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`tartarus nxt-emulator`: print the device path, serve until Ctrl-C or SIGTERM."""
+    import argparse
+    import signal
+
+    ap = argparse.ArgumentParser(prog="tartarus nxt-emulator", description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, default=0, help="arena seed (pucks, start, noise)")
+    ap.add_argument("--pucks", type=int, default=10, help="pucks in the arena")
+    ap.add_argument(
+        "--time-scale", type=float, default=1.0, help="arena seconds per wall-clock second"
+    )
+    ap.add_argument("--battery-mv", type=int, default=8000, help="battery voltage reported")
+    ap.add_argument(
+        "--battery-drain", type=float, default=0.0, help="battery discharge, mV per arena second"
+    )
+    ap.add_argument("--start", default="", help="robot pose 'x,y[,heading degrees]'")
+    args = ap.parse_args(argv)
+    if not (args.time_scale > 0 and math.isfinite(args.time_scale)) or args.pucks < 0:
+        print(
+            "tartarus nxt-emulator: error: --time-scale must be > 0 and --pucks >= 0",
+            file=sys.stderr,
+        )
+        return 2
+    arena = Arena(ArenaConfig(pucks_min=args.pucks, pucks_max=args.pucks))
+    poses = None
+    if args.start:
+        try:
+            v = [float(s) for s in args.start.split(",")]
+            poses = [(v[0], v[1], math.radians(v[2]) if len(v) > 2 else 0.0)]
+            arena.reset(args.seed, poses)
+        except (ValueError, IndexError) as exc:
+            print(f"tartarus nxt-emulator: error: --start: {exc}", file=sys.stderr)
+            return 2
+    else:
+        arena.reset(args.seed)
+    brick = Brick(
+        arena,
+        time_scale=args.time_scale,
+        battery_mv=args.battery_mv,
+        battery_drain_mv_per_s=args.battery_drain,
+    )
+    master, slave, path = open_pty()
+    stopping = []
+    signal.signal(signal.SIGTERM, lambda *_: stopping.append(1))
+    print(path, flush=True)
+    try:
+        serve(brick, master, lambda: bool(stopping))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        os.close(master)
+        os.close(slave)
+    return 0
