@@ -114,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     robot.add_argument("--swarm", default="swarm", help="the swarm's name in zenoh keys")
     robot.add_argument("--seed", type=int, default=0, help="the robot's seed (default 0)")
     robot.add_argument("--out", default="", help="results folder (default: results/robot-<id>-…)")
-    _add_fields(robot, tuple(f for f in LEARN_FIELDS if f.name not in ("robots",)))
+    _add_fields(robot, LEARN_FIELDS)  # --robots: the swarm's size
     node.set_defaults(func=_node)
 
     emu_nxt = sub.add_parser(
@@ -345,6 +345,8 @@ def _learn(args: argparse.Namespace) -> int:
     cfg = _resolve_learn(args)
     plan_learn(cfg)  # every parameter checked before anything is written
     out = Path(cfg.out) if cfg.out else _default_out("learn-")
+    if cfg.backend == "zenoh":
+        return _learn_swarm(cfg, out)
 
     progress = _progress(f"learn {cfg.params.scenario}", args.quiet)
 
@@ -362,6 +364,28 @@ def _learn(args: argparse.Namespace) -> int:
         f"\nresults: {out}/  (config.toml, runs.jsonl, events.jsonl, summary.csv, "
         "evolution.png, repertoire.png, trajectory.png)"
     )
+    return 0
+
+
+def _learn_swarm(cfg: LearnConfig, out: Path) -> int:
+    from tartarus_py.robot_swarm import run_swarm
+
+    try:
+        results = run_swarm(cfg, out)
+    except KeyboardInterrupt:
+        print("tartarus: interrupted", file=sys.stderr)
+        return 130
+    print(
+        f"{'run':>3}  {'robot':>5}  {'antibodies':>10}  {'received':>8}  {'from':>8}  "
+        f"{'adopted':>7}  {'test reward':>11}"
+    )
+    for r in results:
+        src = ",".join(map(str, r["sources"])) or "-"
+        print(
+            f"{r['run']:>3}  {r['robot']:>5}  {r['antibodies']:>10}  {r['received']:>8}  "
+            f"{src:>8}  {r['adopted']:>7}  {r['test_reward']:>11.2f}"
+        )
+    print(f"\nresults: {out}/  (swarm.json; run-*/robot-*/events.jsonl, result.json)")
     return 0
 
 

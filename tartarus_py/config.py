@@ -434,10 +434,34 @@ class LearnConfig:
     )
     jobs: int = _p(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
     out: str = _p("", "results folder (default: a new timestamped folder under results/)")
+    backend: str = _p(
+        "sim",
+        "'sim': robots as nodes of the embedded backend; 'zenoh': one process per robot "
+        "sharing over a zenoh router on loopback",
+        choices=("sim", "zenoh"),
+    )
+    body: str = _p(
+        "sim",
+        "'sim': the arena inside the learner; 'emulated-nxt': each robot drives its own "
+        "emulated NXT brick through nxt-python (needs --backend zenoh)",
+        choices=("sim", "emulated-nxt"),
+    )
+    period: float = _p(
+        0.1, "--backend zenoh: control period of a robot process, seconds", lo=0, hi=60
+    )
+    time_scale: float = _p(
+        1.0,
+        "--body emulated-nxt: arena seconds per wall-clock second in the emulated bricks",
+        lo=0,
+        lo_open=True,
+        hi=1000,
+    )
     params: LearnParams = field(default_factory=LearnParams, metadata={"help": ""})
 
     def __post_init__(self) -> None:
         _check_fields(self)
+        if self.body == "emulated-nxt" and self.backend != "zenoh":
+            raise ConfigError("--body emulated-nxt needs --backend zenoh (a process per robot)")
 
 
 RUN_FIELDS = tuple(f for f in dataclasses.fields(RunParams))

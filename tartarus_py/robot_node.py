@@ -200,7 +200,13 @@ def run_robot(a: RobotArgs) -> dict[str, Any]:
                     while timers and timers[0][0] <= time.time():
                         dispatch(node.on_timer(now, heapq.heappop(timers)[2]))
                 actions = node.on_iteration(now)
-                events.write(json.dumps({"robot": a.robot, **learner.log[-1]}) + "\n")
+                rec = {
+                    "robot": a.robot,
+                    **learner.log[-1],
+                    "t": round(time.time(), 3),
+                    "received": learner.received,
+                }
+                events.write(json.dumps(rec) + "\n")
                 events.flush()
                 if link is not None:
                     dispatch(actions)
