@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
+import time
 import uuid
 from pathlib import Path
 
@@ -62,6 +64,21 @@ def cli(*args: str, env: dict[str, str] | None = None, **kw) -> subprocess.Popen
         text=True,
         **kw,
     )
+
+
+@pytest.fixture
+def marker():
+    """(marker, env) for the processes a test starts; at its end none of them may be left
+    (grandchildren included: they are found by the marker in their environment)."""
+    mark, env = marked_env()
+    yield mark, env
+    deadline = time.monotonic() + 10
+    while marked_processes(mark) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    left = marked_processes(mark)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert left == [], "a process of this test outlived it"
 
 
 @pytest.fixture(autouse=True)

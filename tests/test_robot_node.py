@@ -2,29 +2,15 @@
 through nxt-python and the emulated brick, SIGTERM safety, and swarms sharing over zenoh."""
 
 import json
-import os
 import signal
 import subprocess
 import time
 
 import pytest
-from conftest import cli, marked_env, marked_processes
+from conftest import cli
 from test_nxt_body import Emulator
 
 FAST = ["--period", "0.01", "--test-steps", "20"]
-
-
-@pytest.fixture
-def marker():
-    mark, env = marked_env()
-    yield mark, env
-    deadline = time.monotonic() + 10
-    while marked_processes(mark) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    left = marked_processes(mark)
-    for pid in left:
-        os.kill(pid, signal.SIGKILL)
-    assert left == [], "a process of this test outlived it"
 
 
 def _end(proc, sig=signal.SIGTERM):

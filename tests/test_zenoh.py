@@ -22,7 +22,7 @@ from contextlib import contextmanager
 from statistics import fmean
 
 import pytest
-from conftest import cli, marked_env, marked_processes
+from conftest import cli, marked_processes
 
 from tartarus_py.codec import Codec
 from tartarus_py.config import RunParams, RunSpec, ZenohSettings
@@ -55,19 +55,6 @@ SECURE_ACCOUNTS = [
     "--node-password",
     "npw",
 ]
-
-
-@pytest.fixture
-def marker():
-    mark, env = marked_env()
-    yield mark, env
-    deadline = time.monotonic() + 10
-    while marked_processes(mark) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    left = marked_processes(mark)
-    for pid in left:
-        os.kill(pid, signal.SIGKILL)
-    assert left == [], "a process of this test outlived it"
 
 
 @contextmanager
