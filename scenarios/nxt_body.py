@@ -27,6 +27,9 @@ from scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_c
 __all__ = ["BrickError", "LowBattery", "NxtBody", "NxtPorts", "map_colour", "map_ultrasonic"]
 
 log = logging.getLogger(__name__)
+# nxt-python logs a full traceback when a device fails to open; the body reports one line.
+logging.getLogger("nxt").addHandler(logging.NullHandler())
+logging.getLogger("nxt").propagate = False
 
 NXT_YELLOW = 4
 WHEEL_DIAMETER = 0.056  # m
@@ -119,13 +122,22 @@ class NxtBody:
     def connect(cls, device: str | None = None, *, timeout: float = 2.0, **kw: Any) -> NxtBody:
         """Open the brick on a device file (Bluetooth rfcomm, or the emulator's pty), or find
         one over USB or Bluetooth; a device that is not a brick is a BrickError."""
+        import os
+
         import nxt.locator
 
+        if device and not os.path.exists(device):
+            raise BrickError(f"no NXT brick at {device}: no such device file")
         try:
             if device:
                 brick = nxt.locator.find(backends=["devfile"], filename=device, config=None)
             else:
                 brick = nxt.locator.find(backends=["usb", "bluetooth"], config=None)
+        except termios.error:  # nxt-python puts the device in raw mode first
+            raise BrickError(
+                f"no NXT brick at {device}: it is not a serial device (give a Bluetooth rfcomm "
+                "port or the path `tartarus nxt-emulator` prints)"
+            ) from None
         except Exception as exc:  # noqa: BLE001 - nxt-python raises many kinds
             where = device or "USB or Bluetooth"
             raise BrickError(f"no NXT brick at {where}: {_why(exc)}") from None

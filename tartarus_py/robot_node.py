@@ -133,8 +133,39 @@ def _body(a: RobotArgs) -> Any:
         from scenarios.nxt_body import NxtBody
 
         return NxtBody.connect(a.device or None, period=a.period)
-    body = SimBody(Arena(arena_config(SCENARIOS[a.params.scenario])))
-    return body
+    return _Paced(SimBody(Arena(arena_config(SCENARIOS[a.params.scenario]))), a.period)
+
+
+class _Paced:
+    """A simulated body held to the control period in wall-clock time, as a robot is, so that
+    robot processes on one machine iterate at a robot's pace and can hear each other."""
+
+    def __init__(self, body: SimBody, period: float) -> None:
+        self.body, self.period = body, period
+        self._last = time.monotonic()
+
+    def reset(self, seed: int | None = None) -> Any:
+        self._last = time.monotonic()
+        return self.body.reset(seed)
+
+    def step(self, left: float, right: float) -> Any:
+        wait = self._last + self.period - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        self._last = time.monotonic()
+        return self.body.step(left, right)
+
+    def stop(self) -> None:
+        self.body.stop()
+
+    def close(self) -> None:
+        self.body.close()
+
+    def __enter__(self) -> _Paced:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def run_robot(a: RobotArgs) -> dict[str, Any]:
