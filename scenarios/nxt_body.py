@@ -124,8 +124,12 @@ class NxtBody:
         one over USB or Bluetooth; a device that is not a brick is a BrickError."""
         import os
 
-        import nxt.locator
-
+        try:
+            import nxt.locator
+        except ImportError:
+            raise BrickError(
+                "the NXT body needs nxt-python: pip install -e '.[nxt]' (or 'tartarus-py[nxt]')"
+            ) from None
         if device and not os.path.exists(device):
             raise BrickError(f"no NXT brick at {device}: no such device file")
         try:
