@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.config import LEARN_FIELDS, ConfigError, LearnConfig
+from tartarus_py.config import LEARN_FIELDS, ConfigError, LearnConfig, learn_to_toml_mapping
 from tartarus_py.learn import resolve
 
 __all__ = ["run_swarm"]
@@ -86,7 +86,9 @@ def run_swarm(cfg: LearnConfig, out: Path, timeout: float | None = None) -> list
     if p.controller == "both":
         raise ConfigError("--backend zenoh runs one controller: immune or single")
     params = resolve(p, p.controller)
-    out.mkdir(parents=True, exist_ok=True)
+    from tartarus_py.sweep import open_results
+
+    open_results(out, learn_to_toml_mapping(cfg), ("runs", "out"))  # config.toml, resolved
     key = secrets.token_hex(32)
     env = {**os.environ, "TARTARUS_SWARM_KEY": key}
     results = []
