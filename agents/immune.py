@@ -128,6 +128,30 @@ class _Evaluation:
         self.received = 0  # foreign antibodies that reached XRep
         self.sources: set[int] = set()  # robots they came from
 
+    def _begin(self, es: OnlineES) -> None:
+        """Start an evaluation of `es`: its champion if never evaluated, a re-evaluation of
+        it with probability p_reeval, else a mutant."""
+        self.es_now = es
+        if es.fitness == -math.inf:
+            self.kind = "first"
+            self._start_eval(es.champion)
+        elif self.rng.random() < self.p_reeval:
+            self.kind = "reeval"
+            self._start_eval(es.champion)
+        else:
+            self.kind = "mutant"
+            self._start_eval(es.mutant(self.rng))
+
+    def _tell(self, fitness: float) -> None:
+        """Give the ES the evaluation's result."""
+        es = self.es_now
+        if self.kind == "first":
+            es.fitness = fitness
+        elif self.kind == "reeval":
+            es.reevaluated(fitness)
+        else:
+            es.tell(self.ctl.weights, fitness, False, mutant=True)
+
     def _start_eval(self, weights: np.ndarray) -> None:
         self.ctl = Controller(weights)
         self.phase = "recovery"
@@ -273,16 +297,7 @@ class ImmuneLearner(_Evaluation):
         self.event = event
         self.best = best
         best.selected += 1
-        es = best.es
-        if not best.evaluated:
-            self.kind = "first"
-            self._start_eval(es.champion)
-        elif self.rng.random() < self.p_reeval:
-            self.kind = "reeval"
-            self._start_eval(es.champion)
-        else:
-            self.kind = "mutant"
-            self._start_eval(es.mutant(self.rng))
+        self._begin(best.es)
 
     def _end(self, aborted: bool) -> bool:
         best = self.best
@@ -295,12 +310,7 @@ class ImmuneLearner(_Evaluation):
         scored = self.n >= self.min_steps
         if not scored:
             fitness = (self.total + self.total_recovery) / (self.n + self.recovery) * self.tau
-        if self.kind == "first":
-            es.fitness = fitness
-        elif self.kind == "reeval":
-            es.reevaluated(fitness)
-        else:
-            es.tell(self.ctl.weights, fitness, False, mutant=True)
+        self._tell(fitness)
         self.evaluations += 1
         self.iteration += 1
         if self.decay:
@@ -393,29 +403,15 @@ class SingleLearner(_Evaluation):
     def act(self, reading: Reading) -> tuple[float, float]:
         x = reading.epitope()
         if self.phase == "idle":
-            es = self.es
-            if es.fitness == -math.inf:
-                self.kind = "first"
-                self._start_eval(es.champion)
-            elif self.rng.random() < self.p_reeval:
-                self.kind = "reeval"
-                self._start_eval(es.champion)
-            else:
-                self.kind = "mutant"
-                self._start_eval(es.mutant(self.rng))
+            self._begin(self.es)
         return self.ctl(x)
 
     def feedback(self, reading: Reading, reward: float) -> bool:
         if not self._score(reward):
             return False
         fitness = self._fitness()
+        self._tell(fitness)
         es = self.es
-        if self.kind == "first":
-            es.fitness = fitness
-        elif self.kind == "reeval":
-            es.reevaluated(fitness)
-        else:
-            es.tell(self.ctl.weights, fitness, False, mutant=True)
         self.iteration += 1
         self.evaluations += 1
         self.log.append(

@@ -7,8 +7,7 @@ epitope). The same command with the same `--out` resumes: finished runs are kept
 
 from __future__ import annotations
 
-import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +15,7 @@ from analysis.store import LEARN_REQUIRED, RunWriter, read_runs
 from tartarus_py.config import LearnConfig, learn_to_toml_mapping
 from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
 from tartarus_py.sweep import open_results
-from tartarus_py.workers import run_parallel
+from tartarus_py.workers import run_all
 
 __all__ = ["plan_learn", "read_events", "run_learn_sweep"]
 
@@ -36,30 +35,13 @@ def plan_learn(cfg: LearnConfig) -> list[LearnSpec]:
 
 def read_events(path: Path) -> list[dict[str, Any]]:
     """events.jsonl records, the last one kept where a run was restarted."""
-    import json
-
     if not path.exists():
         return []
-    seen: dict[tuple, dict[str, Any]] = {}
-    with open(path, "rb") as fh:
-        for line in fh:
-            if not line.endswith(b"\n"):
-                break
-            try:
-                e = json.loads(line)
-                seen[(e["controller"], e["run"], e["robot"], e["iteration"])] = e
-            except (ValueError, KeyError, TypeError):
-                continue
+    seen = {
+        (e["controller"], e["run"], e["robot"], e["iteration"]): e
+        for e in read_runs(path, ("controller", "run", "robot", "iteration"))
+    }
     return list(seen.values())
-
-
-def _results(cfg: LearnConfig, todo: list[LearnSpec]) -> Iterator[tuple[int, Any]]:
-    jobs = cfg.jobs or os.cpu_count() or 1
-    if jobs <= 1 or len(todo) <= 1:
-        for i, spec in enumerate(todo):
-            yield i, run_learn(spec)
-    else:
-        yield from run_parallel(run_learn, todo, jobs)
 
 
 def run_learn_sweep(
@@ -75,7 +57,7 @@ def run_learn_sweep(
     bar = progress(len(specs), len(specs) - len(todo)) if progress else None
     with RunWriter(events_path) as ev_writer, RunWriter(runs_path) as writer:
         try:
-            for _, (row, events) in _results(cfg, todo):
+            for _, (row, events) in run_all(run_learn, todo, cfg.jobs):
                 for e in events:  # the run's events first: a row is only there when they are
                     ev_writer.write_nosync(e)
                 ev_writer.sync()

@@ -8,7 +8,6 @@ SIGINT, so Ctrl-C reaches only the parent, which terminates and joins them (work
 
 from __future__ import annotations
 
-import os
 import tomllib
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -25,7 +24,7 @@ from tartarus_py.config import (
     to_toml_mapping,
 )
 from tartarus_py.emulate import RunSpec, run_one, run_seed
-from tartarus_py.workers import run_parallel
+from tartarus_py.workers import run_all
 
 __all__ = ["open_results", "plan", "prepare_out", "run_sweep"]
 
@@ -107,12 +106,7 @@ def _results(cfg: SweepConfig, todo: list[RunSpec]) -> Iterator[tuple[int, dict[
             for i, spec in enumerate(todo):
                 yield i, launcher.run(spec)
         return
-    jobs = cfg.jobs or os.cpu_count() or 1
-    if jobs <= 1 or len(todo) <= 1:
-        for i, spec in enumerate(todo):
-            yield i, run_one(spec)
-    else:
-        yield from run_parallel(run_one, todo, jobs)
+    yield from run_all(run_one, todo, cfg.jobs)
 
 
 def run_sweep(

@@ -10,12 +10,13 @@ Start method: forkserver with the emulator preloaded (spawn where forkserver is 
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import queue
 import signal
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-__all__ = ["WorkerDied", "run_parallel"]
+__all__ = ["WorkerDied", "run_all", "run_parallel"]
 
 _JOIN_S = 5.0
 
@@ -39,6 +40,17 @@ def _work(fn: Callable[[Any], Any], tasks: Any, results: Any) -> None:
             results.put((index, fn(item), None))
         except Exception as exc:  # noqa: BLE001 - reported to the parent as one line
             results.put((index, None, f"{type(exc).__name__}: {exc}"))
+
+
+def run_all(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> Iterator[tuple[int, Any]]:
+    """Yield (index, fn(item)) for every item: in this process for one job (0: one per core)
+    or one item, else in watched workers (in any order)."""
+    jobs = jobs or os.cpu_count() or 1
+    if jobs <= 1 or len(items) <= 1:
+        for i, item in enumerate(items):
+            yield i, fn(item)
+    else:
+        yield from run_parallel(fn, items, jobs)
 
 
 def run_parallel(
