@@ -17,9 +17,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-
-from agents.es import OnlineES
-from scenarios.body import Reading
+from tartarus_py.agents.es import OnlineES
+from tartarus_py.scenarios.body import Reading
 
 __all__ = ["SIZES", "Antibody", "Controller", "ImmuneLearner", "SharedAntibody", "SingleLearner"]
 

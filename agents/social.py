@@ -14,8 +14,7 @@ from collections import deque
 from collections.abc import Callable
 
 import numpy as np
-
-from agents.es import OnlineES
+from tartarus_py.agents.es import OnlineES
 
 __all__ = ["Learner"]
 

@@ -20,8 +20,8 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from tartarus_py.scenarios.orgate import N_WEIGHTS, OrGate
 
-from scenarios.orgate import N_WEIGHTS, OrGate
 from tartarus_py.config import RunParams
 from tartarus_py.emulate import RunSpec, run_one, run_seed
 

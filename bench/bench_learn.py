@@ -23,8 +23,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+from tartarus_py.scenarios.arena import Arena, ArenaConfig
 
-from scenarios.arena import Arena, ArenaConfig
 from tartarus_py.config import LearnParams
 from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
 

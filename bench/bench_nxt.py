@@ -14,9 +14,9 @@ import threading
 import time
 from collections import defaultdict
 
-from scenarios.arena import Arena, ArenaConfig
-from scenarios.nxt_body import NxtBody
-from scenarios.nxt_emulator import Brick, open_pty, serve
+from tartarus_py.scenarios.arena import Arena, ArenaConfig
+from tartarus_py.scenarios.nxt_body import NxtBody
+from tartarus_py.scenarios.nxt_emulator import Brick, open_pty, serve
 
 
 def main() -> None:

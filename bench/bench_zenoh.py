@@ -87,7 +87,8 @@ def throughput(endpoint: str, size: int, count: int) -> dict[str, float]:
     callback, and a direct one) against the project's transport as a node runs it."""
     z = ZenohSettings()
     codec = Codec(b"k" * 32)
-    from ipm.ipkt import Payload
+    from tartarus_py.ipm.ipkt import Payload
+
     from tartarus_py.messages import Controller
 
     # A controller message whose frame is about `size` bytes; the application builds it once,
@@ -179,7 +180,8 @@ def codec_cost(size: int, n: int = 20000) -> tuple[float, float]:
     """Microseconds to encode and to decode one frame of about `size` bytes (best of 5)."""
     import timeit
 
-    from ipm.ipkt import Payload
+    from tartarus_py.ipm.ipkt import Payload
+
     from tartarus_py.messages import Controller
 
     codec = Codec(b"k" * 32)

@@ -16,10 +16,10 @@ from typing import Any
 
 import msgspec
 import numpy as np
+from tartarus_py.ipm.ipkt import IPkt
+from tartarus_py.ipm.registry import ProgramRegistry, Untrusted
+from tartarus_py.ipm.sharing import ChampionSharing
 
-from ipm.ipkt import IPkt
-from ipm.registry import ProgramRegistry, Untrusted
-from ipm.sharing import ChampionSharing
 from tartarus_py.events import Action, Broadcast, Schedule, Send
 from tartarus_py.messages import Hello, Migrate
 

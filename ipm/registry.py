@@ -14,7 +14,7 @@ from importlib import resources
 from types import SimpleNamespace
 from typing import Any
 
-from ipm.ipkt import Program
+from tartarus_py.ipm.ipkt import Program
 
 __all__ = ["PROGRAM_PARTS", "ProgramRegistry", "Untrusted", "digest"]
 
@@ -39,7 +39,7 @@ def digest(source: str) -> str:
 
 @functools.cache
 def _source(name: str) -> str:
-    files = resources.files("ipm.programs")
+    files = resources.files("tartarus_py.ipm.programs")
     return "\n".join(files.joinpath(part).read_text() for part in PROGRAM_PARTS[name])
 
 

@@ -16,9 +16,8 @@ import math
 from typing import Any
 
 import numpy as np
-
-from agents.immune import SharedAntibody
-from ipm.ipkt import Payload
+from tartarus_py.agents.immune import SharedAntibody
+from tartarus_py.ipm.ipkt import Payload
 
 __all__ = ["AntibodySharing", "ChampionSharing"]
 

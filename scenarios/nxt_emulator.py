@@ -23,7 +23,7 @@ import tty
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from scenarios.arena import Arena, ArenaConfig
+from tartarus_py.scenarios.arena import Arena, ArenaConfig
 
 __all__ = ["Brick", "Wiring", "main", "open_pty", "serve"]
 

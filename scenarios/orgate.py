@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-
-from agents.ann import forward, n_weights
+from tartarus_py.agents.ann import forward, n_weights
 
 __all__ = ["MAX_FITNESS", "SIZES", "OrGate"]
 

@@ -166,7 +166,7 @@ def _add_fields(group: Any, fields: tuple) -> None:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["nxt-emulator"]:  # its own small argparse (scenarios/nxt_emulator.py)
-        from scenarios.nxt_emulator import main as emulator_main
+        from tartarus_py.scenarios.nxt_emulator import main as emulator_main
 
         return emulator_main(argv[1:])
     parser = build_parser()
@@ -392,9 +392,13 @@ def _learn_swarm(cfg: LearnConfig, out: Path) -> int:
 def _write_learn_outputs(
     rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path
 ) -> None:
-    from analysis.immune import check_learning_claims, measures_table
-    from analysis.learn_plots import evolution_figure, repertoire_figure, trajectory_figure
-    from scenarios.arena import ArenaConfig
+    from tartarus_py.analysis.immune import check_learning_claims, measures_table
+    from tartarus_py.analysis.learn_plots import (
+        evolution_figure,
+        repertoire_figure,
+        trajectory_figure,
+    )
+    from tartarus_py.scenarios.arena import ArenaConfig
 
     table = measures_table(rows)
     with open(out / "summary.csv", "w", newline="") as fh:
@@ -429,7 +433,7 @@ def _write_learn_outputs(
 
 
 def _emulate(args: argparse.Namespace) -> int:
-    from analysis.stats import check_claims
+    from tartarus_py.analysis.stats import check_claims
     from tartarus_py.sweep import run_sweep
     from tartarus_py.workers import WorkerDied
     from tartarus_py.zsession import ZenohError
@@ -463,7 +467,7 @@ def _emulate(args: argparse.Namespace) -> int:
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from analysis.store import LEARN_REQUIRED, read_runs
+    from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
 
     out = Path(args.dir)
     runs = out / "runs.jsonl"
@@ -490,8 +494,8 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _write_outputs(rows: list[dict[str, Any]], out: Path) -> list[dict[str, Any]]:
-    from analysis.plots import draw_figure
-    from analysis.stats import summarize
+    from tartarus_py.analysis.plots import draw_figure
+    from tartarus_py.analysis.stats import summarize
 
     summary = summarize(rows)
     with open(out / "summary.csv", "w", newline="") as fh:

@@ -15,18 +15,18 @@ from typing import Any
 
 import numpy as np
 
-from agents.es import OnlineES
-from agents.social import Learner
-from analysis.metrics import convergence, needed
-from ipm.host import IPktHost
-from ipm.registry import ProgramRegistry
-from scenarios.orgate import MAX_FITNESS, N_WEIGHTS, OrGate
 from tartarus_py import __version__
 from tartarus_py.accounting import Accounting
+from tartarus_py.agents.es import OnlineES
+from tartarus_py.agents.social import Learner
+from tartarus_py.analysis.metrics import convergence, needed
 from tartarus_py.backends.sim import SimBackend, Trace
 from tartarus_py.codec import Codec
 from tartarus_py.config import RunParams, RunSpec
+from tartarus_py.ipm.host import IPktHost
+from tartarus_py.ipm.registry import ProgramRegistry
 from tartarus_py.node import BroadcastNode, IPMNode
+from tartarus_py.scenarios.orgate import MAX_FITNESS, N_WEIGHTS, OrGate
 from tartarus_py.topology import Topology
 
 __all__ = [

@@ -16,18 +16,18 @@ from typing import Any
 
 import numpy as np
 
-from agents.immune import ImmuneLearner, SingleLearner
-from ipm.host import IPktHost
-from ipm.registry import ProgramRegistry
-from ipm.sharing import AntibodySharing
-from scenarios.arena import Arena, ArenaConfig, SimBody
-from scenarios.tasks import SCENARIOS, LightSchedule, Scenario
 from tartarus_py import __version__
 from tartarus_py.accounting import Accounting
+from tartarus_py.agents.immune import ImmuneLearner, SingleLearner
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.codec import Codec
 from tartarus_py.config import ConfigError, LearnParams
+from tartarus_py.ipm.host import IPktHost
+from tartarus_py.ipm.registry import ProgramRegistry
+from tartarus_py.ipm.sharing import AntibodySharing
 from tartarus_py.robot import RobotNode, Trainer
+from tartarus_py.scenarios.arena import Arena, ArenaConfig, SimBody
+from tartarus_py.scenarios.tasks import SCENARIOS, LightSchedule, Scenario
 from tartarus_py.topology import Topology
 
 __all__ = ["LearnSpec", "arena_config", "learn_seed", "resolve", "run_learn", "test_phase"]

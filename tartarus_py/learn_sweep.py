@@ -11,7 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from analysis.store import LEARN_REQUIRED, RunWriter, read_runs
+from tartarus_py.analysis.store import LEARN_REQUIRED, RunWriter, read_runs
 from tartarus_py.config import LearnConfig, learn_to_toml_mapping
 from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
 from tartarus_py.sweep import open_results

@@ -6,7 +6,7 @@ from typing import Annotated
 
 import msgspec
 
-from ipm.ipkt import IPkt, Payload
+from tartarus_py.ipm.ipkt import IPkt, Payload
 
 __all__ = [
     "KIND",

@@ -16,10 +16,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from agents.social import Learner
-from ipm.host import HelloTimeout, IPktHost
-from ipm.ipkt import Payload
+from tartarus_py.agents.social import Learner
 from tartarus_py.events import Action, Broadcast, Send
+from tartarus_py.ipm.host import HelloTimeout, IPktHost
+from tartarus_py.ipm.ipkt import Payload
 from tartarus_py.messages import Controller, Hello, HelloReply, Migrate
 
 __all__ = ["BroadcastNode", "IPMNode", "NodeLogic"]

@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from agents.immune import SharedAntibody
-from ipm.host import HelloTimeout, IPktHost
-from ipm.ipkt import Payload
-from scenarios.body import Body, Reading
-from scenarios.tasks import LightSchedule, Scenario
+from tartarus_py.agents.immune import SharedAntibody
 from tartarus_py.events import Action, Broadcast, Send
+from tartarus_py.ipm.host import HelloTimeout, IPktHost
+from tartarus_py.ipm.ipkt import Payload
 from tartarus_py.messages import Antibodies, Hello, HelloReply, Migrate
+from tartarus_py.scenarios.body import Body, Reading
+from tartarus_py.scenarios.tasks import LightSchedule, Scenario
 
 __all__ = ["RobotNode", "Trainer"]
 

@@ -27,17 +27,17 @@ from typing import Any
 
 import numpy as np
 
-from ipm.host import IPktHost
-from ipm.registry import ProgramRegistry
-from ipm.sharing import AntibodySharing
-from scenarios.arena import Arena, ArenaConfig, SimBody
-from scenarios.tasks import SCENARIOS, LightSchedule
 from tartarus_py.codec import Codec, Rejected
 from tartarus_py.config import LearnParams, ZenohSettings
 from tartarus_py.events import Broadcast, Schedule, Send
+from tartarus_py.ipm.host import IPktHost
+from tartarus_py.ipm.registry import ProgramRegistry
+from tartarus_py.ipm.sharing import AntibodySharing
 from tartarus_py.keys import Keys
 from tartarus_py.learn import _learner, arena_config
 from tartarus_py.robot import RobotNode, Trainer
+from tartarus_py.scenarios.arena import Arena, ArenaConfig, SimBody
+from tartarus_py.scenarios.tasks import SCENARIOS, LightSchedule
 
 __all__ = ["RobotArgs", "main", "run_robot"]
 
@@ -130,7 +130,7 @@ class _Link:
 
 def _body(a: RobotArgs) -> Any:
     if a.body == "nxt":
-        from scenarios.nxt_body import NxtBody
+        from tartarus_py.scenarios.nxt_body import NxtBody
 
         return NxtBody.connect(a.device or None, period=a.period)
     return _Paced(SimBody(Arena(arena_config(SCENARIOS[a.params.scenario]))), a.period)
@@ -288,7 +288,7 @@ def _terminate(signum: int, frame: Any) -> None:
 
 def main(a: RobotArgs) -> int:
     """Process entry point: SIGTERM stops the motors on the way out; errors are one line."""
-    from scenarios.nxt_body import BrickError
+    from tartarus_py.scenarios.nxt_body import BrickError
     from tartarus_py.zsession import ZenohError
 
     signal.signal(signal.SIGTERM, _terminate)

@@ -15,7 +15,7 @@ from typing import Any
 
 import tomli_w
 
-from analysis.store import RunWriter, read_runs
+from tartarus_py.analysis.store import RunWriter, read_runs
 from tartarus_py.config import (
     ZENOH_FIELDS,
     ConfigError,

@@ -9,12 +9,12 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
+from tartarus_py.agents.es import OnlineES
+from tartarus_py.agents.social import Learner
+from tartarus_py.ipm.host import IPktHost
+from tartarus_py.ipm.registry import ProgramRegistry
+from tartarus_py.scenarios.orgate import MAX_FITNESS, N_WEIGHTS, OrGate
 
-from agents.es import OnlineES
-from agents.social import Learner
-from ipm.host import IPktHost
-from ipm.registry import ProgramRegistry
-from scenarios.orgate import MAX_FITNESS, N_WEIGHTS, OrGate
 from tartarus_py.codec import Codec
 from tartarus_py.events import Broadcast, Schedule, Send
 from tartarus_py.node import BroadcastNode, IPMNode

@@ -1,6 +1,5 @@
 import numpy as np
-
-from agents.ann import forward, n_weights
+from tartarus_py.agents.ann import forward, n_weights
 
 
 def test_weight_counts_of_the_papers_networks():

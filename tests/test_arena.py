@@ -5,9 +5,8 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from scenarios.arena import Arena, ArenaConfig, SimBody
-from scenarios.body import CS_DEFAULT, CS_PUCK, Reading, check_body
+from tartarus_py.scenarios.arena import Arena, ArenaConfig, SimBody
+from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, Reading, check_body
 
 NO_NOISE = ArenaConfig(us_noise=0.0, ls_noise=0.0)
 

@@ -4,9 +4,9 @@ import msgspec
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from tartarus_py.ipm.ipkt import IPkt, Payload
+from tartarus_py.ipm.registry import ProgramRegistry
 
-from ipm.ipkt import IPkt, Payload
-from ipm.registry import ProgramRegistry
 from tartarus_py.codec import MAC_SIZE, Codec, Rejected
 from tartarus_py.messages import Controller, Envelope, Hello, HelloReply, Migrate
 

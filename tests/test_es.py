@@ -1,6 +1,5 @@
 import numpy as np
-
-from agents.es import OnlineES
+from tartarus_py.agents.es import OnlineES
 
 
 def _es(**kw):

@@ -2,8 +2,8 @@
 
 import numpy as np
 from harness import REGISTRY, TASK, Harness, ipm_node, solved_weights
+from tartarus_py.ipm.ipkt import IPkt, Payload
 
-from ipm.ipkt import IPkt, Payload
 from tartarus_py.messages import Hello, HelloReply, Migrate
 
 

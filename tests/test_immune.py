@@ -4,9 +4,8 @@ import math
 
 import numpy as np
 import pytest
-
-from agents.immune import ImmuneLearner, SharedAntibody, SingleLearner
-from scenarios.body import Reading
+from tartarus_py.agents.immune import ImmuneLearner, SharedAntibody, SingleLearner
+from tartarus_py.scenarios.body import Reading
 
 PARAMS = dict(
     tau=5,

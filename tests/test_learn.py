@@ -3,9 +3,9 @@ between robots, reproducibility."""
 
 import pytest
 from conftest import cli
+from tartarus_py.analysis.immune import beats_baseline, s1_claim, s2_claim, s3_claim
+from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
 
-from analysis.immune import beats_baseline, s1_claim, s2_claim, s3_claim
-from analysis.store import LEARN_REQUIRED, read_runs
 from tartarus_py.config import ConfigError, LearnParams
 from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
 from tartarus_py.learn_sweep import read_events

@@ -7,11 +7,16 @@ import threading
 import time
 
 import pytest
-
-from scenarios.arena import Arena, ArenaConfig
-from scenarios.body import check_body
-from scenarios.nxt_body import BrickError, LowBattery, NxtBody, map_colour, map_ultrasonic
-from scenarios.nxt_emulator import Brick, open_pty, serve
+from tartarus_py.scenarios.arena import Arena, ArenaConfig
+from tartarus_py.scenarios.body import check_body
+from tartarus_py.scenarios.nxt_body import (
+    BrickError,
+    LowBattery,
+    NxtBody,
+    map_colour,
+    map_ultrasonic,
+)
+from tartarus_py.scenarios.nxt_emulator import Brick, open_pty, serve
 
 NO_NOISE = ArenaConfig(us_noise=0.0, ls_noise=0.0, pucks_min=0, pucks_max=0)
 

@@ -1,7 +1,6 @@
 import numpy as np
 from harness import solved_weights
-
-from scenarios.orgate import MAX_FITNESS, N_WEIGHTS, OrGate
+from tartarus_py.scenarios.orgate import MAX_FITNESS, N_WEIGHTS, OrGate
 
 
 def test_fitness_is_four_minus_squared_error():

@@ -1,6 +1,6 @@
 from conftest import spec
+from tartarus_py.analysis.plots import draw_figure
 
-from analysis.plots import draw_figure
 from tartarus_py.emulate import run_one
 
 

@@ -1,8 +1,7 @@
 import msgspec
 import numpy as np
 import pytest
-
-from ipm.registry import PROGRAM_PARTS, ProgramRegistry, Untrusted, digest
+from tartarus_py.ipm.registry import PROGRAM_PARTS, ProgramRegistry, Untrusted, digest
 
 
 def test_every_policy_compiles_and_its_digest_is_trusted():

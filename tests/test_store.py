@@ -1,6 +1,6 @@
 import json
 
-from analysis.store import RunWriter, read_runs
+from tartarus_py.analysis.store import RunWriter, read_runs
 
 
 def _row(run):

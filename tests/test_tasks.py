@@ -3,9 +3,8 @@
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-
-from scenarios.body import Reading
-from scenarios.tasks import SCENARIOS, LightSchedule
+from tartarus_py.scenarios.body import Reading
+from tartarus_py.scenarios.tasks import SCENARIOS, LightSchedule
 
 S1, S2, S3 = SCENARIOS["s1"], SCENARIOS["s2"], SCENARIOS["s3"]
 THR = 30.0

@@ -9,11 +9,11 @@ shared pages into private copies: CPU at start-up and memory (PSS) for nothing.
 
 import gc
 
-from ipm.registry import ProgramRegistry
 from tartarus_py.codec import Codec
 from tartarus_py.config import RunParams, RunSpec
 from tartarus_py.control import ControlEnvelope, Status
 from tartarus_py.emulate import RunSeeds, build_node
+from tartarus_py.ipm.registry import ProgramRegistry
 from tartarus_py.messages import Hello
 
 

@@ -26,9 +26,9 @@ from typing import Any
 
 import zenoh
 
-from analysis.metrics import convergence, needed
 from tartarus_py import __version__
 from tartarus_py.accounting import Accounting
+from tartarus_py.analysis.metrics import convergence, needed
 from tartarus_py.backends.zenoh_node import NodeArgs
 from tartarus_py.backends.zenoh_node import main as node_main
 from tartarus_py.codec import Codec, Rejected

@@ -30,7 +30,6 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from ipm.registry import ProgramRegistry
 from tartarus_py.accounting import Accounting
 from tartarus_py.codec import Codec, Rejected
 from tartarus_py.config import RunSpec, ZenohSettings
@@ -49,6 +48,7 @@ from tartarus_py.control import (
 )
 from tartarus_py.emulate import RunSeeds, build_node
 from tartarus_py.events import Broadcast, Schedule, Send
+from tartarus_py.ipm.registry import ProgramRegistry
 from tartarus_py.keys import Keys
 from tartarus_py.messages import KIND, KINDS
 from tartarus_py.zsession import ZenohError, client_config, direct, open_session
