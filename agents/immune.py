@@ -1,4 +1,4 @@
-"""The immune action-evolution-cum-selection learner (Algorithm 1; DESIGN.md §8), sans-I/O.
+"""The immune action-evolution-cum-selection learner (Algorithm 1; docs/immune.md), sans-I/O.
 
 Each robot grows a repertoire of antibodies: a paratope (the epitope it was created for), a
 4-5-2 controller evolved by its own (1+1)-online ES, and a concentration C. The learner never
@@ -17,30 +17,38 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
 from tartarus_py.agents.es import OnlineES
-from tartarus_py.scenarios.body import Reading
+from tartarus_py.agents.evaluation import N_WEIGHTS, Controller, Evaluation, new_es
 
-__all__ = ["SIZES", "Antibody", "Controller", "ImmuneLearner", "SharedAntibody", "SingleLearner"]
+__all__ = [
+    "EPITOPE_SCALE",
+    "EPITOPE_SIZE",
+    "N_WEIGHTS",
+    "Antibody",
+    "ImmuneLearner",
+    "SharedAntibody",
+    "TestPolicy",
+    "epitope",
+]
 
-SIZES = (4, 5, 2)  # inputs: LS left, LS right, US, CS (normalised); outputs: left, right motors
-N_WEIGHTS = sum((a + 1) * b for a, b in zip(SIZES[:-1], SIZES[1:], strict=False))
+# The epitope is the antigen as the immune learner sees it: the four sensors on the paper's
+# scales (light 0-100 each, ultrasonic 0-200 cm, colour 0-9), normalised to [0, 1]. These are
+# the body contract's scales (scenarios/body.py; tests/test_immune.py checks they agree).
+EPITOPE_SCALE = (100.0, 100.0, 200.0, 9.0)
+EPITOPE_SIZE = len(EPITOPE_SCALE)
 
 
-class Controller:
-    """A 4-5-2 tanh network with its weights unpacked once (it runs every control step)."""
-
-    __slots__ = ("weights", "w1", "b1", "w2", "b2")
-
-    def __init__(self, weights: np.ndarray) -> None:
-        self.weights = weights
-        self.w1 = weights[0:20].reshape(4, 5)
-        self.b1 = weights[20:25]
-        self.w2 = weights[25:35].reshape(5, 2)
-        self.b2 = weights[35:37]
-
-    def __call__(self, x: np.ndarray) -> tuple[float, float]:
-        out = np.tanh(np.tanh(x @ self.w1 + self.b1) @ self.w2 + self.b2)
-        return float(out[0]), float(out[1])
+def epitope(reading: Any) -> np.ndarray:
+    """Ep = (LS_left/100, LS_right/100, US/200, CS/9) of a body's reading."""
+    return np.array(
+        (
+            reading.ls_left / EPITOPE_SCALE[0],
+            reading.ls_right / EPITOPE_SCALE[1],
+            reading.us / EPITOPE_SCALE[2],
+            reading.cs / EPITOPE_SCALE[3],
+        )
+    )
 
 
 @dataclass(frozen=True)
@@ -71,111 +79,11 @@ class Antibody:
     @property
     def concentration(self) -> float:
         """C follows fitness: champion fitness (C_min before the first evaluation) plus
-        stimulation (DESIGN.md §8)."""
+        stimulation (docs/interpretations.md, "Immune learner")."""
         return (self.es.fitness if self.evaluated else self.c_min) + self.stim
 
 
-def _new_es(weights: np.ndarray, p: dict[str, Any]) -> OnlineES:
-    return OnlineES(
-        weights,
-        -math.inf,
-        False,
-        p["sigma0"],
-        p["sigma_min"],
-        p["sigma_max"],
-        p["weight_bound"],
-        blend=p["reeval"] == "blend",
-    )
-
-
-class _Evaluation:
-    """Shared by both learners: their ES and evaluation parameters; recovery steps, then up
-    to τ scored steps."""
-
-    def _setup(
-        self,
-        rng: np.random.Generator,
-        *,
-        tau: int,
-        recovery: int,
-        min_steps: int,
-        p_reeval: float,
-        reeval: str,
-        sigma0: float,
-        sigma_min: float,
-        sigma_max: float,
-        weight_bound: float,
-        init_range: float,
-        robot: int,
-    ) -> None:
-        self.rng = rng
-        self.tau, self.recovery, self.min_steps = tau, recovery, min_steps
-        self.p_reeval = p_reeval
-        self.init_range = init_range
-        self.robot = robot
-        self.es_params = {
-            "sigma0": sigma0,
-            "sigma_min": sigma_min,
-            "sigma_max": sigma_max,
-            "weight_bound": weight_bound,
-            "reeval": reeval,
-        }
-        self.iteration = 0  # iterations completed
-        self.evaluations = 0
-        self.phase = "idle"
-        self.log: list[dict[str, Any]] = []
-        self.received = 0  # foreign antibodies that reached XRep
-        self.sources: set[int] = set()  # robots they came from
-
-    def _begin(self, es: OnlineES) -> None:
-        """Start an evaluation of `es`: its champion if never evaluated, a re-evaluation of
-        it with probability p_reeval, else a mutant."""
-        self.es_now = es
-        if es.fitness == -math.inf:
-            self.kind = "first"
-            self._start_eval(es.champion)
-        elif self.rng.random() < self.p_reeval:
-            self.kind = "reeval"
-            self._start_eval(es.champion)
-        else:
-            self.kind = "mutant"
-            self._start_eval(es.mutant(self.rng))
-
-    def _tell(self, fitness: float) -> None:
-        """Give the ES the evaluation's result."""
-        es = self.es_now
-        if self.kind == "first":
-            es.fitness = fitness
-        elif self.kind == "reeval":
-            es.reevaluated(fitness)
-        else:
-            es.tell(self.ctl.weights, fitness, False, mutant=True)
-
-    def _start_eval(self, weights: np.ndarray) -> None:
-        self.ctl = Controller(weights)
-        self.phase = "recovery"
-        self.left = self.recovery
-        self.total = self.total_recovery = 0.0
-        self.n = 0
-
-    def _score(self, reward: float) -> bool:
-        """Count one step; True when the evaluation has run its τ scored steps."""
-        if self.phase == "recovery":
-            self.total_recovery += reward
-            self.left -= 1
-            if self.left <= 0:
-                self.phase = "eval"
-            return False
-        self.total += reward
-        self.n += 1
-        return self.n >= self.tau
-
-    def _fitness(self) -> float:
-        # An evaluation cut short counts its mean step reward over τ steps (DESIGN.md §8).
-        return self.total / self.n * self.tau if self.n else 0.0
-
-
-class ImmuneLearner(_Evaluation):
+class ImmuneLearner(Evaluation):
     """Algorithm 1 for one robot. `log` gets one record per iteration (see `_end`); the
     keyword parameters are those of `tartarus_py.config.LearnParams`, by the same names."""
 
@@ -209,21 +117,21 @@ class ImmuneLearner(_Evaluation):
 
     # --- the control loop --------------------------------------------------------------------
 
-    def act(self, reading: Reading) -> tuple[float, float]:
+    def act(self, reading: Any) -> tuple[float, float]:
         """Motor commands for the next control step (starting an iteration if none is on)."""
-        x = reading.epitope()
+        x = epitope(reading)
         if self.phase == "idle":
             self._select(x)
         return self.ctl(x)
 
-    def feedback(self, reading: Reading, reward: float) -> bool:
+    def feedback(self, reading: Any, reward: float) -> bool:
         """The reward of the step just taken and the reading after it; True if the iteration
         ended (its record is then `log[-1]`)."""
         if self.phase == "recovery":
             self._score(reward)
             return False
         done = self._score(reward)
-        if not done and math.dist(reading.epitope(), self.best.paratope) > self.epsilon:
+        if not done and math.dist(epitope(reading), self.best.paratope) > self.epsilon:
             return self._end(aborted=True)
         return self._end(aborted=False) if done else False
 
@@ -262,7 +170,7 @@ class ImmuneLearner(_Evaluation):
         ab = Antibody(
             self.next_id,
             paratope,
-            _new_es(weights, self.es_params),
+            new_es(weights, self.es_params),
             created=self.iteration + 1,
             origin=origin,
             c_min=self.c_min,
@@ -358,8 +266,8 @@ class TestPolicy:
     used: dict[int, int] = field(default_factory=dict)
     _ctl: dict[int, Controller] = field(default_factory=dict)
 
-    def __call__(self, reading: Reading) -> tuple[float, float]:
-        x = reading.epitope()
+    def __call__(self, reading: Any) -> tuple[float, float]:
+        x = epitope(reading)
         ep = tuple(float(v) for v in x)
         cur = self.current
         if cur is None or math.dist(ep, cur.paratope) > self.epsilon:
@@ -376,64 +284,3 @@ class TestPolicy:
         if ctl is None:
             ctl = self._ctl[cur.id] = Controller(cur.es.champion)
         return ctl(x)
-
-
-class SingleLearner(_Evaluation):
-    """The baseline: one monolithic controller under the same ES and evaluation (no abort).
-    Takes the immune learner's keywords and ignores those of the repertoire."""
-
-    _REPERTOIRE = (
-        "epsilon",
-        "c_min",
-        "stimulation",
-        "stimulation_mode",
-        "p_sharing",
-        "decay",
-        "xrep_size",
-    )
-
-    def __init__(self, rng: np.random.Generator, *, robot: int = 0, **params: Any) -> None:
-        self._setup(
-            rng, robot=robot, **{k: v for k, v in params.items() if k not in self._REPERTOIRE}
-        )
-        self.es = _new_es(rng.uniform(-self.init_range, self.init_range, N_WEIGHTS), self.es_params)
-        self.irep: list[Antibody] = []
-
-    def act(self, reading: Reading) -> tuple[float, float]:
-        x = reading.epitope()
-        if self.phase == "idle":
-            self._begin(self.es)
-        return self.ctl(x)
-
-    def feedback(self, reading: Reading, reward: float) -> bool:
-        if not self._score(reward):
-            return False
-        fitness = self._fitness()
-        self._tell(fitness)
-        es = self.es
-        self.iteration += 1
-        self.evaluations += 1
-        self.log.append(
-            {
-                "iteration": self.iteration,
-                "antibody": 0,
-                "event": "single",
-                "kind": self.kind,
-                "fitness": round(fitness, 4),
-                "champion": round(es.fitness, 4),
-                "steps": self.n,
-                "aborted": False,
-            }
-        )
-        self.phase = "idle"
-        return True
-
-    def receive(self, items: list[SharedAntibody]) -> None:
-        """A single controller has no repertoire to share into."""
-
-    def shareable(self, threshold: float) -> list[SharedAntibody]:
-        return []
-
-    def policy(self):
-        ctl = Controller(self.es.champion)
-        return lambda reading: ctl(reading.epitope())

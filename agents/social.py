@@ -14,6 +14,7 @@ from collections import deque
 from collections.abc import Callable
 
 import numpy as np
+
 from tartarus_py.agents.es import OnlineES
 
 __all__ = ["Learner"]

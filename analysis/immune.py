@@ -85,16 +85,23 @@ def s1_claim(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> list[C
         )
         ok += bool(open_ids and obst_ids and switches)
     n = len(_by_run(events))
-    near = [r["test"]["on"]["near_light"] for r in immune]
-    wall = [r["test"]["on"]["wall_time"] for r in immune]
-    p = stats.wilcoxon(np.array(near) - NEAR_SHARE, alternative="greater").pvalue if near else 1
-    stuck = sum(w > 0.3 for w in wall)
-    return [
+    claims = [
         Claim(
             "S1 open-space and obstacle antibodies, switching between them",
             _most(ok, n),
             f"{ok}/{n} runs; antibodies per run {np.mean([r['antibodies'] for r in immune]):.1f}",
-        ),
+        )
+    ]
+    # The test phase's ground truth exists only where robots ran in an arena (not on an NXT).
+    measured = [r for r in immune if r["test"].get("on", {}).get("near_light") is not None]
+    if not measured:
+        return claims
+    near = [r["test"]["on"]["near_light"] for r in measured]
+    wall = [r["test"]["on"]["wall_time"] for r in measured]
+    p = stats.wilcoxon(np.array(near) - NEAR_SHARE, alternative="greater").pvalue
+    stuck = sum(w > 0.3 for w in wall)
+    return [
+        *claims,
         Claim(
             "S1 test phase: phototaxis with obstacle avoidance",
             bool(near) and p < 0.05 and float(np.median(wall)) < 0.05,
@@ -205,6 +212,12 @@ def beats_baseline(rows: list[dict[str, Any]], scenario: str) -> list[Claim]:
     return [Claim(f"{scenario.upper()} immune beats the single controller", p < 0.05, detail)]
 
 
+def _mean_of(values: list[float | None]) -> str:
+    """The mean of the measures a body could take ('—' if none could: an NXT has no arena)."""
+    known = [v for v in values if v is not None]
+    return f"{np.mean(known):.3f}" if known else "—"
+
+
 def measures_table(rows: list[dict[str, Any]]) -> list[tuple[str, ...]]:
     """Mean test-phase measures per (scenario, controller, light condition)."""
     keys = (
@@ -230,7 +243,7 @@ def measures_table(rows: list[dict[str, Any]]) -> list[tuple[str, ...]]:
                 cond,
                 str(len(ms)),
                 f"{np.mean(abs_):.1f}",
-                *(f"{np.mean([m[k] for m in ms]):.3f}" for k in keys),
+                *(_mean_of([m.get(k) for m in ms]) for k in keys),
             )
         )
     return out

@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
+
 from tartarus_py.analysis.stats import summarize  # noqa: E402
 
 __all__ = ["draw_figure"]

@@ -20,10 +20,10 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-from tartarus_py.scenarios.orgate import N_WEIGHTS, OrGate
 
 from tartarus_py.config import RunParams
 from tartarus_py.emulate import RunSpec, run_one, run_seed
+from tartarus_py.scenarios.orgate import N_WEIGHTS, OrGate
 
 
 def bare_evaluation_us(k: int = 20000) -> float:

@@ -23,10 +23,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-from tartarus_py.scenarios.arena import Arena, ArenaConfig
 
 from tartarus_py.config import LearnParams
 from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
+from tartarus_py.scenarios.arena import Arena, ArenaConfig
 
 V_MAX = 0.3 * 0.7  # m/s at the 70 % cap
 W_MAX = 2 * V_MAX / 0.12  # rad/s, wheels in opposite directions

@@ -88,7 +88,6 @@ def throughput(endpoint: str, size: int, count: int) -> dict[str, float]:
     z = ZenohSettings()
     codec = Codec(b"k" * 32)
     from tartarus_py.ipm.ipkt import Payload
-
     from tartarus_py.messages import Controller
 
     # A controller message whose frame is about `size` bytes; the application builds it once,
@@ -181,7 +180,6 @@ def codec_cost(size: int, n: int = 20000) -> tuple[float, float]:
     import timeit
 
     from tartarus_py.ipm.ipkt import Payload
-
     from tartarus_py.messages import Controller
 
     codec = Codec(b"k" * 32)

@@ -1,29 +1,38 @@
 """Hosting iPkts on a node: arrival and exchange, hello/hello-reply discovery, migration.
 
-DESIGN.md §7. On arrival the iPkt's program decides the exchange: a fitter payload is offered
+On arrival the iPkt's program decides the exchange: a fitter payload is offered
 to the host as its next challenger, otherwise the iPkt picks up the host's champion. After
 each complete host iteration the iPkt picks up the champion if the host now beats what it
 carries, and asks its program whether to move. To move, the host broadcasts one small hello
 (one per round, for all iPkts ready to leave; only hosts send hellos), collects replies until
 `hello_timeout`, and each ready iPkt's program chooses its next host among the repliers.
-With no reply the iPkts wait for the next iteration and try again.
+With no reply the iPkts wait for the next iteration and try again. See docs/architecture.md
+("iPkts") and docs/interpretations.md ("iPkts").
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from typing import Any
 
 import msgspec
 import numpy as np
+
+from tartarus_py.core.actions import Action, Broadcast, Schedule, Send
 from tartarus_py.ipm.ipkt import IPkt
+from tartarus_py.ipm.messages import Hello, HelloReply, Migrate
 from tartarus_py.ipm.registry import ProgramRegistry, Untrusted
 from tartarus_py.ipm.sharing import ChampionSharing
 
-from tartarus_py.events import Action, Broadcast, Schedule, Send
-from tartarus_py.messages import Hello, Migrate
+__all__ = ["HelloTimeout", "IPktHost", "Resident", "answer_hello"]
 
-__all__ = ["HelloTimeout", "IPktHost", "Resident"]
+
+def answer_hello(src: int, msg: Any) -> list[Action] | None:
+    """Any node answers a hello; None if `msg` is not one."""
+    if type(msg) is Hello:
+        return [Send(dst=src, msg=HelloReply(seq=msg.seq))]
+    return None
 
 
 @dataclass
@@ -67,6 +76,41 @@ class IPktHost:
         self.migrations = 0
         self._leaving: dict[int, int] = {}  # iPkt id -> dwell when it left (to restore on failure)
 
+    @property
+    def hosted(self) -> int:
+        return len(self.residents)
+
+    # --- the events of a hosting node --------------------------------------------------------
+
+    def on_message(self, src: int, msg: Any, rejected: Counter[str]) -> list[Action] | None:
+        """Handle an iPkt protocol message (None if `msg` is not one). An iPkt whose program is
+        not trusted, or whose payload does not fit the host's learner, is counted in
+        `rejected` and dropped."""
+        kind = type(msg)
+        if kind is Hello:
+            return [Send(dst=src, msg=HelloReply(seq=msg.seq))]
+        if kind is HelloReply:
+            self.on_reply(src, msg.seq)
+            return []
+        if kind is Migrate:
+            if not self.sharing.accepts(msg.ipkt.payload):
+                rejected["payload"] += 1
+            elif not self.arrive(msg.ipkt):
+                rejected["untrusted"] += 1
+            return []
+        return None
+
+    def on_timer(self, event: Any) -> list[Action]:
+        if type(event) is HelloTimeout:
+            return self.on_timeout(event)
+        return []
+
+    def send_failed(self, msg: Any) -> None:
+        if type(msg) is Migrate:
+            self.on_send_failed(msg)
+
+    # --- the protocol ------------------------------------------------------------------------
+
     def launch(self, ipkt_id: int, policy: str, now: float) -> bool:
         """Create an iPkt here, carrying the host's champion (False: nothing to carry yet)."""
         payload = self.sharing.carried(None)
@@ -95,7 +139,8 @@ class IPktHost:
         else:
             ipkt = msgspec.structs.replace(ipkt, payload=share.carried(ipkt.payload))
         # The host's iteration under way does not count towards the dwell: the offer is
-        # evaluated in the next one, and the iPkt leaves after that (DESIGN.md §7).
+        # evaluated in the next one, and the iPkt leaves after that (docs/interpretations.md,
+        # "Offer timing").
         self.residents.append(Resident(ipkt, code, dwell=-1))
         return True
 

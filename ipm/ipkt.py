@@ -1,7 +1,7 @@
 """The iPkt: a mobile code object carrying its program, a controller payload and where it has been.
 
-DESIGN.md §7. These are msgspec schemas: a packet from the network is decoded into them and
-validated field by field; nothing else is accepted.
+These are msgspec schemas (docs/architecture.md, "iPkts"): a packet from the network is decoded
+into them and validated field by field; nothing else is accepted.
 """
 
 from __future__ import annotations

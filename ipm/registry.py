@@ -1,8 +1,11 @@
 """Trusted iPkt programs: their sources, digests, and a host-side compile-once cache.
 
-DESIGN.md §7 (Trust): a host runs an iPkt's code only if the SHA-256 of the source it carries is
-in the host's trusted registry. The code really travels with the packet; the registry is the
-list of digests a host accepts, and compiled code is cached per digest.
+A host runs an iPkt's code only if the SHA-256 of the source it carries is in the host's
+trusted registry (docs/architecture.md, "iPkts"). The code really travels with the packet; the
+registry is the list of digests a host accepts, and compiled code is cached per digest.
+Trusted are the built-in programs and those a user registers (`register_policy`); a run's
+spec carries the source of every non-built-in policy it uses, signed by its controller, so
+node processes elsewhere trust exactly those (docs/extending.md).
 """
 
 from __future__ import annotations
@@ -16,9 +19,18 @@ from typing import Any
 
 from tartarus_py.ipm.ipkt import Program
 
-__all__ = ["PROGRAM_PARTS", "ProgramRegistry", "Untrusted", "digest"]
+__all__ = [
+    "PROGRAM_PARTS",
+    "ProgramRegistry",
+    "Untrusted",
+    "digest",
+    "policies",
+    "policy_source",
+    "register_policy",
+]
 
 VERSION = "1"
+_FUNCTIONS = ("exchange", "ready", "choose")
 
 # Program name (the --policy value) -> source files, concatenated in order.
 PROGRAM_PARTS: dict[str, tuple[str, ...]] = {
@@ -37,10 +49,41 @@ def digest(source: str) -> str:
     return hashlib.sha256(source.encode()).hexdigest()
 
 
+_USER: dict[str, str] = {}  # policies registered in this process: name -> source
+
+
 @functools.cache
 def _source(name: str) -> str:
     files = resources.files("tartarus_py.ipm.programs")
     return "\n".join(files.joinpath(part).read_text() for part in PROGRAM_PARTS[name])
+
+
+def _compile(name: str, source: str) -> SimpleNamespace:
+    namespace: dict[str, Any] = {}
+    exec(compile(source, f"<ipkt program {name}>", "exec"), namespace)
+    missing = [f for f in _FUNCTIONS if not callable(namespace.get(f))]
+    if missing:
+        raise ValueError(f"iPkt program {name!r} does not define {', '.join(missing)}")
+    return SimpleNamespace(**{k: namespace[k] for k in _FUNCTIONS})
+
+
+def register_policy(name: str, source: str) -> None:
+    """Trust a migration program of your own in this process, as policy `name` (its source
+    defines `exchange`, `ready` and `choose`, like the files of ipm/programs/)."""
+    if not name or len(name) > 64 or name in PROGRAM_PARTS:
+        raise ValueError(f"policy name {name!r} is empty, too long or built in")
+    _compile(name, source)  # fails now, not in the middle of a run
+    _USER[name] = source
+
+
+def policies() -> tuple[str, ...]:
+    """Every policy a run may use here: the built-in ones, then the registered ones."""
+    return (*PROGRAM_PARTS, *_USER)
+
+
+def policy_source(name: str) -> str | None:
+    """The source of a registered (non-built-in) policy, None for a built-in one."""
+    return _USER.get(name)
 
 
 @dataclass
@@ -52,11 +95,14 @@ class ProgramRegistry:
     _compiled: dict[str, SimpleNamespace] = field(default_factory=dict)
 
     @classmethod
-    def builtin(cls) -> ProgramRegistry:
+    def builtin(cls, extra: dict[str, str] | None = None) -> ProgramRegistry:
+        """The built-in programs, and `extra` ({name: source}: a run's user policies)."""
         programs = {}
         for name in PROGRAM_PARTS:
             src = _source(name)
             programs[name] = Program(name=name, version=VERSION, source=src, sha256=digest(src))
+        for name, src in (extra or {}).items():
+            programs[name] = Program(name=name, version="user", source=src, sha256=digest(src))
         trusted = {p.sha256: p.name for p in programs.values()}
         return cls(trusted=trusted, _programs=programs)
 
@@ -72,8 +118,9 @@ class ProgramRegistry:
             raise Untrusted(f"program {program.name!r} does not match its digest")
         code = self._compiled.get(program.sha256)
         if code is None:
-            namespace: dict[str, Any] = {}
-            exec(compile(program.source, f"<ipkt program {program.name}>", "exec"), namespace)
-            code = SimpleNamespace(**{k: namespace[k] for k in ("exchange", "ready", "choose")})
+            try:
+                code = _compile(program.name, program.source)
+            except Exception as exc:  # a trusted program that does not compile is refused
+                raise Untrusted(f"program {program.name!r} does not load: {exc}") from None
             self._compiled[program.sha256] = code
         return code

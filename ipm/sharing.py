@@ -1,4 +1,4 @@
-"""What an iPkt exchanges with its host's learner (DESIGN.md §7, §8).
+"""What an iPkt exchanges with its host's learner (docs/architecture.md, "iPkts").
 
 The host logic (`ipm.host`) is the same for both kinds of learner; these adapters say what a
 payload is compared with, what an iPkt picks up, and what an offer does:
@@ -16,7 +16,8 @@ import math
 from typing import Any
 
 import numpy as np
-from tartarus_py.agents.immune import SharedAntibody
+
+from tartarus_py.agents.immune import EPITOPE_SIZE, N_WEIGHTS, SharedAntibody
 from tartarus_py.ipm.ipkt import Payload
 
 __all__ = ["AntibodySharing", "ChampionSharing"]
@@ -25,6 +26,10 @@ __all__ = ["AntibodySharing", "ChampionSharing"]
 class ChampionSharing:
     def __init__(self, learner: Any) -> None:
         self.learner = learner
+
+    def accepts(self, payload: Payload) -> bool:
+        """A payload the host's learner can run: as many weights as its champion."""
+        return len(payload.weights) == len(self.learner.es.champion)
 
     def host_fitness(self, payload: Payload) -> float:
         return self.learner.es.fitness
@@ -40,6 +45,10 @@ class ChampionSharing:
 class AntibodySharing:
     def __init__(self, learner: Any) -> None:
         self.learner = learner
+
+    def accepts(self, payload: Payload) -> bool:
+        """An antibody the host can hold: a paratope in epitope space, a robot controller."""
+        return len(payload.paratope) == EPITOPE_SIZE and len(payload.weights) == N_WEIGHTS
 
     def _counterpart(self, payload: Payload | None):
         lrn = self.learner

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
 from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
 
 __all__ = ["Arena", "ArenaConfig", "SimBody"]

@@ -1,4 +1,4 @@
-"""The body contract (DESIGN.md §9): what a learner drives, simulated or a real NXT robot.
+"""The body contract (docs/architecture.md, "Bodies"): what a learner drives, simulated or real.
 
 A body is as plain as a Gymnasium environment: `reset(seed)` gives the first reading,
 `step(left, right)` applies motor commands in [-1, 1] for one control period and returns the
@@ -36,12 +36,6 @@ class Reading:
     cs: int
     speed_left: float = 0.0
     speed_right: float = 0.0
-
-    def epitope(self) -> np.ndarray:
-        """The antigen's epitope (DESIGN.md §8): the sensors normalised to [0, 1]^4."""
-        return np.array(
-            (self.ls_left / LS_MAX, self.ls_right / LS_MAX, self.us / US_MAX, self.cs / CS_MAX)
-        )
 
     def check(self) -> None:
         """Raise ValueError for a reading outside the scales (a faulty sensor or driver)."""

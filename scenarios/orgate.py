@@ -1,8 +1,10 @@
-"""The OR-gate task of the sharing experiments (DESIGN.md §5): a 2-3-1 tanh network learns OR."""
+"""The OR-gate task of the sharing experiments: a 2-3-1 tanh network learns OR
+(docs/architecture.md, "Experiments"; docs/interpretations.md, "Learning")."""
 
 from __future__ import annotations
 
 import numpy as np
+
 from tartarus_py.agents.ann import forward, n_weights
 
 __all__ = ["MAX_FITNESS", "SIZES", "OrGate"]
@@ -17,9 +19,12 @@ _T = np.array([0.0, 1.0, 1.0, 1.0])
 class OrGate:
     """Fitness = 4 − Σ(y − t)² over the four patterns, y = (tanh output + 1)/2 in [0, 1].
 
-    Solved when every |y − t| < tolerance (DESIGN.md §5: 0.1 by default, so that nodes rarely
-    solve the gate alone and η measures sharing, not individual learning).
+    Solved when every |y − t| < tolerance (0.1 by default, so that nodes rarely solve the gate
+    alone and η measures sharing, not individual learning).
     """
+
+    n_weights = N_WEIGHTS
+    max_fitness = MAX_FITNESS
 
     def __init__(self, tolerance: float = 0.1) -> None:
         self.tolerance = tolerance

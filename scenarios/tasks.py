@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from tartarus_py.scenarios.body import CS_PUCK, LS_MAX, US_MAX, Reading
 
 __all__ = ["SCENARIOS", "LightSchedule", "Scenario", "light_schedule"]

@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from tartarus_py.config import RunParams
-from tartarus_py.emulate import RunSpec, run_seed
+from tartarus_py.core.seeds import run_seed
+from tartarus_py.experiments.orgate.experiment import RunSpec
 
 
 def live_children(pid: int | None = None) -> list[int]:

@@ -1,7 +1,8 @@
 """A tiny swarm harness: drives sans-I/O nodes with no backend, on a fixed adjacency.
 
-Messages go straight through the real codec (encode at send, decode at delivery) and are
-delivered in FIFO order when `pump()` is called; timers fire when `fire_timers()` is called.
+It is one more driver of the one interpreter (tartarus_py/core/interpreter.py): messages go
+through the real codec (encode at send, decode at delivery) and are delivered in FIFO order
+when `pump()` is called; timers fire when `fire_timers()` is called.
 """
 
 from __future__ import annotations
@@ -9,19 +10,21 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
+
 from tartarus_py.agents.es import OnlineES
 from tartarus_py.agents.social import Learner
+from tartarus_py.core.accounting import Accounting
+from tartarus_py.core.interpreter import Interpreter
+from tartarus_py.experiments.orgate.experiment import OrGateSharing
+from tartarus_py.experiments.orgate.nodes import BroadcastNode, IPMNode
 from tartarus_py.ipm.host import IPktHost
 from tartarus_py.ipm.registry import ProgramRegistry
 from tartarus_py.scenarios.orgate import MAX_FITNESS, N_WEIGHTS, OrGate
 
-from tartarus_py.codec import Codec
-from tartarus_py.events import Broadcast, Schedule, Send
-from tartarus_py.node import BroadcastNode, IPMNode
-
 TASK = OrGate(0.1)
 REGISTRY = ProgramRegistry.builtin()
 PROGRAM_PARAMS = {"dwell": 1, "max_dwell": 10, "trigger_fitness": 0.9 * MAX_FITNESS}
+WIRE = OrGateSharing.wire
 
 
 def learner(seed: int, *, p_reeval: float = 0.2, p_social: float = 0.0) -> Learner:
@@ -58,46 +61,56 @@ def bcast_node(i: int) -> BroadcastNode:
 
 
 class Harness:
-    def __init__(self, nodes, edges) -> None:
+    """`nodes` on the undirected `edges`, all in epoch 0; `wire`: the messages they speak."""
+
+    def __init__(self, nodes, edges, wire=WIRE) -> None:
         self.nodes = {n.id: n for n in nodes}
         self.adj = {i: set() for i in self.nodes}
         for a, b in edges:
             self.adj[a].add(b)
             self.adj[b].add(a)
-        self.codec = Codec(b"h" * 32)
+        self.codec = wire.codec(b"h" * 32)
+        self.acc = Accounting(max(self.nodes) + 1, "unicast", wire.kinds)
         self.queue: deque = deque()
         self.timers: list = []
         self.sent: list = []  # (src, dst, msg)
-        self.failed: list = []
+        self.interp = Interpreter(
+            self.nodes, self.codec, self.acc, wire.kind_of, self, trace=self._trace
+        )
 
-    def act(self, i: int, actions) -> None:
-        for a in actions:
-            if isinstance(a, Broadcast):
-                for d in sorted(self.adj[i]):
-                    self._send(i, d, a.msg)
-            elif isinstance(a, Send):
-                if a.dst in self.adj[i]:
-                    self._send(i, a.dst, a.msg)
-                else:
-                    self.failed.append((i, a.dst, a.msg))
-                    self.act(i, self.nodes[i].on_send_failed(0.0, a.dst, a.msg))
-            elif isinstance(a, Schedule):
-                self.timers.append((i, a.event))
+    @property
+    def failed(self) -> int:
+        """Sends to a node that was not a neighbour (the node was told)."""
+        return sum(self.interp.undeliverable.values())
 
-    def _send(self, src, dst, msg) -> None:
-        self.sent.append((src, dst, msg))
-        self.queue.append((dst, self.codec.encode(src, msg)))
+    # --- Port -----------------------------------------------------------------------------
+
+    def now(self) -> float:
+        return 0.0
+
+    def links(self, node):
+        return 0, tuple(sorted(self.adj[node])), self.adj[node]
+
+    def send(self, src, dsts, frame, broadcast) -> None:
+        self.queue.append((src, dsts, frame))
+
+    def set_timer(self, node, delay, event) -> None:
+        self.timers.append((node, event))
+
+    def _trace(self, now, src, dsts, msg, nbytes) -> None:
+        self.sent.extend((src, d, msg) for d in dsts)
+
+    # --- driving --------------------------------------------------------------------------
 
     def iterate(self, i: int) -> None:
-        self.act(i, self.nodes[i].on_iteration(0.0))
+        self.interp.iterate(i)
 
     def pump(self) -> None:
         while self.queue:
-            dst, frame = self.queue.popleft()
-            env = self.codec.decode(frame)
-            self.act(dst, self.nodes[dst].on_message(0.0, env.src, env.msg))
+            src, dsts, frame = self.queue.popleft()
+            self.interp.deliver(frame, dsts, src)
 
     def fire_timers(self) -> None:
         timers, self.timers = self.timers, []
         for i, event in timers:
-            self.act(i, self.nodes[i].on_timer(0.0, event))
+            self.interp.timer(i, event)

@@ -8,26 +8,34 @@ from conftest import spec
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tartarus_py.accounting import Accounting
-from tartarus_py.emulate import build_swarm, run_one
-from tartarus_py.messages import KINDS, Hello
+from tartarus_py.backends.sim import SimBackend
+from tartarus_py.core.accounting import Accounting
+from tartarus_py.experiments.orgate.experiment import OrGateSharing
+from tartarus_py.experiments.orgate.runs import run_one
+from tartarus_py.experiments.rows import MEASURED
+from tartarus_py.ipm.messages import Hello
+
+KINDS = OrGateSharing.wire.kinds
 
 
 def _traced(s):
-    swarm = build_swarm(s)
+    from tartarus_py.experiments.orgate.runs import orgate_row
+
+    backend = None
     log = []
 
     def trace(now, src, dsts, msg, nbytes):
-        hosting = len(swarm.nodes[src].host.residents) if hasattr(swarm.nodes[src], "host") else 0
-        log.append((now, src, dsts, msg, nbytes, hosting))
+        log.append((now, src, dsts, msg, nbytes, backend.nodes[src].hosted))
 
-    row = run_one(s, trace=trace, swarm=swarm)
+    backend = SimBackend(OrGateSharing(s), trace=trace)
+    row = orgate_row(s, backend.run())
+    assert row == {**run_one(s), **{k: row[k] for k in MEASURED}}  # the same run
     return row, log
 
 
 def _schedule(s, epochs):
     """The run's topology schedule rebuilt from its seed, one adjacency per epoch."""
-    ref = build_swarm(s).topology
+    ref = SimBackend(OrGateSharing(s)).topology
     graphs = [ref.adj]
     for _ in range(epochs):
         ref.advance()
@@ -112,9 +120,9 @@ def test_radio_counting_costs_fewer_sends_for_the_same_run():
 
 
 def test_isolated_radio_broadcast_still_costs_a_send():
-    acc = Accounting(2, "radio")
+    acc = Accounting(2, "radio", KINDS)
     acc.transmit(0, "controller", 100, 0, True)
     assert acc.totals() == {"sends": 1, "receives": 0, "bytes_sent": 100, "bytes_received": 0}
-    acc = Accounting(2, "unicast")
+    acc = Accounting(2, "unicast", KINDS)
     acc.transmit(0, "controller", 100, 0, True)
     assert acc.totals()["sends"] == 0

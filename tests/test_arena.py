@@ -5,6 +5,7 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from tartarus_py.scenarios.arena import Arena, ArenaConfig, SimBody
 from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, Reading, check_body
 

@@ -9,6 +9,7 @@ import pytest
 from conftest import cli, marked_env, marked_processes
 
 from tartarus_py.cli import main
+from tartarus_py.experiments.rows import comparable
 
 SMALL = ["--nodes", "12", "--runs", "2", "--ipkts", "1,3", "--quiet", "--jobs", "1"]
 
@@ -153,7 +154,7 @@ def test_same_command_same_results_for_any_jobs(tmp_path):
 
     def metrics(path):
         rows = [json.loads(line) for line in (path / "runs.jsonl").read_text().splitlines()]
-        return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+        return [comparable(r) for r in rows]
 
     assert metrics(a) == metrics(b)
 

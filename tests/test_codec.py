@@ -4,14 +4,18 @@ import msgspec
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
+from tartarus_py.core.codec import MAC_SIZE, Codec, Rejected
+from tartarus_py.core.wire import Envelope, Wire
+from tartarus_py.experiments.orgate.experiment import OrGateSharing
+from tartarus_py.experiments.orgate.nodes import Controller
+from tartarus_py.experiments.robots.experiment import LearningRobots
 from tartarus_py.ipm.ipkt import IPkt, Payload
+from tartarus_py.ipm.messages import Hello, HelloReply, Migrate
 from tartarus_py.ipm.registry import ProgramRegistry
 
-from tartarus_py.codec import MAC_SIZE, Codec, Rejected
-from tartarus_py.messages import Controller, Envelope, Hello, HelloReply, Migrate
-
 KEY = b"k" * 32
-codec = Codec(KEY)
+codec = OrGateSharing.wire.codec(KEY)
 PROGRAM = ProgramRegistry.builtin().program("conscientious")
 
 floats = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
@@ -58,7 +62,7 @@ def test_truncated_frames_are_rejected(msg, data):
 
 
 def test_forged_with_another_key_is_rejected():
-    forged = Codec(b"x" * 32).encode(1, Hello(seq=1))
+    forged = OrGateSharing.wire.codec(b"x" * 32).encode(1, Hello(seq=1))
     with pytest.raises(Rejected, match="mac"):
         codec.decode(forged)
 
@@ -109,9 +113,28 @@ def test_mac_is_standard_hmac_sha256(key, body):
     (a robot's own code) can check our frames."""
     import hmac
 
-    assert Codec(key).mac(body) == hmac.digest(key, body, "sha256")
+    assert Codec(key, Envelope).mac(body) == hmac.digest(key, body, "sha256")
 
 
 def test_weak_key_is_refused():
     with pytest.raises(ValueError):
-        Codec(b"short")
+        Codec(b"short", Envelope)
+
+
+def test_a_node_decodes_only_its_own_experiments_messages():
+    """An OR-gate node refuses a validly signed antibody broadcast: each experiment's wire is
+    its own union, so a frame of another experiment is a schema rejection, never a message."""
+    from tartarus_py.experiments.robots.node import Antibodies
+
+    robots = LearningRobots.wire.codec(KEY)
+    frame = robots.encode(1, Antibodies(items=[Payload(weights=[0.1], fitness=1.0)]))
+    assert type(robots.decode(frame).msg) is Antibodies
+    with pytest.raises(Rejected) as exc:
+        codec.decode(frame)
+    assert exc.value.reason == "schema"
+
+
+def test_a_wire_counts_each_message_under_its_kind():
+    assert OrGateSharing.wire.kinds == ("controller", "hello", "hello-reply", "ipkt-migration")
+    with pytest.raises(TypeError, match="kind"):
+        Wire(Envelope)

@@ -1,4 +1,5 @@
 import numpy as np
+
 from tartarus_py.agents.es import OnlineES
 
 

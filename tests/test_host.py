@@ -2,9 +2,9 @@
 
 import numpy as np
 from harness import REGISTRY, TASK, Harness, ipm_node, solved_weights
-from tartarus_py.ipm.ipkt import IPkt, Payload
 
-from tartarus_py.messages import Hello, HelloReply, Migrate
+from tartarus_py.ipm.ipkt import IPkt, Payload
+from tartarus_py.ipm.messages import Hello, HelloReply, Migrate
 
 
 def _ipkt(fitness: float, weights=None, visited=(0,)) -> IPkt:
@@ -100,7 +100,7 @@ def test_failed_migration_keeps_the_ipkt_unchanged():
     h.adj[0].clear()  # the link vanishes before the iPkt moves
     h.adj[1].clear()
     h.fire_timers()
-    assert len(h.failed) == 1
+    assert h.failed == 1
     (r,) = a.host.residents
     assert r.ipkt.visited == [0] and r.ipkt.hops == 0 and a.host.migrations == 0
 

@@ -1,11 +1,14 @@
-"""Algorithm 1 (agents/immune.py), driven step by step with hand-made readings."""
+"""Algorithm 1 (agents/immune.py) and the baseline (agents/single.py), driven step by step with
+hand-made readings."""
 
 import math
 
 import numpy as np
 import pytest
-from tartarus_py.agents.immune import ImmuneLearner, SharedAntibody, SingleLearner
-from tartarus_py.scenarios.body import Reading
+
+from tartarus_py.agents.immune import EPITOPE_SCALE, ImmuneLearner, SharedAntibody, epitope
+from tartarus_py.agents.single import SingleLearner
+from tartarus_py.scenarios.body import CS_MAX, LS_MAX, US_MAX, Reading
 
 PARAMS = dict(
     tau=5,
@@ -47,7 +50,7 @@ def test_an_empty_repertoire_creates_an_antibody_for_the_epitope():
     lrn = learner()
     assert iterate(lrn, [OPEN] * 20) == 2 + 5  # recovery, then τ scored steps
     ab = lrn.irep[0]
-    assert ab.id == 1 and ab.paratope == tuple(OPEN.epitope())
+    assert ab.id == 1 and ab.paratope == tuple(epitope(OPEN))
     assert lrn.log[0]["event"] == "created" and not lrn.log[0]["aborted"]
     assert ab.es.fitness == pytest.approx(5.0)  # mean reward 1 x τ
 
@@ -87,7 +90,7 @@ def test_a_matching_foreign_antibody_is_copied_into_irep_under_a_new_id_and_xrep
     lrn = learner(p_sharing=0.0)
     iterate(lrn, [OPEN] * 20)
     w = np.full(37, 0.3)
-    lrn.receive([SharedAntibody(tuple(OPEN.epitope()), w, 50.0, src=7)])
+    lrn.receive([SharedAntibody(tuple(epitope(OPEN)), w, 50.0, src=7)])
     lrn.receive([SharedAntibody((0.0, 0.0, 0.0, 0.0), w, 99.0, src=8)])  # does not match
     iterate(lrn, [OPEN] * 20)
     rec = lrn.log[-1]
@@ -108,7 +111,7 @@ def test_only_evaluated_antibodies_above_the_threshold_are_shared():
     iterate(lrn, [OPEN] * 20, reward=1.0)
     lrn.act(WALL)  # a new, unevaluated antibody
     shared = lrn.shareable(1.0)
-    assert [s.paratope for s in shared] == [tuple(OPEN.epitope())]
+    assert [s.paratope for s in shared] == [tuple(epitope(OPEN))]
     assert lrn.shareable(1000.0) == []
 
 
@@ -126,3 +129,12 @@ def test_the_single_controller_runs_full_evaluations_and_never_aborts():
     one = SingleLearner(np.random.default_rng(0), **PARAMS)
     assert iterate(one, [OPEN, WALL] * 10) == 7
     assert one.log[0]["kind"] == "first" and math.isfinite(one.es.fitness)
+
+
+def test_the_epitope_normalises_by_the_body_contracts_scales():
+    """The learner's own copy of the sensor scales (the epitope belongs to it) must be the
+    body contract's, so that every epitope of any body lies in [0, 1]^4."""
+    assert EPITOPE_SCALE == (LS_MAX, LS_MAX, US_MAX, float(CS_MAX))
+    full = Reading(us=US_MAX, ls_left=LS_MAX, ls_right=LS_MAX, cs=CS_MAX)
+    assert epitope(full).tolist() == [1.0, 1.0, 1.0, 1.0]
+    assert epitope(Reading(0.0, 0.0, 0.0, 0)).tolist() == [0.0, 0.0, 0.0, 0.0]

@@ -1,14 +1,16 @@
-"""Learning runs (tartarus_py/learn.py): the paper's claims 3 and 4 over >= 10 seeds, sharing
-between robots, reproducibility."""
+"""Learning runs (tartarus_py/experiments/robots/): the paper's claims 3 and 4 over >= 10
+seeds, sharing between robots, reproducibility."""
 
 import pytest
 from conftest import cli
+
 from tartarus_py.analysis.immune import beats_baseline, s1_claim, s2_claim, s3_claim
 from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
-
 from tartarus_py.config import ConfigError, LearnParams
-from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
-from tartarus_py.learn_sweep import read_events
+from tartarus_py.core.seeds import run_seed
+from tartarus_py.experiments.robots.experiment import LearnSpec, resolve
+from tartarus_py.experiments.robots.runs import read_events, run_learn
+from tartarus_py.experiments.rows import comparable
 
 
 def _runs(tmp, scenario, controller, runs):
@@ -79,13 +81,11 @@ def test_the_claim_checks_can_fail():
 
 def test_same_seed_same_run():
     p = resolve(LearnParams(scenario="s2", iterations=30, test_steps=100), "immune")
-    spec = LearnSpec(p, "immune", 0, 5, learn_seed(5, 0))
+    spec = LearnSpec(p, "immune", 0, 5, run_seed(5, 1, 0))
     a, ea = run_learn(spec)
     b, eb = run_learn(spec)
-    for row in (a, b):
-        row.pop("wall_s"), row.pop("train_s")
-    assert a == b and ea == eb
-    other, _ = run_learn(LearnSpec(p, "immune", 1, 5, learn_seed(5, 1)))
+    assert comparable(a) == comparable(b) and ea == eb
+    other, _ = run_learn(LearnSpec(p, "immune", 1, 5, run_seed(5, 1, 1)))
     assert other["robots_detail"][0]["curve"] != a["robots_detail"][0]["curve"]
 
 
@@ -103,7 +103,7 @@ def test_three_robots_share_antibodies_each_xrep_receives_the_others(sharing):
         ),
         "immune",
     )
-    row, _ = run_learn(LearnSpec(p, "immune", 0, 0, learn_seed(0, 0)))
+    row, _ = run_learn(LearnSpec(p, "immune", 0, 0, run_seed(0, p.robots, 0)))
     for r in row["robots_detail"]:
         others = {0, 1, 2} - {r["robot"]}
         assert set(r["sources"]) == others, (sharing, r["robot"], r["sources"])
@@ -118,7 +118,7 @@ def test_three_robots_share_antibodies_each_xrep_receives_the_others(sharing):
 
 def test_sharing_none_sends_nothing():
     p = resolve(LearnParams(scenario="s1", robots=2, iterations=20, test_steps=10), "immune")
-    row, _ = run_learn(LearnSpec(p, "immune", 0, 0, learn_seed(0, 0)))
+    row, _ = run_learn(LearnSpec(p, "immune", 0, 0, run_seed(0, p.robots, 0)))
     assert row["sends"] == 0 and all(r["received"] == 0 for r in row["robots_detail"])
 
 

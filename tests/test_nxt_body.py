@@ -7,6 +7,7 @@ import threading
 import time
 
 import pytest
+
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
 from tartarus_py.scenarios.body import check_body
 from tartarus_py.scenarios.nxt_body import (

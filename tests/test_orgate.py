@@ -1,5 +1,6 @@
 import numpy as np
 from harness import solved_weights
+
 from tartarus_py.scenarios.orgate import MAX_FITNESS, N_WEIGHTS, OrGate
 
 

@@ -1,7 +1,7 @@
 from conftest import spec
-from tartarus_py.analysis.plots import draw_figure
 
-from tartarus_py.emulate import run_one
+from tartarus_py.analysis.plots import draw_figure
+from tartarus_py.experiments.orgate.runs import run_one
 
 
 def test_figure_with_censored_runs(tmp_path):

@@ -1,6 +1,7 @@
 import msgspec
 import numpy as np
 import pytest
+
 from tartarus_py.ipm.registry import PROGRAM_PARTS, ProgramRegistry, Untrusted, digest
 
 

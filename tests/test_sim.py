@@ -2,13 +2,15 @@
 
 from conftest import spec
 
-from tartarus_py.codec import Codec
-from tartarus_py.emulate import build_swarm, run_one
-from tartarus_py.messages import Hello
+from tartarus_py.backends.sim import SimBackend
+from tartarus_py.experiments.orgate.experiment import OrGateSharing
+from tartarus_py.experiments.orgate.runs import run_one
+from tartarus_py.experiments.rows import comparable
+from tartarus_py.ipm.messages import Hello
 
 
 def _strip(row):
-    return {k: v for k, v in row.items() if k != "wall_s"}
+    return comparable(row)
 
 
 def test_same_seed_same_results_different_seed_different_results():
@@ -40,24 +42,23 @@ def test_a_short_cap_is_censored_not_a_number():
 
 def test_forged_and_corrupt_frames_are_counted_and_the_run_goes_on():
     s = spec(nodes=10, scheme="ipkt", iterations=30, until="cap")
-    swarm = build_swarm(s)
-    backend = swarm.backend(s.params)
-    good = swarm.codec.encode(1, Hello(seq=1))
-    backend.deliver(1, (0,), Codec(b"x" * 32).encode(1, Hello(seq=1)), 3.0)  # forged
+    backend = SimBackend(OrGateSharing(s))
+    good = backend.codec.encode(1, Hello(seq=1))
+    forged = OrGateSharing.wire.codec(b"x" * 32).encode(1, Hello(seq=1))
+    backend.deliver(1, (0,), forged, 3.0)
     backend.deliver(1, (0, 2), good[:-3], 4.0)  # truncated
     backend.deliver(1, (0,), good[:40] + bytes([good[40] ^ 0xFF]) + good[41:], 5.0)  # corrupt
     backend.deliver(2, (0,), good, 6.0)  # signed by the swarm but claiming another sender
-    backend.run()
-    assert backend.rejected == {"mac": 4, "source": 1}
-    assert sum(n.learner.evaluations for n in swarm.nodes) == 10 * 30
+    record = backend.run()
+    assert record.rejected == {"mac": 4, "source": 1}
+    assert sum(n.learner.evaluations for n in backend.nodes) == 10 * 30
 
 
 def test_messages_arrive_after_the_latency():
     s = spec(nodes=2, scheme="bcast", iterations=5, until="cap")
-    swarm = build_swarm(s)
-    backend = swarm.backend(s.params)
+    backend = SimBackend(OrGateSharing(s))
     seen = []
-    node = swarm.nodes[0]
+    node = backend.nodes[0]
     original = node.on_message
 
     def on_message(now, src, msg):
@@ -65,6 +66,6 @@ def test_messages_arrive_after_the_latency():
         return original(now, src, msg)
 
     node.on_message = on_message
-    backend.deliver(1, (0,), swarm.codec.encode(1, Hello(seq=1)), 0.25)
+    backend.deliver(1, (0,), backend.codec.encode(1, Hello(seq=1)), 0.25)
     backend.run()
     assert seen[0] == 0.25

@@ -4,11 +4,10 @@ statistical tests over the runs, and the summary arithmetic."""
 import math
 
 import pytest
-from tartarus_py.analysis.stats import check_claims, summarize
 
+from tartarus_py.analysis.stats import check_claims, summarize
 from tartarus_py.config import SweepConfig
-from tartarus_py.emulate import run_one
-from tartarus_py.sweep import plan
+from tartarus_py.experiments.orgate.runs import plan, run_one
 
 
 @pytest.fixture(scope="module")

@@ -3,6 +3,7 @@
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from tartarus_py.scenarios.body import Reading
 from tartarus_py.scenarios.tasks import SCENARIOS, LightSchedule
 

@@ -5,7 +5,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tartarus_py.topology import Topology, random_graph, rewire_nodes
+from tartarus_py.core.topology import Topology, random_graph, rewire_nodes
 
 sizes = st.integers(1, 200)
 degrees = st.integers(0, 8)

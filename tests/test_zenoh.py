@@ -24,12 +24,14 @@ from statistics import fmean
 import pytest
 from conftest import cli, marked_processes
 
-from tartarus_py.codec import Codec
-from tartarus_py.config import RunParams, RunSpec, ZenohSettings
-from tartarus_py.control import ControlEnvelope, Stop
-from tartarus_py.emulate import run_one, run_seed
-from tartarus_py.messages import Hello
-from tartarus_py.zsession import ZenohError, client_config, open_session
+from tartarus_py.backends.zenoh.control import ControlEnvelope, Stop
+from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
+from tartarus_py.config import RunParams, ZenohSettings
+from tartarus_py.core.codec import Codec
+from tartarus_py.core.seeds import run_seed
+from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
+from tartarus_py.experiments.orgate.runs import run_one
+from tartarus_py.ipm.messages import Hello
 
 USERS = "controller:cpw\nnode:npw\n"
 # A short broadcast run, for tests that only need a whole run to work end to end.
@@ -170,7 +172,7 @@ def test_forged_and_corrupt_packets_are_counted_and_the_nodes_run_on(tmp_path, m
         with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
             run = _wait_alive(s, 5)
             time.sleep(0.5)  # the run is iterating
-            stranger = Codec(b"s" * 32)
+            stranger = OrGateSharing.wire.codec(b"s" * 32)
             good_shape = stranger.encode(1, Hello(seq=1))
             rx = f"tartarus/{run}/node/0/rx"
             s.put(rx, good_shape)  # signed with another key

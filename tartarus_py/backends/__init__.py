@@ -1,31 +1,19 @@
-"""Backends drive sans-I/O node logic (DESIGN.md §3).
+"""Backends drive an experiment's sans-I/O nodes (docs/architecture.md, "Backends").
 
-A backend owns the clock, the links and the codec; node logic (`tartarus_py.node.NodeLogic`)
-owns nothing but its state. What a backend must do, whichever it is (`sim` here; a zenoh
-process per node, or a robot's own loop, later):
+A backend receives an experiment (`tartarus_py.core.experiment.Experiment`: a node factory and
+its plan) and never imports one. It owns the clock and the links; the interpreter
+(`tartarus_py.core.interpreter`) does the rest. What a backend must do, whichever it is:
 
-- call `on_start(now)` once, then `on_iteration(now)` at the end of each evaluation period;
-- carry out the returned actions: `Broadcast` to the current neighbours, `Send` to one
-  neighbour (or call `on_send_failed(now, dst, msg)` when it is not one), `Schedule` a later
-  `on_timer(now, event)`;
-- encode every message with `tartarus_py.codec.Codec` and count it with
-  `tartarus_py.accounting.Accounting`; decode what arrives (refusals are counted, never raised
-  into the node) and hand it to `on_message(now, src, msg)`;
-- on `quiesce()`, stop starting iterations and sending, but deliver what is in flight.
+- build the nodes it drives from the run's seed streams (`tartarus_py.core.seeds`), and the
+  topology schedule from the plan;
+- call `on_start(now)` once, `on_iteration(now)` at the end of each iteration (1 ± jitter
+  iterations apart) and `on_done(now)` after the last one;
+- implement the interpreter's `Port`: its clock, each node's links in the current topology
+  epoch, putting frames on the links (delivered to the neighbours of the epoch they were sent
+  in), timers;
+- quiesce at the end (no new iterations or sends; what is in flight is still delivered and
+  counted) and return a `tartarus_py.core.record.RunRecord`.
+
+`sim` (SimBackend) runs every node in one process in simpy virtual time, deterministically;
+`zenoh` (zenoh.ZenohLauncher) runs every node as an OS process over Eclipse Zenoh.
 """
-
-from __future__ import annotations
-
-from typing import Protocol
-
-__all__ = ["Backend"]
-
-
-class Backend(Protocol):
-    def run(self) -> float:
-        """Drive the nodes to the end of the run; return the end time in iterations."""
-        ...
-
-    def quiesce(self) -> None:
-        """End the run: no new iterations or sends; messages in flight are still delivered."""
-        ...

@@ -1,0 +1,74 @@
+"""The single-controller baseline (docs/immune.md): one monolithic 4-5-2 controller under the
+same ES and evaluation as the immune learner's antibodies, never cut short."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from tartarus_py.agents.evaluation import N_WEIGHTS, Controller, Evaluation, new_es
+from tartarus_py.agents.immune import SharedAntibody, epitope
+
+__all__ = ["SingleLearner"]
+
+
+class SingleLearner(Evaluation):
+    """The baseline: one monolithic controller under the same ES and evaluation (no abort).
+    Takes the immune learner's keywords and ignores those of the repertoire."""
+
+    _REPERTOIRE = (
+        "epsilon",
+        "c_min",
+        "stimulation",
+        "stimulation_mode",
+        "p_sharing",
+        "decay",
+        "xrep_size",
+    )
+
+    def __init__(self, rng: np.random.Generator, *, robot: int = 0, **params: Any) -> None:
+        self._setup(
+            rng, robot=robot, **{k: v for k, v in params.items() if k not in self._REPERTOIRE}
+        )
+        self.es = new_es(rng.uniform(-self.init_range, self.init_range, N_WEIGHTS), self.es_params)
+        self.irep: list = []  # no repertoire (the results rows read it)
+
+    def act(self, reading: Any) -> tuple[float, float]:
+        x = epitope(reading)
+        if self.phase == "idle":
+            self._begin(self.es)
+        return self.ctl(x)
+
+    def feedback(self, reading: Any, reward: float) -> bool:
+        if not self._score(reward):
+            return False
+        fitness = self._fitness()
+        self._tell(fitness)
+        es = self.es
+        self.iteration += 1
+        self.evaluations += 1
+        self.log.append(
+            {
+                "iteration": self.iteration,
+                "antibody": 0,
+                "event": "single",
+                "kind": self.kind,
+                "fitness": round(fitness, 4),
+                "champion": round(es.fitness, 4),
+                "steps": self.n,
+                "aborted": False,
+            }
+        )
+        self.phase = "idle"
+        return True
+
+    def receive(self, items: list[SharedAntibody]) -> None:
+        """A single controller has no repertoire to share into."""
+
+    def shareable(self, threshold: float) -> list[SharedAntibody]:
+        return []
+
+    def policy(self):
+        ctl = Controller(self.es.champion)
+        return lambda reading: ctl(epitope(reading))

@@ -1,0 +1,78 @@
+"""Every zenoh key expression of a run, built in one place (docs/zenoh.md).
+
+tartarus/<run>/node/<id>/tx     a node's broadcasts; its current neighbours subscribe
+tartarus/<run>/node/<id>/rx     unicast to a node (hello replies, iPkt migrations)
+tartarus/<run>/topo             topology epochs (controller only; also a queryable)
+tartarus/<run>/ctl              go / quiesce / collect / stop (controller only)
+tartarus/<run>/status/<id>      a node's solved / hosted-iPkt changes
+tartarus/<run>/report/<id>      a node's final counters
+tartarus/<run>/alive/<id>       a node's liveliness token
+tartarus/<run>/spec             the run's parameters (controller's queryable)
+tartarus/<run>/controller       the controller's liveliness token (nodes exit without it)
+tartarus/<run>/join             where a node that joins from elsewhere asks for its id
+                                (controller's queryable; tartarus/*/join finds waiting runs)
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__ = ["Keys", "valid_run_id"]
+
+_RUN = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+
+
+def valid_run_id(run: str) -> bool:
+    """Run ids go inside key expressions: no '/', '*', '$', '#', '?' or spaces."""
+    return bool(_RUN.match(run))
+
+
+class Keys:
+    """The key expressions of run `run`."""
+
+    JOIN_ALL = "tartarus/*/join"
+
+    def __init__(self, run: str) -> None:
+        if not valid_run_id(run):
+            raise ValueError(f"run id {run!r} must be 1-64 letters, digits, '.', '_' or '-'")
+        self.run = run
+        self.root = f"tartarus/{run}"
+        self.topo = f"{self.root}/topo"
+        self.ctl = f"{self.root}/ctl"
+        self.status_all = f"{self.root}/status/*"
+        self.report_all = f"{self.root}/report/*"
+        self.alive_all = f"{self.root}/alive/*"
+        self.spec = f"{self.root}/spec"
+        self.controller = f"{self.root}/controller"
+        self.join = f"{self.root}/join"
+
+    def tx(self, node: int) -> str:
+        return f"{self.root}/node/{node}/tx"
+
+    def rx(self, node: int) -> str:
+        return f"{self.root}/node/{node}/rx"
+
+    def status(self, node: int) -> str:
+        return f"{self.root}/status/{node}"
+
+    def report(self, node: int) -> str:
+        return f"{self.root}/report/{node}"
+
+    def alive(self, node: int) -> str:
+        return f"{self.root}/alive/{node}"
+
+    @staticmethod
+    def node_of(key: str) -> int | None:
+        """The node id in '.../<kind>/<id>' or '.../node/<id>/<kind>' keys, else None. Only
+        ASCII digits are ids ('³'.isdigit() is true, and int('³') raises)."""
+        parts = key.split("/")
+        for candidate in (parts[-1], parts[-2] if len(parts) > 1 else ""):
+            if 0 < len(candidate) <= 10 and candidate.isascii() and candidate.isdigit():
+                return int(candidate)
+        return None
+
+    @staticmethod
+    def run_of(key: str) -> str:
+        """The run id of a 'tartarus/<run>/...' key."""
+        parts = key.split("/")
+        return parts[1] if len(parts) > 1 else ""

@@ -1,0 +1,537 @@
+"""One node process on zenoh: any experiment's node logic, driven by wall-clock time and real
+messages (docs/zenoh.md). This is what `tartarus node` runs and what the launcher starts.
+
+The process joins the router as a client, fetches the run's spec from its controller (the
+spec names the experiment; `resolve` turns it back into one), builds its own node from the run
+seed (a node that joins from elsewhere first asks the controller for its id), declares its
+liveliness token, and waits for `go`. Zenoh callbacks only put raw bytes on a queue; one
+thread decodes them and calls the node through the interpreter, so node logic is never entered
+concurrently. The node iterates once per `period` seconds (1 ± jitter); one that falls behind
+iterates back to back until it has caught up.
+
+Links: the node subscribes to the `tx` key of every node that is its neighbour in the next
+epoch, the current one or the three before it (under load a frame can sit in its sender's
+zenoh queue for over an epoch; a narrower window lost 0.1-0.45 % of frames with 100 nodes).
+Every frame carries the epoch its sender was in; it is taken as received only if the sender
+was a neighbour in that epoch, so delivery follows the edges at send time whatever the delay,
+and sends and receives are counted alike on both sides. Losing the router does not stop a
+node: it learns on, zenoh reconnects, and the node fetches the epochs it missed.
+"""
+
+from __future__ import annotations
+
+import heapq
+import json
+import math
+import os
+import queue
+import signal
+import sys
+import time
+from collections import Counter
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from tartarus_py.backends.zenoh.control import (
+    CONTROLLER,
+    JOINER,
+    Collect,
+    ControlEnvelope,
+    Epoch,
+    Epochs,
+    Go,
+    Join,
+    Quiesce,
+    Refused,
+    Report,
+    Slot,
+    Spec,
+    Status,
+    Stop,
+)
+from tartarus_py.backends.zenoh.keys import Keys
+from tartarus_py.backends.zenoh.session import ZenohError, client_config, direct, open_session
+from tartarus_py.config import ZenohSettings
+from tartarus_py.core.accounting import Accounting
+from tartarus_py.core.codec import Codec, Rejected
+from tartarus_py.core.interpreter import Interpreter
+from tartarus_py.core.record import node_report
+from tartarus_py.core.seeds import RunSeeds
+
+__all__ = ["NodeArgs", "NodeDriver", "main"]
+
+_KEEP_EPOCHS = 8
+_NODE_RUNTIME = (
+    "(app: (worker_threads: 2), acc: (handover: app), tx: (handover: app), "
+    "rx: (handover: app), net: (handover: app))"
+)
+_DATA, _CTL, _TOPO, _GONE, _BACK = "data", "ctl", "topo", "gone", "back"
+_WAKE = ("wake", None, None)
+STATUS_EVERY_S = 1.0  # a node re-sends its status this often (a router may have lost it)
+CONTROLLER_GRACE_S = 10.0  # a controller gone this long (not a router restart) ends the node
+
+
+@dataclass(frozen=True)
+class NodeArgs:
+    """What a node process needs: where the router is, which run and id (run '' and node -1:
+    ask the controller), the swarm key, how to resolve the spec's experiment, and `local`:
+    what only this process knows (a robot's body). `out`: a folder for its own event log."""
+
+    endpoint: str
+    run: str
+    node: int
+    key: bytes
+    resolve: Callable[[str, bytes], Any]
+    zenoh: ZenohSettings = field(default_factory=ZenohSettings)
+    user: str = ""
+    password: str = ""
+    local: Mapping[str, Any] = field(default_factory=dict)
+    launched: bool = True
+    out: str = ""
+    spec_timeout: float = 10.0
+
+
+class NodeDriver:
+    def __init__(self, args: NodeArgs) -> None:
+        self.args = args
+        self.me = args.node
+        self.ctl = Codec(args.key, ControlEnvelope)
+        self.q: queue.SimpleQueue = queue.SimpleQueue()  # data frames
+        self.cq: queue.SimpleQueue = queue.SimpleQueue()  # control and topology: served first
+        self.adj: dict[int, frozenset[int]] = {}  # epoch -> my neighbours
+        self.sorted_adj: dict[int, tuple[int, ...]] = {}
+        self.subs: dict[int, Any] = {}  # neighbour id -> subscriber of its tx key
+        self.rx_pubs: dict[int, Any] = {}
+        self.timers: list[tuple[float, int, Any]] = []
+        self.timer_seq = 0
+        self.rejected: Counter[str] = Counter()  # control frames refused, sends dropped
+        self.t0: float | None = None
+        self.period = 1.0
+        self.quiesced = self.stopped = self.started = self.collect = False
+        self.iterations = 0
+        self.last_status: tuple | None = None
+        self.status_at = 0.0
+        self.sub_epoch: int | None = None
+        self.controller_lost: float | None = None
+        self.topo_query_at = 0.0
+        self.node: Any = None
+        self.events: Any = None
+        self._closers: list[Any] = []
+
+    # --- lifecycle -------------------------------------------------------------------------
+
+    def run(self) -> None:
+        a = self.args
+        conf = client_config(a.zenoh, a.endpoint, user=a.user, password=a.password, reconnect=True)
+        self.session = open_session(conf, joining=a.endpoint)
+        try:
+            self._setup()
+            self._loop()
+        finally:
+            for obj in reversed(
+                self._closers + list(self.subs.values()) + list(self.rx_pubs.values())
+            ):
+                try:
+                    obj.undeclare()
+                except Exception:  # noqa: BLE001 - closing anyway
+                    pass
+            if self.node is not None:
+                self.node.close()
+            if self.events is not None:
+                self.events.close()
+            self.session.close()
+
+    def _setup(self) -> None:
+        a = self.args
+        run = a.run or self._find_run()
+        self.keys = Keys(run)
+        spec = self._fetch_spec()
+        try:
+            self.experiment = a.resolve(spec.experiment, bytes(spec.spec))
+        except ValueError as exc:
+            raise ZenohError(f"the spec of run {run} is refused: {exc}") from None
+        plan = self.experiment.plan
+        if not a.launched:
+            self.me = self._claim(a.node)
+            print(f"tartarus node: joined run {run} as node {self.me}", flush=True)
+        if not 0 <= self.me < plan.nodes:
+            raise ZenohError(f"node id {self.me} is not in run {run} (0..{plan.nodes - 1})")
+        self.plan = plan
+        seeds = RunSeeds(plan.run_seed, plan.nodes)
+        try:
+            self.node = self.experiment.build_node(self.me, seeds, a.local)
+        except Exception as exc:  # noqa: BLE001 - a body that cannot start, say: one line
+            raise ZenohError(f"node {self.me} cannot start: {exc}") from None
+        self.timing = np.random.default_rng(seeds.timing[self.me])
+        wire = self.experiment.wire
+        self.acc = Accounting(plan.nodes, plan.counting, wire.kinds)
+        self.interp = Interpreter(
+            {self.me: self.node}, wire.codec(a.key), self.acc, wire.kind_of, self
+        )
+        self.interp.active = False  # until go
+        if a.out:
+            Path(a.out).mkdir(parents=True, exist_ok=True)
+            self.events = open(Path(a.out) / "events.jsonl", "a", encoding="utf-8")  # noqa: SIM115
+        self._declare()
+
+    def _declare(self) -> None:
+        s, k, put = self.session, self.keys, self.q.put
+
+        def cput(item: tuple) -> None:
+            self.cq.put(item)
+            put(_WAKE)  # wake the loop if it is waiting for data
+
+        def gone(x: Any) -> None:
+            cput((_GONE if x.kind == zenoh.SampleKind.DELETE else _BACK, None, None))
+
+        self._closers += [
+            s.declare_subscriber(k.ctl, direct(lambda x: cput((_CTL, x.payload.to_bytes(), None)))),
+            s.declare_subscriber(
+                k.topo, direct(lambda x: cput((_TOPO, x.payload.to_bytes(), None)))
+            ),
+            s.declare_subscriber(
+                k.rx(self.me), direct(lambda x: put((_DATA, x.payload.to_bytes(), None)))
+            ),
+            s.liveliness().declare_subscriber(k.controller, direct(gone)),
+        ]
+        block = zenoh.CongestionControl.BLOCK
+        self.tx = s.declare_publisher(k.tx(self.me), congestion_control=block)
+        self.status_pub = s.declare_publisher(k.status(self.me), congestion_control=block)
+        self._closers += [self.tx, self.status_pub]
+        self._query_topology(self.args.spec_timeout)
+        if not self.adj:
+            raise ZenohError(f"the controller of run {k.run} sent no topology")
+        self._closers.append(s.liveliness().declare_token(k.alive(self.me)))
+
+    def _replies(self, key: str, msg: Any = None, timeout: float = 10.0) -> list[Any]:
+        """The controller's valid answers to a query on `key` (with `msg` as its payload)."""
+        payload = None if msg is None else self.ctl.seal(ControlEnvelope(JOINER, msg))
+        out = []
+        for reply in self.session.get(key, payload=payload, timeout=timeout):
+            if reply.ok is None:
+                continue
+            try:
+                env = self.ctl.decode(reply.ok.payload.to_bytes())
+            except Rejected as exc:
+                self.rejected["control-" + exc.reason] += 1
+                continue
+            if env.src == CONTROLLER:
+                out.append(env.msg)
+        return out
+
+    def _find_run(self) -> str:
+        runs = sorted(
+            {
+                m.run
+                for m in self._replies(Keys.JOIN_ALL, Join(node=-1, claim=False), 5.0)
+                if isinstance(m, Slot)
+            }
+        )
+        if not runs:
+            raise ZenohError(
+                f"no run at {self.args.endpoint} waits for nodes to join (or the swarm key "
+                "is not its controller's)"
+            )
+        if len(runs) > 1:
+            raise ZenohError(f"several runs wait for nodes ({', '.join(runs)}): give --run")
+        return runs[0]
+
+    def _claim(self, want: int) -> int:
+        for m in self._replies(self.keys.join, Join(node=want, claim=True)):
+            if isinstance(m, Slot) and m.node >= 0:
+                return m.node
+            if isinstance(m, Refused):
+                raise ZenohError(m.reason)
+        raise ZenohError(f"the controller of run {self.keys.run} did not answer the join")
+
+    def _fetch_spec(self) -> Spec:
+        refused = False
+        for reply in self.session.get(self.keys.spec, timeout=self.args.spec_timeout):
+            if reply.ok is None:
+                continue
+            try:
+                env = self.ctl.decode(reply.ok.payload.to_bytes())
+            except Rejected:
+                refused = True
+                continue
+            if env.src == CONTROLLER and isinstance(env.msg, Spec):
+                return env.msg
+        if refused:
+            raise ZenohError(
+                f"the spec of run {self.keys.run} was refused: is the swarm key the controller's?"
+            )
+        raise ZenohError(f"no controller answers for run {self.keys.run} at {self.args.endpoint}")
+
+    # --- Port: what the interpreter asks of a driver -------------------------------------------
+
+    def now(self) -> float:
+        """Time in iterations since go."""
+        return 0.0 if self.t0 is None else (time.time() - self.t0) / self.period
+
+    def links(self, node: int) -> tuple[int, tuple[int, ...], frozenset[int]]:
+        e = self._epoch()
+        return e, self.sorted_adj[e], self.adj[e]
+
+    def send(self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool) -> None:
+        try:
+            (self.tx if broadcast else self._rx_pub(dsts[0])).put(frame)
+        except Exception:  # noqa: BLE001 - no router at this moment: the node learns on
+            self.rejected["send-dropped"] += 1
+
+    def set_timer(self, node: int, delay: float, event: Any) -> None:
+        self.timer_seq += 1
+        heapq.heappush(self.timers, (self.now() + delay, self.timer_seq, event))
+
+    # --- the loop ------------------------------------------------------------------------------
+
+    def _loop(self) -> None:
+        while not self.stopped:
+            # Control and topology first: a node behind on data must not apply epochs late.
+            while True:
+                try:
+                    self._handle(*self.cq.get_nowait())
+                except queue.Empty:
+                    break
+            try:
+                item = self.q.get(timeout=self._wait() if self.cq.empty() else 0.0)
+            except queue.Empty:
+                item = None
+            if item is not None:
+                self._handle(*item)
+            if self.collect and self.q.empty():
+                self.collect = False
+                self._report()
+            self._due()
+            self._publish_status()
+            lost = self.controller_lost
+            if lost is not None and time.monotonic() - lost > CONTROLLER_GRACE_S:
+                self.stopped = True  # nobody will collect or stop us
+
+    def _wait(self) -> float:
+        if self.t0 is None or self.quiesced:
+            return 0.2
+        due = [] if self.iterations >= self.plan.iterations else [self.next_at]
+        if self.timers:
+            due.append(self.timers[0][0])
+        if not due:
+            return 0.2
+        return min(0.2, max(0.0, (self.t0 + min(due) * self.period) - time.time()))
+
+    def _due(self) -> None:
+        if self.t0 is None or self.quiesced:
+            return
+        now = self.now()
+        interp, me = self.interp, self.me
+        if self.iterations < self.plan.iterations and now >= self.next_at:
+            if not self.started:
+                self.started = True
+                interp.start(me)
+            else:
+                self.iterations += 1
+                interp.iterate(me)
+                self._log_events()
+                if self.iterations == self.plan.iterations:
+                    self._publish_status(testing=True)  # the controller waits for it
+                    interp.done(me)  # e.g. a robot's testing phase
+            j = self.plan.jitter
+            self.next_at += 1.0 + j * (2.0 * self.timing.random() - 1.0) if j else 1.0
+        while self.timers and self.timers[0][0] <= now and not self.quiesced:
+            _, _, event = heapq.heappop(self.timers)
+            interp.timer(me, event)
+        if self._epoch() != self.sub_epoch:  # the wanted set changes only with the epoch
+            self._resubscribe()
+        clock_epoch = math.floor(now / self.plan.rewire_every)
+        if clock_epoch > max(self.adj) and time.monotonic() > self.topo_query_at:
+            self.topo_query_at = time.monotonic() + 1.0  # epochs went missing: ask for them
+            self._query_topology(1.0)
+
+    def _log_events(self) -> None:
+        drain = getattr(self.node, "drain", None)
+        if self.events is None or drain is None:
+            return
+        for rec in drain():
+            self.events.write(json.dumps({"robot": self.me, **rec}) + "\n")
+        self.events.flush()
+
+    # --- incoming ------------------------------------------------------------------------------
+
+    def _handle(self, kind: str, payload: bytes | None, src: int | None) -> None:
+        if kind == _DATA:
+            self.interp.deliver(payload, (self.me,), src, self._admit)
+        elif kind == _CTL:
+            self._on_ctl(payload)
+        elif kind == _TOPO:
+            self._on_topo(payload)
+        elif kind == _GONE:
+            self.controller_lost = self.controller_lost or time.monotonic()
+        elif kind == _BACK:
+            self.controller_lost = None
+
+    def _admit(self, dst: int, env: Any) -> bool:
+        nbrs = self.adj.get(env.epoch)
+        if nbrs is None:
+            self.interp.rejected["epoch"] += 1
+            return False
+        # Not a link in the epoch it was sent in: the sender did not send it to us.
+        return env.src in nbrs
+
+    def _control(self, frame: bytes) -> Any:
+        """The message of a control frame from the controller, or None (refusal counted)."""
+        try:
+            env = self.ctl.decode(frame)
+        except Rejected as exc:
+            self.rejected["control-" + exc.reason] += 1
+            return None
+        if env.src != CONTROLLER:
+            self.rejected["control-source"] += 1
+            return None
+        return env.msg
+
+    def _on_ctl(self, frame: bytes) -> None:
+        msg = self._control(frame)
+        if isinstance(msg, Go) and self.t0 is None:
+            self.t0, self.period = msg.t0, msg.period
+            self.next_at = float(self.timing.random())  # start phase, as in the sim backend
+            self.interp.active = True
+        elif isinstance(msg, Quiesce):
+            self.quiesced = True
+            self.interp.active = False
+        elif isinstance(msg, Collect):
+            self.collect = True  # answered once every data frame already queued is counted
+        elif isinstance(msg, Stop):
+            self.stopped = True
+
+    def _on_topo(self, frame: bytes) -> None:
+        msg = self._control(frame)
+        if msg is not None:
+            self._add_epochs(msg.epochs if isinstance(msg, Epochs) else [msg])
+
+    def _add_epochs(self, epochs: list[Any]) -> None:
+        for ep in epochs:
+            if isinstance(ep, Epoch) and self.me < len(ep.adj):
+                nbrs = ep.adj[self.me]
+                self.adj[ep.epoch] = frozenset(nbrs)
+                self.sorted_adj[ep.epoch] = tuple(sorted(nbrs))
+        for old in sorted(self.adj)[:-_KEEP_EPOCHS]:
+            del self.adj[old], self.sorted_adj[old]
+        if self.adj:
+            self._resubscribe()
+
+    def _query_topology(self, timeout: float) -> None:
+        for msg in self._replies(self.keys.topo, timeout=timeout):
+            if isinstance(msg, Epochs):
+                self._add_epochs(msg.epochs)
+
+    # --- outgoing ------------------------------------------------------------------------------
+
+    def _epoch(self) -> int:
+        """The epoch to send in: the current one by the clock, or the newest known before it."""
+        e = math.floor(self.now() / self.plan.rewire_every) if self.t0 is not None else 0
+        if e in self.adj:
+            return e
+        known = [k for k in self.adj if k <= e]
+        return max(known) if known else min(self.adj)
+
+    def _rx_pub(self, dst: int) -> Any:
+        pub = self.rx_pubs.get(dst)
+        if pub is None:
+            pub = self.session.declare_publisher(
+                self.keys.rx(dst), congestion_control=zenoh.CongestionControl.BLOCK
+            )
+            self.rx_pubs[dst] = pub
+        return pub
+
+    def _resubscribe(self) -> None:
+        """Listen only to nodes that are my neighbours in the next epoch, the current one or
+        the three before it, so zenoh delivers along the emulated edges (module docstring)."""
+        e = self._epoch() if self.adj else 0
+        self.sub_epoch = e
+        want: set[int] = set()
+        for k in (e - 3, e - 2, e - 1, e, e + 1):
+            want |= self.adj.get(k, frozenset())
+        have = set(self.subs)
+        if want == have:
+            return
+        put = self.q.put
+        for j in want - have:
+            self.subs[j] = self.session.declare_subscriber(
+                self.keys.tx(j), direct(lambda x, j=j: put((_DATA, x.payload.to_bytes(), j)))
+            )
+        for j in have - want:
+            self.subs.pop(j).undeclare()
+
+    def _publish_status(self, testing: bool = False) -> None:
+        if self.t0 is None:
+            return
+        state = (
+            self.node.solved,
+            self.node.hosted,
+            self.iterations >= self.plan.iterations and not testing,
+            self.quiesced,
+            testing,
+        )
+        at = time.monotonic()
+        if state != self.last_status or at - self.status_at > STATUS_EVERY_S:
+            self.last_status, self.status_at = state, at
+            status = Status(
+                node=self.me,
+                t=round(max(0.0, self.now()), 6),
+                solved=state[0],
+                residents=state[1],
+                done=state[2],
+                quiesced=state[3],
+                iterations=self.iterations,
+                testing=testing,
+            )
+            try:
+                self.status_pub.put(self.ctl.seal(ControlEnvelope(self.me, status)))
+            except Exception:  # noqa: BLE001 - no router now: sent again within a second
+                pass
+
+    def _report(self) -> None:
+        report = node_report(
+            self.node,
+            self.acc,
+            undeliverable=self.interp.undeliverable[self.me],
+            rejected=dict(self.interp.rejected + self.rejected),
+            cpu_s=time.process_time(),
+        )
+        self.session.put(
+            self.keys.report(self.me),
+            self.ctl.seal(ControlEnvelope(self.me, Report(report=report))),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )
+        if self.args.out:
+            tmp = Path(self.args.out) / "result.json.tmp"
+            tmp.write_text(json.dumps({"run": self.keys.run, "node": self.me, **report.result}))
+            os.replace(tmp, Path(self.args.out) / "result.json")
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    raise SystemExit(143)  # unwinds through the node's close(): a robot's motors stop
+
+
+def main(args: NodeArgs) -> int:
+    """Process entry point. A launched node leaves Ctrl-C to its launcher; SIGTERM closes the
+    session (and a robot's body) on the way out. Errors are one line and exit status 2."""
+    if args.launched:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A node sends a few small messages per iteration: one pool of two zenoh worker threads is
+    # plenty, where zenoh's default of several pools costs ~17 threads (and their malloc
+    # arenas) per process. Read when the first session opens; an explicit setting wins.
+    os.environ.setdefault("ZENOH_RUNTIME", _NODE_RUNTIME)
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        NodeDriver(args).run()
+    except ZenohError as exc:
+        who = f"node {args.node}" if args.node >= 0 else "node"
+        print(f"tartarus {who}: error: {exc}", file=sys.stderr)
+        if args.launched:
+            sys.exit(2)
+        return 2
+    return 0

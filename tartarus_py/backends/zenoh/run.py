@@ -1,0 +1,439 @@
+"""One zenoh run's control plane: the topology controller and the lifecycle (docs/zenoh.md).
+
+For a run of any experiment, the controller serves the spec (the experiment's name and its
+encoded parameters) and the topology epochs (queryables, for late joiners), starts one node
+process per node it owns, answers the joins of nodes from elsewhere, waits for every node's
+liveliness token, sends `go`, publishes each topology epoch ahead on the wall clock, follows
+the nodes' status (convergence, progress), then quiesces, collects every node's report and
+stops them. A node that dies is seen through its exit code (nodes started here) or through
+liveliness (nodes from elsewhere, after a grace: a router restart is not a death), recorded
+with the iPkts it held, and the run goes on. On any exit every child is joined or killed
+within a bounded time and every declaration is undone.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import secrets
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import msgspec
+import zenoh
+
+from tartarus_py.backends.zenoh.control import (
+    CONTROLLER,
+    JOINER,
+    Collect,
+    ControlEnvelope,
+    Epoch,
+    Epochs,
+    Go,
+    Join,
+    Quiesce,
+    Refused,
+    Report,
+    Slot,
+    Spec,
+    Status,
+    Stop,
+)
+from tartarus_py.backends.zenoh.keys import Keys
+from tartarus_py.backends.zenoh.node import NodeArgs
+from tartarus_py.backends.zenoh.node import main as node_main
+from tartarus_py.backends.zenoh.session import ZenohError, direct
+from tartarus_py.core.codec import Codec, Rejected
+from tartarus_py.core.experiment import Experiment, build_topology
+from tartarus_py.core.record import NodeReport, RunRecord
+from tartarus_py.core.seeds import RunSeeds
+
+__all__ = ["ZenohRun"]
+
+_STOP_S = 5.0  # every child is joined or killed within this after a run ends
+AHEAD = 3  # epochs are published this many epochs in advance
+_START_LEAD_S = 0.1
+GONE_GRACE_S = 5.0  # a node from elsewhere whose token is gone this long is dead
+CLAIM_S = 15.0  # a join claim not followed by a liveliness token is released after this
+STALL_S = 30.0  # past the cap, a node that shows no progress this long is waited for no more
+
+
+class ZenohRun:
+    """Runs `experiment` through `launcher` (its session, process context and settings);
+    `local(i)` is what node process i is given of its local settings (its body)."""
+
+    def __init__(
+        self,
+        launcher: Any,
+        experiment: Experiment,
+        local: Callable[[int], Mapping[str, Any]] | None = None,
+    ) -> None:
+        self.l = launcher
+        self.s: zenoh.Session = launcher.session
+        self.experiment = experiment
+        self.plan = plan = experiment.plan
+        self.n = plan.nodes
+        self.local = local
+        self.join = launcher.z.join
+        if self.join > self.n:
+            raise ZenohError(f"--join {self.join} is more than the run's {self.n} nodes")
+        self.run_id = f"{plan.label}-{secrets.token_hex(4)}"
+        self.keys = Keys(self.run_id)
+        self.key = launcher.key or secrets.token_bytes(32)
+        self.ctl = Codec(self.key, ControlEnvelope)
+        self.q: queue.SimpleQueue = queue.SimpleQueue()
+        self.lock = threading.Lock()
+        self.topology = build_topology(plan, RunSeeds(plan.run_seed, plan.nodes))
+        self.epochs: dict[int, Epoch] = {}
+        self.procs: dict[int, Any] = {}
+        self.decls: list[Any] = []
+        self.alive: set[int] = set()
+        self.gone: dict[int, float] = {}  # node from elsewhere -> when its token went
+        self.claims: dict[int, float] = {}  # join slot -> when it was claimed
+        self.dead: dict[int, float] = {}
+        self.state: dict[int, Status] = {}
+        self.progress: dict[int, tuple[int, bool, float]] = {}
+        self.events: list[tuple[float, int, bool]] = []
+        self.reports: dict[int, NodeReport] = {}
+        self.rejected: Counter[str] = Counter()
+        self.stopping = False
+        self.t0: float | None = None
+
+    # --- control plane ---------------------------------------------------------------------
+
+    def _seal(self, msg: Any) -> bytes:
+        return self.ctl.seal(ControlEnvelope(CONTROLLER, msg))
+
+    def _add_epoch(self) -> Epoch:
+        e = len(self.epochs)
+        if e:
+            self.topology.advance()
+        ep = Epoch(epoch=e, adj=[list(a) for a in self.topology.adj])
+        with self.lock:
+            self.epochs[e] = ep
+        return ep
+
+    def _serve_topo(self, query: Any) -> None:
+        with self.lock:
+            recent = [self.epochs[k] for k in sorted(self.epochs)[-(AHEAD + 2) :]]
+        query.reply(self.keys.topo, self._seal(Epochs(epochs=recent)))
+
+    def _serve_spec(self, query: Any) -> None:
+        spec = Spec(
+            experiment=self.experiment.name,
+            spec=msgspec.Raw(self.experiment.encode()),
+            nodes=self.n,
+        )
+        query.reply(self.keys.spec, self._seal(spec))
+
+    def _serve_join(self, query: Any) -> None:
+        """A node from elsewhere asks for an id (zenoh thread: under the lock)."""
+        try:
+            payload = query.payload
+            env = self.ctl.decode(payload.to_bytes() if payload is not None else b"")
+            if env.src != JOINER or not isinstance(env.msg, Join):
+                raise Rejected("source")
+        except Rejected as exc:
+            with self.lock:
+                self.rejected["join-" + exc.reason] += 1
+            return
+        with self.lock:
+            answer = self._join(env.msg)
+        if answer is not None:
+            query.reply(self.keys.join, self._seal(answer))
+
+    def _join(self, m: Join) -> Any:
+        run, now = self.run_id, time.monotonic()
+        slots = range(self.n - self.join, self.n)
+        free = [
+            i
+            for i in slots
+            if i not in self.alive and now - self.claims.get(i, -CLAIM_S) >= CLAIM_S
+        ]
+        if not m.claim:
+            return Slot(run=run, node=-1) if free else None
+        if m.node < 0:
+            if not free:
+                return Refused(run=run, reason=f"run {run} has no free place for another node")
+            node = free[0]
+        else:
+            node = m.node
+            if node in self.alive:
+                return Refused(run=run, reason=f"node {node} of run {run} is alive already")
+            if node not in slots:
+                return Refused(
+                    run=run, reason=f"node {node} of run {run} is started by its controller"
+                )
+            if node not in free:
+                return Refused(run=run, reason=f"node {node} of run {run} is being joined")
+        self.claims[node] = now
+        return Slot(run=run, node=node)
+
+    def _declare(self) -> None:
+        s, k, put = self.s, self.keys, self.q.put
+        for _ in range(1 + AHEAD):  # epochs are published AHEAD epochs in advance
+            self._add_epoch()
+        block = zenoh.CongestionControl.BLOCK
+        self.ctl_pub = s.declare_publisher(k.ctl, congestion_control=block)
+        self.topo_pub = s.declare_publisher(k.topo, congestion_control=block)
+        self.decls += [
+            self.ctl_pub,
+            self.topo_pub,
+            s.declare_queryable(k.topo, self._serve_topo),
+            s.declare_queryable(k.spec, self._serve_spec),
+            s.declare_queryable(k.join, self._serve_join),
+            s.declare_subscriber(
+                k.status_all, direct(lambda x: put(("status", x.payload.to_bytes())))
+            ),
+            s.declare_subscriber(
+                k.report_all, direct(lambda x: put(("report", x.payload.to_bytes())))
+            ),
+            s.liveliness().declare_subscriber(
+                k.alive_all,
+                direct(lambda x: put(("alive", (str(x.key_expr), x.kind)))),
+                history=True,
+            ),
+            s.liveliness().declare_token(k.controller),
+        ]
+
+    # --- the run -----------------------------------------------------------------------------
+
+    def execute(self) -> RunRecord:
+        t_start = time.perf_counter()
+        try:
+            self._declare()
+            self._start_nodes()
+            launch_s = time.perf_counter() - t_start
+            end_t = self._drive()
+            self._finish()
+            return self._record(end_t, launch_s, time.perf_counter() - t_start)
+        finally:
+            self._cleanup()
+
+    def _start_nodes(self) -> None:
+        z = self.l.z
+        user = z.node_user or z.user
+        password = z.node_password or (z.password if not z.node_user else "")
+        for i in range(self.n - self.join):
+            args = NodeArgs(
+                self.l.endpoint,
+                self.run_id,
+                i,
+                self.key,
+                self.l.resolve,
+                z,
+                user,
+                password,
+                dict(self.local(i)) if self.local else {},
+            )
+            self.procs[i] = self.l.ctx.Process(
+                target=node_main, args=(args,), daemon=True, name=f"tartarus-node-{i}"
+            )
+        # Each start() waits for the forkserver to report the new pid; a few at a time overlap
+        # that wait with the forking (100 nodes: 1.4-1.7 s serially).
+        with ThreadPoolExecutor(max_workers=4) as pool:
+            list(pool.map(lambda proc: proc.start(), self.procs.values()))
+        if self.join and self.l.notify is not None:
+            self.l.notify(self.run_id, self.l.endpoint, self.join)
+        deadline = time.monotonic() + z.launch_timeout
+        while len(self.alive) < self.n:
+            self._pump(0.05)
+            for i, proc in self.procs.items():
+                if proc.exitcode is not None and i not in self.alive:
+                    raise ZenohError(
+                        f"node process {i} exited at start-up (exit code "
+                        f"{proc.exitcode}); see its message above"
+                    )
+            if time.monotonic() > deadline:
+                joined = len(self.alive & set(range(self.n - self.join, self.n)))
+                waiting = f" ({joined} of {self.join} joined)" if self.join else ""
+                raise ZenohError(
+                    f"only {len(self.alive)} of {self.n} nodes of run {self.run_id} came alive "
+                    f"within {z.launch_timeout:g} s{waiting}"
+                )
+
+    def _now(self) -> float:
+        return 0.0 if self.t0 is None else (time.time() - self.t0) / self.plan.period
+
+    def _drive(self) -> float:
+        p = self.plan
+        self.t0 = time.time() + _START_LEAD_S
+        self.ctl_pub.put(self._seal(Go(t0=self.t0, period=p.period)))
+        limit = p.iterations * (1.0 + p.jitter) + 3.0  # past it, a run is over or stalled
+        stall = max(STALL_S, 20 * p.period)
+        at_go = time.monotonic()
+        self.progress = {i: (0, False, at_go) for i in range(self.n)}
+        while True:
+            now = self._now()
+            # Epoch e starts at e·R; publish e+AHEAD when e starts, so that a node whose queue
+            # lags still subscribes to its new neighbours before they send to it.
+            while now >= (len(self.epochs) - AHEAD) * p.rewire_every:
+                self.topo_pub.put(self._seal(self._add_epoch()))
+            self._pump(0.01)
+            self._check_nodes()
+            solved = sum(1 for st in self.state.values() if st.solved)
+            if p.stop_solved is not None and solved >= p.stop_solved:
+                break
+            live = [i for i in range(self.n) if i not in self.dead]
+            waiting = [i for i in live if not (i in self.state and self.state[i].done)]
+            if not waiting:
+                break
+            if now > limit:  # past the cap: wait only for nodes still getting on
+                at = time.monotonic()
+                if all(
+                    not self.progress[i][1] and at - self.progress[i][2] > stall for i in waiting
+                ):
+                    break
+        return self._now()
+
+    def _finish(self) -> None:
+        self.ctl_pub.put(self._seal(Quiesce()))
+        # Every node confirms it sends no more; then frames in flight arrive (and are counted)
+        # before the counters are asked for, so nothing is half-counted at the end of a run.
+        self._wait_for(lambda i: i in self.state and self.state[i].quiesced, Quiesce(), _STOP_S)
+        end = time.monotonic() + max(0.3, 3 * self.plan.period)
+        while time.monotonic() < end:
+            self._pump(min(0.02, max(0.0, end - time.monotonic())))
+        self._wait_for(lambda i: i in self.reports, Collect(), 2 * _STOP_S)
+
+    def _wait_for(self, ready: Callable[[int], bool], ask: Any, seconds: float) -> None:
+        """Ask every live node `ask` (again every half second) until `ready` holds for each."""
+        deadline = time.monotonic() + seconds
+        asked = 0.0
+        while time.monotonic() < deadline:
+            if all(ready(i) for i in range(self.n) if i not in self.dead):
+                return
+            if time.monotonic() - asked > 0.5:
+                asked = time.monotonic()
+                self.ctl_pub.put(self._seal(ask))
+            self._pump(0.02)
+            self._check_nodes()
+
+    def _pump(self, timeout: float) -> None:
+        try:
+            item = self.q.get(timeout=timeout)
+        except queue.Empty:
+            return
+        while item is not None:
+            self._handle(*item)
+            try:
+                item = self.q.get_nowait()
+            except queue.Empty:
+                item = None
+
+    def _handle(self, kind: str, payload: Any) -> None:
+        if kind == "alive":
+            key, sample_kind = payload
+            node = Keys.node_of(key)
+            if node is None or node >= self.n:
+                self.rejected["alive-key"] += 1
+                return
+            with self.lock:
+                if sample_kind == zenoh.SampleKind.PUT:
+                    self.alive.add(node)
+                    self.gone.pop(node, None)
+                    self.claims.pop(node, None)
+                else:
+                    self.alive.discard(node)
+                    self.gone.setdefault(node, time.monotonic())
+            return
+        try:
+            env = self.ctl.decode(payload)
+        except Rejected as exc:
+            self.rejected["control-" + exc.reason] += 1
+            return
+        msg = env.msg
+        if isinstance(msg, Status) and env.src == msg.node < self.n:
+            if msg.node not in self.dead:
+                old = self.state.get(msg.node)
+                if old is None or old.iterations != msg.iterations or old.testing != msg.testing:
+                    self.progress[msg.node] = (msg.iterations, msg.testing, time.monotonic())
+                self.state[msg.node] = msg
+                self.events.append((msg.t, msg.node, msg.solved))
+        elif isinstance(msg, Report) and env.src == msg.report.node < self.n:
+            self.reports[msg.report.node] = msg.report
+
+    def _check_nodes(self) -> None:
+        if self.stopping:
+            return
+        now, at = self._now(), time.monotonic()
+        for i, proc in self.procs.items():
+            if proc.exitcode is not None and i not in self.dead:
+                self._died(i, now)
+        for i, since in list(self.gone.items()):
+            if i not in self.procs and i not in self.dead and at - since > GONE_GRACE_S:
+                self._died(i, now)
+
+    def _died(self, node: int, now: float) -> None:
+        self.dead[node] = now
+        if node in self.state:  # a dead node holds no solution any more
+            last = self.state[node]
+            if last.solved:
+                self.events.append((round(now, 6), node, False))
+            self.state[node] = Status(
+                node=node, t=now, solved=False, residents=last.residents, done=True, quiesced=True
+            )
+
+    def _cleanup(self) -> None:
+        self.stopping = True
+        try:
+            if hasattr(self, "ctl_pub"):
+                self.ctl_pub.put(self._seal(Stop()))
+        except Exception:  # noqa: BLE001 - the session may already be gone
+            pass
+        started = [proc for proc in self.procs.values() if proc.pid is not None]
+        deadline = time.monotonic() + _STOP_S
+        for proc in started:
+            proc.join(max(0.0, deadline - time.monotonic()))
+        for proc in started:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in started:
+            proc.join(1.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(1.0)
+        for d in reversed(self.decls):
+            try:
+                d.undeclare()
+            except Exception:  # noqa: BLE001 - undeclare what can be
+                pass
+
+    # --- the record ----------------------------------------------------------------------------
+
+    def _curve(self) -> list[list[float]]:
+        solved = {i: False for i in range(self.n)}
+        curve: list[list[float]] = [[0.0, 0]]
+        for t, node, s in sorted(self.events):
+            if solved[node] != s:
+                solved[node] = s
+                count = sum(solved.values())
+                if t == curve[-1][0]:
+                    curve[-1][1] = count
+                else:
+                    curve.append([t, count])
+        return curve
+
+    def _record(self, end_t: float, launch_s: float, wall_s: float) -> RunRecord:
+        return RunRecord(
+            backend="zenoh",
+            nodes=self.n,
+            kinds=self.experiment.wire.kinds,
+            reports=dict(sorted(self.reports.items())),
+            curve=self._curve(),
+            end_time=end_t,
+            # The epochs the run's clock reached (more were published ahead of it).
+            epochs=min(len(self.epochs) - 1, math.floor(end_t / self.plan.rewire_every)),
+            solved_final=sum(1 for st in self.state.values() if st.solved),
+            rejected=dict(self.rejected),
+            dead_nodes=sorted(self.dead),
+            ipkts_lost=sum(self.state[i].residents for i in self.dead if i in self.state),
+            run_id=self.run_id,
+            started=self.t0 or 0.0,
+            launch_s=launch_s,
+            wall_s=wall_s,
+        )

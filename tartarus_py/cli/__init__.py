@@ -1,0 +1,67 @@
+"""The `tartarus` command (docs/architecture.md, "Front door"), one module per topic:
+`emulate` (the sharing sweep), `learn` (learning runs), `node` and `router` (zenoh processes
+across machines), `plot` (redraw a results folder), `nxt-emulator` (an emulated NXT brick).
+
+Every flag comes from `tartarus_py.config` (one definition per parameter); `--config
+FILE.toml` uses the same names, and flags override it. User errors (bad values, unknown keys,
+an unwritable --out) exit with status 2 and one line on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from tartarus_py import __version__
+from tartarus_py.cli import emulate, learn, node, plot
+from tartarus_py.cli.common import Parser
+from tartarus_py.config import ConfigError
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = Parser(
+        prog="tartarus",
+        description="tartarus-py: distributed embodied evolution "
+        "of robot swarms (broadcast vs Intelligent Packet Migration).",
+    )
+    parser.add_argument("--version", action="version", version=f"tartarus-py {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    emulate.add_parser(sub)
+    learn.add_parser(sub)
+    node.add_parsers(sub)
+    emu_nxt = sub.add_parser(
+        "nxt-emulator",
+        help="an emulated NXT brick on a pseudo-terminal, for nxt-python's devfile backend",
+        description="Serve the NXT direct-command protocol on a new pseudo-terminal, backed by "
+        "the arena simulator; print the device path to give nxt-python (or --nxt-device), then "
+        "serve until Ctrl-C or SIGTERM.",
+        add_help=False,
+    )
+    emu_nxt.set_defaults(func=None)
+    plot.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["nxt-emulator"]:  # its own small argparse (scenarios/nxt_emulator.py)
+        from tartarus_py.scenarios.nxt_emulator import main as emulator_main
+
+        return emulator_main(argv[1:])
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"tartarus: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("tartarus: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # The reader of our output went away (`tartarus emulate | head`): not an error of ours.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141

@@ -1,0 +1,97 @@
+"""What every sub-command shares: the parser that turns errors into one line, flags made from
+the config's fields, config files, the progress bar, default results folders."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any, NoReturn
+
+from tartarus_py.config import ConfigError, load_toml
+
+__all__ = [
+    "Parser",
+    "add_fields",
+    "config_flag",
+    "config_values",
+    "default_out",
+    "progress",
+]
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise ConfigError(f"{self.prog}: {message}")
+
+
+def _help(f: Any) -> str:
+    default = f.default
+    if isinstance(default, tuple):
+        default = ",".join(map(str, default))
+    text = f.metadata["help"]
+    if default not in ("", None):
+        text += f" (default: {default})"
+    return text.replace("%", "%%").replace("%%%%", "%%")
+
+
+def add_fields(group: Any, fields: tuple) -> None:
+    """One flag per config field, named after it; unset flags stay out of the namespace."""
+    for f in fields:
+        group.add_argument(
+            "--" + f.name.replace("_", "-"),
+            dest=f.name,
+            default=argparse.SUPPRESS,
+            metavar=f.name.upper(),
+            help=_help(f),
+        )
+
+
+def config_flag(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="read parameters from a TOML file "
+        "(keys are the flag names); flags given here override it",
+    )
+
+
+def config_values(args: argparse.Namespace, table: dict[str, Any]) -> dict[str, Any]:
+    """{name: raw value} from --config's file, then the flags given (which win)."""
+    values: dict[str, Any] = {}
+    if getattr(args, "config", None):
+        values.update(
+            {k.replace("-", "_"): v for k, v in load_toml(args.config, set(table)).items()}
+        )
+    values.update({k: v for k, v in vars(args).items() if k in table})
+    return values
+
+
+def progress(desc: str, quiet: bool) -> Any:
+    """A progress bar factory (total, already done) -> bar, on stderr."""
+    from tqdm import tqdm
+
+    def bar(total: int, done: int) -> Any:
+        return tqdm(
+            total=total,
+            initial=done,
+            unit="run",
+            file=sys.stderr,
+            disable=quiet,
+            desc=desc,
+            dynamic_ncols=True,
+        )
+
+    return bar
+
+
+def default_out(prefix: str = "") -> Path:
+    """A new timestamped folder under results/."""
+    stamp = prefix + time.strftime("%Y%m%d-%H%M%S")
+    out = Path("results") / stamp
+    k = 1
+    while out.exists():
+        k += 1
+        out = Path("results") / f"{stamp}-{k}"
+    return out

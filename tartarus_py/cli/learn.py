@@ -1,0 +1,126 @@
+"""`tartarus learn`: learning runs on either backend; their outputs (table, claims, figures)."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+from tartarus_py.cli.common import add_fields, config_flag, config_values, default_out, progress
+from tartarus_py.config import (
+    LEARN_CONFIG_FIELDS,
+    LEARN_FIELDS,
+    LEARN_TABLE,
+    ZENOH_FIELDS,
+    learn_from_mapping,
+)
+
+__all__ = ["add_parser", "write_learn_outputs"]
+
+
+def add_parser(sub: Any) -> None:
+    learn = sub.add_parser(
+        "learn",
+        help="train the immune learner (or the single-controller baseline) on robots",
+        description="Train robots on scenario S1, S2 or S3 for --runs runs, then test them, on "
+        "the sim backend or as processes over zenoh, on simulated, emulated or real NXT "
+        "bodies; write config.toml, runs.jsonl, events.jsonl, summary.csv and the figures "
+        "(evolution-selection curve, repertoire, test trajectory).",
+    )
+    config_flag(learn)
+    learn.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_fields(learn.add_argument_group("runs"), LEARN_CONFIG_FIELDS)
+    add_fields(learn.add_argument_group("run parameters (docs/immune.md)"), LEARN_FIELDS)
+    add_fields(learn.add_argument_group("zenoh backend (docs/zenoh.md)"), ZENOH_FIELDS)
+    learn.set_defaults(func=run)
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    raise SystemExit(143)  # unwinds through every body: a robot's motors stop
+
+
+def run(args: argparse.Namespace) -> int:
+    from tartarus_py.backends.zenoh.session import ZenohError
+    from tartarus_py.experiments.robots.runs import plan_learn, run_learn_sweep
+    from tartarus_py.experiments.workers import WorkerDied
+    from tartarus_py.scenarios.nxt_body import BrickError
+
+    cfg = learn_from_mapping(config_values(args, LEARN_TABLE))
+    plan_learn(cfg)  # every parameter checked before anything is written
+    out = Path(cfg.out) if cfg.out else default_out("learn-")
+
+    resume = f"finished runs are in {out / 'runs.jsonl'}; run the same command with --out {out}"
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        bar = progress(f"learn {cfg.params.scenario}", args.quiet)
+        rows, events = run_learn_sweep(cfg, out, bar)
+    except KeyboardInterrupt:
+        print(f"tartarus: interrupted; {resume} to resume", file=sys.stderr)
+        return 130
+    except WorkerDied as exc:
+        print(f"tartarus: error: {exc}; {resume} to resume", file=sys.stderr)
+        return 1
+    except (ZenohError, BrickError) as exc:
+        print(f"tartarus: error: {exc}", file=sys.stderr)
+        return 2
+    write_learn_outputs(rows, events, out)
+    print(
+        f"\nresults: {out}/  (config.toml, runs.jsonl, events.jsonl, summary.csv, "
+        "evolution.png, repertoire.png, trajectory.png)"
+    )
+    return 0
+
+
+def write_learn_outputs(
+    rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path
+) -> None:
+    """summary.csv, the printed table and claims, and the figures of a set of learning runs."""
+    from tartarus_py.analysis.immune import check_learning_claims, measures_table
+    from tartarus_py.analysis.learn_plots import (
+        evolution_figure,
+        repertoire_figure,
+        trajectory_figure,
+    )
+    from tartarus_py.scenarios.arena import ArenaConfig
+
+    table = measures_table(rows)
+    with open(out / "summary.csv", "w", newline="") as fh:
+        csv.writer(fh).writerows(table)
+    widths = [max(len(r[i]) for r in table) for i in range(len(table[0]))]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in table]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    print("Testing phase, means over runs (reward per step; shares of the test time):")
+    print("\n".join(lines))
+    claims = check_learning_claims(rows, events)
+    if claims:
+        print('\nClaims (docs/immune.md, "Claims"), over these runs:')
+        for c in claims:
+            print("  " + c.line())
+    # Figures of the first run's first robot, the immune learner's if there is one.
+    first = min(
+        (r for r in rows if r["robots_detail"]),
+        key=lambda r: (r["controller"] != "immune", r["run"]),
+        default=None,
+    )
+    if first is None:
+        return
+    ctrl, run = first["controller"], first["run"]
+    robot = first["robots_detail"][0]
+    rid = robot["robot"]
+    evs = [e for e in events if e["controller"] == ctrl and e["run"] == run and e["robot"] == rid]
+    name = f"{first['scenario'].upper()}, {ctrl}, run {run}, robot {rid}"
+    evolution_figure(evs, out / "evolution", title=f"Evolution and selection ({name})")
+    if robot["repertoire"]:
+        repertoire_figure(
+            robot["repertoire"],
+            first["epsilon"],
+            out / "repertoire",
+            title=f"Repertoire in epitope space ({name}, ε = {first['epsilon']:g})",
+        )
+    if robot["test"] and all(c.get("path") for c in robot["test"].values()):  # in an arena
+        trajectory_figure(
+            robot["test"], ArenaConfig().size, out / "trajectory", title=f"Testing phase ({name})"
+        )

@@ -1,0 +1,138 @@
+"""`tartarus node` (one node process of a zenoh run: what the launcher starts, what a robot or
+another machine runs) and `tartarus router` (a router for swarms across machines)."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import threading
+from typing import Any
+
+from tartarus_py.cli.common import add_fields, config_flag, config_values
+from tartarus_py.config import ZENOH_FIELDS, ConfigError, zenoh_from_mapping
+
+__all__ = ["add_parsers"]
+
+_ZENOH_TABLE = {f.name: f for f in ZENOH_FIELDS}
+
+
+def add_parsers(sub: Any) -> None:
+    node = sub.add_parser(
+        "node",
+        help="join a zenoh run as one of its nodes (a robot, or a node on another machine)",
+        description="Join the zenoh router at --connect and take part in a run: the run's "
+        "controller gives this node its id (unless --id), its experiment and every "
+        "parameter; the node runs until the controller stops the run. Without --run it "
+        "joins the one run that waits for nodes. Needs the swarm key (--swarm-key-file or "
+        "$TARTARUS_SWARM_KEY).",
+    )
+    node.add_argument("--run", default="", help="the run id (as the launcher prints it)")
+    node.add_argument(
+        "--id", type=int, default=-1, help="this node's id (default: the controller's choice)"
+    )
+    body = node.add_argument_group("a learning robot's body (tartarus learn runs)")
+    body.add_argument(
+        "--body",
+        choices=("sim", "nxt"),
+        default="sim",
+        help="'nxt': a LEGO NXT through nxt-python; 'sim': an arena of its own (default)",
+    )
+    body.add_argument(
+        "--nxt-device",
+        default="",
+        help="the brick's device file (/dev/rfcomm0, or the path `tartarus nxt-emulator` "
+        "prints); default: find one over USB or Bluetooth",
+    )
+    body.add_argument(
+        "--time-scale",
+        type=float,
+        default=None,
+        help="arena seconds per wall-clock second (a simulated body, or an emulated brick)",
+    )
+    node.add_argument(
+        "--out", default="", help="also write this node's events.jsonl and result.json here"
+    )
+    config_flag(node)
+    add_fields(node.add_argument_group("zenoh"), ZENOH_FIELDS)
+    node.set_defaults(func=run_node)
+
+    router = sub.add_parser(
+        "router",
+        help="run a zenoh router for swarms across machines",
+        description="Run a zenoh router on --listen (with the authentication, TLS and access "
+        "rules of the config file) until Ctrl-C or SIGTERM; print where it listens.",
+    )
+    config_flag(router)
+    add_fields(router.add_argument_group("zenoh"), ZENOH_FIELDS)
+    router.set_defaults(func=run_router)
+
+
+def run_node(args: argparse.Namespace) -> int:
+    from tartarus_py.backends.zenoh.keys import valid_run_id
+    from tartarus_py.backends.zenoh.node import NodeArgs
+    from tartarus_py.backends.zenoh.node import main as node_main
+    from tartarus_py.backends.zenoh.session import ZenohError, swarm_key
+    from tartarus_py.experiments import resolve
+
+    z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
+    if not z.connect:
+        raise ConfigError(
+            "tartarus node needs --connect ENDPOINT (the router of the run to join); to train "
+            "one robot on its own: tartarus learn --body nxt --nxt-device PATH"
+        )
+    if args.run and not valid_run_id(args.run):
+        raise ConfigError(f"--run {args.run!r} is not a run id")
+    if args.id < -1:
+        raise ConfigError(f"--id {args.id} must be 0 or more")
+    if args.time_scale is not None and not 0 < args.time_scale <= 1000:
+        raise ConfigError(f"--time-scale {args.time_scale} must be in (0, 1000]")
+    if args.body != "nxt" and args.nxt_device:
+        raise ConfigError("--nxt-device is for --body nxt")
+    try:
+        key = swarm_key(z)
+    except ZenohError as exc:
+        raise ConfigError(str(exc)) from None
+    if key is None:
+        raise ConfigError("a node needs the swarm key: --swarm-key-file or $TARTARUS_SWARM_KEY")
+    local = {"body": args.body, "device": args.nxt_device, "time_scale": args.time_scale}
+    return node_main(
+        NodeArgs(
+            z.connect,
+            args.run,
+            args.id,
+            key,
+            resolve,
+            z,
+            z.user,
+            z.password,
+            local,
+            launched=False,
+            out=args.out,
+        )
+    )
+
+
+def run_router(args: argparse.Namespace) -> int:
+    from tartarus_py.backends.zenoh.session import (
+        ZenohError,
+        open_session,
+        router_config,
+        router_locators,
+    )
+
+    z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
+    try:
+        session = open_session(router_config(z))
+    except ZenohError as exc:
+        raise ConfigError(str(exc)) from None
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    try:
+        print("tartarus router: listening on " + " ".join(router_locators(session)), flush=True)
+        while not done.wait(0.5):
+            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        session.close()
+    return 0

@@ -1,0 +1,158 @@
+"""Parameters of the OR-gate sharing emulation (`tartarus emulate`): one run, and the sweep.
+
+`RunParams` holds what one run depends on (every runs.jsonl row carries them); `SweepConfig`
+adds what chooses the set of runs (sizes, schemes, iPkt counts, repetitions) and the backend.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
+from tartarus_py.config.zenoh import ZenohSettings
+
+__all__ = ["SCHEMES", "RunParams", "SweepConfig", "parse_ipkts", "resolve_ipkts"]
+
+SCHEMES = ("bcast", "ipkt")
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """Parameters of one emulation run; every runs.jsonl row carries them (docs/results.md)."""
+
+    iterations: int = param(2000, "iteration cap per node", lo=1, hi=10_000_000)
+    until: str = param(
+        "converged",
+        "end a run when 90%% of nodes hold a solution ('converged') "
+        "or only at the iteration cap ('cap')",
+        choices=("converged", "cap"),
+    )
+    rewire_every: float = SHARED["rewire_every"]()
+    rewire: str = SHARED["rewire"]()
+    rewire_fraction: float = SHARED["rewire_fraction"]()
+    max_degree: int = SHARED["max_degree"]()
+    counting: str = SHARED["counting"]()
+    policy: str = SHARED["policy"]()
+    tolerance: float = param(
+        0.1, "OR gate solved when every |output - target| < tolerance", lo=0, hi=1, lo_open=True
+    )
+    solved_share: float = param(
+        0.9, "share of nodes that must hold a solution for t90", lo=0, hi=1, lo_open=True
+    )
+    latency: float = SHARED["latency"]()
+    jitter: float = SHARED["jitter"]()
+    # 0.1 iterations = 10 ms at the zenoh default period: a reply crosses two processes and
+    # the router, and a narrow window loses replies there (docs/interpretations.md).
+    hello_timeout: float = SHARED["hello_timeout"]()
+    distance_m: float = SHARED["distance_m"]()
+    e_elec: float = SHARED["e_elec"]()
+    e_amp: float = SHARED["e_amp"]()
+    p_reeval: float = SHARED["p_reeval"]()
+    reeval: str = SHARED["reeval"]()
+    p_social: float = param(
+        0.3, "bcast: probability of a social step (challenger from the inbox)", lo=0, hi=1
+    )
+    share_threshold: float = param(
+        0.3, "bcast: send the champion when fitness/max exceeds this", lo=0, hi=1
+    )
+    inbox_size: int = param(20, "bcast: controllers kept in the inbox", lo=1, hi=100_000)
+    sigma0: float = SHARED["sigma0"]()
+    sigma_min: float = SHARED["sigma_min"]()
+    sigma_max: float = SHARED["sigma_max"]()
+    weight_bound: float = SHARED["weight_bound"]()
+    init_range: float = SHARED["init_range"]()
+    dwell: int = SHARED["dwell"]()
+    trigger_fitness: float = param(
+        0.9, "fitness-triggered policy: move once the carried fitness/max reaches this", lo=0, hi=1
+    )
+    max_dwell: int = param(
+        10,
+        "fitness-triggered policy: move anyway after this many host iterations",
+        lo=1,
+        hi=1_000_000,
+    )
+    # 0.1 s is the paper's 10 Hz control loop; at 0.05 s delivery through two processes and the
+    # router is a tenth of an iteration and slows broadcast spreading measurably (docs).
+    period: float = param(0.1, "zenoh backend: wall-clock seconds per iteration", lo=0.001, hi=60)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.sigma_min > self.sigma_max:
+            raise ConfigError(f"sigma-min ({self.sigma_min}) exceeds sigma-max ({self.sigma_max})")
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """Which runs `tartarus emulate` makes, and where their results go."""
+
+    nodes: tuple[int, ...] = param(
+        (20, 40, 80), "network sizes N, comma-separated", lo=1, hi=1_000_000
+    )
+    schemes: tuple[str, ...] = param(SCHEMES, "sharing schemes, comma-separated", choices=SCHEMES)
+    ipkts: tuple[str, ...] = param(
+        ("5%", "10%", "20%"),
+        "iPkt counts for the ipkt scheme: numbers "
+        "or percentages of N (at least 1), comma-separated",
+    )
+    runs: int = param(10, "runs per (N, scheme, iPkts) cell", lo=1, hi=1_000_000)
+    seed: int = param(
+        0,
+        "sweep seed; run r of size N uses the same derived seed for every scheme",
+        lo=0,
+        hi=2**63 - 1,
+    )
+    backend: str = param(
+        "sim",
+        "'sim': embedded discrete-event backend (simpy, deterministic); "
+        "'zenoh': one OS process per node over Eclipse Zenoh",
+        choices=("sim", "zenoh"),
+    )
+    jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
+    out: str = param("", "results folder (default: a new timestamped folder under results/)")
+    params: RunParams = field(default_factory=RunParams, metadata={"help": ""})
+    zenoh: ZenohSettings = field(default_factory=ZenohSettings, metadata={"help": ""})
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        for spec in self.ipkts:
+            parse_ipkts(spec)
+        if not self.nodes or not self.schemes:
+            raise ConfigError("--nodes and --schemes need at least one value")
+        if "ipkt" in self.schemes:
+            if not self.ipkts:
+                raise ConfigError("--ipkts needs at least one value with the ipkt scheme")
+            for n in self.nodes:
+                resolve_ipkts(self.ipkts, n)
+
+
+def parse_ipkts(spec: str) -> tuple[str, float]:
+    """'5%' -> ('pct', 5.0); '3' -> ('count', 3.0). Raises ConfigError on anything else."""
+    s = str(spec).strip()
+    try:
+        value = float(s[:-1]) if s.endswith("%") else int(s)
+    except ValueError:
+        raise ConfigError(f"--ipkts: {s!r} is not a count or a percentage like 10%") from None
+    if s.endswith("%"):
+        if not (math.isfinite(value) and 0 < value <= 100):
+            raise ConfigError(f"--ipkts: {s!r} must be a percentage in (0%, 100%]")
+        return ("pct", value)
+    count = value
+    if count < 1:
+        raise ConfigError(f"--ipkts: {s!r} must be at least 1")
+    return ("count", float(count))
+
+
+def resolve_ipkts(specs: tuple[str, ...], n: int) -> tuple[int, ...]:
+    """The distinct iPkt counts the specs give at size N (x ∝ N, at least 1)."""
+    counts: list[int] = []
+    for spec in specs:
+        kind, value = parse_ipkts(spec)
+        x = max(1, round(value * n / 100)) if kind == "pct" else int(value)
+        if x > n:
+            raise ConfigError(
+                f"--ipkts: {spec} gives {x} iPkts for {n} nodes (at most one per node)"
+            )
+        if x not in counts:
+            counts.append(x)
+    return tuple(counts)

@@ -1,0 +1,189 @@
+"""How a parameter is defined, once: name, default, meaning, valid range (docs/architecture.md,
+"Config").
+
+Every parameter is a dataclass field made by `param()`: its metadata hold the help text and the
+valid range or choices. The CLI flag (``--rewire-every``), the TOML key (``rewire-every`` or
+``rewire_every``) and the results field (``rewire_every``) are the same name. `convert` turns a
+CLI string or TOML value into the field's type; `check_fields` validates a dataclass, raising a
+one-line `ConfigError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import field
+from typing import Any
+
+from tartarus_py.ipm.registry import policies
+
+__all__ = ["SHARED", "ConfigError", "check_fields", "convert", "param"]
+
+
+class ConfigError(ValueError):
+    """A parameter value or config file the user gave is not valid (one-line message)."""
+
+
+def param(
+    default: Any,
+    help: str,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    choices: tuple[str, ...] | Callable[[], tuple[str, ...]] | None = None,
+    secret: bool = False,
+    typ: type | None = None,
+) -> Any:
+    """A parameter field. `choices` may be a function (values registered at run time);
+    `typ` gives the type of a parameter whose default is None ("the scenario's value")."""
+    meta = {
+        "help": help,
+        "lo": lo,
+        "hi": hi,
+        "lo_open": lo_open,
+        "choices": choices,
+        "secret": secret,
+        "type": typ,
+    }
+    if isinstance(default, (list, tuple)):
+        return field(default=tuple(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+SHARED: dict[str, Any] = {
+    "rewire_every": lambda: param(
+        5.0, "iterations between topology rewirings (R)", lo=0, lo_open=True
+    ),
+    "rewire": lambda: param(
+        "global",
+        "'global': a fresh random graph every R iterations; 'per-node': "
+        "every R iterations each node rewires with probability --rewire-fraction",
+        choices=("global", "per-node"),
+    ),
+    "rewire_fraction": lambda: param(
+        0.2, "share of nodes rewired per epoch with --rewire per-node", lo=0, hi=1
+    ),
+    "max_degree": lambda: param(
+        5, "maximum node degree; degree targets are uniform on 0..max", lo=0, hi=10_000
+    ),
+    "counting": lambda: param(
+        "unicast",
+        "'unicast': a broadcast to k neighbours is k sends; 'radio': "
+        "it is 1 send (receives are k either way)",
+        choices=("unicast", "radio"),
+    ),
+    "policy": lambda: param(
+        "conscientious",
+        "iPkt migration program: conscientious, least-recent, random, fitness-triggered, or "
+        "one registered with tartarus_py.ipm.registry.register_policy (docs/extending.md)",
+        choices=policies,
+    ),
+    "latency": lambda: param(0.01, "message latency, in iterations", lo=0),
+    "jitter": lambda: param(
+        0.1, "an iteration lasts 1 +/- jitter (uniform, drawn per iteration)", lo=0, hi=0.99
+    ),
+    "hello_timeout": lambda: param(
+        0.1, "how long an iPkt host waits for hello replies, in iterations", lo=0, lo_open=True
+    ),
+    "distance_m": lambda: param(
+        10.0, "radio distance d of the first-order energy model, metres", lo=0
+    ),
+    "e_elec": lambda: param(50e-9, "radio electronics energy, J/bit", lo=0),
+    "e_amp": lambda: param(100e-12, "radio amplifier energy, J/bit/m^2", lo=0),
+    "p_reeval": lambda: param(
+        0.2, "probability that an evaluation re-evaluates the champion", lo=0, hi=1
+    ),
+    "reeval": lambda: param(
+        "replace",
+        "re-evaluated fitness replaces the old one ('replace') or is "
+        "blended 0.8*old + 0.2*new ('blend')",
+        choices=("replace", "blend"),
+    ),
+    "sigma0": lambda: param(1.0, "initial ES mutation step", lo=0, lo_open=True),
+    "sigma_min": lambda: param(0.01, "ES step after a successful challenger", lo=0, lo_open=True),
+    "sigma_max": lambda: param(4.0, "largest ES step", lo=0, lo_open=True),
+    "weight_bound": lambda: param(4.0, "genes are clipped to [-bound, bound]", lo=0, lo_open=True),
+    "init_range": lambda: param(1.0, "initial weights uniform on [-range, range]", lo=0),
+    "dwell": lambda: param(1, "host iterations an iPkt stays before it moves", lo=1, hi=1_000_000),
+}
+
+
+def check_fields(obj: Any) -> None:
+    """Validate every parameter field of a config dataclass (nested configs are their own)."""
+    for f in dataclasses.fields(obj):
+        if "help" not in f.metadata or dataclasses.is_dataclass(getattr(obj, f.name)):
+            continue
+        value = getattr(obj, f.name)
+        for v in value if isinstance(value, tuple) else (value,):
+            _check_value(f, v)
+
+
+def _check_value(f: dataclasses.Field, v: Any) -> None:
+    flag = "--" + f.name.replace("_", "-")
+    m = f.metadata
+    if v is None and m.get("type") is not None:
+        return  # "use the scenario's default"
+    if isinstance(v, bool):
+        raise ConfigError(f"{flag}: expected a number, got {v!r}")
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ConfigError(f"{flag}: expected a finite number, got {v!r}")
+    choices = m.get("choices")
+    if callable(choices):
+        choices = choices()
+    if choices and v not in choices:
+        raise ConfigError(f"{flag}: unknown value {v!r} (choose from {', '.join(choices)})")
+    lo, hi = m.get("lo"), m.get("hi")
+    if lo is not None and (v < lo or (m.get("lo_open") and v == lo)):
+        rel = ">" if m.get("lo_open") else ">="
+        raise ConfigError(f"{flag}: {v!r} is out of range (must be {rel} {lo:g})")
+    if hi is not None and v > hi:
+        raise ConfigError(f"{flag}: {v!r} is out of range (must be <= {hi:g})")
+
+
+def _scalar_type(f: dataclasses.Field) -> type:
+    if f.metadata.get("type") is not None:
+        return f.metadata["type"]
+    default = f.default
+    if isinstance(default, tuple):
+        default = default[0]
+    return type(default)
+
+
+def convert(name: str, raw: Any, table: dict[str, dataclasses.Field]) -> Any:
+    """Turn a CLI string or a TOML value into the type of field `table[name]`, or raise
+    ConfigError."""
+    f = table[name]
+    flag = "--" + name.replace("_", "-")
+    is_list = isinstance(f.default, tuple)
+    typ = _scalar_type(f)
+    if is_list:
+        items = [s.strip() for s in raw.split(",")] if isinstance(raw, str) else raw
+        if not isinstance(items, (list, tuple)) or any(i == "" for i in items):
+            raise ConfigError(f"{flag}: expected a comma-separated list, got {raw!r}")
+        return tuple(_one(flag, typ, i) for i in items)
+    return _one(flag, typ, raw)
+
+
+def _one(flag: str, typ: type, raw: Any) -> Any:
+    if isinstance(raw, bool):
+        raise ConfigError(f"{flag}: expected {typ.__name__}, got {raw!r}")
+    try:
+        if typ is int:
+            if isinstance(raw, float):
+                if not raw.is_integer():
+                    raise ValueError
+                return int(raw)
+            return int(raw)
+        if typ is float:
+            v = float(raw)
+            return v
+        if typ is str:
+            if not isinstance(raw, (str, int, float)):
+                raise ValueError
+            return str(raw)
+    except (TypeError, ValueError):
+        pass
+    kind = {int: "a whole number", float: "a number", str: "text"}[typ]
+    raise ConfigError(f"{flag}: expected {kind}, got {raw!r}")

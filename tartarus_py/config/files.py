@@ -1,0 +1,121 @@
+"""Config files and mappings: TOML in, validated configs out, resolved configs back to TOML.
+
+A config file's keys are the flag names (`rewire-every` or `rewire_every`); flags given on the
+command line override them. `config.toml` in a results folder is the resolved config in the
+same flat form, passwords left out.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from tartarus_py.config.emulate import RunParams, SweepConfig
+from tartarus_py.config.fields import ConfigError, convert
+from tartarus_py.config.learn import LearnConfig, LearnParams
+from tartarus_py.config.zenoh import ZenohSettings
+
+__all__ = [
+    "EMULATE_TABLE",
+    "LEARN_CONFIG_FIELDS",
+    "LEARN_FIELDS",
+    "LEARN_TABLE",
+    "RUN_FIELDS",
+    "SWEEP_FIELDS",
+    "ZENOH_FIELDS",
+    "learn_from_mapping",
+    "learn_to_toml_mapping",
+    "load_toml",
+    "sweep_from_mapping",
+    "to_toml_mapping",
+    "zenoh_from_mapping",
+]
+
+
+def _top(cls: type) -> tuple[dataclasses.Field, ...]:
+    return tuple(f for f in dataclasses.fields(cls) if f.name not in ("params", "zenoh"))
+
+
+RUN_FIELDS = tuple(dataclasses.fields(RunParams))
+ZENOH_FIELDS = tuple(dataclasses.fields(ZenohSettings))
+SWEEP_FIELDS = _top(SweepConfig)
+LEARN_FIELDS = tuple(dataclasses.fields(LearnParams))
+LEARN_CONFIG_FIELDS = _top(LearnConfig)
+EMULATE_TABLE = {f.name: f for f in RUN_FIELDS + SWEEP_FIELDS + ZENOH_FIELDS}
+LEARN_TABLE = {f.name: f for f in LEARN_FIELDS + LEARN_CONFIG_FIELDS + ZENOH_FIELDS}
+
+
+def _from_mapping(cls: type, params_cls: type, values: dict[str, Any]) -> Any:
+    table = {f.name: f for f in dataclasses.fields(params_cls) + _top(cls) + ZENOH_FIELDS}
+    params = {f.name for f in dataclasses.fields(params_cls)}
+    zenoh = {f.name for f in ZENOH_FIELDS}
+    p_kw, z_kw, kw = {}, {}, {}
+    for key, raw in values.items():
+        name = key.replace("-", "_")
+        if name not in table:
+            raise ConfigError(f"unknown parameter {key!r}")
+        target = p_kw if name in params else z_kw if name in zenoh else kw
+        target[name] = convert(name, raw, table)
+    return cls(**kw, params=params_cls(**p_kw), zenoh=ZenohSettings(**z_kw))
+
+
+def sweep_from_mapping(values: dict[str, Any]) -> SweepConfig:
+    """A validated SweepConfig from {field name: raw value}; unknown names are errors."""
+    return _from_mapping(SweepConfig, RunParams, values)
+
+
+def learn_from_mapping(values: dict[str, Any]) -> LearnConfig:
+    """A validated LearnConfig from {name: raw value}; unknown names are errors."""
+    return _from_mapping(LearnConfig, LearnParams, values)
+
+
+def zenoh_from_mapping(values: dict[str, Any]) -> ZenohSettings:
+    """ZenohSettings from {name: raw value}, ignoring names that are not zenoh settings."""
+    table = {f.name: f for f in ZENOH_FIELDS}
+    kw = {k.replace("-", "_"): v for k, v in values.items()}
+    return ZenohSettings(**{k: convert(k, v, table) for k, v in kw.items() if k in table})
+
+
+def _to_mapping(cfg: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    parts = [(cfg, _top(type(cfg))), (cfg.params, dataclasses.fields(cfg.params))]
+    parts.append((cfg.zenoh, [f for f in ZENOH_FIELDS if not f.metadata["secret"]]))
+    for obj, fields in parts:
+        for f in fields:
+            v = getattr(obj, f.name)
+            if v is not None:  # None: "the scenario's value", resolved in each row
+                out[f.name.replace("_", "-")] = list(v) if isinstance(v, tuple) else v
+    return out
+
+
+def to_toml_mapping(cfg: SweepConfig) -> dict[str, Any]:
+    """The resolved config as flat {flag-name: value}, the form config.toml is written in."""
+    return _to_mapping(cfg)
+
+
+def learn_to_toml_mapping(cfg: LearnConfig) -> dict[str, Any]:
+    """The resolved learning config as flat {flag-name: value} (None values left out)."""
+    return _to_mapping(cfg)
+
+
+def load_toml(path: str | Path, known: set[str] | None = None) -> dict[str, Any]:
+    """Read a config file into {name: value}; malformed TOML, nested tables or keys not in
+    `known` (default: the emulator's parameters) are ConfigErrors."""
+    known = set(EMULATE_TABLE) if known is None else known
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"config file {str(path)!r} does not exist") from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read config file {str(path)!r}: {exc.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
+    for key, value in data.items():
+        if isinstance(value, dict):
+            raise ConfigError(f"config file {str(path)!r}: unknown table [{key}]")
+        if key.replace("-", "_") not in known:
+            raise ConfigError(f"config file {str(path)!r}: unknown key {key!r}")
+    return data

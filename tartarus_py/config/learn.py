@@ -1,0 +1,210 @@
+"""Parameters of learning runs (`tartarus learn`): one run, and the set of runs.
+
+`LearnParams` holds what one run depends on (every runs.jsonl row carries them); `LearnConfig`
+adds the number of runs, the backend, the robots' bodies and where results go.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
+from tartarus_py.config.zenoh import ZenohSettings
+
+__all__ = ["BODIES", "SCENARIO_NAMES", "SHARINGS", "LearnConfig", "LearnParams"]
+
+SCENARIO_NAMES = ("s1", "s2", "s3")
+SHARINGS = ("none", "bcast", "ipkt")
+BODIES = ("sim", "emulated-nxt", "nxt")
+
+
+@dataclass(frozen=True)
+class LearnParams:
+    """Parameters of one learning run (docs/immune.md); every runs.jsonl row carries them.
+
+    None means the scenario's value from the paper (ε 0.45/0.40/0.25; 200 iterations in S1,
+    500 in S2/S3 for the immune learner, 400 for the single controller); rows hold the value
+    used.
+    """
+
+    scenario: str = param("s1", "task: s1, s2 or s3 (docs/immune.md)", choices=SCENARIO_NAMES)
+    controller: str = param(
+        "immune",
+        "'immune': Algorithm 1's antibody repertoire; 'single': one monolithic controller; "
+        "'both': each run with each, paired by seed",
+        choices=("immune", "single", "both"),
+    )
+    epsilon: float | None = param(
+        None,
+        "cross-reactivity threshold ε (default: the scenario's, 0.45/0.40/0.25)",
+        lo=0,
+        lo_open=True,
+        hi=2,
+        typ=float,
+    )
+    iterations: int | None = param(
+        None,
+        "training iterations (default: 200 in S1, 500 in S2/S3, 400 for --controller single "
+        "in S2/S3)",
+        lo=1,
+        hi=10_000_000,
+        typ=int,
+    )
+    light: str = param(
+        "",
+        "light schedule: on, off, fixed (S3's: off 1-176, on to 325, off after) or random "
+        "(asynchronous, each condition at least 5 iterations); default: fixed in S3, else on",
+        choices=("", "on", "off", "fixed", "random"),
+    )
+    tau: int = param(100, "scored control steps of one evaluation (τ)", lo=1, hi=1_000_000)
+    recovery: int = param(10, "unscored control steps before each evaluation", lo=0, hi=1_000_000)
+    min_steps: int = param(
+        10,
+        "an evaluation cut short before this many scored steps is scored over all its "
+        "steps, recovery included",
+        lo=1,
+        hi=1_000_000,
+    )
+    c_min: float = param(0.01, "concentration of a new antibody (C_min)", lo=0, lo_open=True)
+    stimulation: float = param(0.1, "stimulation gain k of a candidate antibody", lo=0)
+    stimulation_mode: str = param(
+        "closeness",
+        "'closeness': C += k(1 - ψ/ε); 'proportional': C += kψ/ε (the paper's literal wording)",
+        choices=("closeness", "proportional"),
+    )
+    p_sharing: float = param(
+        0.7, "probability of choosing from the own candidates rather than XRep", lo=0, hi=1
+    )
+    decay: float = param(0.0, "stimulation lost by every antibody per iteration", lo=0)
+    share_concentration: float = param(
+        0.3,
+        "share antibodies whose C exceeds this share of the scenario's maximum fitness",
+        lo=0,
+    )
+    xrep_size: int = param(50, "foreign antibodies kept in XRep", lo=1, hi=1_000_000)
+    test_steps: int = param(
+        1500, "control steps of one testing episode (per light condition in S3)", lo=1
+    )
+    test_episodes: int = param(
+        3,
+        "testing episodes, each from a fresh placement; measures are their means",
+        lo=1,
+        hi=10_000,
+    )
+    start: str = param(
+        "",
+        "robots' start pose 'x,y,heading' (metres, degrees; default: random per run)",
+    )
+    robots: int = param(1, "robots, each in its own arena, sharing by --sharing", lo=1, hi=100_000)
+    sharing: str = param(
+        "none", "how robots share antibodies: none, bcast or ipkt", choices=SHARINGS
+    )
+    ipkts: int = param(1, "--sharing ipkt: iPkts in the swarm", lo=1, hi=100_000)
+    rewire_every: float = SHARED["rewire_every"]()
+    rewire: str = SHARED["rewire"]()
+    rewire_fraction: float = SHARED["rewire_fraction"]()
+    max_degree: int = SHARED["max_degree"]()
+    counting: str = SHARED["counting"]()
+    policy: str = SHARED["policy"]()
+    latency: float = SHARED["latency"]()
+    jitter: float = SHARED["jitter"]()
+    hello_timeout: float = SHARED["hello_timeout"]()
+    distance_m: float = SHARED["distance_m"]()
+    e_elec: float = SHARED["e_elec"]()
+    e_amp: float = SHARED["e_amp"]()
+    p_reeval: float = SHARED["p_reeval"]()
+    reeval: str = SHARED["reeval"]()
+    sigma0: float = SHARED["sigma0"]()
+    sigma_min: float = SHARED["sigma_min"]()
+    sigma_max: float = SHARED["sigma_max"]()
+    weight_bound: float = SHARED["weight_bound"]()
+    init_range: float = SHARED["init_range"]()
+    dwell: int = SHARED["dwell"]()
+    period: float = param(0.1, "zenoh backend: wall-clock seconds per iteration", lo=0.001, hi=3600)
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.sigma_min > self.sigma_max:
+            raise ConfigError(f"sigma-min ({self.sigma_min}) exceeds sigma-max ({self.sigma_max})")
+        if self.sharing == "ipkt" and self.ipkts > self.robots:
+            raise ConfigError(
+                f"--ipkts: {self.ipkts} iPkts for {self.robots} robots (at most one per robot)"
+            )
+        self.start_pose()  # raises on a malformed --start
+
+    def start_pose(self) -> tuple[float, float, float] | None:
+        """--start as (x, y, heading in radians), or None for a random start."""
+        if not self.start:
+            return None
+        try:
+            parts = [float(v) for v in self.start.split(",")]
+        except ValueError:
+            parts = []
+        if len(parts) not in (2, 3) or not all(map(math.isfinite, parts)):
+            raise ConfigError(f"--start: expected 'x,y' or 'x,y,heading', got {self.start!r}")
+        heading = math.radians(parts[2]) if len(parts) == 3 else 0.0
+        return parts[0], parts[1], heading
+
+
+@dataclass(frozen=True)
+class LearnConfig:
+    """Which runs `tartarus learn` makes, on which backend and bodies, and where results go."""
+
+    runs: int = param(10, "independent runs (the paper made 10 per scenario)", lo=1, hi=1_000_000)
+    seed: int = param(
+        0, "seed; run r uses the same derived seed for both controllers", lo=0, hi=2**63 - 1
+    )
+    jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
+    out: str = param("", "results folder (default: a new timestamped folder under results/)")
+    backend: str = param(
+        "sim",
+        "'sim': every robot a node of the embedded backend, in this process; 'zenoh': one "
+        "process per robot over a zenoh router, on the rewired topology",
+        choices=("sim", "zenoh"),
+    )
+    body: str = param(
+        "sim",
+        "'sim': each robot in an arena of its own; 'emulated-nxt': each drives its own "
+        "emulated NXT brick through nxt-python; 'nxt': real NXT bricks (--nxt-device)",
+        choices=BODIES,
+    )
+    nxt_device: str = param(
+        "",
+        "--body nxt: the bricks' device files, one per robot started here, comma-separated "
+        "(/dev/rfcomm0,/dev/rfcomm1)",
+    )
+    time_scale: float | None = param(
+        None,
+        "arena seconds per wall-clock second: simulated bodies run as fast as the machine "
+        "allows unless given; NXT bricks run in real time (1) unless given (more than 1 only "
+        "for a brick of `tartarus nxt-emulator --time-scale` as fast)",
+        lo=0,
+        lo_open=True,
+        hi=1000,
+        typ=float,
+    )
+    params: LearnParams = field(default_factory=LearnParams, metadata={"help": ""})
+    zenoh: ZenohSettings = field(default_factory=ZenohSettings, metadata={"help": ""})
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        k, join = self.params.robots, self.zenoh.join
+        if join > k:
+            raise ConfigError(f"--join: {join} joining robots for a swarm of {k}")
+        if join and self.backend != "zenoh":
+            raise ConfigError("--join needs --backend zenoh (robots join a run over zenoh)")
+        devices = self.devices()
+        if self.body == "nxt":
+            if len(devices) < k - join:
+                raise ConfigError(
+                    f"--body nxt: {k - join} robots started here need as many NXT bricks, "
+                    f"--nxt-device gives {len(devices)}; or let real robots join with --join "
+                    "(docs/nxt.md)"
+                )
+        elif devices:
+            raise ConfigError("--nxt-device is for --body nxt")
+
+    def devices(self) -> list[str]:
+        """--nxt-device as a list of paths."""
+        return [d.strip() for d in self.nxt_device.split(",") if d.strip()]

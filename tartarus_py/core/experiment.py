@@ -1,0 +1,76 @@
+"""What a backend needs to run a swarm, whatever the experiment (docs/architecture.md).
+
+An *experiment* (the OR-gate sharers, learning robots, or one of a user's) is a factory of
+node logic with a `Plan`: how many nodes, how long, on which network, on which clock. A
+backend receives one and never imports it: the sim backend builds every node in its process,
+a zenoh node process rebuilds the experiment from the spec the controller serves (it carries
+the experiment's name and its parameters) and builds only its own node.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+from tartarus_py.core.node import NodeLogic
+from tartarus_py.core.seeds import RunSeeds
+from tartarus_py.core.topology import Topology
+from tartarus_py.core.wire import Wire
+
+__all__ = ["Experiment", "Plan", "build_topology"]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The schedule of one run, as every backend reads it."""
+
+    nodes: int
+    iterations: int  # iteration cap per node
+    run_seed: int  # fixes every random draw of the run (tartarus_py.core.seeds)
+    max_degree: int
+    rewire: str  # 'global' or 'per-node'
+    rewire_fraction: float
+    rewire_every: float  # iterations between topology epochs
+    counting: str  # 'unicast' or 'radio'
+    latency: float  # sim: message latency, iterations
+    jitter: float  # an iteration lasts 1 +/- jitter
+    period: float  # zenoh: wall-clock seconds per iteration
+    stop_solved: int | None = None  # quiesce once this many nodes are solved (None: to the cap)
+    label: str = "run"  # the stem of the run's id (letters, digits, '-')
+
+
+def build_topology(plan: Plan, seeds: RunSeeds) -> Topology:
+    """The run's rewiring schedule, from its topology stream."""
+    return Topology(
+        plan.nodes,
+        np.random.default_rng(seeds.topology),
+        max_degree=plan.max_degree,
+        rewire=plan.rewire,
+        fraction=plan.rewire_fraction,
+    )
+
+
+class Experiment(Protocol):
+    """A node factory with its plan. `name` is how a zenoh spec names it: a registered name
+    (`tartarus_py.experiments.EXPERIMENTS`) or an import path 'package.module:Class'."""
+
+    name: ClassVar[str]
+    wire: ClassVar[Wire]
+    plan: Plan
+
+    def spec(self) -> bytes:
+        """Every parameter of the run, encoded (msgpack) for the zenoh control plane."""
+        ...
+
+    @classmethod
+    def from_spec(cls, data: bytes) -> Experiment:
+        """The experiment back from `spec()`'s bytes; raises ValueError if they are not one."""
+        ...
+
+    def build_node(self, i: int, seeds: RunSeeds, local: Mapping[str, Any]) -> NodeLogic:
+        """Node i's logic. `local`: what only the process running it knows (a robot's body
+        and device); {} means the experiment's defaults."""
+        ...

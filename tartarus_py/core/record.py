@@ -1,0 +1,85 @@
+"""What a backend gives back from a run: the same record whichever backend ran it.
+
+`NodeReport` is one node's final counters and result; a zenoh node sends exactly this (inside
+a signed control frame), the sim backend builds it in place. `RunRecord` adds what the driver
+saw: the solved curve, the end of the run, the topology epochs, dead nodes. The results row is
+built from a record by one function (`tartarus_py.experiments.rows`), so rows of both backends
+have the same keys with the same meanings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Annotated, Any
+
+import msgspec
+
+from tartarus_py.core.accounting import Accounting
+from tartarus_py.core.node import NodeLogic
+
+__all__ = ["NodeReport", "RunRecord", "node_report"]
+
+_Count = Annotated[int, msgspec.Meta(ge=0)]
+
+
+class NodeReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """One node's final counters: per kind [sends, receives, bytes_sent, bytes_received]."""
+
+    node: Annotated[int, msgspec.Meta(ge=0, le=2**31)]
+    by_kind: dict[str, Annotated[list[_Count], msgspec.Meta(min_length=4, max_length=4)]]
+    evaluations: _Count
+    migrations: _Count
+    hello_rounds: _Count
+    undeliverable: _Count
+    rejected: dict[str, _Count]
+    cpu_s: Annotated[float, msgspec.Meta(ge=0)] = 0.0  # the node process's CPU time (zenoh)
+    result: dict[str, Any] = {}  # the experiment's record of the node (JSON-like)
+
+
+def node_report(
+    node: NodeLogic,
+    acc: Accounting,
+    *,
+    undeliverable: int,
+    rejected: dict[str, int] | None = None,
+    cpu_s: float = 0.0,
+) -> NodeReport:
+    """The report of `node` from its driver's accounting; `rejected` adds what the driver
+    refused on its behalf (frames that failed to decode at it)."""
+    refused = dict(node.rejected)
+    for k, v in (rejected or {}).items():
+        refused[k] = refused.get(k, 0) + v
+    c = node.counters()
+    return NodeReport(
+        node=node.id,
+        by_kind=acc.node_counts(node.id),
+        evaluations=c["evaluations"],
+        migrations=c["migrations"],
+        hello_rounds=c["hello_rounds"],
+        undeliverable=undeliverable,
+        rejected=refused,
+        cpu_s=cpu_s,
+        result=node.result(),
+    )
+
+
+@dataclass
+class RunRecord:
+    """A finished run as its backend saw it. Times are in iterations of the run's clock."""
+
+    backend: str  # 'sim' or 'zenoh'
+    nodes: int
+    kinds: tuple[str, ...]  # the accounting kinds of the experiment's wire
+    reports: dict[int, NodeReport]  # by node id; a dead node's is missing
+    curve: list[list[float]]  # [t, nodes solved] at each change, from [0, count at start]
+    end_time: float  # when the run was quiesced (or its last node finished)
+    epochs: int  # topology epochs after the first
+    solved_final: int
+    rejected: dict[str, int] = field(default_factory=dict)  # refused by the driver itself
+    dead_nodes: list[int] = field(default_factory=list)
+    ipkts_lost: int = 0  # iPkts held by nodes that died
+    run_id: str = ""  # its id in zenoh key expressions ('' in sim)
+    started: float = 0.0  # wall clock (Unix time) when it started iterating
+    launch_s: float = 0.0  # seconds to build (sim) or start (zenoh) every node
+    wall_s: float = 0.0  # seconds, start to finish
+    cpu_s: float = 0.0  # CPU seconds of every node together

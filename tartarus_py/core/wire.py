@@ -1,0 +1,54 @@
+"""What travels between nodes: an experiment's messages in one signed envelope.
+
+Each experiment names the messages its nodes exchange (msgspec structs with a tag and a
+`kind`, the accounting counter they are counted under). A `Wire` makes of them the tagged
+union a frame may decode to, so a node decodes only into its own experiment's schemas, and
+the accounting counts exactly those kinds (docs/architecture.md, "The wire").
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Generic, TypeVar, Union
+
+import msgspec
+
+from tartarus_py.core.codec import Codec
+
+__all__ = ["Envelope", "Wire"]
+
+M = TypeVar("M")
+
+
+class Envelope(
+    msgspec.Struct, Generic[M], frozen=True, forbid_unknown_fields=True, array_like=True
+):
+    """What is signed and sent: the sender's id, the topology epoch it sent in, the message.
+
+    The epoch lets a receiver in another process check that the link existed when the frame
+    was sent, whatever the delay (docs/interpretations.md, "Edges at send time").
+    """
+
+    src: Annotated[int, msgspec.Meta(ge=0, le=2**31)]
+    epoch: Annotated[int, msgspec.Meta(ge=0, le=2**62)]
+    msg: M
+
+
+class Wire:
+    """The messages of one experiment: their union and their accounting kinds, in order."""
+
+    def __init__(self, *messages: type) -> None:
+        if not messages:
+            raise ValueError("a wire needs at least one message type")
+        for m in messages:
+            if not isinstance(getattr(m, "kind", None), str):
+                raise TypeError(f"{m.__name__} needs a class attribute `kind` (its counter)")
+        self.messages = messages
+        self.kinds: tuple[str, ...] = tuple(m.kind for m in messages)
+        if len(set(self.kinds)) != len(self.kinds):
+            raise ValueError(f"two messages share an accounting kind: {self.kinds}")
+        self.kind_of: dict[type, str] = {m: m.kind for m in messages}
+        self.envelope: Any = Envelope[Union[messages]]  # noqa: UP007 - a runtime union of types
+
+    def codec(self, key: bytes | None = None) -> Codec:
+        """A codec that signs with `key` and decodes into this wire's messages only."""
+        return Codec(key, self.envelope)

@@ -1,0 +1,1 @@
+"""The OR-gate sharing experiment (`tartarus emulate`): nodes, the node factory, its runs."""

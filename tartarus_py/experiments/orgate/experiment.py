@@ -1,0 +1,176 @@
+"""The OR-gate sharing experiment as a node factory (docs/architecture.md, "Experiments").
+
+A run is fully determined by its `RunSpec` (size, scheme, iPkt count, derived seed and
+parameters). `OrGateSharing` turns it into what a backend needs: a `Plan` and node i's logic,
+built from the run's seed streams, so the sim backend builds every node in one process and a
+zenoh node process builds only its own. `task()` and `learner()` are the places to put a task
+in place of the OR gate, or a learner in place of the (1+1)-ES (docs/extending.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, ClassVar
+
+import msgspec
+import numpy as np
+
+from tartarus_py.agents.es import OnlineES
+from tartarus_py.agents.social import Learner
+from tartarus_py.analysis.metrics import needed
+from tartarus_py.config import SCHEMES, RunParams
+from tartarus_py.core.experiment import Plan
+from tartarus_py.core.seeds import RunSeeds
+from tartarus_py.core.wire import Wire
+from tartarus_py.experiments.orgate.nodes import BroadcastNode, Controller, IPMNode
+from tartarus_py.ipm.host import IPktHost
+from tartarus_py.ipm.messages import MESSAGES
+from tartarus_py.ipm.registry import ProgramRegistry, policy_source
+from tartarus_py.scenarios.orgate import OrGate
+
+__all__ = ["OrGateSharing", "RunSpec", "ipkt_hosts", "run_programs"]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the sweep. `run_seed` alone fixes every random draw of the run;
+    `programs` carries the source of a registered (non-built-in) migration policy."""
+
+    nodes: int
+    scheme: str
+    ipkts: int
+    run: int
+    seed: int
+    run_seed: int
+    params: RunParams
+    programs: tuple[tuple[str, str], ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.nodes <= 1_000_000 or self.scheme not in SCHEMES:
+            raise ValueError(f"not a run: {self.nodes} nodes, scheme {self.scheme!r}")
+        if not 0 <= self.ipkts <= self.nodes or not 0 <= self.run_seed < 2**63:
+            raise ValueError(f"not a run: {self.ipkts} iPkts, run seed {self.run_seed}")
+
+    @property
+    def key(self) -> tuple[int, str, int, int]:
+        return (self.nodes, self.scheme, self.ipkts, self.run)
+
+
+def run_programs(params: RunParams) -> tuple[tuple[str, str], ...]:
+    """What a run's spec must carry of its policy: the source, if it is not built in."""
+    source = policy_source(params.policy)
+    return ((params.policy, source),) if source is not None else ()
+
+
+def ipkt_hosts(spec: RunSpec, seeds: RunSeeds) -> list[int]:
+    """Where each iPkt starts: x distinct random nodes (docs/interpretations.md, "Placement")."""
+    if spec.scheme != "ipkt":
+        return []
+    place = np.random.default_rng(seeds.placement)
+    return [int(h) for h in place.choice(spec.nodes, size=spec.ipkts, replace=False)]
+
+
+class OrGateSharing:
+    """N nodes learn a task (the OR gate) with a (1+1)-online ES and share by broadcast or iPkts."""
+
+    name: ClassVar[str] = "orgate"
+    wire: ClassVar[Wire] = Wire(Controller, *MESSAGES)
+
+    def __init__(self, spec: RunSpec) -> None:
+        self.run_spec = spec
+        p = spec.params
+        self.plan = Plan(
+            nodes=spec.nodes,
+            iterations=p.iterations,
+            run_seed=spec.run_seed,
+            max_degree=p.max_degree,
+            rewire=p.rewire,
+            rewire_fraction=p.rewire_fraction,
+            rewire_every=p.rewire_every,
+            counting=p.counting,
+            latency=p.latency,
+            jitter=p.jitter,
+            period=p.period,
+            stop_solved=needed(spec.nodes, p.solved_share) if p.until == "converged" else None,
+            label=f"n{spec.nodes}-{spec.scheme}{spec.ipkts}-r{spec.run}",
+        )
+
+    # --- the zenoh spec ------------------------------------------------------------------------
+
+    def encode(self) -> bytes:
+        return msgspec.msgpack.encode(self.run_spec)
+
+    @classmethod
+    def decode(cls, data: bytes) -> OrGateSharing:
+        try:
+            return cls(msgspec.msgpack.decode(data, type=RunSpec))
+        except (msgspec.DecodeError, msgspec.ValidationError) as exc:
+            raise ValueError(f"not an OR-gate run spec: {exc}") from None
+
+    # --- nodes ---------------------------------------------------------------------------------
+
+    @cached_property
+    def registry(self) -> ProgramRegistry:
+        return ProgramRegistry.builtin(dict(self.run_spec.programs))
+
+    def task(self) -> Any:
+        """What nodes learn: `evaluate(weights) -> (fitness, solved)`, `n_weights` and
+        `max_fitness` (docs/extending.md, "A task in place of the OR gate")."""
+        return OrGate(self.run_spec.params.tolerance)
+
+    def learner(self, rng: np.random.Generator, task: Any, *, social: bool) -> Any:
+        """Node learner: `step()` (one evaluation), `es` (champion, fitness, solved),
+        `receive(weights)`, `offer(weights, fitness)`, `evaluations` (docs/extending.md)."""
+        p = self.run_spec.params
+        w = rng.uniform(-p.init_range, p.init_range, task.n_weights)
+        fitness, solved = task.evaluate(w)
+        es = OnlineES(
+            w,
+            fitness,
+            solved,
+            p.sigma0,
+            p.sigma_min,
+            p.sigma_max,
+            p.weight_bound,
+            blend=p.reeval == "blend",
+        )
+        if social:
+            return Learner(
+                es,
+                task.evaluate,
+                rng,
+                p_reeval=p.p_reeval,
+                p_social=p.p_social,
+                inbox_size=p.inbox_size,
+            )
+        return Learner(es, task.evaluate, rng, p_reeval=p.p_reeval)
+
+    def build_node(self, i: int, seeds: RunSeeds, local: Mapping[str, Any]) -> Any:
+        """Node i's logic, with its initial controller and, if it is a start host, its iPkts."""
+        spec, p = self.run_spec, self.run_spec.params
+        task = self.task()
+        rng = np.random.default_rng(seeds.nodes[i])
+        if spec.scheme == "bcast":
+            learner = self.learner(rng, task, social=True)
+            return BroadcastNode(i, learner, share_fitness=p.share_threshold * task.max_fitness)
+        learner = self.learner(rng, task, social=False)
+        program_params = {
+            "dwell": p.dwell,
+            "max_dwell": p.max_dwell,
+            "trigger_fitness": p.trigger_fitness * task.max_fitness,
+        }
+        host = IPktHost(
+            i,
+            learner,
+            self.registry,
+            rng,
+            program_params=program_params,
+            hello_timeout=p.hello_timeout,
+        )
+        node = IPMNode(i, learner, host)
+        for ipkt_id, host_id in enumerate(ipkt_hosts(spec, seeds)):
+            if host_id == i:
+                host.launch(ipkt_id, p.policy, 0.0)
+        return node

@@ -1,0 +1,113 @@
+"""Node logic of the OR-gate sharing experiment (docs/architecture.md, "Experiments").
+
+- `BroadcastNode`: social learning; after each evaluation a champion above the share
+  threshold is broadcast to the current neighbours (a `Controller` message).
+- `IPMNode`: encapsulated learning; sharing happens only through the iPkts it hosts.
+
+Both answer hellos; the iPkt protocol itself is the host's (`tartarus_py.ipm.host`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import msgspec
+import numpy as np
+
+from tartarus_py.core.actions import Action, Broadcast
+from tartarus_py.core.node import NodeBase
+from tartarus_py.ipm.host import IPktHost, answer_hello
+from tartarus_py.ipm.ipkt import Payload
+
+__all__ = ["BroadcastNode", "Controller", "IPMNode"]
+
+
+class Controller(msgspec.Struct, frozen=True, tag="ctl", forbid_unknown_fields=True):
+    """Broadcast sharing (social learning): a node's champion and its fitness."""
+
+    kind: ClassVar[str] = "controller"
+    payload: Payload
+
+
+class _Node(NodeBase):
+    """What both nodes do: learn, answer hellos, count what they refuse."""
+
+    def __init__(self, node_id: int, learner: Any) -> None:
+        super().__init__(node_id)
+        self.learner = learner
+
+    @property
+    def solved(self) -> bool:
+        return self.learner.es.solved
+
+    def counters(self) -> dict[str, int]:
+        return {"evaluations": self.learner.evaluations, "migrations": 0, "hello_rounds": 0}
+
+    def on_message(self, now: float, src: int, msg: Any) -> list[Action]:
+        actions = answer_hello(src, msg)
+        if actions is None:
+            self.rejected["unexpected"] += 1
+            return []
+        return actions
+
+
+class BroadcastNode(_Node):
+    """Social learning (Heinerman et al.): share the champion whenever it is good enough."""
+
+    def __init__(self, node_id: int, learner: Any, *, share_fitness: float) -> None:
+        super().__init__(node_id, learner)
+        self.share_fitness = share_fitness
+
+    def on_iteration(self, now: float) -> list[Action]:
+        self.learner.step()
+        es = self.learner.es
+        if es.fitness > self.share_fitness:
+            payload = Payload(weights=es.champion.tolist(), fitness=es.fitness)
+            return [Broadcast(msg=Controller(payload=payload))]
+        return []
+
+    def on_message(self, now: float, src: int, msg: Any) -> list[Action]:
+        if type(msg) is Controller:
+            if len(msg.payload.weights) == len(self.learner.es.champion):
+                self.learner.receive(np.asarray(msg.payload.weights, dtype=float))
+            else:
+                self.rejected["payload"] += 1
+            return []
+        return super().on_message(now, src, msg)
+
+
+class IPMNode(_Node):
+    """Encapsulated learning plus an iPkt host (docs/interpretations.md, "iPkts")."""
+
+    def __init__(self, node_id: int, learner: Any, host: IPktHost) -> None:
+        super().__init__(node_id, learner)
+        self.host = host
+
+    @property
+    def hosted(self) -> int:
+        return self.host.hosted
+
+    def counters(self) -> dict[str, int]:
+        h = self.host
+        return {
+            "evaluations": self.learner.evaluations,
+            "migrations": h.migrations,
+            "hello_rounds": h.hellos,
+        }
+
+    def on_iteration(self, now: float) -> list[Action]:
+        self.learner.step()
+        return self.host.after_iteration()
+
+    def on_message(self, now: float, src: int, msg: Any) -> list[Action]:
+        actions = self.host.on_message(src, msg, self.rejected)
+        if actions is None:
+            return super().on_message(now, src, msg)
+        return actions
+
+    def on_timer(self, now: float, event: Any) -> list[Action]:
+        return self.host.on_timer(event)
+
+    def on_send_failed(self, now: float, dst: int, msg: Any) -> list[Action]:
+        self.host.send_failed(msg)
+        return []

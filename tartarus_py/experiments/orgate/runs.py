@@ -1,0 +1,101 @@
+"""Runs of the OR-gate sharing experiment: one run on a backend, and `tartarus emulate`'s sweep.
+
+`run_one` builds the run's experiment, drives it on the sim backend (or on the runner it is
+given: a zenoh launcher) and returns its runs.jsonl row. `plan` lists the runs of a
+SweepConfig; `run_sweep` runs the missing ones into a results folder (experiments/sweep.py).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from tartarus_py.analysis.metrics import convergence
+from tartarus_py.analysis.store import REQUIRED
+from tartarus_py.backends.sim import SimBackend
+from tartarus_py.config import ZENOH_FIELDS, SweepConfig, resolve_ipkts, to_toml_mapping
+from tartarus_py.core.interpreter import Trace
+from tartarus_py.core.record import RunRecord
+from tartarus_py.core.seeds import run_seed
+from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec, run_programs
+from tartarus_py.experiments.rows import build_row
+from tartarus_py.experiments.sweep import Results, execute, open_results, zenoh_runs
+
+__all__ = ["orgate_row", "plan", "run_one", "run_sweep"]
+
+# What a results folder must agree on to be resumed: everything that changes a run's outcome.
+_SHAPE_ONLY = (
+    "nodes",
+    "schemes",
+    "ipkts",
+    "runs",
+    "jobs",
+    "out",
+    *(f.name.replace("_", "-") for f in ZENOH_FIELDS),
+)
+
+
+def orgate_row(spec: RunSpec, record: RunRecord) -> dict[str, Any]:
+    """The runs.jsonl row of a finished OR-gate run, from either backend."""
+    p = spec.params
+    identity = {
+        "nodes": spec.nodes,
+        "scheme": spec.scheme,
+        "ipkts": spec.ipkts,
+        "run": spec.run,
+        "seed": spec.seed,
+        "run_seed": spec.run_seed,
+    }
+    measures = {**convergence(record.curve, spec.nodes, p.solved_share), "curve": record.curve}
+    return build_row(identity, p, record, measures)
+
+
+def run_one(
+    spec: RunSpec,
+    trace: Trace | None = None,
+    runner: Callable[[Any], RunRecord] | None = None,
+) -> dict[str, Any]:
+    """Run one emulation and return its results row: on the sim backend (with `trace` seeing
+    every transmission), or on `runner` (a zenoh launcher's `run`)."""
+    experiment = OrGateSharing(spec)
+    if runner is None:
+        record = SimBackend(experiment, trace=trace).run()
+    else:
+        record = runner(experiment)
+    return orgate_row(spec, record)
+
+
+def plan(cfg: SweepConfig) -> list[RunSpec]:
+    """Every run of the sweep, in the order rows are written."""
+    programs = run_programs(cfg.params)
+    specs = []
+    for n in cfg.nodes:
+        for scheme in cfg.schemes:
+            counts = (0,) if scheme == "bcast" else resolve_ipkts(cfg.ipkts, n)
+            for x in counts:
+                for r in range(cfg.runs):
+                    rs = run_seed(cfg.seed, n, r)
+                    specs.append(RunSpec(n, scheme, x, r, cfg.seed, rs, cfg.params, programs))
+    return specs
+
+
+def _run(spec: RunSpec, runner: Callable[[Any], RunRecord] | None = None) -> tuple[dict, list]:
+    return run_one(spec, runner=runner), []
+
+
+def _key(row: dict[str, Any]) -> tuple:
+    return (row["nodes"], row["scheme"], row["ipkts"], row["run"])
+
+
+def run_sweep(
+    cfg: SweepConfig, out: Path, progress: Callable[[int, int], Any] | None = None
+) -> list[dict[str, Any]]:
+    """Run what is missing from `out` and return every row of the sweep (old and new)."""
+    open_results(out, to_toml_mapping(cfg), _SHAPE_ONLY)
+    results = Results(out, REQUIRED, _key)
+    if cfg.backend == "zenoh":
+        rows, _ = execute(results, plan(cfg), zenoh_runs(_run, cfg.zenoh), progress)
+    else:
+        rows, _ = execute(results, plan(cfg), (_run, cfg.jobs), progress)
+    return rows

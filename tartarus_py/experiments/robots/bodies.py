@@ -1,0 +1,85 @@
+"""The body a robot node drives, from what its process knows (docs/nxt.md).
+
+`local` settings (`tartarus_py.core.experiment.Experiment.build_node`): `body` 'sim' (an arena
+of its own; the default) or 'nxt' (a brick over nxt-python at `device`, found over USB or
+Bluetooth when empty), and `time_scale` (arena seconds per wall-clock second). A simulated
+body runs as fast as the machine allows unless a time scale is given; an NXT's control period
+is the arena's step divided by the time scale (an emulated brick runs faster than real time).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any
+
+from tartarus_py.scenarios.arena import Arena, ArenaConfig, SimBody
+from tartarus_py.scenarios.body import Reading
+
+__all__ = ["Paced", "check_bricks", "make_body"]
+
+
+def check_bricks(devices: list[str]) -> None:
+    """Open and close every brick once, so that a device that is not an NXT brick is one line
+    (BrickError) before anything is written."""
+    from tartarus_py.scenarios.nxt_body import NxtBody
+
+    for device in devices:
+        NxtBody.connect(device).close()
+
+
+def make_body(local: Mapping[str, Any], arena: ArenaConfig) -> tuple[Any, str]:
+    """(body, its kind) for a robot node; an NXT that cannot be reached raises BrickError."""
+    kind = local.get("body", "sim")
+    scale = local.get("time_scale")
+    if kind == "nxt":
+        from tartarus_py.scenarios.nxt_body import NxtBody
+
+        period = arena.dt / (scale or 1.0)
+        return NxtBody.connect(local.get("device") or None, period=period), "nxt"
+    if kind != "sim":
+        raise ValueError(f"unknown body {kind!r}")
+    body = SimBody(Arena(arena))
+    if scale:
+        return Paced(body, arena.dt / scale), "sim"
+    return body, "sim"
+
+
+class Paced:
+    """A simulated body held to a control period in wall-clock time, as a robot is."""
+
+    def __init__(self, body: SimBody, period: float) -> None:
+        self.body, self.period = body, period
+        self.arena = body.arena
+        self._last = time.monotonic()
+
+    def reset(self, seed: int | None = None) -> Reading:
+        self._last = time.monotonic()
+        return self.body.reset(seed)
+
+    def step(self, left: float, right: float) -> Reading:
+        wait = self._last + self.period - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        self._last = time.monotonic()
+        return self.body.step(left, right)
+
+    @property
+    def pose(self) -> Any:
+        return self.body.pose
+
+    @pose.setter
+    def pose(self, value: Any) -> None:
+        self.body.pose = value
+
+    def stop(self) -> None:
+        self.body.stop()
+
+    def close(self) -> None:
+        self.body.close()
+
+    def __enter__(self) -> Paced:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

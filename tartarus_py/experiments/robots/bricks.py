@@ -1,0 +1,80 @@
+"""Emulated NXT bricks for a learning run with `--body emulated-nxt` (docs/nxt.md).
+
+One `tartarus nxt-emulator` process per robot started here, each serving the NXT protocol on a
+pseudo-terminal backed by an arena seeded like that robot's simulated arena; the robots drive
+them through the unmodified nxt-python. Every emulator is a child of this process (which
+opens no zenoh session: nothing forks after a session is open), ended by PID and joined
+within a bounded time whatever happens.
+"""
+
+from __future__ import annotations
+
+import select
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from tartarus_py.config import ConfigError
+
+__all__ = ["emulated_bricks"]
+
+_START_S = 20.0
+_JOIN_S = 5.0
+
+
+def _first_line(proc: subprocess.Popen, timeout: float) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([proc.stdout], [], [], 0.1)
+        if ready:
+            line = proc.stdout.readline().strip()
+            if line:
+                return line
+        if proc.poll() is not None:
+            err = (proc.stderr.read() or "").strip().splitlines()
+            raise ConfigError(f"an NXT emulator exited: {err[-1] if err else proc.returncode}")
+    raise ConfigError(f"an NXT emulator did not start within {timeout:g} s")
+
+
+def _end(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    deadline = time.monotonic() + _JOIN_S
+    for p in procs:
+        try:
+            p.wait(max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(1.0)
+        for stream in (p.stdout, p.stderr):
+            if stream is not None:
+                stream.close()
+
+
+@contextmanager
+def emulated_bricks(
+    seeds: list[int], *, pucks: int | None, time_scale: float
+) -> Iterator[list[str]]:
+    """Start one emulated brick per arena seed; yield their device paths."""
+    procs: list[subprocess.Popen] = []
+    try:
+        paths = []
+        for seed in seeds:
+            args = ["nxt-emulator", "--seed", str(seed), "--time-scale", str(time_scale)]
+            if pucks is not None:
+                args += ["--pucks", str(pucks)]
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "tartarus_py", *args],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+            procs.append(proc)
+            paths.append(_first_line(proc, _START_S))
+        yield paths
+    finally:
+        _end(procs)

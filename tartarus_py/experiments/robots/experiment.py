@@ -1,0 +1,237 @@
+"""Learning robots as a node factory (docs/architecture.md, "Experiments"; docs/immune.md).
+
+A learning run is fixed by its `LearnSpec` (resolved parameters, controller, run index, derived
+seed). `LearningRobots` builds robot i's node from the run's seed streams: its learner (the
+immune learner or the single controller), its body (an arena of its own, or an NXT the node's
+process was given), its trainer and, with iPkt sharing, its iPkt host. The sim backend builds
+every robot in one process, a zenoh node process only its own, on whatever body it has.
+`learner()` and `body()` are the places to put a learner or a body of your own
+(docs/extending.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any, ClassVar
+
+import msgspec
+import numpy as np
+
+from tartarus_py.agents.immune import ImmuneLearner
+from tartarus_py.agents.single import SingleLearner
+from tartarus_py.config import ConfigError, LearnParams
+from tartarus_py.core.experiment import Plan
+from tartarus_py.core.seeds import RunSeeds
+from tartarus_py.core.wire import Wire
+from tartarus_py.experiments.robots.bodies import make_body
+from tartarus_py.experiments.robots.node import Antibodies, RobotNode, Trainer
+from tartarus_py.experiments.robots.testing import test_phase
+from tartarus_py.ipm.host import IPktHost
+from tartarus_py.ipm.messages import MESSAGES
+from tartarus_py.ipm.registry import ProgramRegistry, policy_source
+from tartarus_py.ipm.sharing import AntibodySharing
+from tartarus_py.scenarios.arena import Arena, ArenaConfig
+from tartarus_py.scenarios.tasks import SCENARIOS, LightSchedule, Scenario
+
+__all__ = ["LearnSpec", "LearningRobots", "arena_config", "check_start", "resolve"]
+
+# Learner parameters handed to the learners, by the names config.py defines them under.
+LEARNER_KEYS = (
+    "tau",
+    "recovery",
+    "min_steps",
+    "c_min",
+    "stimulation",
+    "stimulation_mode",
+    "p_sharing",
+    "decay",
+    "p_reeval",
+    "reeval",
+    "sigma0",
+    "sigma_min",
+    "sigma_max",
+    "weight_bound",
+    "init_range",
+    "xrep_size",
+)
+
+
+@dataclass(frozen=True)
+class LearnSpec:
+    """One learning run. `params` are resolved (ε, iterations and light filled in);
+    `programs` carries the source of a registered (non-built-in) migration policy."""
+
+    params: LearnParams
+    controller: str
+    run: int
+    seed: int
+    run_seed: int
+    programs: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.controller not in ("immune", "single") or self.params.iterations is None:
+            raise ValueError("a learning run needs resolved parameters and one controller")
+        if not 0 <= self.run_seed < 2**63:
+            raise ValueError(f"not a run seed: {self.run_seed}")
+
+    @property
+    def key(self) -> tuple[str, int]:
+        return (self.controller, self.run)
+
+
+def resolve(p: LearnParams, controller: str) -> LearnParams:
+    """Fill in the scenario's defaults (ε, iterations, light) for `controller`."""
+    sc = SCENARIOS[p.scenario]
+    its = sc.iterations if controller == "immune" else sc.baseline_iterations
+    p = dataclasses.replace(
+        p,
+        controller=controller,
+        epsilon=sc.epsilon if p.epsilon is None else p.epsilon,
+        iterations=its if p.iterations is None else p.iterations,
+        light=p.light or sc.default_light(),
+    )
+    check_start(p)
+    return p
+
+
+def arena_config(sc: Scenario) -> ArenaConfig:
+    """S1 is phototaxis and obstacle avoidance only: its arena has no pucks."""
+    return ArenaConfig() if sc.pucks else ArenaConfig(pucks_min=0, pucks_max=0)
+
+
+def check_start(p: LearnParams) -> None:
+    pose = p.start_pose()
+    if pose is None:
+        return
+    cfg = arena_config(SCENARIOS[p.scenario])
+    lo, hi = cfg.robot_radius, cfg.size - cfg.robot_radius
+    if not (lo <= pose[0] <= hi and lo <= pose[1] <= hi):
+        raise ConfigError(
+            f"--start: ({pose[0]:g}, {pose[1]:g}) is outside the arena (a robot's centre must "
+            f"be within {lo:g}..{hi:g} m on each axis)"
+        )
+
+
+def learn_programs(p: LearnParams) -> tuple[tuple[str, str], ...]:
+    """What a run's spec must carry of its policy: the source, if it is not built in."""
+    source = policy_source(p.policy) if p.sharing == "ipkt" else None
+    return ((p.policy, source),) if source is not None else ()
+
+
+class LearningRobots:
+    """K robots each train a learner on a body and share antibodies (none, bcast, ipkt)."""
+
+    name: ClassVar[str] = "robots"
+    wire: ClassVar[Wire] = Wire(Antibodies, *MESSAGES)
+
+    def __init__(self, spec: LearnSpec) -> None:
+        self.run_spec = spec
+        p = spec.params
+        self.scenario = SCENARIOS[p.scenario]
+        self.plan = Plan(
+            nodes=p.robots,
+            iterations=p.iterations,
+            run_seed=spec.run_seed,
+            max_degree=p.max_degree,
+            rewire=p.rewire,
+            rewire_fraction=p.rewire_fraction,
+            rewire_every=p.rewire_every,
+            counting=p.counting,
+            latency=p.latency,
+            jitter=p.jitter,
+            period=p.period,
+            label=f"{p.scenario}-{spec.controller}-k{p.robots}-{p.sharing}-r{spec.run}",
+        )
+        # What one robot's antibody must reach to be shared, and an iPkt's trigger.
+        self.share_c = p.share_concentration * self.scenario.max_reward * p.tau
+
+    # --- the zenoh spec ------------------------------------------------------------------------
+
+    def encode(self) -> bytes:
+        return msgspec.msgpack.encode(self.run_spec)
+
+    @classmethod
+    def decode(cls, data: bytes) -> LearningRobots:
+        try:
+            return cls(msgspec.msgpack.decode(data, type=LearnSpec))
+        except (msgspec.DecodeError, msgspec.ValidationError) as exc:
+            raise ValueError(f"not a learning run spec: {exc}") from None
+
+    # --- robots --------------------------------------------------------------------------------
+
+    @cached_property
+    def registry(self) -> ProgramRegistry:
+        return ProgramRegistry.builtin(dict(self.run_spec.programs))
+
+    @cached_property
+    def light_threshold(self) -> float:
+        """b_light's threshold of the paper's 2 m arena (a real arena's is the same by design)."""
+        return Arena(arena_config(self.scenario)).light_threshold()
+
+    def learner(self, rng: np.random.Generator, robot: int) -> Any:
+        """Robot learner: `act(reading)`, `feedback(reading, reward) -> ended`, `log`,
+        `iteration`, `evaluations`, `receive(antibodies)`, `shareable(c)`, `policy()`, `irep`."""
+        p = self.run_spec.params
+        kw = {k: getattr(p, k) for k in LEARNER_KEYS}
+        if self.run_spec.controller == "immune":
+            return ImmuneLearner(rng, epsilon=p.epsilon, robot=robot, **kw)
+        return SingleLearner(rng, robot=robot, **kw)
+
+    def body(self, local: Mapping[str, Any]) -> tuple[Any, str]:
+        """(body, kind) of a robot, from its process's local settings (robots/bodies.py)."""
+        return make_body(local, arena_config(self.scenario))
+
+    def ipkt_hosts(self, seeds: RunSeeds) -> list[int]:
+        """Where each iPkt starts: distinct random robots, iPkt j on the j-th drawn."""
+        p = self.run_spec.params
+        if p.sharing != "ipkt" or self.run_spec.controller != "immune":
+            return []
+        place = np.random.default_rng(seeds.placement)
+        return [int(h) for h in place.choice(p.robots, size=p.ipkts, replace=False)]
+
+    def arena_seed(self, seeds: RunSeeds, i: int) -> int:
+        """The seed of robot i's arena (its emulated brick's, with --body emulated-nxt)."""
+        return int(seeds.node_streams(i, 4)[1].generate_state(1)[0])
+
+    def build_node(self, i: int, seeds: RunSeeds, local: Mapping[str, Any]) -> RobotNode:
+        spec, p, sc = self.run_spec, self.run_spec.params, self.scenario
+        learner_ss, arena_ss, test_ss, host_ss = seeds.node_streams(i, 4)
+        learner = self.learner(np.random.default_rng(learner_ss), i)
+        body, kind = self.body(local)
+        try:
+            pose = p.start_pose()
+            if pose is not None and hasattr(body, "pose"):
+                body.pose = pose
+            light = LightSchedule(kind=p.light, seed=int(seeds.run.generate_state(1)[0]))
+            trainer = Trainer(body, learner, sc, light, self.light_threshold)
+            trainer.start(int(arena_ss.generate_state(1)[0]))
+        except BaseException:
+            body.close()
+            raise
+        test_seed = int(test_ss.generate_state(1)[0])
+        host = None
+        if p.sharing == "ipkt" and spec.controller == "immune":
+            host = IPktHost(
+                i,
+                learner,
+                self.registry,
+                np.random.default_rng(host_ss),
+                program_params={"dwell": p.dwell, "max_dwell": 10, "trigger_fitness": self.share_c},
+                hello_timeout=p.hello_timeout,
+                sharing=AntibodySharing(learner),
+            )
+        ids = tuple(j for j, h in enumerate(self.ipkt_hosts(seeds)) if h == i)
+        return RobotNode(
+            i,
+            trainer,
+            sharing=p.sharing,
+            share_c=self.share_c,
+            tester=lambda tr: test_phase(tr, test_seed, p, sc),
+            host=host,
+            ipkt_ids=ids,
+            policy=p.policy,
+            body=kind,
+        )

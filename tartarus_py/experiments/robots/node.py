@@ -1,0 +1,230 @@
+"""A learning robot as node logic: its learner, its body, its sharing, its testing phase.
+
+`Trainer` runs a learner on a body: control steps until the learner ends an iteration, the
+scenario's reward after each step, the light schedule applied between iterations when the
+body is simulated. `RobotNode` puts a trainer behind the event interface every backend
+drives (docs/architecture.md, "Core"): `on_iteration` is one iteration of Algorithm 1,
+antibodies travel as `Antibodies` broadcasts or inside iPkts, `on_done` runs the testing
+phase, `result()` is what the results row and events.jsonl record of the robot. The same
+object runs in the sim backend's process and in a zenoh node process, on any body.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Annotated, Any, ClassVar
+
+import msgspec
+import numpy as np
+
+from tartarus_py.agents.immune import EPITOPE_SIZE, N_WEIGHTS, SharedAntibody
+from tartarus_py.core.actions import Action, Broadcast
+from tartarus_py.core.node import NodeBase
+from tartarus_py.ipm.host import IPktHost, answer_hello
+from tartarus_py.ipm.ipkt import Payload
+from tartarus_py.scenarios.body import Body, Reading
+from tartarus_py.scenarios.tasks import LightSchedule, Scenario
+
+__all__ = ["Antibodies", "RobotNode", "Trainer"]
+
+
+class Antibodies(msgspec.Struct, frozen=True, tag="abs", forbid_unknown_fields=True):
+    """Immune learner, broadcast sharing: antibodies as (paratope, weights, C) payloads."""
+
+    kind: ClassVar[str] = "antibodies"
+    items: Annotated[list[Payload], msgspec.Meta(min_length=1, max_length=256)]
+
+
+class Trainer:
+    """One robot's training loop, body-agnostic. With a simulated body (it has `.arena`),
+    `light` switches the arena's light per iteration; a real robot's light is the room's."""
+
+    def __init__(
+        self,
+        body: Body,
+        learner: Any,
+        scenario: Scenario,
+        light: LightSchedule,
+        light_threshold: float,
+    ) -> None:
+        self.body = body
+        self.learner = learner
+        self.scenario = scenario
+        self.light = light
+        self.threshold = light_threshold
+        self.reading: Reading | None = None
+        self.steps = 0
+        self.light_log: list[bool] = []
+
+    def _apply_light(self) -> None:
+        arena = getattr(self.body, "arena", None)
+        on = self.light.on(self.learner.iteration + 1)
+        if arena is not None:
+            arena.light_on = on
+        self.light_log.append(on)
+
+    def start(self, seed: int | None) -> None:
+        self.reading = self.body.reset(seed)
+        self._apply_light()
+
+    def iteration(self) -> dict[str, Any]:
+        """Run control steps until the learner ends one iteration; return its log record."""
+        lrn, body, sc, thr = self.learner, self.body, self.scenario, self.threshold
+        reading = self.reading
+        while True:
+            left, right = lrn.act(reading)
+            reading = body.step(left, right)
+            self.steps += 1
+            if lrn.feedback(reading, sc.reward(reading, thr)):
+                break
+        self.reading = reading
+        record = lrn.log[-1]
+        record["light"] = self.light_log[-1]
+        self._apply_light()
+        return record
+
+
+class RobotNode(NodeBase):
+    """Node logic of a learning robot. `sharing`: none, bcast or ipkt; `tester(trainer)` is
+    its testing phase, run once its iterations are over; `body`: what it runs on."""
+
+    def __init__(
+        self,
+        node_id: int,
+        trainer: Trainer,
+        *,
+        sharing: str,
+        share_c: float,
+        tester: Callable[[Trainer], dict[str, Any]],
+        host: IPktHost | None = None,
+        ipkt_ids: tuple[int, ...] = (),
+        policy: str = "conscientious",
+        body: str = "sim",
+    ) -> None:
+        super().__init__(node_id)
+        self.trainer = trainer
+        self.learner = trainer.learner
+        self.sharing = sharing
+        self.share_c = share_c
+        self.tester = tester
+        self.host = host
+        self._to_launch = list(ipkt_ids)  # launched once there is an antibody to carry
+        self.policy = policy
+        self.body = body
+        self.test: dict[str, Any] | None = None
+        self._drained = 0
+
+    # --- what the backend reads ----------------------------------------------------------------
+
+    @property
+    def hosted(self) -> int:
+        return self.host.hosted if self.host is not None else 0
+
+    def counters(self) -> dict[str, int]:
+        h = self.host
+        return {
+            "evaluations": self.learner.evaluations,
+            "migrations": h.migrations if h else 0,
+            "hello_rounds": h.hellos if h else 0,
+        }
+
+    def result(self) -> dict[str, Any]:
+        """The robot's record for the results row, and its per-iteration event log."""
+        return {"robot": self.detail(), "events": list(self.learner.log)}
+
+    def drain(self) -> list[dict[str, Any]]:
+        """Event records logged since the last call (a node process writes them as it goes)."""
+        log = self.learner.log
+        new, self._drained = log[self._drained :], len(log)
+        return new
+
+    def detail(self) -> dict[str, Any]:
+        lrn = self.learner
+        return {
+            "robot": self.id,
+            "body": self.body,
+            "antibodies": len(lrn.irep),
+            "repertoire": [
+                {
+                    "id": ab.id,
+                    "paratope": [round(v, 4) for v in ab.paratope],
+                    "concentration": round(ab.concentration, 4),
+                    "fitness": round(ab.es.fitness, 4) if ab.evaluated else None,
+                    "created": ab.created,
+                    "selected": ab.selected,
+                    "origin": ab.origin,
+                }
+                for ab in lrn.irep
+            ],
+            "curve": [rec["fitness"] for rec in lrn.log],
+            "steps": self.trainer.steps,
+            "received": lrn.received,
+            "sources": sorted(lrn.sources),
+            "adopted": getattr(lrn, "adopted", 0),
+            "purged": getattr(lrn, "purged", 0),
+            "test": self.test,
+        }
+
+    # --- events --------------------------------------------------------------------------------
+
+    def on_iteration(self, now: float) -> list[Action]:
+        record = self.trainer.iteration()
+        record["t"] = round(now, 4)  # the backend's clock, in iterations
+        record["received"] = self.learner.received  # foreign antibodies so far
+        if self.sharing == "bcast":
+            items = [
+                Payload(
+                    weights=s.weights.tolist(), fitness=s.concentration, paratope=list(s.paratope)
+                )
+                for s in self.learner.shareable(self.share_c)
+            ]
+            return [Broadcast(msg=Antibodies(items=items[:256]))] if items else []
+        if self.host is not None:
+            while self._to_launch and self.host.launch(self._to_launch[0], self.policy, now):
+                self._to_launch.pop(0)
+            return self.host.after_iteration()
+        return []
+
+    def on_message(self, now: float, src: int, msg: Any) -> list[Action]:
+        if type(msg) is Antibodies:
+            good = [
+                p
+                for p in msg.items
+                if len(p.paratope) == EPITOPE_SIZE and len(p.weights) == N_WEIGHTS
+            ]
+            if len(good) < len(msg.items):
+                self.rejected["payload"] += 1
+            self.learner.receive(
+                [
+                    SharedAntibody(
+                        tuple(p.paratope), np.asarray(p.weights, dtype=float), p.fitness, src
+                    )
+                    for p in good
+                ]
+            )
+            return []
+        actions = (
+            self.host.on_message(src, msg, self.rejected)
+            if self.host is not None
+            else answer_hello(src, msg)
+        )
+        if actions is None:
+            self.rejected["unexpected"] += 1
+            return []
+        return actions
+
+    def on_timer(self, now: float, event: Any) -> list[Action]:
+        return self.host.on_timer(event) if self.host is not None else []
+
+    def on_send_failed(self, now: float, dst: int, msg: Any) -> list[Action]:
+        if self.host is not None:
+            self.host.send_failed(msg)
+        return []
+
+    def on_done(self, now: float) -> list[Action]:
+        if self.test is None:
+            self.test = self.tester(self.trainer)
+        return []
+
+    def close(self) -> None:
+        self.trainer.body.close()

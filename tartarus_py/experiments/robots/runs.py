@@ -1,0 +1,180 @@
+"""Learning runs (`tartarus learn`): one run on either backend, and the set of runs.
+
+`run_learn` builds a run's robots and drives them on the sim backend in this process, or on
+the runner it is given (a zenoh launcher: one process per robot over the rewired topology),
+with the bodies asked for; it returns the runs.jsonl row and the per-iteration event records,
+the same for both backends. `plan_learn` lists the runs of a LearnConfig; `run_learn_sweep`
+runs the missing ones into a results folder (experiments/sweep.py).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
+from tartarus_py.backends.sim import SimBackend
+from tartarus_py.config import ZENOH_FIELDS, LearnConfig, learn_to_toml_mapping
+from tartarus_py.core.record import RunRecord
+from tartarus_py.core.seeds import RunSeeds, run_seed
+from tartarus_py.experiments.robots.bodies import check_bricks
+from tartarus_py.experiments.robots.bricks import emulated_bricks
+from tartarus_py.experiments.robots.experiment import (
+    LearningRobots,
+    LearnSpec,
+    learn_programs,
+    resolve,
+)
+from tartarus_py.experiments.robots.testing import mean_measures
+from tartarus_py.experiments.rows import build_row
+from tartarus_py.experiments.sweep import Results, execute, open_results, zenoh_runs
+
+__all__ = ["Bodies", "learn_row", "plan_learn", "read_events", "run_learn", "run_learn_sweep"]
+
+_SHAPE_ONLY = ("runs", "jobs", "out", *(f.name.replace("_", "-") for f in ZENOH_FIELDS))
+
+
+@dataclass(frozen=True)
+class Bodies:
+    """What the robots started here run on (LearnConfig's body, nxt_device, time_scale);
+    robots that join a zenoh run (the last `join` ids) bring their own."""
+
+    kind: str = "sim"
+    devices: tuple[str, ...] = ()
+    time_scale: float | None = None
+    join: int = 0
+
+    @classmethod
+    def of(cls, cfg: LearnConfig) -> Bodies:
+        return cls(cfg.body, tuple(cfg.devices()), cfg.time_scale, cfg.zenoh.join)
+
+
+@contextlib.contextmanager
+def _locals(exp: LearningRobots, bodies: Bodies) -> Iterator[Callable[[int], dict[str, Any]]]:
+    """local(i) for every robot started here, emulated bricks started for the run if asked."""
+    started = exp.plan.nodes - bodies.join
+    if bodies.kind == "sim":
+        yield lambda i: {"body": "sim", "time_scale": bodies.time_scale}
+    elif bodies.kind == "nxt":
+        yield lambda i: {"body": "nxt", "device": bodies.devices[i]}
+    else:  # emulated-nxt: each robot's brick is backed by the arena it would have in sim
+        seeds = RunSeeds(exp.plan.run_seed, exp.plan.nodes)
+        scale = bodies.time_scale or 1.0
+        arenas = [exp.arena_seed(seeds, i) for i in range(started)]
+        pucks = None if exp.scenario.pucks else 0
+        with emulated_bricks(arenas, pucks=pucks, time_scale=scale) as paths:
+            yield lambda i: {"body": "nxt", "device": paths[i], "time_scale": scale}
+
+
+def learn_row(spec: LearnSpec, record: RunRecord, bodies: Bodies) -> dict[str, Any]:
+    """The runs.jsonl row of a finished learning run, from either backend."""
+    details = [record.reports[i].result["robot"] for i in sorted(record.reports)]
+    tested = [d for d in details if d.get("test")]
+    identity = {
+        "scenario": spec.params.scenario,
+        "controller": spec.controller,
+        "run": spec.run,
+        "seed": spec.seed,
+        "run_seed": spec.run_seed,
+        "body": bodies.kind,
+        "time_scale": bodies.time_scale,
+    }
+    measures = {
+        "antibodies": float(np.mean([d["antibodies"] for d in details])) if details else None,
+        "test": mean_measures([d["test"] for d in tested]) if tested else {},
+        "robots_detail": details,
+    }
+    return build_row(identity, spec.params, record, measures)
+
+
+def learn_events(spec: LearnSpec, record: RunRecord) -> list[dict[str, Any]]:
+    """events.jsonl records of a run: every robot's iterations, in robot order."""
+    head = {"scenario": spec.params.scenario, "controller": spec.controller, "run": spec.run}
+    return [
+        {**head, "robot": i, **rec}
+        for i in sorted(record.reports)
+        for rec in record.reports[i].result.get("events", [])
+    ]
+
+
+def run_learn(
+    spec: LearnSpec,
+    bodies: Bodies = Bodies(),  # noqa: B008 - frozen
+    runner: Callable[..., RunRecord] | None = None,
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Train and test every robot of one run; return (runs.jsonl row, event records)."""
+    exp = LearningRobots(spec)
+    with _locals(exp, bodies) as local:
+        if runner is None:
+            backend = SimBackend(exp, local=local)
+            try:
+                record = backend.run()
+            finally:
+                for node in backend.nodes:
+                    node.close()
+        else:
+            record = runner(exp, local=local)
+    return learn_row(spec, record, bodies), learn_events(spec, record)
+
+
+def plan_learn(cfg: LearnConfig) -> list[LearnSpec]:
+    """Runs 0..R-1, for one controller or (--controller both) the two, paired by seed."""
+    p = cfg.params
+    controllers = ("immune", "single") if p.controller == "both" else (p.controller,)
+    programs = learn_programs(p)
+    return [
+        LearnSpec(resolve(p, c), c, r, cfg.seed, run_seed(cfg.seed, p.robots, r), programs)
+        for r in range(cfg.runs)
+        for c in controllers
+    ]
+
+
+def read_events(path: Path) -> list[dict[str, Any]]:
+    """events.jsonl records, the last one kept where a run was restarted."""
+    if not path.exists():
+        return []
+    seen = {
+        (e["controller"], e["run"], e["robot"], e["iteration"]): e
+        for e in read_runs(path, ("controller", "run", "robot", "iteration"))
+    }
+    return list(seen.values())
+
+
+class _Run:
+    """A picklable run function for workers and the zenoh launcher."""
+
+    def __init__(self, bodies: Bodies) -> None:
+        self.bodies = bodies
+
+    def __call__(self, spec: LearnSpec, runner: Callable[..., RunRecord] | None = None) -> Any:
+        return run_learn(spec, self.bodies, runner)
+
+
+def _key(row: dict[str, Any]) -> tuple:
+    return (row["controller"], row["run"])
+
+
+def run_learn_sweep(
+    cfg: LearnConfig, out: Path, progress: Callable[[int, int], Any] | None = None
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Run what is missing from `out`; return every row and event record of the set."""
+    specs = plan_learn(cfg)  # resolves (and so checks) the parameters first
+    if cfg.body == "nxt":
+        check_bricks(cfg.devices()[: cfg.params.robots - cfg.zenoh.join])
+    open_results(out, learn_to_toml_mapping(cfg), _SHAPE_ONLY)
+    results = Results(out, LEARN_REQUIRED, _key, events=True)
+    fn = _Run(Bodies.of(cfg))
+    if cfg.backend == "zenoh":
+        runs: Any = zenoh_runs(fn, cfg.zenoh)
+    else:
+        # A brick serves one robot at a time: runs on bricks go one after another, here.
+        runs = (fn, cfg.jobs if cfg.body == "sim" else 1)
+    rows, _ = execute(results, specs, runs, progress)
+    keys = {s.key for s in specs}
+    events = [e for e in read_events(out / "events.jsonl") if (e["controller"], e["run"]) in keys]
+    return rows, events

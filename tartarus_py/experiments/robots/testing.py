@@ -1,0 +1,140 @@
+"""The testing phase of a trained robot (docs/immune.md, "Testing phase").
+
+The best antibodies (or the single champion) run without evolution for `test_steps` control
+steps from each of `test_episodes` fresh placements; in S3 with the light on and with it off.
+On a simulated body the measures come from the arena's ground truth; a body without an arena
+(an NXT, real or emulated) measures only what the robot senses itself (reward, holding), the
+others are None, and the light is the room's (docs/interpretations.md, "Real and emulated NXT
+robots"). Measures are means over the episodes; the path and pucks drawn are the first
+episode's.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from tartarus_py.config import LearnParams
+from tartarus_py.scenarios.arena import Arena
+from tartarus_py.scenarios.body import CS_PUCK
+from tartarus_py.scenarios.tasks import Scenario
+
+__all__ = ["GROUND_TRUTH", "mean_measures", "test_phase"]
+
+# Measures that need the arena's ground truth (None on a body without one).
+GROUND_TRUTH = (
+    "near_light",
+    "light_distance",
+    "wall_contacts",
+    "wall_time",
+    "pucks_near_start",
+    "pucks_near_end",
+    "pucks_delivered",
+    "puck_push_away",
+)
+
+
+def test_phase(trainer: Any, seed: int, p: LearnParams, sc: Scenario) -> dict[str, Any]:
+    """{condition: measures} of the trained robot (module docstring)."""
+    conditions = {"on": True, "off": False} if sc.switching else {"on": True}
+    out = {}
+    for j, (name, on) in enumerate(conditions.items()):
+        eps = [_test_once(trainer, seed + 1000 * j + e, p, sc, on) for e in range(p.test_episodes)]
+        merged = dict(eps[0])
+        for k, v in eps[0].items():
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                merged[k] = float(np.mean([ep[k] for ep in eps]))
+        out[name] = merged
+    return out
+
+
+def mean_measures(tests: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per condition, the mean of each numeric measure over robots (those that have it)."""
+    out: dict[str, Any] = {}
+    for cond in tests[0]:
+        out[cond] = {}
+        for m, v in tests[0][cond].items():
+            if isinstance(v, list) or isinstance(v, bool):
+                continue
+            vals = [t[cond][m] for t in tests if cond in t and t[cond].get(m) is not None]
+            out[cond][m] = float(np.mean(vals)) if vals else None
+    return out
+
+
+def _test_once(trainer: Any, seed: int, p: LearnParams, sc: Scenario, on: bool) -> dict:
+    arena = getattr(trainer.body, "arena", None)
+    if arena is None:
+        return _sensed_only(trainer, seed, p, sc)
+    body = trainer.body
+    reading = body.reset(seed)
+    arena.light_on = on
+    policy = trainer.learner.policy()
+    near = arena.cfg.near_light
+    d0 = arena.puck_light_distances()
+    pucks_start = _pucks(arena)
+    thr = trainer.threshold
+    reward = near_steps = held = dist = 0.0
+    path = []
+    contacts0 = arena.wall_contacts[0]
+    wall0 = arena.wall_steps[0]
+    for t in range(p.test_steps):
+        left, right = policy(reading)
+        reading = body.step(left, right)
+        reward += sc.reward(reading, thr)
+        d = arena.light_distance(0)
+        dist += d
+        near_steps += d < near
+        held += arena.holding[0] >= 0
+        if t % 5 == 0:
+            path.append([round(arena.x[0], 3), round(arena.y[0], 3)])
+    d1 = arena.puck_light_distances()
+    n = p.test_steps
+    result = {
+        "reward": reward / n,
+        "near_light": near_steps / n,
+        "light_distance": dist / n,
+        "wall_contacts": arena.wall_contacts[0] - contacts0,
+        "wall_time": (arena.wall_steps[0] - wall0) / n,
+        "holding": held / n,
+        "pucks_near_start": sum(d < near for d in d0),
+        "pucks_near_end": sum(d < near for d in d1),
+        "pucks_delivered": sum(d < near for d in d1) - sum(d < near for d in d0),
+        "puck_push_away": float(np.mean([b - a for a, b in zip(d0, d1, strict=True)]))
+        if d0
+        else 0.0,
+        "path": path,
+        "pucks_start": pucks_start,
+        "pucks_end": _pucks(arena),
+    }
+    _switches(policy, result)
+    return result
+
+
+def _sensed_only(trainer: Any, seed: int, p: LearnParams, sc: Scenario) -> dict:
+    """The testing phase on a body without an arena: what the robot senses itself."""
+    body = trainer.body
+    reading = body.reset(seed)
+    policy = trainer.learner.policy()
+    reward = held = 0.0
+    for _ in range(p.test_steps):
+        left, right = policy(reading)
+        reading = body.step(left, right)
+        reward += sc.reward(reading, trainer.threshold)
+        held += reading.cs == CS_PUCK
+    n = p.test_steps
+    result: dict[str, Any] = {"reward": reward / n, "holding": held / n}
+    result.update(dict.fromkeys(GROUND_TRUTH))
+    result.update({"path": [], "pucks_start": [], "pucks_end": []})
+    _switches(policy, result)
+    return result
+
+
+def _switches(policy: Any, result: dict[str, Any]) -> None:
+    if hasattr(policy, "switches"):
+        result["switches"] = policy.switches
+        result["antibodies_used"] = len(policy.used)
+
+
+def _pucks(arena: Arena) -> list[list[float]]:
+    return [[round(x, 3), round(y, 3)] for x, y in zip(arena.px, arena.py, strict=True)]

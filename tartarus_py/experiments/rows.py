@@ -1,0 +1,93 @@
+"""The one results-row builder, for every experiment and both backends (docs/results.md).
+
+A row is: the run's identity (experiment fields), `backend`, every parameter, the experiment's
+own measures, then the same communication and run fields for every experiment, all computed
+here from the backend's `RunRecord`, and last the measurements of this execution (`MEASURED`),
+which differ between two runs of the same seed and are left out when rows are compared.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import Counter
+from typing import Any
+
+from tartarus_py import __version__
+from tartarus_py.core.accounting import Accounting
+from tartarus_py.core.record import RunRecord
+
+__all__ = ["MEASURED", "build_row", "comparable"]
+
+MEASURED = ("started", "launch_s", "wall_s", "cpu_s_per_node")
+"""Fields that measure this execution (times, CPU), not the run: they vary between runs of the
+same seed; a zenoh run's `run_id` also holds a random part."""
+
+
+def comparable(row: dict[str, Any]) -> dict[str, Any]:
+    """The row without `MEASURED` fields: equal for equal seeds on the sim backend."""
+    return {k: v for k, v in row.items() if k not in MEASURED}
+
+
+def build_row(
+    identity: dict[str, Any], params: Any, record: RunRecord, measures: dict[str, Any]
+) -> dict[str, Any]:
+    """The results row of one run. `params`: the run's parameter dataclass (RunParams,
+    LearnParams); `measures`: what the experiment computes of its run."""
+    n = record.nodes
+    by_kind = {
+        k: {"sends": 0, "receives": 0, "bytes_sent": 0, "bytes_received": 0} for k in record.kinds
+    }
+    rejected = Counter(record.rejected)
+    evaluations = migrations = hellos = undeliverable = 0
+    cpu = record.cpu_s
+    for rep in record.reports.values():
+        for k, (s, r, bs, br) in rep.by_kind.items():
+            if k in by_kind:
+                c = by_kind[k]
+                c["sends"] += s
+                c["receives"] += r
+                c["bytes_sent"] += bs
+                c["bytes_received"] += br
+        rejected.update(rep.rejected)
+        evaluations += rep.evaluations
+        migrations += rep.migrations
+        hellos += rep.hello_rounds
+        undeliverable += rep.undeliverable
+        cpu += rep.cpu_s
+    sends = sum(v["sends"] for v in by_kind.values())
+    receives = sum(v["receives"] for v in by_kind.values())
+    bytes_sent = sum(v["bytes_sent"] for v in by_kind.values())
+    bytes_received = sum(v["bytes_received"] for v in by_kind.values())
+    p = params
+    return {
+        **identity,
+        "backend": record.backend,
+        **dataclasses.asdict(p),
+        **measures,
+        "gamma": (sends + receives) / n,
+        "sends": sends,
+        "receives": receives,
+        "bytes": bytes_sent,
+        "bytes_received": bytes_received,
+        "energy_j": Accounting.energy_j(
+            bytes_sent, bytes_received, e_elec=p.e_elec, e_amp=p.e_amp, distance_m=p.distance_m
+        ),
+        "by_kind": by_kind,
+        "end_time": round(record.end_time, 6),
+        "evaluations": evaluations,
+        "epochs": record.epochs,
+        "migrations": migrations,
+        "hello_rounds": hellos,
+        "undeliverable": undeliverable,
+        "rejected": dict(sorted(rejected.items())),
+        "solved_final": record.solved_final,
+        "dead_nodes": sorted(record.dead_nodes),
+        "ipkts_lost": record.ipkts_lost,
+        "reports_missing": sorted(i for i in range(n) if i not in record.reports),
+        "run_id": record.run_id,
+        "version": __version__,
+        "started": round(record.started, 3),
+        "launch_s": round(record.launch_s, 4),
+        "wall_s": round(record.wall_s, 4),
+        "cpu_s_per_node": round(cpu / max(1, len(record.reports)), 6),
+    }

@@ -1,0 +1,167 @@
+"""Sets of runs into a results folder, for every experiment: plan order, resume, either backend.
+
+A results folder holds config.toml (the resolved config), runs.jsonl (a row per finished run)
+and, for learning runs, events.jsonl (a record per robot iteration). The same command with the
+same folder resumes: finished runs are kept, only the missing ones run; a folder holding
+another configuration is refused and left untouched. Rows are written in plan order whatever
+finishes first, each after its events, so an interrupted set leaves complete lines; a row is
+never written twice. On the sim backend runs go to watched worker processes (workers.py); on
+zenoh one after another, each its own swarm of processes, through one launcher.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tomllib
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from tartarus_py.analysis.store import RunWriter, read_runs
+from tartarus_py.config import ConfigError, ZenohSettings
+from tartarus_py.experiments.workers import run_all
+
+__all__ = ["Results", "execute", "open_results", "zenoh_runs"]
+
+# A run function: spec (and, on zenoh, the launcher's run) -> (row, event records).
+RunFn = Callable[..., tuple[dict[str, Any], list[dict[str, Any]]]]
+Runs = Callable[[list[Any]], Iterator[tuple[int, tuple[dict, list]]]]
+
+# Imported by the zenoh launcher's forkserver before it forks node processes.
+PRELOAD = ("tartarus_py.experiments.preload",)
+
+
+def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]) -> None:
+    """Create or reopen a results folder for the config `mapping` (flat, flag names): a folder
+    holding another config (other than in `shape_only` keys) is refused, so results of
+    different runs never mix."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"--out {str(out)!r} is not writable: {exc.strerror}") from None
+    cfg_path = out / "config.toml"
+    if cfg_path.exists():
+        try:
+            old = tomllib.loads(cfg_path.read_text())
+        except (OSError, ValueError):
+            old = None
+        mine = {k: v for k, v in mapping.items() if k not in shape_only}
+        theirs = {k: v for k, v in (old or {}).items() if k not in shape_only}
+        if old is None or mine != theirs:
+            diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
+            raise ConfigError(
+                f"--out {str(out)!r} holds a different sweep (differs in: "
+                f"{', '.join(diff) or 'config.toml'}); choose another --out"
+            )
+    tmp = out / "config.toml.tmp"
+    tmp.write_text(tomli_w.dumps(mapping))
+    os.replace(tmp, cfg_path)
+
+
+class Results:
+    """The runs.jsonl (and events.jsonl, with `events`) of a results folder."""
+
+    def __init__(
+        self,
+        out: Path,
+        required: tuple[str, ...],
+        key: Callable[[dict[str, Any]], tuple],
+        events: bool = False,
+    ) -> None:
+        self.out, self.required, self.key = out, required, key
+        self.runs = out / "runs.jsonl"
+        self.events = out / "events.jsonl" if events else None
+
+    def rows(self) -> list[dict[str, Any]]:
+        """Every complete row, one per run (the first, should a run appear twice)."""
+        seen: dict[tuple, dict[str, Any]] = {}
+        if self.runs.exists():
+            for row in read_runs(self.runs, self.required):
+                seen.setdefault(self.key(row), row)
+        return list(seen.values())
+
+
+def execute(
+    results: Results,
+    specs: Sequence[Any],
+    runs: Runs | tuple[RunFn, int],
+    progress: Callable[[int, int], Any] | None = None,
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Run the specs missing from `results` and return (every row of `specs`, the events
+    newly recorded). `runs`: (run function, jobs) for the sim backend's workers, or a
+    function of the specs to do (`zenoh_runs`)."""
+    rows = results.rows()
+    done = {results.key(r) for r in rows}
+    todo = [s for s in specs if s.key not in done]
+    if isinstance(runs, tuple):
+        fn, jobs = runs
+        runs = lambda items: run_all(fn, items, jobs)  # noqa: E731
+    bar = progress(len(specs), len(specs) - len(todo)) if progress else None
+    events: list[dict[str, Any]] = []
+    ahead: dict[int, tuple[dict, list]] = {}
+    written = 0
+    with ExitStack() as stack:
+        writer = stack.enter_context(RunWriter(results.runs))
+        ev_writer = stack.enter_context(RunWriter(results.events)) if results.events else None
+
+        def record(row: dict[str, Any], evs: list[dict[str, Any]]) -> None:
+            if ev_writer is not None:  # a run's events first: a row is there only with them
+                for e in evs:
+                    ev_writer.write_nosync(e)
+                ev_writer.sync()
+                events.extend(evs)
+            writer.write(row)
+            rows.append(row)
+
+        try:
+            if todo:
+                for i, result in runs(todo):
+                    ahead[i] = result
+                    if bar is not None:
+                        bar.update(1)
+                    while written in ahead:
+                        # Taken out before it is written: an interruption inside the write
+                        # must not leave it to be written again below.
+                        row, evs = ahead.pop(written)
+                        written += 1
+                        record(row, evs)
+        finally:
+            for i in sorted(ahead):
+                record(*ahead.pop(i))
+            if bar is not None:
+                bar.close()
+    keys = {s.key for s in specs}
+    return [r for r in rows if results.key(r) in keys], events
+
+
+def waiting(run: str, endpoint: str, count: int) -> None:
+    """Tell the user, on stderr, how nodes join a run that waits for them."""
+    nodes = "node" if count == 1 else "nodes"
+    print(
+        f"tartarus: run {run} waits for {count} {nodes} to join: on each, run "
+        f"`tartarus node --connect {endpoint}` (with --body nxt on a robot)",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def zenoh_runs(fn: RunFn, z: ZenohSettings) -> Runs:
+    """Run specs one after another on one zenoh launcher (each run is N processes already):
+    `fn(spec, launcher.run)`."""
+
+    def runs(todo: list[Any]) -> Iterator[tuple[int, tuple[dict, list]]]:
+        from tartarus_py.backends.zenoh.launcher import ZenohLauncher
+        from tartarus_py.experiments import resolve
+
+        with ZenohLauncher(z, resolve=resolve, preload=PRELOAD, notify=waiting) as launcher:
+            for i, spec in enumerate(todo):
+                yield i, fn(spec, launcher.run)
+
+    return runs

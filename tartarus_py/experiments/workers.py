@@ -1,0 +1,99 @@
+"""Worker processes for a set of runs, watched so that none can hang or outlive it.
+
+Each worker takes (index, RunSpec) tasks from a queue and returns rows. The parent polls the
+result queue with a timeout and checks every worker's exit code, so a worker killed from
+outside (OOM killer, SIGKILL) is reported instead of waited for. Workers ignore SIGINT: Ctrl-C
+reaches the parent, which terminates them (then kills any that linger) within a bounded time.
+Start method: forkserver with the emulator preloaded (spawn where forkserver is missing).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import queue
+import signal
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+__all__ = ["WorkerDied", "run_all", "run_parallel"]
+
+_JOIN_S = 5.0
+
+
+class WorkerDied(RuntimeError):
+    """A worker process ended without returning its run."""
+
+
+def _context() -> Any:
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(["tartarus_py.experiments.preload"])
+        return ctx
+    return mp.get_context("spawn")
+
+
+def _work(fn: Callable[[Any], Any], tasks: Any, results: Any) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for index, item in iter(tasks.get, None):
+        try:
+            results.put((index, fn(item), None))
+        except Exception as exc:  # noqa: BLE001 - reported to the parent as one line
+            results.put((index, None, f"{type(exc).__name__}: {exc}"))
+
+
+def run_all(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> Iterator[tuple[int, Any]]:
+    """Yield (index, fn(item)) for every item: in this process for one job (0: one per core)
+    or one item, else in watched workers (in any order)."""
+    jobs = jobs or os.cpu_count() or 1
+    if jobs <= 1 or len(items) <= 1:
+        for i, item in enumerate(items):
+            yield i, fn(item)
+    else:
+        yield from run_parallel(fn, items, jobs)
+
+
+def run_parallel(
+    fn: Callable[[Any], Any], items: Sequence[Any], jobs: int
+) -> Iterator[tuple[int, Any]]:
+    """Yield (index, fn(item)) as workers finish them, in any order."""
+    ctx = _context()
+    tasks, results = ctx.Queue(), ctx.Queue()
+    for i, item in enumerate(items):
+        tasks.put((i, item))
+    n = max(1, min(jobs, len(items)))
+    for _ in range(n):
+        tasks.put(None)
+    procs = [ctx.Process(target=_work, args=(fn, tasks, results), daemon=True) for _ in range(n)]
+    try:
+        for p in procs:
+            p.start()
+        left = len(items)
+        while left:
+            try:
+                index, value, error = results.get(timeout=0.25)
+            except queue.Empty:
+                dead = [p.exitcode for p in procs if p.exitcode not in (None, 0)]
+                if dead or all(p.exitcode == 0 for p in procs):
+                    code = dead[0] if dead else 0
+                    how = f"signal {-code}" if code < 0 else f"exit code {code}"
+                    raise WorkerDied(f"a worker process died ({how}) mid-sweep") from None
+                continue
+            if error is not None:
+                raise WorkerDied(f"a run failed in a worker: {error}")
+            left -= 1
+            yield index, value
+    finally:
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            if p.pid is None:  # never started (the start itself failed)
+                continue
+            p.join(_JOIN_S)
+            if p.is_alive():
+                p.kill()
+                p.join(1.0)
+        for q in (tasks, results):
+            q.cancel_join_thread()
+            q.close()
