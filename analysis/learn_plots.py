@@ -13,11 +13,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import Circle, Rectangle  # noqa: E402
+# matplotlib's object API (Figure, not pyplot): drawing here never selects or switches the
+# backend of the program that imports us (a notebook keeps its own).
+from matplotlib import colormaps
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Rectangle
 
 __all__ = ["evolution_figure", "repertoire_figure", "trajectory_figure"]
 
@@ -26,7 +26,6 @@ def _save(fig: Any, stem: Path) -> list[Path]:
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
     fig.savefig(paths[0], dpi=150)
     fig.savefig(paths[1])
-    plt.close(fig)
     return paths
 
 
@@ -35,9 +34,10 @@ def evolution_figure(
 ) -> list[Path]:
     """Fig. 5 for one robot's run: `events` are its records, in iteration order."""
     evs = sorted(events, key=lambda e: e["iteration"])
-    fig, ax = plt.subplots(figsize=(11, 4.6), layout="constrained")
+    fig = Figure(figsize=(11, 4.6), layout="constrained")
+    ax = fig.subplots()
     ids = sorted({e["antibody"] for e in evs})
-    cmap = plt.get_cmap("tab20")
+    cmap = colormaps["tab20"]
     colour = {a: cmap(i % 20) for i, a in enumerate(ids)}
     # The best antibodies: highest fitness of their champion at the end.
     last: dict[int, float] = {}
@@ -95,7 +95,8 @@ def repertoire_figure(
 ) -> list[Path]:
     """Paratopes in two projections of epitope space: light (left vs right) and
     ultrasonic vs colour; marker size by concentration, a circle of radius ε per antibody."""
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.8), layout="constrained")
+    fig = Figure(figsize=(10, 4.8), layout="constrained")
+    axes = fig.subplots(1, 2)
     cmax = max([ab["concentration"] for ab in repertoire] + [1e-9])
     for ax, (i, j), (xl, yl) in zip(
         axes,
@@ -123,7 +124,8 @@ def trajectory_figure(
     """One testing phase: the robot's path coloured by time, the light, the pucks before
     (hollow) and after (filled)."""
     conds = list(test)
-    fig, axes = plt.subplots(1, len(conds), figsize=(5 * len(conds), 5), layout="constrained")
+    fig = Figure(figsize=(5 * len(conds), 5), layout="constrained")
+    axes = fig.subplots(1, len(conds))
     axes = [axes] if len(conds) == 1 else list(axes)
     for ax, cond in zip(axes, conds, strict=True):
         t = test[cond]

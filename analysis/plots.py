@@ -7,13 +7,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+# matplotlib's object API (Figure, not pyplot): drawing here never selects or switches the
+# backend of the program that imports us (a notebook keeps its own).
+from matplotlib.figure import Figure
+from matplotlib.patches import Patch
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
-
-from tartarus_py.analysis.stats import summarize  # noqa: E402
+from tartarus_py.analysis.stats import summarize
 
 __all__ = ["draw_figure"]
 
@@ -25,7 +24,8 @@ def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "
     """Draw the figure from runs.jsonl rows; write out_stem.png and out_stem.svg."""
     summary = summarize(rows)
     sizes = sorted({s["nodes"] for s in summary})
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(summary) + 1.5), 4.8), layout="constrained")
+    fig = Figure(figsize=(max(6.0, 1.1 * len(summary) + 1.5), 4.8), layout="constrained")
+    ax = fig.subplots()
     ax2 = ax.twinx()
     width, gap = 0.38, 0.9
     x = 0.0
@@ -106,5 +106,4 @@ def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "
     paths = [out_stem.with_suffix(".png"), out_stem.with_suffix(".svg")]
     fig.savefig(paths[0], dpi=150)
     fig.savefig(paths[1])
-    plt.close(fig)
     return paths

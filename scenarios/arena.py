@@ -21,7 +21,7 @@ import numpy as np
 
 from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
 
-__all__ = ["Arena", "ArenaConfig", "SimBody"]
+__all__ = ["Arena", "ArenaConfig"]
 
 
 @dataclass(frozen=True)
@@ -405,41 +405,3 @@ class Arena:
         # Averaged over headings, max of the two sideways sensors' gains is 0.5 + 1/pi.
         mean_on = float(np.mean(c.ambient + b * (0.5 + 1 / math.pi)))
         return 0.5 * (c.ambient + mean_on)
-
-
-class SimBody:
-    """Robot `index` of an arena behind the body contract. With one robot per arena (the
-    default) `step` advances the whole world; robots sharing an arena are stepped together
-    by `Arena.step`."""
-
-    def __init__(self, arena: Arena | None = None, index: int = 0) -> None:
-        self.arena = arena if arena is not None else Arena()
-        if not 0 <= index < self.arena.k:
-            raise ValueError(f"robot {index} is not in an arena of {self.arena.k}")
-        self.index = index
-        self.pose: tuple[float, float, float] | None = None  # placement for reset, if fixed
-
-    def reset(self, seed: int | None = None) -> Reading:
-        a = self.arena
-        a.reset(seed, None if self.pose is None else [self.pose])
-        return a.read(self.index)
-
-    def step(self, left: float, right: float) -> Reading:
-        a = self.arena
-        if a.k == 1:
-            a.step(((left, right),))
-        else:
-            raise RuntimeError("robots sharing an arena are stepped by Arena.step")
-        return a.read(self.index)
-
-    def stop(self) -> None:
-        self.arena.v[self.index] = (0.0, 0.0)
-
-    def close(self) -> None:
-        self.stop()
-
-    def __enter__(self) -> SimBody:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()

@@ -1,4 +1,11 @@
-"""tartarus-py: distributed embodied evolution of robot swarms (DESIGN.md §1)."""
+"""tartarus-py: distributed embodied evolution of robot swarms (docs/architecture.md).
 
-__version__ = "0.1.0"
-__all__ = ["__version__"]
+The Python API (docs/api.md): `emulate` and `learn` make one run and return its results row;
+`sweep` and `learn_sweep` make a set of runs, as `tartarus emulate` and `tartarus learn` do,
+and return their rows. Parameters are keywords named as the command line's flags.
+"""
+
+from tartarus_py._version import __version__
+from tartarus_py.api import emulate, learn, learn_sweep, sweep
+
+__all__ = ["__version__", "emulate", "learn", "learn_sweep", "sweep"]

@@ -6,8 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tartarus_py.scenarios.arena import Arena, ArenaConfig, SimBody
+from tartarus_py.scenarios.arena import Arena, ArenaConfig
 from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, Reading, check_body
+from tartarus_py.scenarios.sim_body import SimBody
 
 NO_NOISE = ArenaConfig(us_noise=0.0, ls_noise=0.0)
 

@@ -227,3 +227,20 @@ def test_a_killed_worker_is_reported_in_one_line_and_finished_runs_are_kept(tmp_
     while marked_processes(marker) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert marked_processes(marker) == []
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--body", "nxt"], "tartarus node needs --connect ENDPOINT"),
+        (["--connect", "tcp/127.0.0.1:1", "--nxt-device", "/dev/x"], "is for --body nxt"),
+        (["--connect", "tcp/127.0.0.1:1", "--run", "a/b"], "is not a run id"),
+        (["--connect", "tcp/127.0.0.1:1", "--id", "-4"], "--id -4 must be 0 or more"),
+        (["--connect", "tcp/127.0.0.1:1"], "a node needs the swarm key"),
+    ],
+)
+def test_bad_node_flags_exit_2_with_one_line(args, message, capsys, monkeypatch):
+    monkeypatch.delenv("TARTARUS_SWARM_KEY", raising=False)
+    assert main(["node", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err

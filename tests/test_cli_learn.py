@@ -34,6 +34,14 @@ TINY = [
         (["--start", "north"], "--start: expected 'x,y' or 'x,y,heading'"),
         (["--sharing", "gossip"], "--sharing: unknown value 'gossip'"),
         (["--robots", "2", "--sharing", "ipkt", "--ipkts", "3"], "--ipkts: 3 iPkts for 2 robots"),
+        (["--robots", "0"], "--robots: 0 is out of range (must be >= 1)"),
+        (["--body", "nxt", "--robots", "3"], "--body nxt: 3 robots started here need as many"),
+        (["--body", "nxt", "--nxt-device", "/dev/a", "--robots", "2"], "--nxt-device gives 1"),
+        (["--nxt-device", "/dev/rfcomm0"], "--nxt-device is for --body nxt"),
+        (["--join", "1"], "--join needs --backend zenoh"),
+        (["--backend", "zenoh", "--robots", "2", "--join", "3"], "--join: 3 joining robots"),
+        (["--body", "brick"], "--body: unknown value 'brick'"),
+        (["--policy", "teleport"], "--policy: unknown value 'teleport'"),
     ],
 )
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(args, message, capsys, tmp_path):

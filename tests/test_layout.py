@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import ast
 import tomllib
 from pathlib import Path
+
+import networkx as nx
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -23,3 +26,114 @@ def test_every_package_folder_installs_beneath_the_one_namespace():
     listed = set(st["packages"])
     assert found == listed, f"packages missing from pyproject: {sorted(found - listed)}"
     assert all(p == "tartarus_py" or p.startswith("tartarus_py.") for p in listed)
+
+
+# --- the layers (docs/architecture.md, "Layers") --------------------------------------------
+
+FOLDERS = {"tartarus_py": "tartarus_py", "agents": "agents", "ipm": "ipm"}
+FOLDERS |= {"scenarios": "scenarios", "analysis": "analysis"}
+SUBPACKAGES = ("core", "backends", "experiments", "config", "cli")
+# What the sans-I/O core must never import: no event loop, no network, no processes, no files.
+NOT_IN_CORE = {
+    "simpy",
+    "zenoh",
+    "multiprocessing",
+    "subprocess",
+    "socket",
+    "select",
+    "signal",
+    "threading",
+    "os",
+    "io",
+    "pathlib",
+    "shutil",
+    "tempfile",
+    "tomllib",
+    "json",
+}
+
+
+def _modules():
+    """(layer, path, tree) of every module: the card's folders, tartarus_py's subpackages,
+    and tartarus_py's own modules as 'front' (the API and __main__)."""
+    for top, folder in FOLDERS.items():
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            rel = path.relative_to(ROOT / folder).parts
+            if top != "tartarus_py":
+                layer = top
+            elif rel[0] in SUBPACKAGES:
+                layer = rel[0]
+            elif rel[0] == "_version.py":
+                layer = "version"
+            else:
+                layer = "front"
+            yield layer, path, ast.parse(path.read_text())
+
+
+def _imports(tree):
+    for n in ast.walk(tree):
+        if isinstance(n, ast.Import):
+            yield from (a.name for a in n.names)
+        elif isinstance(n, ast.ImportFrom) and n.module and n.level == 0:
+            yield n.module
+
+
+def _layer_of(module: str) -> str | None:
+    parts = module.split(".")
+    if parts[0] != "tartarus_py":
+        return None
+    if len(parts) == 1:
+        return "front"
+    if parts[1] in (*SUBPACKAGES, *FOLDERS):
+        return parts[1]
+    return "version" if parts[1] == "_version" else "front"
+
+
+def _graph():
+    g = nx.DiGraph()
+    for layer, path, tree in _modules():
+        g.add_node(layer)
+        for mod in _imports(tree):
+            other = _layer_of(mod)
+            if other is not None and other != layer:
+                g.add_edge(layer, other, where=str(path.relative_to(ROOT)))
+    return g
+
+
+def test_the_core_does_no_io_and_imports_only_the_core():
+    for layer, path, tree in _modules():
+        if layer != "core":
+            continue
+        for mod in _imports(tree):
+            top = mod.split(".")[0]
+            assert top not in NOT_IN_CORE, f"{path.name} imports {mod}"
+            assert _layer_of(mod) in (None, "core"), f"{path.name} imports {mod}"
+        calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)]
+        assert not any(isinstance(c.func, ast.Name) and c.func.id == "open" for c in calls), path
+
+
+def test_the_layers_import_each_other_without_a_cycle():
+    g = _graph()
+    cycles = list(nx.simple_cycles(g))
+    assert not cycles, [
+        [g.edges[a, b]["where"] for a, b in nx.utils.pairwise(c + c[:1])] for c in cycles
+    ]
+    # Backends run experiments they are handed and import none; learners, iPkts and bodies
+    # know no backend, no experiment, no front door.
+    assert not any(g.has_edge("backends", x) for x in ("experiments", "cli", "front"))
+    for lower in ("agents", "ipm", "scenarios", "analysis"):
+        assert set(g.successors(lower)) <= {"core", "agents"}, (lower, list(g.successors(lower)))
+
+
+def test_the_cycle_check_sees_a_cycle():
+    g = nx.DiGraph([("core", "experiments"), ("experiments", "core")])
+    assert list(nx.simple_cycles(g))
+
+
+def test_no_module_is_longer_than_about_four_hundred_lines():
+    long = {
+        str(path.relative_to(ROOT)): n
+        for _, path, _ in _modules()
+        if (n := len(path.read_text().splitlines())) > 430
+    }
+    assert not long, long

@@ -126,6 +126,11 @@ def test_zenoh_agrees_with_sim_on_gamma_and_eta(tmp_path, marker):
         # 10 % band would fail by chance about one time in six; 15 % keeps it about 1 in 50.
         tolerance = 0.10 if scheme == "bcast" else 0.15
         assert abs(g_zen - g_sim) <= tolerance * g_sim, (scheme, g_zen, g_sim)
+        # One row builder: the same keys, with the same meanings (docs/results.md); e.g.
+        # end_time is when the run was quiesced, here once every node reached the cap.
+        assert set(zen[0]) == set(sim[0])
+        e_zen, e_sim = fmean(r["end_time"] for r in zen), fmean(r["end_time"] for r in sim)
+        assert abs(e_zen - e_sim) <= 0.1 * e_sim, (e_zen, e_sim)
 
         zen = [r for r in _rows(tmp_path / "conv") if r["scheme"] == scheme]
         assert not any(r["censored"] for r in zen)
@@ -488,3 +493,41 @@ def test_user_errors_are_one_line_and_exit_2(tmp_path, marker):
         "1",
     )
     assert rc == 2 and err.count("\n") == 1 and "does not exist" in err
+
+
+def test_a_spec_naming_an_unknown_experiment_is_one_line_and_exit_2(tmp_path, marker):
+    """A validly signed spec for an experiment this installation does not have: the node
+    refuses it in one line, whatever else the controller says."""
+    import msgspec
+
+    from tartarus_py.backends.zenoh.control import CONTROLLER, Epoch, Epochs, Spec
+
+    _, env = marker
+    key = b"\x11" * 32
+    ctl = Codec(key, ControlEnvelope)
+    spec = Spec(experiment="weather", spec=msgspec.Raw(msgspec.msgpack.encode({})), nodes=2)
+    with router(env) as loc:
+        # The test's session answers as a controller would; the node is a separate process,
+        # started (fork + exec) after the session is open, which runs no Python in the child.
+        with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
+            answers = {
+                "spec": ctl.seal(ControlEnvelope(CONTROLLER, spec)),
+                "topo": ctl.seal(
+                    ControlEnvelope(CONTROLLER, Epochs(epochs=[Epoch(epoch=0, adj=[[1], [0]])]))
+                ),
+            }
+            qs = [
+                s.declare_queryable(
+                    f"tartarus/r1/{name}", lambda q, b=body, n=name: q.reply(f"tartarus/r1/{n}", b)
+                )
+                for name, body in answers.items()
+            ]
+            node = cli(
+                "node", "--connect", loc, "--run", "r1", "--id", "0",
+                env={**env, "TARTARUS_SWARM_KEY": key.hex()},
+            )  # fmt: skip
+            _, err = node.communicate(timeout=60)
+            for q in qs:
+                q.undeclare()
+    assert node.returncode == 2 and err.count("\n") == 1, err
+    assert "unknown experiment 'weather'" in err

@@ -13,7 +13,7 @@ import argparse
 import os
 import sys
 
-from tartarus_py import __version__
+from tartarus_py._version import __version__
 from tartarus_py.cli import emulate, learn, node, plot
 from tartarus_py.cli.common import Parser
 from tartarus_py.config import ConfigError

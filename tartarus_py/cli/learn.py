@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     except (ZenohError, BrickError) as exc:
         print(f"tartarus: error: {exc}", file=sys.stderr)
         return 2
-    write_learn_outputs(rows, events, out)
+    print(write_learn_outputs(rows, events, out))
     print(
         f"\nresults: {out}/  (config.toml, runs.jsonl, events.jsonl, summary.csv, "
         "evolution.png, repertoire.png, trajectory.png)"
@@ -74,17 +74,10 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def write_learn_outputs(
-    rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path
-) -> None:
-    """summary.csv, the printed table and claims, and the figures of a set of learning runs."""
+def write_learn_outputs(rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path) -> str:
+    """Write summary.csv and the figures of a set of learning runs; return the text to print
+    (the testing phase's table and the claims)."""
     from tartarus_py.analysis.immune import check_learning_claims, measures_table
-    from tartarus_py.analysis.learn_plots import (
-        evolution_figure,
-        repertoire_figure,
-        trajectory_figure,
-    )
-    from tartarus_py.scenarios.arena import ArenaConfig
 
     table = measures_table(rows)
     with open(out / "summary.csv", "w", newline="") as fh:
@@ -92,13 +85,23 @@ def write_learn_outputs(
     widths = [max(len(r[i]) for r in table) for i in range(len(table[0]))]
     lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in table]
     lines.insert(1, "  ".join("-" * w for w in widths))
-    print("Testing phase, means over runs (reward per step; shares of the test time):")
-    print("\n".join(lines))
+    text = ["Testing phase, means over runs (reward per step; shares of the test time):", *lines]
     claims = check_learning_claims(rows, events)
     if claims:
-        print('\nClaims (docs/immune.md, "Claims"), over these runs:')
-        for c in claims:
-            print("  " + c.line())
+        text.append('\nClaims (docs/immune.md, "Claims"), over these runs:')
+        text += ["  " + c.line() for c in claims]
+    _figures(rows, events, out)
+    return "\n".join(text)
+
+
+def _figures(rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path) -> None:
+    from tartarus_py.analysis.learn_plots import (
+        evolution_figure,
+        repertoire_figure,
+        trajectory_figure,
+    )
+    from tartarus_py.scenarios.arena import ArenaConfig
+
     # Figures of the first run's first robot, the immune learner's if there is one.
     first = min(
         (r for r in rows if r["robots_detail"]),

@@ -34,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
             rows = read_runs(runs, LEARN_REQUIRED)
             if not rows:
                 raise ConfigError(f"{str(runs)!r} holds no complete run")
-            write_learn_outputs(rows, read_events(out / "events.jsonl"), out)
+            write_learn_outputs(rows, read_events(out / "events.jsonl"), out)  # figures
             print(f"figures: {out}/evolution.png, repertoire.png, trajectory.png")
             return 0
         from tartarus_py.cli.emulate import write_outputs

@@ -12,7 +12,7 @@ import dataclasses
 from collections import Counter
 from typing import Any
 
-from tartarus_py import __version__
+from tartarus_py._version import __version__
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.record import RunRecord
 

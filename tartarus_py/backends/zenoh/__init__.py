@@ -1,6 +1,8 @@
 """The zenoh backend (docs/zenoh.md): every node a process, every message a real publication.
 
 `keys` builds every key expression, `session` opens sessions, `control` holds the control
-plane's messages, `node` is a node process, `run` one run's controller, `launcher` the session
-and process factory for a set of runs, `warm` the forkserver's warm-up.
+plane's messages; a node process is `node`, with its `links` (epochs and subscriptions) and
+`join` (asking the controller for the spec and, from elsewhere, for an id); `run` is one
+run's controller, `launcher` the session and process factory for a set of runs, `warm` the
+forkserver's warm-up.
 """

@@ -9,13 +9,9 @@ thread decodes them and calls the node through the interpreter, so node logic is
 concurrently. The node iterates once per `period` seconds (1 ± jitter); one that falls behind
 iterates back to back until it has caught up.
 
-Links: the node subscribes to the `tx` key of every node that is its neighbour in the next
-epoch, the current one or the three before it (under load a frame can sit in its sender's
-zenoh queue for over an epoch; a narrower window lost 0.1-0.45 % of frames with 100 nodes).
-Every frame carries the epoch its sender was in; it is taken as received only if the sender
-was a neighbour in that epoch, so delivery follows the edges at send time whatever the delay,
-and sends and receives are counted alike on both sides. Losing the router does not stop a
-node: it learns on, zenoh reconnects, and the node fetches the epochs it missed.
+Links follow the topology epochs (links.py): delivery follows the edges at send time whatever
+the delay, and sends and receives are counted alike on both sides. Losing the router does not
+stop a node: it learns on, zenoh reconnects, and the node fetches the epochs it missed.
 """
 
 from __future__ import annotations
@@ -39,22 +35,18 @@ import zenoh
 
 from tartarus_py.backends.zenoh.control import (
     CONTROLLER,
-    JOINER,
     Collect,
     ControlEnvelope,
-    Epoch,
     Epochs,
     Go,
-    Join,
     Quiesce,
-    Refused,
     Report,
-    Slot,
-    Spec,
     Status,
     Stop,
 )
+from tartarus_py.backends.zenoh.join import claim_id, fetch_spec, find_run, query_controller
 from tartarus_py.backends.zenoh.keys import Keys
+from tartarus_py.backends.zenoh.links import Links
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, direct, open_session
 from tartarus_py.config import ZenohSettings
 from tartarus_py.core.accounting import Accounting
@@ -65,7 +57,6 @@ from tartarus_py.core.seeds import RunSeeds
 
 __all__ = ["NodeArgs", "NodeDriver", "main"]
 
-_KEEP_EPOCHS = 8
 _NODE_RUNTIME = (
     "(app: (worker_threads: 2), acc: (handover: app), tx: (handover: app), "
     "rx: (handover: app), net: (handover: app))"
@@ -103,10 +94,6 @@ class NodeDriver:
         self.ctl = Codec(args.key, ControlEnvelope)
         self.q: queue.SimpleQueue = queue.SimpleQueue()  # data frames
         self.cq: queue.SimpleQueue = queue.SimpleQueue()  # control and topology: served first
-        self.adj: dict[int, frozenset[int]] = {}  # epoch -> my neighbours
-        self.sorted_adj: dict[int, tuple[int, ...]] = {}
-        self.subs: dict[int, Any] = {}  # neighbour id -> subscriber of its tx key
-        self.rx_pubs: dict[int, Any] = {}
         self.timers: list[tuple[float, int, Any]] = []
         self.timer_seq = 0
         self.rejected: Counter[str] = Counter()  # control frames refused, sends dropped
@@ -116,7 +103,7 @@ class NodeDriver:
         self.iterations = 0
         self.last_status: tuple | None = None
         self.status_at = 0.0
-        self.sub_epoch: int | None = None
+        self.links_: Links | None = None
         self.controller_lost: float | None = None
         self.topo_query_at = 0.0
         self.node: Any = None
@@ -133,9 +120,9 @@ class NodeDriver:
             self._setup()
             self._loop()
         finally:
-            for obj in reversed(
-                self._closers + list(self.subs.values()) + list(self.rx_pubs.values())
-            ):
+            if self.links_ is not None:
+                self.links_.close()
+            for obj in reversed(self._closers):
                 try:
                     obj.undeclare()
                 except Exception:  # noqa: BLE001 - closing anyway
@@ -147,21 +134,22 @@ class NodeDriver:
             self.session.close()
 
     def _setup(self) -> None:
-        a = self.args
-        run = a.run or self._find_run()
+        a, s = self.args, self.session
+        run = a.run or find_run(s, self.ctl, a.endpoint, self.rejected)
         self.keys = Keys(run)
-        spec = self._fetch_spec()
+        spec = fetch_spec(s, self.ctl, self.keys, a.endpoint, a.spec_timeout)
         try:
             self.experiment = a.resolve(spec.experiment, bytes(spec.spec))
         except ValueError as exc:
             raise ZenohError(f"the spec of run {run} is refused: {exc}") from None
         plan = self.experiment.plan
         if not a.launched:
-            self.me = self._claim(a.node)
+            self.me = claim_id(s, self.ctl, self.keys, a.node, self.rejected)
             print(f"tartarus node: joined run {run} as node {self.me}", flush=True)
         if not 0 <= self.me < plan.nodes:
             raise ZenohError(f"node id {self.me} is not in run {run} (0..{plan.nodes - 1})")
         self.plan = plan
+        self.plan_every = plan.rewire_every
         seeds = RunSeeds(plan.run_seed, plan.nodes)
         try:
             self.node = self.experiment.build_node(self.me, seeds, a.local)
@@ -177,6 +165,8 @@ class NodeDriver:
         if a.out:
             Path(a.out).mkdir(parents=True, exist_ok=True)
             self.events = open(Path(a.out) / "events.jsonl", "a", encoding="utf-8")  # noqa: SIM115
+        put = self.q.put
+        self.links_ = Links(s, self.keys, self.me, lambda frame, j: put((_DATA, frame, j)))
         self._declare()
 
     def _declare(self) -> None:
@@ -204,68 +194,9 @@ class NodeDriver:
         self.status_pub = s.declare_publisher(k.status(self.me), congestion_control=block)
         self._closers += [self.tx, self.status_pub]
         self._query_topology(self.args.spec_timeout)
-        if not self.adj:
+        if not self.links_.adj:
             raise ZenohError(f"the controller of run {k.run} sent no topology")
         self._closers.append(s.liveliness().declare_token(k.alive(self.me)))
-
-    def _replies(self, key: str, msg: Any = None, timeout: float = 10.0) -> list[Any]:
-        """The controller's valid answers to a query on `key` (with `msg` as its payload)."""
-        payload = None if msg is None else self.ctl.seal(ControlEnvelope(JOINER, msg))
-        out = []
-        for reply in self.session.get(key, payload=payload, timeout=timeout):
-            if reply.ok is None:
-                continue
-            try:
-                env = self.ctl.decode(reply.ok.payload.to_bytes())
-            except Rejected as exc:
-                self.rejected["control-" + exc.reason] += 1
-                continue
-            if env.src == CONTROLLER:
-                out.append(env.msg)
-        return out
-
-    def _find_run(self) -> str:
-        runs = sorted(
-            {
-                m.run
-                for m in self._replies(Keys.JOIN_ALL, Join(node=-1, claim=False), 5.0)
-                if isinstance(m, Slot)
-            }
-        )
-        if not runs:
-            raise ZenohError(
-                f"no run at {self.args.endpoint} waits for nodes to join (or the swarm key "
-                "is not its controller's)"
-            )
-        if len(runs) > 1:
-            raise ZenohError(f"several runs wait for nodes ({', '.join(runs)}): give --run")
-        return runs[0]
-
-    def _claim(self, want: int) -> int:
-        for m in self._replies(self.keys.join, Join(node=want, claim=True)):
-            if isinstance(m, Slot) and m.node >= 0:
-                return m.node
-            if isinstance(m, Refused):
-                raise ZenohError(m.reason)
-        raise ZenohError(f"the controller of run {self.keys.run} did not answer the join")
-
-    def _fetch_spec(self) -> Spec:
-        refused = False
-        for reply in self.session.get(self.keys.spec, timeout=self.args.spec_timeout):
-            if reply.ok is None:
-                continue
-            try:
-                env = self.ctl.decode(reply.ok.payload.to_bytes())
-            except Rejected:
-                refused = True
-                continue
-            if env.src == CONTROLLER and isinstance(env.msg, Spec):
-                return env.msg
-        if refused:
-            raise ZenohError(
-                f"the spec of run {self.keys.run} was refused: is the swarm key the controller's?"
-            )
-        raise ZenohError(f"no controller answers for run {self.keys.run} at {self.args.endpoint}")
 
     # --- Port: what the interpreter asks of a driver -------------------------------------------
 
@@ -275,11 +206,11 @@ class NodeDriver:
 
     def links(self, node: int) -> tuple[int, tuple[int, ...], frozenset[int]]:
         e = self._epoch()
-        return e, self.sorted_adj[e], self.adj[e]
+        return e, self.links_.sorted_adj[e], self.links_.adj[e]
 
     def send(self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool) -> None:
         try:
-            (self.tx if broadcast else self._rx_pub(dsts[0])).put(frame)
+            (self.tx if broadcast else self.links_.rx_pub(dsts[0])).put(frame)
         except Exception:  # noqa: BLE001 - no router at this moment: the node learns on
             self.rejected["send-dropped"] += 1
 
@@ -343,10 +274,11 @@ class NodeDriver:
         while self.timers and self.timers[0][0] <= now and not self.quiesced:
             _, _, event = heapq.heappop(self.timers)
             interp.timer(me, event)
-        if self._epoch() != self.sub_epoch:  # the wanted set changes only with the epoch
-            self._resubscribe()
+        links = self.links_
+        if self._epoch() != links.sub_epoch:  # the wanted set changes only with the epoch
+            links.follow(now, self.plan.rewire_every)
         clock_epoch = math.floor(now / self.plan.rewire_every)
-        if clock_epoch > max(self.adj) and time.monotonic() > self.topo_query_at:
+        if clock_epoch > max(links.adj) and time.monotonic() > self.topo_query_at:
             self.topo_query_at = time.monotonic() + 1.0  # epochs went missing: ask for them
             self._query_topology(1.0)
 
@@ -373,12 +305,7 @@ class NodeDriver:
             self.controller_lost = None
 
     def _admit(self, dst: int, env: Any) -> bool:
-        nbrs = self.adj.get(env.epoch)
-        if nbrs is None:
-            self.interp.rejected["epoch"] += 1
-            return False
-        # Not a link in the epoch it was sent in: the sender did not send it to us.
-        return env.src in nbrs
+        return self.links_.admit(env, self.interp.rejected)
 
     def _control(self, frame: bytes) -> Any:
         """The message of a control frame from the controller, or None (refusal counted)."""
@@ -412,58 +339,18 @@ class NodeDriver:
             self._add_epochs(msg.epochs if isinstance(msg, Epochs) else [msg])
 
     def _add_epochs(self, epochs: list[Any]) -> None:
-        for ep in epochs:
-            if isinstance(ep, Epoch) and self.me < len(ep.adj):
-                nbrs = ep.adj[self.me]
-                self.adj[ep.epoch] = frozenset(nbrs)
-                self.sorted_adj[ep.epoch] = tuple(sorted(nbrs))
-        for old in sorted(self.adj)[:-_KEEP_EPOCHS]:
-            del self.adj[old], self.sorted_adj[old]
-        if self.adj:
-            self._resubscribe()
+        self.links_.add(epochs, self.now() if self.t0 is not None else None, self.plan_every)
 
     def _query_topology(self, timeout: float) -> None:
-        for msg in self._replies(self.keys.topo, timeout=timeout):
+        for msg in query_controller(
+            self.session, self.ctl, self.keys.topo, None, timeout, self.rejected
+        ):
             if isinstance(msg, Epochs):
                 self._add_epochs(msg.epochs)
 
-    # --- outgoing ------------------------------------------------------------------------------
-
     def _epoch(self) -> int:
         """The epoch to send in: the current one by the clock, or the newest known before it."""
-        e = math.floor(self.now() / self.plan.rewire_every) if self.t0 is not None else 0
-        if e in self.adj:
-            return e
-        known = [k for k in self.adj if k <= e]
-        return max(known) if known else min(self.adj)
-
-    def _rx_pub(self, dst: int) -> Any:
-        pub = self.rx_pubs.get(dst)
-        if pub is None:
-            pub = self.session.declare_publisher(
-                self.keys.rx(dst), congestion_control=zenoh.CongestionControl.BLOCK
-            )
-            self.rx_pubs[dst] = pub
-        return pub
-
-    def _resubscribe(self) -> None:
-        """Listen only to nodes that are my neighbours in the next epoch, the current one or
-        the three before it, so zenoh delivers along the emulated edges (module docstring)."""
-        e = self._epoch() if self.adj else 0
-        self.sub_epoch = e
-        want: set[int] = set()
-        for k in (e - 3, e - 2, e - 1, e, e + 1):
-            want |= self.adj.get(k, frozenset())
-        have = set(self.subs)
-        if want == have:
-            return
-        put = self.q.put
-        for j in want - have:
-            self.subs[j] = self.session.declare_subscriber(
-                self.keys.tx(j), direct(lambda x, j=j: put((_DATA, x.payload.to_bytes(), j)))
-            )
-        for j in have - want:
-            self.subs.pop(j).undeclare()
+        return self.links_.epoch(self.now() if self.t0 is not None else None, self.plan_every)
 
     def _publish_status(self, testing: bool = False) -> None:
         if self.t0 is None:

@@ -36,13 +36,12 @@ from tartarus_py.backends.zenoh.control import (
     Go,
     Join,
     Quiesce,
-    Refused,
     Report,
-    Slot,
     Spec,
     Status,
     Stop,
 )
+from tartarus_py.backends.zenoh.join import JoinSlots
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.node import NodeArgs
 from tartarus_py.backends.zenoh.node import main as node_main
@@ -58,7 +57,6 @@ _STOP_S = 5.0  # every child is joined or killed within this after a run ends
 AHEAD = 3  # epochs are published this many epochs in advance
 _START_LEAD_S = 0.1
 GONE_GRACE_S = 5.0  # a node from elsewhere whose token is gone this long is dead
-CLAIM_S = 15.0  # a join claim not followed by a liveliness token is released after this
 STALL_S = 30.0  # past the cap, a node that shows no progress this long is waited for no more
 
 
@@ -93,7 +91,7 @@ class ZenohRun:
         self.decls: list[Any] = []
         self.alive: set[int] = set()
         self.gone: dict[int, float] = {}  # node from elsewhere -> when its token went
-        self.claims: dict[int, float] = {}  # join slot -> when it was claimed
+        self.slots = JoinSlots(self.run_id, self.n, self.join)
         self.dead: dict[int, float] = {}
         self.state: dict[int, Status] = {}
         self.progress: dict[int, tuple[int, bool, float]] = {}
@@ -142,36 +140,9 @@ class ZenohRun:
                 self.rejected["join-" + exc.reason] += 1
             return
         with self.lock:
-            answer = self._join(env.msg)
+            answer = self.slots.answer(env.msg, self.alive)
         if answer is not None:
             query.reply(self.keys.join, self._seal(answer))
-
-    def _join(self, m: Join) -> Any:
-        run, now = self.run_id, time.monotonic()
-        slots = range(self.n - self.join, self.n)
-        free = [
-            i
-            for i in slots
-            if i not in self.alive and now - self.claims.get(i, -CLAIM_S) >= CLAIM_S
-        ]
-        if not m.claim:
-            return Slot(run=run, node=-1) if free else None
-        if m.node < 0:
-            if not free:
-                return Refused(run=run, reason=f"run {run} has no free place for another node")
-            node = free[0]
-        else:
-            node = m.node
-            if node in self.alive:
-                return Refused(run=run, reason=f"node {node} of run {run} is alive already")
-            if node not in slots:
-                return Refused(
-                    run=run, reason=f"node {node} of run {run} is started by its controller"
-                )
-            if node not in free:
-                return Refused(run=run, reason=f"node {node} of run {run} is being joined")
-        self.claims[node] = now
-        return Slot(run=run, node=node)
 
     def _declare(self) -> None:
         s, k, put = self.s, self.keys, self.q.put
@@ -336,7 +307,7 @@ class ZenohRun:
                 if sample_kind == zenoh.SampleKind.PUT:
                     self.alive.add(node)
                     self.gone.pop(node, None)
-                    self.claims.pop(node, None)
+                    self.slots.arrived(node)
                 else:
                     self.alive.discard(node)
                     self.gone.setdefault(node, time.monotonic())

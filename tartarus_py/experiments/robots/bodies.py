@@ -13,8 +13,9 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
-from tartarus_py.scenarios.arena import Arena, ArenaConfig, SimBody
+from tartarus_py.scenarios.arena import Arena, ArenaConfig
 from tartarus_py.scenarios.body import Reading
+from tartarus_py.scenarios.sim_body import SimBody
 
 __all__ = ["Paced", "check_bricks", "make_body"]
 

@@ -1,0 +1,125 @@
+"""The Python API (docs/api.md): emulations and learning runs from a notebook, rows back.
+
+Every keyword is a parameter by its flag's name (`rewire_every` for `--rewire-every`), checked
+as the CLI checks it (a bad value raises `ConfigError` with the CLI's one-line message).
+`emulate` and `learn` make one run and return its runs.jsonl row (and, for learning, its
+event records); `sweep` and `learn_sweep` make a set of runs into a results folder, exactly as
+`tartarus emulate` and `tartarus learn` do, and return its rows. Nothing here draws unless
+asked (`figures=True`), and drawing never switches matplotlib's backend.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+__all__ = ["emulate", "learn", "learn_sweep", "sweep"]
+
+
+@contextmanager
+def _folder(out: str | Path | None) -> Iterator[Path]:
+    if out is not None:
+        yield Path(out)
+        return
+    with tempfile.TemporaryDirectory(prefix="tartarus-") as d:
+        yield Path(d) / "results"
+
+
+def _split(kw: dict[str, Any], table: dict[str, Any]) -> dict[str, Any]:
+    from tartarus_py.config import ConfigError
+
+    unknown = sorted(set(kw) - set(table))
+    if unknown:
+        raise ConfigError(f"unknown parameter {unknown[0]!r}")
+    return kw
+
+
+def sweep(out: str | Path | None = None, *, figures: bool = False, **config: Any) -> list[dict]:
+    """`tartarus emulate` with these parameters: every row of the sweep. `out`: the results
+    folder (resumed if it holds this sweep; default: a temporary one, removed afterwards)."""
+    from tartarus_py.config import EMULATE_TABLE, sweep_from_mapping
+    from tartarus_py.experiments.orgate.runs import run_sweep
+
+    cfg = sweep_from_mapping(_split(config, EMULATE_TABLE))
+    with _folder(out) as folder:
+        rows = run_sweep(cfg, folder)
+        if figures:
+            from tartarus_py.cli.emulate import write_outputs
+
+            write_outputs(rows, folder)
+    return rows
+
+
+def _one(fn: Any, spec: Any, backend: str, zenoh: Any) -> Any:
+    """fn(spec) on the sim backend, or fn(spec, runner) on a zenoh launcher of its own."""
+    if backend == "sim":
+        return fn(spec)
+    from tartarus_py.experiments.sweep import zenoh_runs
+
+    ((_, result),) = list(zenoh_runs(fn, zenoh)([spec]))
+    return result
+
+
+def emulate(
+    *, nodes: int = 20, scheme: str = "ipkt", ipkts: int = 2, run: int = 0, seed: int = 0,
+    **params: Any,
+) -> dict[str, Any]:  # fmt: skip
+    """One emulation run: run `run` of size `nodes` of the sweep seeded `seed`; its row."""
+    from tartarus_py.config import EMULATE_TABLE, sweep_from_mapping
+    from tartarus_py.core.seeds import run_seed
+    from tartarus_py.experiments.orgate.experiment import RunSpec, run_programs
+    from tartarus_py.experiments.orgate.runs import run_one
+
+    values = {"nodes": (nodes,), "schemes": (scheme,), "ipkts": (str(ipkts),), "seed": seed}
+    cfg = sweep_from_mapping({**_split(params, EMULATE_TABLE), **values})
+    x = ipkts if scheme == "ipkt" else 0
+    spec = RunSpec(nodes, scheme, x, run, seed, run_seed(seed, nodes, run), cfg.params)
+    spec = RunSpec(**{**spec.__dict__, "programs": run_programs(cfg.params)})
+
+    def fn(s: RunSpec, runner: Any = None) -> dict[str, Any]:
+        return run_one(s, runner=runner)
+
+    return _one(fn, spec, cfg.backend, cfg.zenoh)
+
+
+def learn_sweep(
+    out: str | Path | None = None, *, figures: bool = False, **config: Any
+) -> tuple[list[dict], list[dict]]:
+    """`tartarus learn` with these parameters: (every row, every event record)."""
+    from tartarus_py.config import LEARN_TABLE, learn_from_mapping
+    from tartarus_py.experiments.robots.runs import run_learn_sweep
+
+    cfg = learn_from_mapping(_split(config, LEARN_TABLE))
+    with _folder(out) as folder:
+        rows, events = run_learn_sweep(cfg, folder)
+        if figures:
+            from tartarus_py.cli.learn import write_learn_outputs
+
+            write_learn_outputs(rows, events, folder)
+    return rows, events
+
+
+def learn(
+    *, run: int = 0, seed: int = 0, controller: str = "immune", **params: Any
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """One learning run: run `run` of the set seeded `seed`; (its row, its event records)."""
+    from tartarus_py.config import LEARN_TABLE, ConfigError, learn_from_mapping
+    from tartarus_py.core.seeds import run_seed
+    from tartarus_py.experiments.robots.experiment import LearnSpec, learn_programs, resolve
+    from tartarus_py.experiments.robots.runs import Bodies, run_learn
+
+    if controller not in ("immune", "single"):
+        raise ConfigError(f"--controller: one run has one controller, not {controller!r}")
+    cfg = learn_from_mapping({**_split(params, LEARN_TABLE), "controller": controller})
+    p = cfg.params
+    rs = run_seed(seed, p.robots, run)
+    spec = LearnSpec(resolve(p, controller), controller, run, seed, rs, learn_programs(p))
+    bodies = Bodies.of(cfg)
+
+    def fn(s: LearnSpec, runner: Any = None) -> tuple[dict, list]:
+        return run_learn(s, bodies, runner)
+
+    return _one(fn, spec, cfg.backend, cfg.zenoh)
