@@ -73,3 +73,12 @@ def test_measured_fields_are_the_documented_measurements():
     assert set(MEASURED) == set(_documented("Measurements of this execution"))
     row = run_one(spec(nodes=4, scheme="bcast", iterations=5, until="cap"))
     assert not set(MEASURED) & set(comparable(row))
+
+
+def test_a_run_whose_nodes_fell_behind_the_clock_is_flagged():
+    from tartarus_py.experiments.rows import lag_warning
+
+    on_time = {"max_lag": 0.4, "period": 0.1}
+    assert lag_warning([on_time, on_time]) is None
+    late = lag_warning([on_time, {"max_lag": 37.2, "period": 0.1}])
+    assert late is not None and "1 of 2 runs" in late and "37 iterations at --period 0.1" in late

@@ -183,13 +183,13 @@ def test_forged_and_corrupt_packets_are_counted_and_the_nodes_run_on(tmp_path, m
             s.put(rx, good_shape)  # signed with another key
             s.put(rx, good_shape[:20])  # truncated
             s.put(rx, b"\x00" * 64)  # garbage
-            s.put(f"tartarus/{run}/node/3/tx", good_shape)  # on a neighbour's broadcast key
+            s.put(f"tartarus/{run}/node/3/rx", good_shape)  # into another node's inbox
             forged_stop = Codec(b"s" * 32, ControlEnvelope).seal(ControlEnvelope(2**31, Stop()))
             s.put(f"tartarus/{run}/ctl", forged_stop)  # must not stop anyone
             _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     (row,) = _rows(tmp_path / "o")
-    assert row["rejected"].get("mac", 0) >= 3
+    assert row["rejected"].get("mac") == 3 and row["rejected"].get("short") == 1
     assert row["rejected"].get("control-mac", 0) == 5  # every node saw the forged stop ...
     assert row["evaluations"] == 5 * 80  # ... and ran on to the cap
     assert row["reports_missing"] == [] and row["dead_nodes"] == []

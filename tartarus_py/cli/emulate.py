@@ -39,6 +39,7 @@ def run(args: argparse.Namespace) -> int:
     from tartarus_py.analysis.stats import check_claims
     from tartarus_py.backends.zenoh.session import ZenohError
     from tartarus_py.experiments.orgate.runs import run_sweep
+    from tartarus_py.experiments.rows import lag_warning
     from tartarus_py.experiments.workers import WorkerDied
 
     cfg = sweep_from_mapping(config_values(args, EMULATE_TABLE))
@@ -56,6 +57,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"tartarus: error: {exc}", file=sys.stderr)
         return 2
     summary = write_outputs(rows, out)
+    warning = lag_warning(rows)
+    if warning:
+        print(f"tartarus: {warning}", file=sys.stderr)
     print(format_summary(summary))
     claims = check_claims(rows)
     if claims:

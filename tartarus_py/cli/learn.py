@@ -45,6 +45,7 @@ def _terminate(signum: int, frame: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.session import ZenohError
     from tartarus_py.experiments.robots.runs import plan_learn, run_learn_sweep
+    from tartarus_py.experiments.rows import lag_warning
     from tartarus_py.experiments.workers import WorkerDied
     from tartarus_py.scenarios.nxt_body import BrickError
 
@@ -67,6 +68,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"tartarus: error: {exc}", file=sys.stderr)
         return 2
     print(write_learn_outputs(rows, events, out))
+    warning = lag_warning(rows)
+    if warning:
+        print(f"tartarus: {warning}", file=sys.stderr)
     print(
         f"\nresults: {out}/  (config.toml, runs.jsonl, events.jsonl, summary.csv, "
         "evolution.png, repertoire.png, trajectory.png)"

@@ -34,6 +34,7 @@ class NodeReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     rejected: dict[str, _Count]
     cpu_s: Annotated[float, msgspec.Meta(ge=0)] = 0.0  # the node process's CPU time (zenoh)
     result: dict[str, Any] = {}  # the experiment's record of the node (JSON-like)
+    lag: Annotated[float, msgspec.Meta(ge=0)] = 0.0  # most iterations behind its schedule
 
 
 def node_report(
@@ -43,6 +44,7 @@ def node_report(
     undeliverable: int,
     rejected: dict[str, int] | None = None,
     cpu_s: float = 0.0,
+    lag: float = 0.0,
 ) -> NodeReport:
     """The report of `node` from its driver's accounting; `rejected` adds what the driver
     refused on its behalf (frames that failed to decode at it)."""
@@ -60,6 +62,7 @@ def node_report(
         rejected=refused,
         cpu_s=cpu_s,
         result=node.result(),
+        lag=lag,
     )
 
 

@@ -16,7 +16,9 @@ from tartarus_py._version import __version__
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.record import RunRecord
 
-__all__ = ["MEASURED", "build_row", "comparable"]
+__all__ = ["MEASURED", "build_row", "comparable", "lag_warning"]
+
+LAG_WARNING = 1.0  # iterations behind schedule that make a zenoh run worth a warning
 
 MEASURED = ("started", "launch_s", "wall_s", "cpu_s_per_node")
 """Fields that measure this execution (times, CPU), not the run: they vary between runs of the
@@ -83,6 +85,7 @@ def build_row(
         "solved_final": record.solved_final,
         "dead_nodes": sorted(record.dead_nodes),
         "ipkts_lost": record.ipkts_lost,
+        "max_lag": round(max((r.lag for r in record.reports.values()), default=0.0), 3),
         "reports_missing": sorted(i for i in range(n) if i not in record.reports),
         "run_id": record.run_id,
         "version": __version__,
@@ -91,3 +94,17 @@ def build_row(
         "wall_s": round(record.wall_s, 4),
         "cpu_s_per_node": round(cpu / max(1, len(record.reports)), 6),
     }
+
+
+def lag_warning(rows: list[dict[str, Any]]) -> str | None:
+    """A line for the user when some node fell behind the run's clock, else None."""
+    late = [r for r in rows if r.get("max_lag", 0.0) > LAG_WARNING]
+    if not late:
+        return None
+    worst = max(late, key=lambda r: r["max_lag"])
+    return (
+        f"warning: in {len(late)} of {len(rows)} runs nodes fell behind the clock (up to "
+        f"{worst['max_lag']:.0f} iterations at --period {worst['period']:g}): this machine "
+        "cannot run them that fast, so their iterations are farther apart than the "
+        'topology\'s; give a longer --period (docs/zenoh.md, "A machine too small")'
+    )

@@ -1,7 +1,6 @@
 """Every zenoh key expression of a run, built in one place (docs/zenoh.md).
 
-tartarus/<run>/node/<id>/tx     a node's broadcasts; its current neighbours subscribe
-tartarus/<run>/node/<id>/rx     unicast to a node (hello replies, iPkt migrations)
+tartarus/<run>/node/<id>/rx     a node's inbox: its neighbours' broadcasts and unicasts
 tartarus/<run>/topo             topology epochs (controller only; also a queryable)
 tartarus/<run>/ctl              go / quiesce / collect / stop (controller only)
 tartarus/<run>/status/<id>      a node's solved / hosted-iPkt changes
@@ -45,9 +44,6 @@ class Keys:
         self.spec = f"{self.root}/spec"
         self.controller = f"{self.root}/controller"
         self.join = f"{self.root}/join"
-
-    def tx(self, node: int) -> str:
-        return f"{self.root}/node/{node}/tx"
 
     def rx(self, node: int) -> str:
         return f"{self.root}/node/{node}/rx"

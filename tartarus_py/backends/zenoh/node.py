@@ -9,8 +9,9 @@ thread decodes them and calls the node through the interpreter, so node logic is
 concurrently. The node iterates once per `period` seconds (1 ± jitter); one that falls behind
 iterates back to back until it has caught up.
 
-Links follow the topology epochs (links.py): delivery follows the edges at send time whatever
-the delay, and sends and receives are counted alike on both sides. Losing the router does not
+Every node listens on its own inbox, and senders address the neighbours of the epoch they send
+in (links.py): delivery follows the edges at send time whatever the delay, and sends and
+receives are counted alike on both sides. Losing the router does not
 stop a node: it learns on, zenoh reconnects, and the node fetches the epochs it missed.
 """
 
@@ -63,6 +64,8 @@ _NODE_RUNTIME = (
 )
 _DATA, _CTL, _TOPO, _GONE, _BACK = "data", "ctl", "topo", "gone", "back"
 _WAKE = ("wake", None, None)
+NODE_NICENESS = 5  # launched node processes yield to their launcher
+DATA_BUDGET = 1000  # frames handed to the node between two looks at its clock
 STATUS_EVERY_S = 1.0  # a node re-sends its status this often (a router may have lost it)
 CONTROLLER_GRACE_S = 10.0  # a controller gone this long (not a router restart) ends the node
 
@@ -101,6 +104,7 @@ class NodeDriver:
         self.period = 1.0
         self.quiesced = self.stopped = self.started = self.collect = False
         self.iterations = 0
+        self.lag = 0.0
         self.last_status: tuple | None = None
         self.status_at = 0.0
         self.links_: Links | None = None
@@ -165,8 +169,7 @@ class NodeDriver:
         if a.out:
             Path(a.out).mkdir(parents=True, exist_ok=True)
             self.events = open(Path(a.out) / "events.jsonl", "a", encoding="utf-8")  # noqa: SIM115
-        put = self.q.put
-        self.links_ = Links(s, self.keys, self.me, lambda frame, j: put((_DATA, frame, j)))
+        self.links_ = Links(s, self.keys, self.me)
         self._declare()
 
     def _declare(self) -> None:
@@ -190,9 +193,8 @@ class NodeDriver:
             s.liveliness().declare_subscriber(k.controller, direct(gone)),
         ]
         block = zenoh.CongestionControl.BLOCK
-        self.tx = s.declare_publisher(k.tx(self.me), congestion_control=block)
         self.status_pub = s.declare_publisher(k.status(self.me), congestion_control=block)
-        self._closers += [self.tx, self.status_pub]
+        self._closers.append(self.status_pub)
         self._query_topology(self.args.spec_timeout)
         if not self.links_.adj:
             raise ZenohError(f"the controller of run {k.run} sent no topology")
@@ -210,7 +212,7 @@ class NodeDriver:
 
     def send(self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool) -> None:
         try:
-            (self.tx if broadcast else self.links_.rx_pub(dsts[0])).put(frame)
+            self.links_.put(dsts, frame)
         except Exception:  # noqa: BLE001 - no router at this moment: the node learns on
             self.rejected["send-dropped"] += 1
 
@@ -232,8 +234,20 @@ class NodeDriver:
                 item = self.q.get(timeout=self._wait() if self.cq.empty() else 0.0)
             except queue.Empty:
                 item = None
-            if item is not None:
+            # Everything that has arrived goes to the node before its next iteration: a node
+            # whose iterations are long (a robot) would otherwise fall behind its queue and
+            # meet frames of epochs it no longer knows. A budget keeps iterations going
+            # under a flood; control frames interrupt it.
+            handled = 0
+            while item is not None:
                 self._handle(*item)
+                handled += 1
+                if handled >= DATA_BUDGET or not self.cq.empty():
+                    break
+                try:
+                    item = self.q.get_nowait()
+                except queue.Empty:
+                    item = None
             if self.collect and self.q.empty():
                 self.collect = False
                 self._report()
@@ -259,6 +273,9 @@ class NodeDriver:
         now = self.now()
         interp, me = self.interp, self.me
         if self.iterations < self.plan.iterations and now >= self.next_at:
+            # How far behind its schedule the node is: more than an iteration means the
+            # machine cannot run the swarm at this period (the row's max_lag says so).
+            self.lag = max(self.lag, now - self.next_at)
             if not self.started:
                 self.started = True
                 interp.start(me)
@@ -274,13 +291,14 @@ class NodeDriver:
         while self.timers and self.timers[0][0] <= now and not self.quiesced:
             _, _, event = heapq.heappop(self.timers)
             interp.timer(me, event)
-        links = self.links_
-        if self._epoch() != links.sub_epoch:  # the wanted set changes only with the epoch
-            links.follow(now, self.plan.rewire_every)
+        # Epochs are published ahead of the clock; a node that knows none beyond it lost
+        # their publications (the router went away, say) and asks the controller for them.
+        # A late publication (a busy controller) is not worth a blocking query: until it
+        # comes the node sends in the newest epoch it knows, as do its neighbours.
         clock_epoch = math.floor(now / self.plan.rewire_every)
-        if clock_epoch > max(links.adj) and time.monotonic() > self.topo_query_at:
-            self.topo_query_at = time.monotonic() + 1.0  # epochs went missing: ask for them
-            self._query_topology(1.0)
+        if clock_epoch > max(self.links_.adj) + 1 and time.monotonic() > self.topo_query_at:
+            self.topo_query_at = time.monotonic() + 2.0
+            self._query_topology(0.5)
 
     def _log_events(self) -> None:
         drain = getattr(self.node, "drain", None)
@@ -339,7 +357,7 @@ class NodeDriver:
             self._add_epochs(msg.epochs if isinstance(msg, Epochs) else [msg])
 
     def _add_epochs(self, epochs: list[Any]) -> None:
-        self.links_.add(epochs, self.now() if self.t0 is not None else None, self.plan_every)
+        self.links_.add(epochs)
 
     def _query_topology(self, timeout: float) -> None:
         for msg in query_controller(
@@ -387,6 +405,7 @@ class NodeDriver:
             undeliverable=self.interp.undeliverable[self.me],
             rejected=dict(self.interp.rejected + self.rejected),
             cpu_s=time.process_time(),
+            lag=self.lag,
         )
         self.session.put(
             self.keys.report(self.me),
@@ -408,6 +427,10 @@ def main(args: NodeArgs) -> int:
     session (and a robot's body) on the way out. Errors are one line and exit status 2."""
     if args.launched:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        # On one machine the launcher is the router and the topology controller: when the
+        # nodes ask for more CPU than there is, it must not be the one that waits, or epochs
+        # come late and every node falls behind (docs/zenoh.md, "A machine too small").
+        os.nice(NODE_NICENESS)
     # A node sends a few small messages per iteration: one pool of two zenoh worker threads is
     # plenty, where zenoh's default of several pools costs ~17 threads (and their malloc
     # arenas) per process. Read when the first session opens; an explicit setting wins.
