@@ -135,4 +135,5 @@ class Evaluation:
     def _fitness(self) -> float:
         # An evaluation cut short counts its mean step reward over τ steps
         # (docs/interpretations.md, "Immune learner").
-        return self.total / self.n * self.tau if self.n else 0.0
+        # A Python float whatever the body's numbers are (numpy's do not go on the wire).
+        return float(self.total / self.n * self.tau) if self.n else 0.0

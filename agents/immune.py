@@ -216,7 +216,8 @@ class ImmuneLearner(Evaluation):
         # controller did its job, e.g. turned away from a wall).
         scored = self.n >= self.min_steps
         if not scored:
-            fitness = (self.total + self.total_recovery) / (self.n + self.recovery) * self.tau
+            steps = self.n + self.recovery
+            fitness = float((self.total + self.total_recovery) / steps * self.tau)
         self._tell(fitness)
         self.evaluations += 1
         self.iteration += 1

@@ -1,17 +1,25 @@
-"""Benchmark of the sharing emulator (issue 2's performance figures).
+"""Benchmark of the sharing emulator (issues 2 and 9's performance figures).
 
 Prints: the default sweep's wall time through the real CLI (jobs 1 and 2, as a ratio of the
 60 s budget and of each other); one N = 1000 run per scheme (vs the 30 s budget); the cost
 per node-iteration at growing N, as a ratio to the bare OR-gate evaluation measured in this
 same process (the learner's own work, so the ratio is the emulator's overhead); and where the
-time of an N = 1000 run goes, by module. Run: .venv/bin/python bench/bench_emulate.py
+time of an N = 1000 run goes, by module.
+
+With `--baseline REV` it first measures this tree against the commit REV in the same run,
+through the same command line (a git worktree of REV, run from its own folder): the default
+sweep's wall time and the cost per node-iteration, alternating the two trees and taking
+medians, as ratios this tree / REV (below 1: faster).
+Run: .venv/bin/python bench/bench_emulate.py [--baseline c83be9a] [--skip-sweep]
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import json
 import pstats
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -22,8 +30,12 @@ from pathlib import Path
 import numpy as np
 
 from tartarus_py.config import RunParams
-from tartarus_py.emulate import RunSpec, run_one, run_seed
+from tartarus_py.core.seeds import run_seed
+from tartarus_py.experiments.orgate.experiment import RunSpec
+from tartarus_py.experiments.orgate.runs import run_one
 from tartarus_py.scenarios.orgate import N_WEIGHTS, OrGate
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def bare_evaluation_us(k: int = 20000) -> float:
@@ -35,25 +47,74 @@ def bare_evaluation_us(k: int = 20000) -> float:
     return (time.perf_counter() - t) / k * 1e6
 
 
-def cli_sweep(jobs: int) -> float:
+def cli(tree: Path, *args: str) -> tuple[float, list[dict]]:
+    """`python -m tartarus_py emulate ARGS` run from `tree` (whose tartarus_py it imports):
+    (wall seconds of the command, its rows)."""
     with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "o"
         t = time.perf_counter()
         subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "tartarus_py",
-                "emulate",
-                "--quiet",
-                "--jobs",
-                str(jobs),
-                "--out",
-                str(Path(d) / "o"),
-            ],
+            [sys.executable, "-m", "tartarus_py", "emulate", "--quiet", "--out", str(out), *args],
             check=True,
             stdout=subprocess.DEVNULL,
+            cwd=tree,
         )
-        return time.perf_counter() - t
+        wall = time.perf_counter() - t
+        return wall, [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+
+
+def cli_sweep(jobs: int, tree: Path = ROOT) -> float:
+    return cli(tree, "--jobs", str(jobs))[0]
+
+
+def per_iteration_us(tree: Path, n: int, scheme: str) -> float:
+    """Microseconds per node-iteration of one run to the cap (the run's own wall_s)."""
+    x = ["--ipkts", str(max(1, n // 10))] if scheme == "ipkt" else []
+    _, (row,) = cli(
+        tree, "--nodes", str(n), "--runs", "1", "--schemes", scheme, *x,
+        "--until", "cap", "--iterations", "50", "--jobs", "1",
+    )  # fmt: skip
+    return row["wall_s"] / row["evaluations"] * 1e6
+
+
+def against_baseline(rev: str, repeat: int, sweep: bool) -> None:
+    """This tree vs commit `rev`, alternating, medians of `repeat` (module docstring)."""
+    with tempfile.TemporaryDirectory() as d:
+        base = Path(d) / "baseline"
+        subprocess.run(
+            ["git", "worktree", "add", "--detach", str(base), rev],
+            check=True,
+            cwd=ROOT,
+            capture_output=True,
+        )
+        try:
+            trees = {"this tree": ROOT, rev: base}
+            print(f"this tree against {rev} (medians of {repeat}, alternating):")
+            if sweep:
+                walls: dict[str, list[float]] = {k: [] for k in trees}
+                for _ in range(repeat):
+                    for k, tree in trees.items():
+                        walls[k].append(cli_sweep(2, tree))
+                now, then = (statistics.median(walls[k]) for k in trees)
+                print(
+                    f"  default sweep (120 runs, jobs=2): {now:.1f} s vs {then:.1f} s "
+                    f"= {now / then:.2f} x"
+                )
+            for n in (20, 80, 320, 1000):
+                for scheme in ("bcast", "ipkt"):
+                    us: dict[str, list[float]] = {k: [] for k in trees}
+                    for _ in range(repeat):
+                        for k, tree in trees.items():
+                            us[k].append(per_iteration_us(tree, n, scheme))
+                    now, then = (statistics.median(us[k]) for k in trees)
+                    print(
+                        f"  per node-iteration N={n:<5} {scheme:5} {now:5.1f} us vs "
+                        f"{then:5.1f} us = {now / then:.2f} x"
+                    )
+        finally:
+            subprocess.run(
+                ["git", "worktree", "remove", "--force", str(base)], cwd=ROOT, capture_output=True
+            )
 
 
 def one_run(n: int, scheme: str, x: int, **params) -> tuple[float, dict]:
@@ -89,7 +150,11 @@ def profile_by_module(n: int) -> list[tuple[str, float]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-sweep", action="store_true", help="skip the CLI sweeps")
+    ap.add_argument("--baseline", default="", help="also compare with this commit, in this run")
+    ap.add_argument("--repeat", type=int, default=3, help="measurements per tree (medians)")
     args = ap.parse_args()
+    if args.baseline:
+        against_baseline(args.baseline, args.repeat, not args.skip_sweep)
 
     base = bare_evaluation_us()
     print(f"baseline: one bare OR-gate evaluation = {base:.1f} us (this process)")

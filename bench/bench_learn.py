@@ -25,7 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from tartarus_py.config import LearnParams
-from tartarus_py.learn import LearnSpec, learn_seed, resolve, run_learn
+from tartarus_py.core.seeds import run_seed
+from tartarus_py.experiments.robots.experiment import LearnSpec, resolve
+from tartarus_py.experiments.robots.runs import run_learn
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
 
 V_MAX = 0.3 * 0.7  # m/s at the 70 % cap
@@ -120,7 +122,7 @@ def irsim(robots: int, size: float, pucks: int, seconds: float) -> float | None:
 def one_run(scenario: str) -> float:
     p = resolve(LearnParams(scenario=scenario), "immune")
     t0 = time.perf_counter()
-    run_learn(LearnSpec(p, "immune", 0, 0, learn_seed(0, 0)))
+    run_learn(LearnSpec(p, "immune", 0, 0, run_seed(0, 1, 0)))
     return time.perf_counter() - t0
 
 

@@ -1,17 +1,21 @@
-"""Benchmark of the zenoh backend (issue 3's performance figures).
+"""Benchmark of the zenoh backend (issues 3 and 9's performance figures).
 
 Prints: launch-to-all-alive time and total PSS of a 100-node swarm; message throughput of the
 project's transport as a node runs it (codec frame + BLOCK publisher + direct callback + queue
 + MAC check and decode on the node's thread) as a ratio of raw zenoh-python pub/sub measured in
 the same process on the same frame sizes (100 B, 2 KB), with its default callback and a direct
 one; 100 nodes at 10 iterations/s for --soak seconds (lost messages = sends − receives in
-unicast counting, CPU per node); the wall time of one 80-node b-cast and one 80-node iPkt run.
-Run: .venv/bin/python bench/bench_zenoh.py [--soak 60]
+unicast counting, CPU per node); the wall time of one 80-node b-cast and one 80-node iPkt run;
+and learning robots (`--parts robots`): 100 robot processes with simulated bodies, launch to
+all alive, CPU per robot-iteration against the sim backend's in this process, and the wall
+time of a 100-robot S1 run on zenoh and on sim.
+Run: .venv/bin/python bench/bench_zenoh.py [--soak 60] [--parts launch,throughput,soak,runs,robots]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import queue
 import threading
@@ -20,16 +24,25 @@ from pathlib import Path
 
 import zenoh
 
-from tartarus_py.codec import Codec
-from tartarus_py.config import RunParams, RunSpec, ZenohSettings
-from tartarus_py.emulate import run_seed
-from tartarus_py.zsession import (
+from tartarus_py.backends.sim import SimBackend
+from tartarus_py.backends.zenoh.launcher import ZenohLauncher
+from tartarus_py.backends.zenoh.session import (
     client_config,
     direct,
     open_session,
     router_config,
     router_locators,
 )
+from tartarus_py.config import RunParams, ZenohSettings, learn_from_mapping
+from tartarus_py.core.seeds import run_seed
+from tartarus_py.experiments import resolve
+from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
+from tartarus_py.experiments.orgate.nodes import Controller
+from tartarus_py.experiments.orgate.runs import run_one
+from tartarus_py.experiments.robots.experiment import LearningRobots
+from tartarus_py.experiments.robots.runs import Bodies, learn_row, plan_learn
+from tartarus_py.experiments.sweep import PRELOAD
+from tartarus_py.ipm.ipkt import Payload
 
 
 def _descendants(root: int) -> list[int]:
@@ -73,10 +86,8 @@ def swarm_launch_and_pss(launcher, n: int = 100) -> dict:
 
     t = threading.Thread(target=watch, daemon=True)
     t.start()
-    spec = RunSpec(
-        n, "bcast", 0, 0, 0, run_seed(0, n, 0), RunParams(until="cap", iterations=30), "zenoh"
-    )
-    row = launcher.run(spec)
+    spec = RunSpec(n, "bcast", 0, 0, 0, run_seed(0, n, 0), RunParams(until="cap", iterations=30))
+    row = run_one(spec, runner=launcher.run)
     stop.set()
     t.join()
     return {"launch_s": row["launch_s"], "pss_mb": peak["kb"] / 1024, "procs": peak["procs"]}
@@ -86,9 +97,7 @@ def throughput(endpoint: str, size: int, count: int) -> dict[str, float]:
     """Messages per second on one key, same frame size: raw zenoh-python pub/sub (its default
     callback, and a direct one) against the project's transport as a node runs it."""
     z = ZenohSettings()
-    codec = Codec(b"k" * 32)
-    from tartarus_py.ipm.ipkt import Payload
-    from tartarus_py.messages import Controller
+    codec = OrGateSharing.wire.codec(b"k" * 32)
 
     # A controller message whose frame is about `size` bytes; the application builds it once,
     # the transport encodes, MACs, sends, receives, checks and decodes it every time.
@@ -153,9 +162,7 @@ def main() -> None:
     )
     args = ap.parse_args()
     parts = set(args.parts.split(","))
-    from tartarus_py.backends.zenoh_launch import ZenohLauncher
-
-    with ZenohLauncher(ZenohSettings()) as launcher:
+    with ZenohLauncher(ZenohSettings(), resolve=resolve, preload=PRELOAD) as launcher:
         if "launch" in parts:
             _launch(launcher)
         if "throughput" in parts:
@@ -164,6 +171,8 @@ def main() -> None:
             _soak(launcher, args.soak)
         if "runs" in parts:
             _runs(launcher)
+        if "robots" in parts:
+            _robots(launcher)
 
 
 def _launch(launcher) -> None:
@@ -179,10 +188,7 @@ def codec_cost(size: int, n: int = 20000) -> tuple[float, float]:
     """Microseconds to encode and to decode one frame of about `size` bytes (best of 5)."""
     import timeit
 
-    from tartarus_py.ipm.ipkt import Payload
-    from tartarus_py.messages import Controller
-
-    codec = Codec(b"k" * 32)
+    codec = OrGateSharing.wire.codec(b"k" * 32)
     msg = Controller(payload=Payload(weights=[0.5] * max(1, (size - 60) // 9), fitness=3.0))
     frame = codec.encode(1, msg, 0)
     enc = min(timeit.repeat(lambda: codec.encode(1, msg, 0), number=n, repeat=5))
@@ -215,17 +221,10 @@ def _throughput() -> None:
 def _soak(launcher, seconds: float) -> None:
     iters = int(seconds * 10)
     spec = RunSpec(
-        100,
-        "bcast",
-        0,
-        0,
-        0,
-        run_seed(0, 100, 0),
-        RunParams(until="cap", iterations=iters, period=0.1),
-        "zenoh",
+        100, "bcast", 0, 0, 0, run_seed(0, 100, 0), RunParams(until="cap", iterations=iters)
     )
     t0 = time.perf_counter()
-    row = launcher.run(spec)
+    row = run_one(spec, runner=launcher.run)
     wall = time.perf_counter() - t0
     lost = row["sends"] - row["receives"]
     print(
@@ -238,14 +237,50 @@ def _soak(launcher, seconds: float) -> None:
 
 def _runs(launcher) -> None:
     for scheme, x in (("bcast", 0), ("ipkt", 8)):
-        spec = RunSpec(80, scheme, x, 0, 0, run_seed(0, 80, 0), RunParams(), "zenoh")
+        spec = RunSpec(80, scheme, x, 0, 0, run_seed(0, 80, 0), RunParams())
         t0 = time.perf_counter()
-        row = launcher.run(spec)
+        row = run_one(spec, runner=launcher.run)
         print(
             f"one 80-node {scheme} run (x={x}, until converged): "
             f"{time.perf_counter() - t0:.1f} s wall (launch {row['launch_s']:.2f} s, "
             f"t90 {row['t90']}, gamma {row['gamma']:.1f}, eta {row['eta']})"
         )
+
+
+def _robot_run(launcher, test_steps: int) -> tuple[dict, dict]:
+    """One 100-robot S1 bcast run on zenoh and the same run on sim: (zenoh row, sim row)."""
+    # As `tartarus learn --backend zenoh --robots 100 --sharing bcast` plans it (its period).
+    cfg = learn_from_mapping(
+        {"backend": "zenoh", "robots": 100, "sharing": "bcast", "test_steps": test_steps}
+    )
+    (spec,) = plan_learn(dataclasses.replace(cfg, runs=1))
+    zen = learn_row(spec, launcher.run(LearningRobots(spec)), Bodies())
+    backend = SimBackend(LearningRobots(spec))
+    sim = learn_row(spec, backend.run(), Bodies())
+    return zen, sim
+
+
+def _robots(launcher) -> None:
+    # CPU per robot-iteration with a one-step testing phase (training only), then a default run.
+    zen, sim = _robot_run(launcher, test_steps=1)
+    per = {
+        k: r["cpu_s_per_node"] * 100 / r["evaluations"] * 1e3 for k, r in (("z", zen), ("s", sim))
+    }
+    print(
+        f"100 robot processes (S1, bcast, simulated bodies): launch to all alive "
+        f"{zen['launch_s']:.2f} s (= {zen['launch_s'] / 3:.2f} x the 3 s budget); CPU per "
+        f"robot-iteration {per['z']:.2f} ms on zenoh vs {per['s']:.2f} ms on sim "
+        f"(= {per['z'] / per['s']:.1f} x), training only; frames {zen['receives']} received "
+        f"of {zen['sends']} sent, nodes at most {zen['max_lag']:.0f} iterations behind"
+    )
+    zen, sim = _robot_run(launcher, test_steps=1500)
+    print(
+        f"one 100-robot S1 run (200 iterations, 3 test episodes of 1500 steps): zenoh "
+        f"{zen['wall_s']:.1f} s wall (period {zen['period']:g} s, launch {zen['launch_s']:.2f} s, "
+        f"max lag {zen['max_lag']:.0f} iterations), sim {sim['wall_s']:.1f} s "
+        f"(= {zen['wall_s'] / sim['wall_s']:.2f} x); antibodies per robot "
+        f"{zen['antibodies']:.1f} vs {sim['antibodies']:.1f}"
+    )
 
 
 if __name__ == "__main__":

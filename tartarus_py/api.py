@@ -10,6 +10,7 @@ asked (`figures=True`), and drawing never switches matplotlib's backend.
 
 from __future__ import annotations
 
+import dataclasses
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -65,12 +66,13 @@ def _one(fn: Any, spec: Any, backend: str, zenoh: Any) -> Any:
 
 def emulate(
     *, nodes: int = 20, scheme: str = "ipkt", ipkts: int = 2, run: int = 0, seed: int = 0,
-    **params: Any,
+    experiment: type | None = None, **params: Any,
 ) -> dict[str, Any]:  # fmt: skip
-    """One emulation run: run `run` of size `nodes` of the sweep seeded `seed`; its row."""
+    """One emulation run: run `run` of size `nodes` of the sweep seeded `seed`; its row.
+    `experiment`: a class derived from OrGateSharing to run instead (docs/extending.md)."""
     from tartarus_py.config import EMULATE_TABLE, sweep_from_mapping
     from tartarus_py.core.seeds import run_seed
-    from tartarus_py.experiments.orgate.experiment import RunSpec, run_programs
+    from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec, run_programs
     from tartarus_py.experiments.orgate.runs import run_one
 
     values = {"nodes": (nodes,), "schemes": (scheme,), "ipkts": (str(ipkts),), "seed": seed}
@@ -79,8 +81,10 @@ def emulate(
     spec = RunSpec(nodes, scheme, x, run, seed, run_seed(seed, nodes, run), cfg.params)
     spec = RunSpec(**{**spec.__dict__, "programs": run_programs(cfg.params)})
 
+    cls = experiment or OrGateSharing
+
     def fn(s: RunSpec, runner: Any = None) -> dict[str, Any]:
-        return run_one(s, runner=runner)
+        return run_one(s, runner=runner, experiment=cls)
 
     return _one(fn, spec, cfg.backend, cfg.zenoh)
 
@@ -103,23 +107,32 @@ def learn_sweep(
 
 
 def learn(
-    *, run: int = 0, seed: int = 0, controller: str = "immune", **params: Any
-) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """One learning run: run `run` of the set seeded `seed`; (its row, its event records)."""
+    *, run: int = 0, seed: int = 0, controller: str = "immune", experiment: type | None = None,
+    **params: Any,
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:  # fmt: skip
+    """One learning run: run `run` of the set seeded `seed`; (its row, its event records).
+    `experiment`: a class derived from LearningRobots to run instead (docs/extending.md)."""
     from tartarus_py.config import LEARN_TABLE, ConfigError, learn_from_mapping
     from tartarus_py.core.seeds import run_seed
-    from tartarus_py.experiments.robots.experiment import LearnSpec, learn_programs, resolve
-    from tartarus_py.experiments.robots.runs import Bodies, run_learn
+    from tartarus_py.experiments.robots.experiment import (
+        LearningRobots,
+        LearnSpec,
+        learn_programs,
+        resolve,
+    )
+    from tartarus_py.experiments.robots.runs import Bodies, pace, run_learn
 
     if controller not in ("immune", "single"):
         raise ConfigError(f"--controller: one run has one controller, not {controller!r}")
     cfg = learn_from_mapping({**_split(params, LEARN_TABLE), "controller": controller})
-    p = cfg.params
+    p = dataclasses.replace(cfg.params, period=pace(cfg))
     rs = run_seed(seed, p.robots, run)
     spec = LearnSpec(resolve(p, controller), controller, run, seed, rs, learn_programs(p))
     bodies = Bodies.of(cfg)
 
+    cls = experiment or LearningRobots
+
     def fn(s: LearnSpec, runner: Any = None) -> tuple[dict, list]:
-        return run_learn(s, bodies, runner)
+        return run_learn(s, bodies, runner, cls)
 
     return _one(fn, spec, cfg.backend, cfg.zenoh)

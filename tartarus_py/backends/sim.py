@@ -60,6 +60,7 @@ class SimBackend:
             on_change=self._changed,
             trace=trace,
         )
+        self.latency = plan.latency
         self.quiesced = False
         self.finished = 0
         self.end_time = 0.0
@@ -74,11 +75,11 @@ class SimBackend:
         return self.env.now
 
     def links(self, node: int) -> tuple[int, tuple[int, ...], frozenset[int]]:
-        t = self.topology
-        return t.epoch, t.adj[node], t.adj_sets[node]
+        return self.topology.links[node]
 
     def send(self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool) -> None:
-        self.deliver(src, dsts, frame, self.plan.latency)
+        ev = self.env.timeout(self.latency)
+        ev.callbacks.append(lambda _ev: self.interp.deliver(frame, dsts, src))
 
     def set_timer(self, node: int, delay: float, event: Any) -> None:
         ev = self.env.timeout(delay)

@@ -121,7 +121,14 @@ class LearnParams:
     weight_bound: float = SHARED["weight_bound"]()
     init_range: float = SHARED["init_range"]()
     dwell: int = SHARED["dwell"]()
-    period: float = param(0.1, "zenoh backend: wall-clock seconds per iteration", lo=0.001, hi=3600)
+    period: float | None = param(
+        None,
+        "zenoh backend: wall-clock seconds per iteration (default: as short as this machine "
+        "and the robots' bodies keep up with; docs/zenoh.md, 'Period')",
+        lo=0.001,
+        hi=3600,
+        typ=float,
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)

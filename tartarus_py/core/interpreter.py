@@ -115,17 +115,21 @@ class Interpreter:
             # A refused frame is counted per receiver, not as a receive of any message kind.
             self.rejected[exc.reason] += len(dsts)
             return
-        msg = env.msg
+        msg, sender = env.msg, env.src
         kind = self.kind_of[type(msg)]
         size = len(frame)
-        for d in dsts:
+        receive, nodes, on_change = self.acc.receive, self.nodes, self.on_change
+        now = self.now()  # one arrival, one moment
+        for d in dsts:  # the hot path of every run: names bound once
             if admit is not None and not admit(d, env):
                 continue
-            self.acc.receive(d, kind, size)
+            receive(d, kind, size)
             if self.active:
-                self.dispatch(d, self.nodes[d].on_message(self.now(), env.src, msg))
-                if self.on_change is not None:
-                    self.on_change(d)
+                actions = nodes[d].on_message(now, sender, msg)
+                if actions:
+                    self.dispatch(d, actions)
+                if on_change is not None:
+                    on_change(d)
 
     # --- actions out of nodes ----------------------------------------------------------------
 

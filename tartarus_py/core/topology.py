@@ -79,6 +79,8 @@ class Topology:
         self.graph = g
         self.adj: list[tuple[int, ...]] = [tuple(sorted(g.adj[v])) for v in range(self.n)]
         self.adj_sets: list[frozenset[int]] = [frozenset(a) for a in self.adj]
+        # (epoch, neighbours, as a set) per node: what the interpreter asks at every send.
+        self.links = [(self.epoch, a, s) for a, s in zip(self.adj, self.adj_sets, strict=True)]
 
     def advance(self) -> None:
         self.epoch += 1

@@ -55,10 +55,12 @@ def run_one(
     spec: RunSpec,
     trace: Trace | None = None,
     runner: Callable[[Any], RunRecord] | None = None,
+    experiment: type = OrGateSharing,
 ) -> dict[str, Any]:
     """Run one emulation and return its results row: on the sim backend (with `trace` seeing
-    every transmission), or on `runner` (a zenoh launcher's `run`)."""
-    experiment = OrGateSharing(spec)
+    every transmission), or on `runner` (a zenoh launcher's `run`). `experiment`: the class
+    of the OR-gate experiment or of one derived from it (docs/extending.md)."""
+    experiment = experiment(spec)
     if runner is None:
         record = SimBackend(experiment, trace=trace).run()
     else:

@@ -83,7 +83,8 @@ class LearnSpec:
 
 
 def resolve(p: LearnParams, controller: str) -> LearnParams:
-    """Fill in the scenario's defaults (ε, iterations, light) for `controller`."""
+    """Fill in the scenario's defaults (ε, iterations, light) for `controller`, and a period
+    (runs.py's `pace` chooses it for a set of runs)."""
     sc = SCENARIOS[p.scenario]
     its = sc.iterations if controller == "immune" else sc.baseline_iterations
     p = dataclasses.replace(
@@ -92,6 +93,7 @@ def resolve(p: LearnParams, controller: str) -> LearnParams:
         epsilon=sc.epsilon if p.epsilon is None else p.epsilon,
         iterations=its if p.iterations is None else p.iterations,
         light=p.light or sc.default_light(),
+        period=0.1 if p.period is None else p.period,  # a learning run's plan picks its own
     )
     check_start(p)
     return p

@@ -10,6 +10,8 @@ runs the missing ones into a results folder (experiments/sweep.py).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -106,9 +108,11 @@ def run_learn(
     spec: LearnSpec,
     bodies: Bodies = Bodies(),  # noqa: B008 - frozen
     runner: Callable[..., RunRecord] | None = None,
+    experiment: type = LearningRobots,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """Train and test every robot of one run; return (runs.jsonl row, event records)."""
-    exp = LearningRobots(spec)
+    """Train and test every robot of one run; return (runs.jsonl row, event records).
+    `experiment`: LearningRobots or a class derived from it (docs/extending.md)."""
+    exp = experiment(spec)
     with _locals(exp, bodies) as local:
         if runner is None:
             backend = SimBackend(exp, local=local)
@@ -122,9 +126,37 @@ def run_learn(
     return learn_row(spec, record, bodies), learn_events(spec, record)
 
 
+# The CPU a zenoh robot process needs per iteration, router's share and room to spare
+# included (bench/bench_zenoh.py measured 4.2 ms at 0.25 s per iteration on the 2-core
+# reference machine, where 100 robots then fell up to 24 iterations behind), and the shortest
+# control step of an NXT through nxt-python (its own pause between two ultrasonic queries is
+# 10 ms; bench/bench_nxt.py).
+ROBOT_ITERATION_CPU_S = 0.008
+NXT_STEP_S = 0.012
+
+
+def pace(cfg: LearnConfig) -> float:
+    """The period of a learning run (docs/zenoh.md, "Period"): --period if given; on zenoh
+    the shortest one the machine keeps up with (simulated bodies: the robots started here
+    share its cores) or the bodies' own pace (a brick steps in real time, or `time_scale`
+    times faster); in sim, where it means nothing, 0.1."""
+    p = cfg.params
+    if p.period is not None:
+        return p.period
+    if cfg.backend == "sim":
+        return 0.1
+    started = p.robots - cfg.zenoh.join
+    if cfg.body == "sim" and not cfg.time_scale:
+        return max(0.1, round(ROBOT_ITERATION_CPU_S * started / (os.cpu_count() or 1), 3))
+    step = 0.1 / (cfg.time_scale or 1.0)  # the arena's 0.1 s step, in wall-clock time
+    if cfg.body != "sim":
+        step = max(step, NXT_STEP_S)
+    return max(0.1, round(1.2 * (p.tau + p.recovery) * step, 3))
+
+
 def plan_learn(cfg: LearnConfig) -> list[LearnSpec]:
     """Runs 0..R-1, for one controller or (--controller both) the two, paired by seed."""
-    p = cfg.params
+    p = dataclasses.replace(cfg.params, period=pace(cfg))
     controllers = ("immune", "single") if p.controller == "both" else (p.controller,)
     programs = learn_programs(p)
     return [

@@ -1,0 +1,15 @@
+"""docs/extending.md's recipes, followed as written: every `python` block, in order, in one
+namespace (an assertion in a block that fails fails this test)."""
+
+import re
+from pathlib import Path
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "extending.md"
+
+
+def test_the_recipes_of_docs_extending_work_as_written():
+    blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), flags=re.S)
+    assert len(blocks) == 4  # a policy, a task, a learner, a body
+    namespace: dict = {"__name__": "docs_extending"}
+    for i, block in enumerate(blocks):
+        exec(compile(block, f"docs/extending.md block {i + 1}", "exec"), namespace)  # noqa: S102
