@@ -69,8 +69,8 @@ def add_parsers(sub: Any) -> None:
 
 def run_node(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.keys import valid_run_id
-    from tartarus_py.backends.zenoh.node import NodeArgs
-    from tartarus_py.backends.zenoh.node import main as node_main
+    from tartarus_py.backends.zenoh.process import NodeArgs
+    from tartarus_py.backends.zenoh.process import main as node_main
     from tartarus_py.backends.zenoh.session import ZenohError, swarm_key
     from tartarus_py.experiments import resolve
 

@@ -32,7 +32,7 @@ from tartarus_py.core.record import RunRecord
 
 __all__ = ["ZenohLauncher"]
 
-_PRELOAD = ["zenoh", "numpy", "msgspec", "networkx", "tartarus_py.backends.zenoh.node"]
+_PRELOAD = ["zenoh", "numpy", "msgspec", "networkx", "tartarus_py.backends.zenoh.process"]
 _FREEZE = "tartarus_py.backends.zenoh.warm"  # last: warm up the control codec, gc.freeze()
 
 # (run id, endpoint, how many) when a run waits for nodes that join from elsewhere.

@@ -22,14 +22,10 @@ import json
 import math
 import os
 import queue
-import signal
-import sys
 import time
 from collections import Counter
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import zenoh
@@ -49,45 +45,22 @@ from tartarus_py.backends.zenoh.join import claim_id, fetch_spec, find_run, quer
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.links import Links
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, direct, open_session
-from tartarus_py.config import ZenohSettings
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.codec import Codec, Rejected
 from tartarus_py.core.interpreter import Interpreter
 from tartarus_py.core.record import node_report
 from tartarus_py.core.seeds import RunSeeds
 
-__all__ = ["NodeArgs", "NodeDriver", "main"]
+if TYPE_CHECKING:
+    from tartarus_py.backends.zenoh.process import NodeArgs
 
-_NODE_RUNTIME = (
-    "(app: (worker_threads: 2), acc: (handover: app), tx: (handover: app), "
-    "rx: (handover: app), net: (handover: app))"
-)
+__all__ = ["NodeDriver"]
+
 _DATA, _CTL, _TOPO, _GONE, _BACK = "data", "ctl", "topo", "gone", "back"
 _WAKE = ("wake", None, None)
-NODE_NICENESS = 5  # launched node processes yield to their launcher
 DATA_BUDGET = 1000  # frames handed to the node between two looks at its clock
 STATUS_EVERY_S = 1.0  # a node re-sends its status this often (a router may have lost it)
 CONTROLLER_GRACE_S = 10.0  # a controller gone this long (not a router restart) ends the node
-
-
-@dataclass(frozen=True)
-class NodeArgs:
-    """What a node process needs: where the router is, which run and id (run '' and node -1:
-    ask the controller), the swarm key, how to resolve the spec's experiment, and `local`:
-    what only this process knows (a robot's body). `out`: a folder for its own event log."""
-
-    endpoint: str
-    run: str
-    node: int
-    key: bytes
-    resolve: Callable[[str, bytes], Any]
-    zenoh: ZenohSettings = field(default_factory=ZenohSettings)
-    user: str = ""
-    password: str = ""
-    local: Mapping[str, Any] = field(default_factory=dict)
-    launched: bool = True
-    out: str = ""
-    spec_timeout: float = 10.0
 
 
 class NodeDriver:
@@ -416,32 +389,3 @@ class NodeDriver:
             tmp = Path(self.args.out) / "result.json.tmp"
             tmp.write_text(json.dumps({"run": self.keys.run, "node": self.me, **report.result}))
             os.replace(tmp, Path(self.args.out) / "result.json")
-
-
-def _terminate(signum: int, frame: Any) -> None:
-    raise SystemExit(143)  # unwinds through the node's close(): a robot's motors stop
-
-
-def main(args: NodeArgs) -> int:
-    """Process entry point. A launched node leaves Ctrl-C to its launcher; SIGTERM closes the
-    session (and a robot's body) on the way out. Errors are one line and exit status 2."""
-    if args.launched:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        # On one machine the launcher is the router and the topology controller: when the
-        # nodes ask for more CPU than there is, it must not be the one that waits, or epochs
-        # come late and every node falls behind (docs/zenoh.md, "A machine too small").
-        os.nice(NODE_NICENESS)
-    # A node sends a few small messages per iteration: one pool of two zenoh worker threads is
-    # plenty, where zenoh's default of several pools costs ~17 threads (and their malloc
-    # arenas) per process. Read when the first session opens; an explicit setting wins.
-    os.environ.setdefault("ZENOH_RUNTIME", _NODE_RUNTIME)
-    signal.signal(signal.SIGTERM, _terminate)
-    try:
-        NodeDriver(args).run()
-    except ZenohError as exc:
-        who = f"node {args.node}" if args.node >= 0 else "node"
-        print(f"tartarus {who}: error: {exc}", file=sys.stderr)
-        if args.launched:
-            sys.exit(2)
-        return 2
-    return 0

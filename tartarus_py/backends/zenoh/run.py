@@ -43,8 +43,8 @@ from tartarus_py.backends.zenoh.control import (
 )
 from tartarus_py.backends.zenoh.join import JoinSlots
 from tartarus_py.backends.zenoh.keys import Keys
-from tartarus_py.backends.zenoh.node import NodeArgs
-from tartarus_py.backends.zenoh.node import main as node_main
+from tartarus_py.backends.zenoh.process import NodeArgs
+from tartarus_py.backends.zenoh.process import main as node_main
 from tartarus_py.backends.zenoh.session import ZenohError, direct
 from tartarus_py.core.codec import Codec, Rejected
 from tartarus_py.core.experiment import Experiment, build_topology

@@ -1,0 +1,76 @@
+"""A node as an OS process: what it is given, and its entry point (docs/zenoh.md).
+
+The launcher starts `main(NodeArgs(...))` in a forkserver child for every node it owns;
+`tartarus node` calls it for a node that joins from elsewhere. The node itself is
+`NodeDriver` (node.py).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from tartarus_py.backends.zenoh.node import NodeDriver
+from tartarus_py.backends.zenoh.session import ZenohError
+from tartarus_py.config import ZenohSettings
+
+__all__ = ["NodeArgs", "main"]
+
+# A node sends a few messages per iteration: one pool of two zenoh worker threads is plenty,
+# where zenoh's default of several pools costs ~17 threads (and their malloc arenas) per
+# process. Read when the first session opens; an explicit setting wins.
+_NODE_RUNTIME = (
+    "(app: (worker_threads: 2), acc: (handover: app), tx: (handover: app), "
+    "rx: (handover: app), net: (handover: app))"
+)
+NODE_NICENESS = 5  # launched node processes yield to their launcher
+
+
+@dataclass(frozen=True)
+class NodeArgs:
+    """What a node process needs: where the router is, which run and id (run '' and node -1:
+    ask the controller), the swarm key, how to resolve the spec's experiment, and `local`:
+    what only this process knows (a robot's body). `out`: a folder for its own event log."""
+
+    endpoint: str
+    run: str
+    node: int
+    key: bytes
+    resolve: Callable[[str, bytes], Any]
+    zenoh: ZenohSettings = field(default_factory=ZenohSettings)
+    user: str = ""
+    password: str = ""
+    local: Mapping[str, Any] = field(default_factory=dict)
+    launched: bool = True
+    out: str = ""
+    spec_timeout: float = 10.0
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    raise SystemExit(143)  # unwinds through the node's close(): a robot's motors stop
+
+
+def main(args: NodeArgs) -> int:
+    """Process entry point. A launched node leaves Ctrl-C to its launcher; SIGTERM closes the
+    session (and a robot's body) on the way out. Errors are one line and exit status 2."""
+    if args.launched:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        # On one machine the launcher is the router and the topology controller: when the
+        # nodes ask for more CPU than there is, it must not be the one that waits, or epochs
+        # come late and every node falls behind (docs/zenoh.md, "A machine too small").
+        os.nice(NODE_NICENESS)
+    os.environ.setdefault("ZENOH_RUNTIME", _NODE_RUNTIME)
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        NodeDriver(args).run()
+    except ZenohError as exc:
+        who = f"node {args.node}" if args.node >= 0 else "node"
+        print(f"tartarus {who}: error: {exc}", file=sys.stderr)
+        if args.launched:
+            sys.exit(2)
+        return 2
+    return 0
