@@ -1,4 +1,5 @@
-"""Feed-forward tanh networks with biases, weights as one flat vector (DESIGN.md §6)."""
+"""Feed-forward tanh networks with biases, weights as one flat vector (docs/architecture.md,
+"Learners")."""
 
 from __future__ import annotations
 

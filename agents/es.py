@@ -1,4 +1,5 @@
-"""The (1+1)-online evolution strategy of Bredeche et al. 2009 (DESIGN.md §6)."""
+"""The (1+1)-online evolution strategy of Bredeche et al. 2009 (docs/architecture.md,
+"Learners")."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ class OnlineES:
     A mutant that beats the champion replaces it and σ drops to σ_min (exploit around the new
     champion); a losing mutant doubles σ up to σ_max (explore). A foreign challenger (from a
     peer or an iPkt) that wins also resets σ to σ_min; one that loses leaves σ alone, since its
-    failure says nothing about the step size (our reading; DESIGN.md §6 does not say).
+    failure says nothing about the step size (our reading; the paper does not say).
     """
 
     champion: np.ndarray

@@ -1,10 +1,11 @@
 """Online learning with sharing: social learning for broadcast, encapsulated learning for IPM.
 
-DESIGN.md §6. One evaluation per call of `step()`: a re-evaluation of the champion, a social
-step (challenger = the most recently received controller), or an individual ES step. A
-controller offered by a visiting iPkt is the challenger of the first evaluation that *starts*
-after it arrived (DESIGN.md §7, exchange rule): evaluations take time, and the one under way
-when the iPkt arrives was already running with another challenger.
+One evaluation per call of `step()` (docs/architecture.md, "Learners"): a re-evaluation of the
+champion, a social step (challenger = the most recently received controller), or an
+individual ES step. A controller offered by a visiting iPkt is the challenger of the first
+evaluation that *starts* after it arrived (docs/interpretations.md, "Offer timing"):
+evaluations take time, and the one under way when the iPkt arrives was already running with
+another challenger.
 Encapsulated learning is the same learner with p_social = 0 and no inbox.
 """
 

@@ -1,4 +1,5 @@
-"""The immune learner's claims (DESIGN.md §10, claims 3 and 4), checked on learning results.
+"""The immune learner's claims (docs/architecture.md, "Claims", 3 and 4), checked on learning
+results.
 
 Inputs are what `tartarus learn` writes: runs.jsonl rows and events.jsonl records. Each
 check returns a `Claim` with the figures it rests on, so the CLI, the tests and the bench

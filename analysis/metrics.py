@@ -1,4 +1,4 @@
-"""Metrics of one run from its fraction-solved curve (DESIGN.md §5)."""
+"""Metrics of one run from its fraction-solved curve (docs/architecture.md, "Metrics")."""
 
 from __future__ import annotations
 

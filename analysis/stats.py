@@ -1,4 +1,5 @@
-"""Summaries over runs and the statistical checks of the paper's claims (DESIGN.md §10).
+"""Summaries over runs and the statistical checks of the paper's claims (docs/architecture.md,
+"Claims").
 
 Pure functions over runs.jsonl rows. η of a censored run is unknown but larger than the cap, so
 rank tests treat it as +inf (worse than every converged run) rather than dropping it.

@@ -1,1 +1,2 @@
-"""Intelligent packets: iPkt schema, migration programs, trusted program registry (DESIGN.md §7)."""
+"""Intelligent packets: iPkt schema, protocol messages, host, migration programs, trusted program
+registry (docs/architecture.md, "iPkts")."""

@@ -1,4 +1,5 @@
-"""The 2-D arena of the paper's robot experiments (DESIGN.md §9), fast enough to train in.
+"""The 2-D arena of the paper's robot experiments (docs/architecture.md, "Bodies"), fast enough
+to train in.
 
 A square arena whose walls are the only obstacles, an incandescent light at the centre (on or
 off), 8–12 yellow pucks, and differential-drive robots with the paper's sensors: ultrasonic in

@@ -1,4 +1,5 @@
-"""The NXT body: the body contract (DESIGN.md §9) on a LEGO NXT through nxt-python.
+"""The NXT body: the body contract (docs/architecture.md, "Bodies") on a LEGO NXT through
+nxt-python.
 
 Motors on B (left) and C (right) at most at the paper's 70 % power; ultrasonic, two light
 sensors in percent mode and the colour sensor on S1–S4 (configurable). Readings are mapped to

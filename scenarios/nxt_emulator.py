@@ -6,7 +6,7 @@ every telegram as a 2-byte little-endian length and the telegram; this program a
 the master side of a pty whose slave path is handed to it. `Brick` is the protocol as a
 state machine (bytes in, bytes out, sans-I/O); `serve` runs it on the pty. The robot moves in
 arena time: before each command the arena is advanced by the wall-clock time since the last
-one (times `time_scale`), at the motor powers then in force. Wiring (DESIGN.md §9): motors
+one (times `time_scale`), at the motor powers then in force. Wiring (docs/nxt.md): motors
 on B (left) and C (right), ultrasonic on S1, light sensors on S2 (left) and S3 (right), the
 colour sensor on S4.
 """

@@ -1,8 +1,9 @@
 """The paper's three robot scenarios as named objects: per-step reward and light schedule.
 
-DESIGN.md §9. Every reward term is in [0, 1] and computed from what the robot itself senses
-(ultrasonic, light, colour, and the wheels' measured speeds), so the same scenario scores a
-simulated body and a real NXT. v_trans and v_rot are normalised so that 1 is the 70 % cap.
+Every reward term is in [0, 1] and computed from what the robot itself senses (ultrasonic,
+light, colour, and the wheels' measured speeds), so the same scenario scores a simulated body
+and a real NXT (docs/immune.md, "Scenarios"). v_trans and v_rot are normalised so that 1 is
+the 70 % cap.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""Accounting identities on real sim runs (DESIGN.md §4), checked against an independent
-reconstruction of the topology schedule from the run's seed."""
+"""Accounting identities on real sim runs (docs/architecture.md, "Accounting"), checked against
+an independent reconstruction of the topology schedule from the run's seed."""
 
 import math
 

@@ -78,7 +78,7 @@ def test_measured_fields_are_the_documented_measurements():
 def test_a_run_whose_nodes_fell_behind_the_clock_is_flagged():
     from tartarus_py.experiments.rows import lag_warning
 
-    on_time = {"max_lag": 0.4, "period": 0.1}
+    on_time = {"max_lag": 2.4, "period": 0.1, "rewire_every": 5.0}  # a hiccup, caught up
     assert lag_warning([on_time, on_time]) is None
-    late = lag_warning([on_time, {"max_lag": 37.2, "period": 0.1}])
+    late = lag_warning([on_time, {"max_lag": 37.2, "period": 0.1, "rewire_every": 5.0}])
     assert late is not None and "1 of 2 runs" in late and "37 iterations at --period 0.1" in late

@@ -1,5 +1,5 @@
-"""The paper's sharing claims (DESIGN.md §10, claims 1 and 2) on a smaller sweep, decided by
-statistical tests over the runs, and the summary arithmetic."""
+"""The paper's sharing claims (docs/architecture.md, "Claims", 1 and 2) on a smaller sweep,
+decided by statistical tests over the runs, and the summary arithmetic."""
 
 import math
 

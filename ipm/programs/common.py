@@ -1,5 +1,6 @@
-# iPkt program, common part (DESIGN.md §7). Runs at each host; the policy part follows it and may
-# redefine any function. Plain Python with no imports: a host compiles it once per digest.
+# iPkt program, common part (docs/architecture.md, "iPkts"). Runs at each host; the policy part
+# follows it and may redefine any function. Plain Python with no imports: a host compiles it
+# once per digest.
 
 
 def exchange(carried_fitness, host_fitness):

@@ -1,5 +1,5 @@
 # Conscientious migration: the neighbour this iPkt has visited least often, never-visited first,
-# ties at random (DESIGN.md §7).
+# ties at random (docs/architecture.md, "iPkts").
 
 
 def choose(visited, candidates, rng):

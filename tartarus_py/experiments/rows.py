@@ -18,7 +18,6 @@ from tartarus_py.core.record import RunRecord
 
 __all__ = ["MEASURED", "build_row", "comparable", "lag_warning"]
 
-LAG_WARNING = 1.0  # iterations behind schedule that make a zenoh run worth a warning
 
 MEASURED = ("started", "launch_s", "wall_s", "cpu_s_per_node")
 """Fields that measure this execution (times, CPU), not the run: they vary between runs of the
@@ -97,8 +96,9 @@ def build_row(
 
 
 def lag_warning(rows: list[dict[str, Any]]) -> str | None:
-    """A line for the user when some node fell behind the run's clock, else None."""
-    late = [r for r in rows if r.get("max_lag", 0.0) > LAG_WARNING]
+    """A line for the user when some node fell more than a topology epoch behind the run's
+    clock (a moment's hiccup is caught up; an epoch missed changes what sharing does)."""
+    late = [r for r in rows if r.get("max_lag", 0.0) > r.get("rewire_every", 5.0)]
     if not late:
         return None
     worst = max(late, key=lambda r: r["max_lag"])
