@@ -88,7 +88,7 @@ class IPktHost:
         `rejected` and dropped."""
         kind = type(msg)
         if kind is Hello:
-            return [Send(dst=src, msg=HelloReply(seq=msg.seq))]
+            return answer_hello(src, msg)
         if kind is HelloReply:
             self.on_reply(src, msg.seq)
             return []

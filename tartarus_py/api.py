@@ -29,7 +29,8 @@ def _folder(out: str | Path | None) -> Iterator[Path]:
         yield Path(d) / "results"
 
 
-def _split(kw: dict[str, Any], table: dict[str, Any]) -> dict[str, Any]:
+def _known(kw: dict[str, Any], table: dict[str, Any]) -> dict[str, Any]:
+    """`kw` if every name in it is a parameter, else the command line's ConfigError."""
     from tartarus_py.config import ConfigError
 
     unknown = sorted(set(kw) - set(table))
@@ -44,7 +45,7 @@ def sweep(out: str | Path | None = None, *, figures: bool = False, **config: Any
     from tartarus_py.config import EMULATE_TABLE, sweep_from_mapping
     from tartarus_py.experiments.orgate.runs import run_sweep
 
-    cfg = sweep_from_mapping(_split(config, EMULATE_TABLE))
+    cfg = sweep_from_mapping(_known(config, EMULATE_TABLE))
     with _folder(out) as folder:
         rows = run_sweep(cfg, folder)
         if figures:
@@ -72,14 +73,15 @@ def emulate(
     `experiment`: a class derived from OrGateSharing to run instead (docs/extending.md)."""
     from tartarus_py.config import EMULATE_TABLE, sweep_from_mapping
     from tartarus_py.core.seeds import run_seed
-    from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec, run_programs
+    from tartarus_py.experiments.base import policy_programs
+    from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
     from tartarus_py.experiments.orgate.runs import run_one
 
     values = {"nodes": (nodes,), "schemes": (scheme,), "ipkts": (str(ipkts),), "seed": seed}
-    cfg = sweep_from_mapping({**_split(params, EMULATE_TABLE), **values})
+    cfg = sweep_from_mapping({**_known(params, EMULATE_TABLE), **values})
     x = ipkts if scheme == "ipkt" else 0
-    spec = RunSpec(nodes, scheme, x, run, seed, run_seed(seed, nodes, run), cfg.params)
-    spec = RunSpec(**{**spec.__dict__, "programs": run_programs(cfg.params)})
+    programs = policy_programs(cfg.params.policy)
+    spec = RunSpec(nodes, scheme, x, run, seed, run_seed(seed, nodes, run), cfg.params, programs)
 
     cls = experiment or OrGateSharing
 
@@ -96,7 +98,7 @@ def learn_sweep(
     from tartarus_py.config import LEARN_TABLE, learn_from_mapping
     from tartarus_py.experiments.robots.runs import run_learn_sweep
 
-    cfg = learn_from_mapping(_split(config, LEARN_TABLE))
+    cfg = learn_from_mapping(_known(config, LEARN_TABLE))
     with _folder(out) as folder:
         rows, events = run_learn_sweep(cfg, folder)
         if figures:
@@ -117,17 +119,17 @@ def learn(
     from tartarus_py.experiments.robots.experiment import (
         LearningRobots,
         LearnSpec,
-        learn_programs,
         resolve,
+        robot_programs,
     )
     from tartarus_py.experiments.robots.runs import Bodies, pace, run_learn
 
     if controller not in ("immune", "single"):
         raise ConfigError(f"--controller: one run has one controller, not {controller!r}")
-    cfg = learn_from_mapping({**_split(params, LEARN_TABLE), "controller": controller})
+    cfg = learn_from_mapping({**_known(params, LEARN_TABLE), "controller": controller})
     p = dataclasses.replace(cfg.params, period=pace(cfg))
     rs = run_seed(seed, p.robots, run)
-    spec = LearnSpec(resolve(p, controller), controller, run, seed, rs, learn_programs(p))
+    spec = LearnSpec(resolve(p, controller), controller, run, seed, rs, robot_programs(p))
     bodies = Bodies.of(cfg)
 
     cls = experiment or LearningRobots

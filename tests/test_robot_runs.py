@@ -280,7 +280,7 @@ def test_a_robot_joins_a_run_and_takes_its_id_from_the_controller(tmp_path, mark
     loc = router.stdout.readline().split()[-1]
     emu = Emulator(time_scale=10)
     out = tmp_path / "o"
-    joiner = None
+    joiner = launcher = None
     try:
         launcher = cli(
             "learn",
@@ -325,8 +325,9 @@ def test_a_robot_joins_a_run_and_takes_its_id_from_the_controller(tmp_path, mark
         _, err = joiner.communicate(timeout=30)
         assert joiner.returncode == 0, err
     finally:
-        if joiner is not None:
-            _end(joiner)
+        for proc in (joiner, launcher):
+            if proc is not None:
+                _end(proc)
         _end(router)
         emu.close()
     row = _row(out)
@@ -360,7 +361,7 @@ def test_robots_learn_on_without_the_router_and_share_again_when_it_is_back(tmp_
         "--scenario",
         "s1",
         "--iterations",
-        "60",
+        "100",
         "--period",
         str(period),
         *SHORT,
@@ -373,7 +374,7 @@ def test_robots_learn_on_without_the_router_and_share_again_when_it_is_back(tmp_
         time.sleep(6.0)  # launched and learning
         _end(router)
         t_down = time.time()
-        time.sleep(2.0)
+        time.sleep(12.0)  # longer than a node waits for a controller it cannot see
         router = cli("router", "--listen", loc, env=env)  # the same address again
         assert router.stdout.readline().startswith("tartarus router: listening on")
         t_up = time.time()
@@ -384,11 +385,11 @@ def test_robots_learn_on_without_the_router_and_share_again_when_it_is_back(tmp_
         _end(router)
     row = _row(out)
     assert row["dead_nodes"] == [] and row["reports_missing"] == []
-    assert row["evaluations"] == 2 * 60
+    assert row["evaluations"] == 2 * 100
     # Event times are in iterations of the run's clock, which started at row["started"].
     down = ((t_down - row["started"]) / period, (t_up - row["started"]) / period)
     recs = [e for e in _events(out) if e["robot"] == 0]
-    assert sum(down[0] < e["t"] < down[1] for e in recs) >= 2, "no learning while away"
+    assert sum(down[0] < e["t"] < down[1] for e in recs) >= 20, "no learning while away"
     at_up = max((e["received"] for e in recs if e["t"] <= down[1]), default=0)
     assert any(e["received"] > at_up for e in recs if e["t"] > down[1] + 2), (
         "no antibodies arrived after the router came back"

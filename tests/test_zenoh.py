@@ -17,6 +17,7 @@ import queue
 import signal
 import socket
 import subprocess
+import sys
 import time
 from contextlib import contextmanager
 from statistics import fmean
@@ -531,3 +532,35 @@ def test_a_spec_naming_an_unknown_experiment_is_one_line_and_exit_2(tmp_path, ma
                 q.undeclare()
     assert node.returncode == 2 and err.count("\n") == 1, err
     assert "unknown experiment 'weather'" in err
+
+
+OLDEST_FIRST = """
+def exchange(carried_fitness, host_fitness):
+    return "offer" if carried_fitness > host_fitness else "pickup"
+
+def ready(dwell, carried_fitness, params):
+    return dwell >= params["dwell"]
+
+def choose(visited, candidates, rng):
+    last = {node: i for i, node in enumerate(visited)}
+    return min(sorted(candidates), key=lambda c: last.get(c, -1))
+"""
+
+
+def test_a_policy_registered_in_python_runs_in_node_processes(marker):
+    """The spec carries a user policy's source, signed: node processes trust and run it."""
+    _, env = marker
+    script = (
+        "import tartarus_py\n"
+        "from tartarus_py.ipm.registry import register_policy\n"
+        f"register_policy('oldest-first', {OLDEST_FIRST!r})\n"
+        "row = tartarus_py.emulate(nodes=6, scheme='ipkt', ipkts=2, policy='oldest-first',\n"
+        "    backend='zenoh', until='cap', iterations=40)\n"
+        "print(row['policy'], row['migrations'], sorted(row['rejected']), row['dead_nodes'])\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=180
+    )
+    assert proc.returncode == 0, proc.stderr
+    policy, migrations, rest = proc.stdout.split(maxsplit=2)
+    assert policy == "oldest-first" and int(migrations) > 0 and rest.strip() == "[] []"

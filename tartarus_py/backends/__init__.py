@@ -15,5 +15,6 @@ its plan) and never imports one. It owns the clock and the links; the interprete
   counted) and return a `tartarus_py.core.record.RunRecord`.
 
 `sim` (SimBackend) runs every node in one process in simpy virtual time, deterministically;
-`zenoh` (zenoh.ZenohLauncher) runs every node as an OS process over Eclipse Zenoh.
+`zenoh` (zenoh/launcher.py's ZenohLauncher) runs every node as an OS process over Eclipse
+Zenoh.
 """

@@ -42,9 +42,13 @@ class SimBackend:
         self.experiment = experiment
         self.plan = plan = experiment.plan
         seeds = RunSeeds(plan.run_seed, plan.nodes)
-        self.nodes = [
-            experiment.build_node(i, seeds, local(i) if local else {}) for i in range(plan.nodes)
-        ]
+        self.nodes: list[Any] = []
+        try:
+            for i in range(plan.nodes):
+                self.nodes.append(experiment.build_node(i, seeds, local(i) if local else {}))
+        except BaseException:
+            self.close()  # the bodies of the robots built so far stop
+            raise
         self.topology = build_topology(plan, seeds)
         wire = experiment.wire
         self.codec = wire.codec(seeds.swarm_key())
@@ -60,7 +64,6 @@ class SimBackend:
             on_change=self._changed,
             trace=trace,
         )
-        self.latency = plan.latency
         self.quiesced = False
         self.finished = 0
         self.end_time = 0.0
@@ -78,8 +81,7 @@ class SimBackend:
         return self.topology.links[node]
 
     def send(self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool) -> None:
-        ev = self.env.timeout(self.latency)
-        ev.callbacks.append(lambda _ev: self.interp.deliver(frame, dsts, src))
+        self.deliver(src, dsts, frame, self.plan.latency)
 
     def set_timer(self, node: int, delay: float, event: Any) -> None:
         ev = self.env.timeout(delay)
@@ -93,17 +95,32 @@ class SimBackend:
     # --- driving -------------------------------------------------------------------------------
 
     def run(self) -> RunRecord:
-        """Run until every node reached the cap or the run quiesced."""
+        """Run until every node reached the cap or the run quiesced; then close the nodes
+        (a robot's body stops; what a node learnt stays readable)."""
         t0, cpu0, started = time.perf_counter(), time.process_time(), time.time()
-        stop = self.plan.stop_solved
-        if stop is not None and self.count >= stop:
-            self.quiesce()
-        env = self.env
-        for i in range(len(self.nodes)):
-            env.process(self._node(i))
-        env.process(self._rewire())
-        env.run()
-        return self._record(started, time.perf_counter() - t0, time.process_time() - cpu0)
+        try:
+            stop = self.plan.stop_solved
+            if stop is not None and self.count >= stop:
+                self.quiesce()
+            env = self.env
+            for i in range(len(self.nodes)):
+                env.process(self._node(i))
+            env.process(self._rewire())
+            env.run()
+            return self._record(started, time.perf_counter() - t0, time.process_time() - cpu0)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Close every node built (each on its own: one failing does not keep the rest)."""
+        errors = []
+        for node in self.nodes:
+            try:
+                node.close()
+            except Exception as exc:  # noqa: BLE001 - closed the others, raised below
+                errors.append(exc)
+        if errors:
+            raise errors[0]
 
     def quiesce(self) -> None:
         if not self.quiesced:

@@ -61,13 +61,13 @@ class Experiment(Protocol):
     wire: ClassVar[Wire]
     plan: Plan
 
-    def spec(self) -> bytes:
+    def encode(self) -> bytes:
         """Every parameter of the run, encoded (msgpack) for the zenoh control plane."""
         ...
 
     @classmethod
-    def from_spec(cls, data: bytes) -> Experiment:
-        """The experiment back from `spec()`'s bytes; raises ValueError if they are not one."""
+    def decode(cls, data: bytes) -> Experiment:
+        """The experiment back from `encode()`'s bytes; raises ValueError if they are not one."""
         ...
 
     def build_node(self, i: int, seeds: RunSeeds, local: Mapping[str, Any]) -> NodeLogic:

@@ -74,7 +74,7 @@ class RunRecord:
     nodes: int
     kinds: tuple[str, ...]  # the accounting kinds of the experiment's wire
     reports: dict[int, NodeReport]  # by node id; a dead node's is missing
-    curve: list[list[float]]  # [t, nodes solved] at each change, from [0, count at start]
+    curve: list[list[float]]  # [t, nodes solved] at each change, from t = 0
     end_time: float  # when the run was quiesced (or its last node finished)
     epochs: int  # topology epochs after the first
     solved_final: int

@@ -8,10 +8,12 @@ the experiment's own schema (tartarus_py.experiments.resolve).
 
 from __future__ import annotations
 
-from typing import Annotated
+from collections import Counter
+from typing import Annotated, Any
 
 import msgspec
 
+from tartarus_py.core.codec import Codec, Rejected
 from tartarus_py.core.record import NodeReport
 
 __all__ = [
@@ -31,6 +33,7 @@ __all__ = [
     "Spec",
     "Status",
     "Stop",
+    "from_controller",
 ]
 
 CONTROLLER = 2**31  # the sender id of the launcher / topology controller
@@ -133,3 +136,17 @@ Control = (
 class ControlEnvelope(msgspec.Struct, frozen=True, forbid_unknown_fields=True, array_like=True):
     src: _Id
     msg: Control
+
+
+def from_controller(ctl: Codec, frame: bytes, rejected: Counter[str]) -> Any:
+    """The message of a control frame the controller signed, or None: a frame that fails to
+    decode, or that another sender signed, is counted in `rejected` as `control-<reason>`."""
+    try:
+        env = ctl.decode(frame)
+    except Rejected as exc:
+        rejected["control-" + exc.reason] += 1
+        return None
+    if env.src != CONTROLLER:
+        rejected["control-source"] += 1
+        return None
+    return env.msg

@@ -15,17 +15,17 @@ from collections import Counter
 from typing import Any
 
 from tartarus_py.backends.zenoh.control import (
-    CONTROLLER,
     JOINER,
     ControlEnvelope,
     Join,
     Refused,
     Slot,
     Spec,
+    from_controller,
 )
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.session import ZenohError
-from tartarus_py.core.codec import Codec, Rejected
+from tartarus_py.core.codec import Codec
 
 __all__ = ["CLAIM_S", "JoinSlots", "claim_id", "fetch_spec", "find_run", "query_controller"]
 
@@ -40,15 +40,10 @@ def query_controller(
     payload = None if msg is None else ctl.seal(ControlEnvelope(JOINER, msg))
     out = []
     for reply in session.get(key, payload=payload, timeout=timeout):
-        if reply.ok is None:
-            continue
-        try:
-            env = ctl.decode(reply.ok.payload.to_bytes())
-        except Rejected as exc:
-            rejected["control-" + exc.reason] += 1
-            continue
-        if env.src == CONTROLLER:
-            out.append(env.msg)
+        if reply.ok is not None:
+            msg = from_controller(ctl, reply.ok.payload.to_bytes(), rejected)
+            if msg is not None:
+                out.append(msg)
     return out
 
 
@@ -94,28 +89,34 @@ class JoinSlots:
     """The controller's side: ids n-join..n-1 wait for nodes from elsewhere."""
 
     def __init__(self, run: str, nodes: int, join: int) -> None:
-        self.run = run
+        self.run, self.nodes = run, nodes
         self.slots = range(nodes - join, nodes)
         self.claims: dict[int, float] = {}  # slot -> when it was claimed
+        self.closed = False
+
+    def close(self) -> None:
+        """The run has started: nobody joins any more."""
+        self.closed = True
 
     def answer(self, m: Join, alive: set[int]) -> Any:
         """A Slot (granted, or -1 for a probe), a Refused, or None (a probe, nothing free)."""
         run, now = self.run, time.monotonic()
-        free = [
-            i
-            for i in self.slots
-            if i not in alive and now - self.claims.get(i, -CLAIM_S) >= CLAIM_S
-        ]
         if not m.claim:
-            return Slot(run=run, node=-1) if free else None
+            return Slot(run=run, node=-1) if not self.closed and self._free(alive, now) else None
+        if m.node >= self.nodes:
+            reason = f"node {m.node} is not in run {run} (0..{self.nodes - 1})"
+            return Refused(run=run, reason=reason)
+        if m.node in alive:
+            return Refused(run=run, reason=f"node {m.node} of run {run} is alive already")
+        if self.closed:
+            return Refused(run=run, reason=f"run {run} has started: it takes no more nodes")
+        free = self._free(alive, now)
         if m.node < 0:
             if not free:
                 return Refused(run=run, reason=f"run {run} has no free place for another node")
             node = free[0]
         else:
             node = m.node
-            if node in alive:
-                return Refused(run=run, reason=f"node {node} of run {run} is alive already")
             if node not in self.slots:
                 return Refused(
                     run=run, reason=f"node {node} of run {run} is started by its controller"
@@ -124,6 +125,14 @@ class JoinSlots:
                 return Refused(run=run, reason=f"node {node} of run {run} is being joined")
         self.claims[node] = now
         return Slot(run=run, node=node)
+
+    def _free(self, alive: set[int], now: float) -> list[int]:
+        """Slots no node holds: none alive there, no recent claim."""
+        return [
+            i
+            for i in self.slots
+            if i not in alive and now - self.claims.get(i, -CLAIM_S) >= CLAIM_S
+        ]
 
     def arrived(self, node: int) -> None:
         """The node's liveliness token is up: its claim is fulfilled."""

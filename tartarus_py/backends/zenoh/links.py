@@ -2,12 +2,13 @@
 
 Every node listens on one key, its inbox (`tartarus/<run>/node/<id>/rx`); a sender puts a
 broadcast on the inbox of each of its neighbours in the epoch it sends in, and a unicast on
-one. So rewiring declares nothing (no subscription follows the topology) and zenoh delivers
-exactly along the emulated edges. Every frame carries the epoch its sender was in; a receiver
-takes it only if the sender was its neighbour in that epoch (`admit`), so delivery follows the
-edges at send time whatever the delay (docs/interpretations.md, "Edges at send time across
-processes"). A node remembers `KEEP_EPOCHS` epochs, so that a frame that waited in a queue is
-still judged by the epoch it was sent in.
+one. So no subscription follows the topology (a node declares a publisher for a peer's inbox
+the first time it sends to it) and zenoh delivers exactly along the emulated edges. Every
+frame carries the epoch its sender was in; a receiver takes it only if the sender was its
+neighbour in that epoch (`admit`), so delivery follows the edges at send time whatever the
+delay (docs/interpretations.md, "Edges at send time across processes"). A node remembers
+`KEEP_EPOCHS` epochs, so that a frame that waited in a queue is still judged by the epoch it
+was sent in.
 """
 
 from __future__ import annotations
@@ -65,15 +66,21 @@ class Links:
             return False
         return True
 
-    def put(self, dsts: tuple[int, ...], frame: bytes) -> None:
-        """The frame into each destination's inbox."""
+    def put(self, dsts: tuple[int, ...], frame: bytes) -> int:
+        """The frame into each destination's inbox; the number of puts zenoh refused (no
+        router at this moment: the node learns on)."""
+        dropped = 0
         for d in dsts:
-            pub = self.inboxes.get(d)
-            if pub is None:
-                pub = self.inboxes[d] = self.session.declare_publisher(
-                    self.keys.rx(d), congestion_control=zenoh.CongestionControl.BLOCK
-                )
-            pub.put(frame)
+            try:
+                pub = self.inboxes.get(d)
+                if pub is None:
+                    pub = self.inboxes[d] = self.session.declare_publisher(
+                        self.keys.rx(d), congestion_control=zenoh.CongestionControl.BLOCK
+                    )
+                pub.put(frame)
+            except zenoh.ZError:
+                dropped += 1
+        return dropped
 
     def close(self) -> None:
         for pub in self.inboxes.values():

@@ -31,7 +31,6 @@ import numpy as np
 import zenoh
 
 from tartarus_py.backends.zenoh.control import (
-    CONTROLLER,
     Collect,
     ControlEnvelope,
     Epochs,
@@ -40,13 +39,14 @@ from tartarus_py.backends.zenoh.control import (
     Report,
     Status,
     Stop,
+    from_controller,
 )
 from tartarus_py.backends.zenoh.join import claim_id, fetch_spec, find_run, query_controller
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.links import Links
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, direct, open_session
 from tartarus_py.core.accounting import Accounting
-from tartarus_py.core.codec import Codec, Rejected
+from tartarus_py.core.codec import Codec
 from tartarus_py.core.interpreter import Interpreter
 from tartarus_py.core.record import node_report
 from tartarus_py.core.seeds import RunSeeds
@@ -82,6 +82,8 @@ class NodeDriver:
         self.status_at = 0.0
         self.links_: Links | None = None
         self.controller_lost: float | None = None
+        self.router_checked_at = 0.0
+        self.heard_at = time.monotonic()  # the last valid frame from the controller
         self.topo_query_at = 0.0
         self.node: Any = None
         self.events: Any = None
@@ -97,18 +99,19 @@ class NodeDriver:
             self._setup()
             self._loop()
         finally:
-            if self.links_ is not None:
-                self.links_.close()
-            for obj in reversed(self._closers):
-                try:
-                    obj.undeclare()
-                except Exception:  # noqa: BLE001 - closing anyway
-                    pass
-            if self.node is not None:
-                self.node.close()
-            if self.events is not None:
-                self.events.close()
-            self.session.close()
+            # Each on its own: a robot's body must stop even if zenoh refuses to undeclare.
+            for close in (
+                *(obj.undeclare for obj in reversed(self._closers)),
+                self.links_.close if self.links_ is not None else None,
+                self.node.close if self.node is not None else None,
+                self.events.close if self.events is not None else None,
+                self.session.close,
+            ):
+                if close is not None:
+                    try:
+                        close()
+                    except Exception:  # noqa: BLE001 - closing the rest anyway
+                        pass
 
     def _setup(self) -> None:
         a, s = self.args, self.session
@@ -184,10 +187,7 @@ class NodeDriver:
         return e, self.links_.sorted_adj[e], self.links_.adj[e]
 
     def send(self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool) -> None:
-        try:
-            self.links_.put(dsts, frame)
-        except Exception:  # noqa: BLE001 - no router at this moment: the node learns on
-            self.rejected["send-dropped"] += 1
+        self.rejected["send-dropped"] += self.links_.put(dsts, frame)
 
     def set_timer(self, node: int, delay: float, event: Any) -> None:
         self.timer_seq += 1
@@ -226,9 +226,26 @@ class NodeDriver:
                 self._report()
             self._due()
             self._publish_status()
-            lost = self.controller_lost
-            if lost is not None and time.monotonic() - lost > CONTROLLER_GRACE_S:
-                self.stopped = True  # nobody will collect or stop us
+            self._check_controller()
+
+    def _check_controller(self) -> None:
+        """End the node when its controller is gone: its liveliness token has been away for
+        CONTROLLER_GRACE_S while this node could see the router (an outage of the router
+        takes every token away and is not counted), or a finished node has heard nothing
+        from it for three topology epochs and at least two minutes."""
+        at = time.monotonic()
+        if at - self.router_checked_at > 0.5:
+            self.router_checked_at = at
+            if not self.session.info.routers_zid():  # no router now: nothing is known
+                if self.controller_lost is not None:
+                    self.controller_lost = at
+                self.heard_at = at
+        lost = self.controller_lost
+        if lost is not None and at - lost > CONTROLLER_GRACE_S:
+            self.stopped = True  # nobody will collect or stop us
+        silence = max(120.0, 3 * self.plan.rewire_every * self.period)
+        if self.iterations >= self.plan.iterations and at - self.heard_at > silence:
+            self.stopped = True
 
     def _wait(self) -> float:
         if self.t0 is None or self.quiesced:
@@ -300,15 +317,10 @@ class NodeDriver:
 
     def _control(self, frame: bytes) -> Any:
         """The message of a control frame from the controller, or None (refusal counted)."""
-        try:
-            env = self.ctl.decode(frame)
-        except Rejected as exc:
-            self.rejected["control-" + exc.reason] += 1
-            return None
-        if env.src != CONTROLLER:
-            self.rejected["control-source"] += 1
-            return None
-        return env.msg
+        msg = from_controller(self.ctl, frame, self.rejected)
+        if msg is not None:
+            self.heard_at = time.monotonic()
+        return msg
 
     def _on_ctl(self, frame: bytes) -> None:
         msg = self._control(frame)

@@ -14,6 +14,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import zenoh
+
 from tartarus_py.backends.zenoh.node import NodeDriver
 from tartarus_py.backends.zenoh.session import ZenohError
 from tartarus_py.config import ZenohSettings
@@ -50,6 +52,13 @@ class NodeArgs:
     spec_timeout: float = 10.0
 
 
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"{exc.strerror}: {exc.filename}" if exc.filename else exc.strerror
+    return text[0] if text else type(exc).__name__
+
+
 def _terminate(signum: int, frame: Any) -> None:
     raise SystemExit(143)  # unwinds through the node's close(): a robot's motors stop
 
@@ -67,9 +76,9 @@ def main(args: NodeArgs) -> int:
     signal.signal(signal.SIGTERM, _terminate)
     try:
         NodeDriver(args).run()
-    except ZenohError as exc:
+    except (ZenohError, OSError, zenoh.ZError) as exc:
         who = f"node {args.node}" if args.node >= 0 else "node"
-        print(f"tartarus {who}: error: {exc}", file=sys.stderr)
+        print(f"tartarus {who}: error: {_one_line(exc)}", file=sys.stderr)
         if args.launched:
             sys.exit(2)
         return 2

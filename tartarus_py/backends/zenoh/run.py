@@ -79,6 +79,19 @@ class ZenohRun:
         self.join = launcher.z.join
         if self.join > self.n:
             raise ZenohError(f"--join {self.join} is more than the run's {self.n} nodes")
+        self.spec = msgspec.Raw(experiment.encode())
+        # Node processes rebuild the experiment from its name: it must name this very class
+        # (a subclass that kept its parent's name would run the parent there).
+        try:
+            again = launcher.resolve(experiment.name, bytes(self.spec))
+        except ValueError as exc:
+            raise ZenohError(f"experiment {experiment.name!r} cannot be rebuilt: {exc}") from None
+        if type(again) is not type(experiment):
+            raise ZenohError(
+                f"experiment {type(experiment).__name__} is named {experiment.name!r}, which node "
+                f"processes take for {type(again).__name__}: give it name = "
+                f"'{type(experiment).__module__}:{type(experiment).__qualname__}'"
+            )
         self.run_id = f"{plan.label}-{secrets.token_hex(4)}"
         self.keys = Keys(self.run_id)
         self.key = launcher.key or secrets.token_bytes(32)
@@ -91,6 +104,7 @@ class ZenohRun:
         self.decls: list[Any] = []
         self.alive: set[int] = set()
         self.gone: dict[int, float] = {}  # node from elsewhere -> when its token went
+        self.router_checked_at = 0.0
         self.slots = JoinSlots(self.run_id, self.n, self.join)
         self.dead: dict[int, float] = {}
         self.state: dict[int, Status] = {}
@@ -121,11 +135,7 @@ class ZenohRun:
         query.reply(self.keys.topo, self._seal(Epochs(epochs=recent)))
 
     def _serve_spec(self, query: Any) -> None:
-        spec = Spec(
-            experiment=self.experiment.name,
-            spec=msgspec.Raw(self.experiment.encode()),
-            nodes=self.n,
-        )
+        spec = Spec(experiment=self.experiment.name, spec=self.spec, nodes=self.n)
         query.reply(self.keys.spec, self._seal(spec))
 
     def _serve_join(self, query: Any) -> None:
@@ -233,6 +243,8 @@ class ZenohRun:
     def _drive(self) -> float:
         p = self.plan
         self.t0 = time.time() + _START_LEAD_S
+        with self.lock:
+            self.slots.close()  # a node that joined after go would never be told to start
         self.ctl_pub.put(self._seal(Go(t0=self.t0, period=p.period)))
         limit = p.iterations * (1.0 + p.jitter) + 3.0  # past it, a run is over or stalled
         stall = max(STALL_S, 20 * p.period)
@@ -332,6 +344,11 @@ class ZenohRun:
         if self.stopping:
             return
         now, at = self._now(), time.monotonic()
+        if self.l.z.connect and at - self.router_checked_at > 0.5:
+            self.router_checked_at = at
+            if not self.s.info.routers_zid():
+                # Our router is away: every token looks gone, and none of it is a death.
+                self.gone = dict.fromkeys(self.gone, at)
         for i, proc in self.procs.items():
             if proc.exitcode is not None and i not in self.dead:
                 self._died(i, now)

@@ -11,26 +11,23 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from functools import cached_property
 from typing import Any, ClassVar
 
-import msgspec
 import numpy as np
 
 from tartarus_py.agents.es import OnlineES
 from tartarus_py.agents.social import Learner
 from tartarus_py.analysis.metrics import needed
 from tartarus_py.config import SCHEMES, RunParams
-from tartarus_py.core.experiment import Plan
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.wire import Wire
+from tartarus_py.experiments.base import SpecExperiment, make_plan
 from tartarus_py.experiments.orgate.nodes import BroadcastNode, Controller, IPMNode
 from tartarus_py.ipm.host import IPktHost
 from tartarus_py.ipm.messages import MESSAGES
-from tartarus_py.ipm.registry import ProgramRegistry, policy_source
 from tartarus_py.scenarios.orgate import OrGate
 
-__all__ = ["OrGateSharing", "RunSpec", "ipkt_hosts", "run_programs"]
+__all__ = ["OrGateSharing", "RunSpec", "ipkt_hosts"]
 
 
 @dataclass(frozen=True)
@@ -58,12 +55,6 @@ class RunSpec:
         return (self.nodes, self.scheme, self.ipkts, self.run)
 
 
-def run_programs(params: RunParams) -> tuple[tuple[str, str], ...]:
-    """What a run's spec must carry of its policy: the source, if it is not built in."""
-    source = policy_source(params.policy)
-    return ((params.policy, source),) if source is not None else ()
-
-
 def ipkt_hosts(spec: RunSpec, seeds: RunSeeds) -> list[int]:
     """Where each iPkt starts: x distinct random nodes (docs/interpretations.md, "Placement")."""
     if spec.scheme != "ipkt":
@@ -72,48 +63,25 @@ def ipkt_hosts(spec: RunSpec, seeds: RunSeeds) -> list[int]:
     return [int(h) for h in place.choice(spec.nodes, size=spec.ipkts, replace=False)]
 
 
-class OrGateSharing:
+class OrGateSharing(SpecExperiment):
     """N nodes learn a task (the OR gate) with a (1+1)-online ES and share by broadcast or iPkts."""
 
     name: ClassVar[str] = "orgate"
     wire: ClassVar[Wire] = Wire(Controller, *MESSAGES)
+    spec_type: ClassVar[type] = RunSpec
 
     def __init__(self, spec: RunSpec) -> None:
-        self.run_spec = spec
+        super().__init__(spec)
         p = spec.params
-        self.plan = Plan(
+        self.plan = make_plan(
+            p,
             nodes=spec.nodes,
-            iterations=p.iterations,
             run_seed=spec.run_seed,
-            max_degree=p.max_degree,
-            rewire=p.rewire,
-            rewire_fraction=p.rewire_fraction,
-            rewire_every=p.rewire_every,
-            counting=p.counting,
-            latency=p.latency,
-            jitter=p.jitter,
-            period=p.period,
-            stop_solved=needed(spec.nodes, p.solved_share) if p.until == "converged" else None,
             label=f"n{spec.nodes}-{spec.scheme}{spec.ipkts}-r{spec.run}",
+            stop_solved=needed(spec.nodes, p.solved_share) if p.until == "converged" else None,
         )
 
-    # --- the zenoh spec ------------------------------------------------------------------------
-
-    def encode(self) -> bytes:
-        return msgspec.msgpack.encode(self.run_spec)
-
-    @classmethod
-    def decode(cls, data: bytes) -> OrGateSharing:
-        try:
-            return cls(msgspec.msgpack.decode(data, type=RunSpec))
-        except (msgspec.DecodeError, msgspec.ValidationError) as exc:
-            raise ValueError(f"not an OR-gate run spec: {exc}") from None
-
     # --- nodes ---------------------------------------------------------------------------------
-
-    @cached_property
-    def registry(self) -> ProgramRegistry:
-        return ProgramRegistry.builtin(dict(self.run_spec.programs))
 
     def task(self) -> Any:
         """What nodes learn: `evaluate(weights) -> (fitness, solved)`, `n_weights` and

@@ -18,7 +18,8 @@ from tartarus_py.config import ZENOH_FIELDS, SweepConfig, resolve_ipkts, to_toml
 from tartarus_py.core.interpreter import Trace
 from tartarus_py.core.record import RunRecord
 from tartarus_py.core.seeds import run_seed
-from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec, run_programs
+from tartarus_py.experiments.base import policy_programs
+from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
 from tartarus_py.experiments.rows import build_row
 from tartarus_py.experiments.sweep import Results, execute, open_results, zenoh_runs
 
@@ -70,7 +71,7 @@ def run_one(
 
 def plan(cfg: SweepConfig) -> list[RunSpec]:
     """Every run of the sweep, in the order rows are written."""
-    programs = run_programs(cfg.params)
+    programs = policy_programs(cfg.params.policy)
     specs = []
     for n in cfg.nodes:
         for scheme in cfg.schemes:

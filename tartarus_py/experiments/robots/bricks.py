@@ -2,9 +2,10 @@
 
 One `tartarus nxt-emulator` process per robot started here, each serving the NXT protocol on a
 pseudo-terminal backed by an arena seeded like that robot's simulated arena; the robots drive
-them through the unmodified nxt-python. Every emulator is a child of this process (which
-opens no zenoh session: nothing forks after a session is open), ended by PID and joined
-within a bounded time whatever happens.
+them through the unmodified nxt-python. Every emulator is a child of this process, started by
+fork and exec (no Python runs in the child before exec, so a zenoh session open here is no
+hazard), ended by PID and joined within a bounded time whatever happens. Their error output
+goes to a file, which nobody has to keep reading for them to go on.
 """
 
 from __future__ import annotations
@@ -13,9 +14,11 @@ import select
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import IO
 
 from tartarus_py.config import ConfigError
 
@@ -25,7 +28,7 @@ _START_S = 20.0
 _JOIN_S = 5.0
 
 
-def _first_line(proc: subprocess.Popen, timeout: float) -> str:
+def _first_line(proc: subprocess.Popen, errors: IO[str], timeout: float) -> str:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         ready, _, _ = select.select([proc.stdout], [], [], 0.1)
@@ -34,7 +37,8 @@ def _first_line(proc: subprocess.Popen, timeout: float) -> str:
             if line:
                 return line
         if proc.poll() is not None:
-            err = (proc.stderr.read() or "").strip().splitlines()
+            errors.seek(0)
+            err = errors.read().strip().splitlines()
             raise ConfigError(f"an NXT emulator exited: {err[-1] if err else proc.returncode}")
     raise ConfigError(f"an NXT emulator did not start within {timeout:g} s")
 
@@ -50,9 +54,8 @@ def _end(procs: list[subprocess.Popen]) -> None:
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait(1.0)
-        for stream in (p.stdout, p.stderr):
-            if stream is not None:
-                stream.close()
+        if p.stdout is not None:
+            p.stdout.close()
 
 
 @contextmanager
@@ -61,20 +64,21 @@ def emulated_bricks(
 ) -> Iterator[list[str]]:
     """Start one emulated brick per arena seed; yield their device paths."""
     procs: list[subprocess.Popen] = []
-    try:
-        paths = []
-        for seed in seeds:
-            args = ["nxt-emulator", "--seed", str(seed), "--time-scale", str(time_scale)]
-            if pucks is not None:
-                args += ["--pucks", str(pucks)]
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "tartarus_py", *args],
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                text=True,
-            )
-            procs.append(proc)
-            paths.append(_first_line(proc, _START_S))
-        yield paths
-    finally:
-        _end(procs)
+    with tempfile.TemporaryFile("w+") as errors:
+        try:
+            paths = []
+            for seed in seeds:
+                args = ["nxt-emulator", "--seed", str(seed), "--time-scale", str(time_scale)]
+                if pucks is not None:
+                    args += ["--pucks", str(pucks)]
+                proc = subprocess.Popen(
+                    [sys.executable, "-m", "tartarus_py", *args],
+                    stdout=subprocess.PIPE,
+                    stderr=errors,
+                    text=True,
+                )
+                procs.append(proc)
+                paths.append(_first_line(proc, errors, _START_S))
+            yield paths
+        finally:
+            _end(procs)

@@ -17,26 +17,31 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, ClassVar
 
-import msgspec
 import numpy as np
 
 from tartarus_py.agents.immune import ImmuneLearner
 from tartarus_py.agents.single import SingleLearner
 from tartarus_py.config import ConfigError, LearnParams
-from tartarus_py.core.experiment import Plan
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.wire import Wire
+from tartarus_py.experiments.base import SpecExperiment, make_plan, policy_programs
 from tartarus_py.experiments.robots.bodies import make_body
 from tartarus_py.experiments.robots.node import Antibodies, RobotNode, Trainer
 from tartarus_py.experiments.robots.testing import test_phase
 from tartarus_py.ipm.host import IPktHost
 from tartarus_py.ipm.messages import MESSAGES
-from tartarus_py.ipm.registry import ProgramRegistry, policy_source
 from tartarus_py.ipm.sharing import AntibodySharing
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
 from tartarus_py.scenarios.tasks import SCENARIOS, LightSchedule, Scenario
 
-__all__ = ["LearnSpec", "LearningRobots", "arena_config", "check_start", "resolve"]
+__all__ = [
+    "LearnSpec",
+    "LearningRobots",
+    "arena_config",
+    "check_start",
+    "resolve",
+    "robot_programs",
+]
 
 # Learner parameters handed to the learners, by the names config.py defines them under.
 LEARNER_KEYS = (
@@ -117,56 +122,30 @@ def check_start(p: LearnParams) -> None:
         )
 
 
-def learn_programs(p: LearnParams) -> tuple[tuple[str, str], ...]:
-    """What a run's spec must carry of its policy: the source, if it is not built in."""
-    source = policy_source(p.policy) if p.sharing == "ipkt" else None
-    return ((p.policy, source),) if source is not None else ()
+def robot_programs(p: LearnParams) -> tuple[tuple[str, str], ...]:
+    """What a learning run's spec carries of its policy (robots host iPkts only with ipkt)."""
+    return policy_programs(p.policy) if p.sharing == "ipkt" else ()
 
 
-class LearningRobots:
+class LearningRobots(SpecExperiment):
     """K robots each train a learner on a body and share antibodies (none, bcast, ipkt)."""
 
     name: ClassVar[str] = "robots"
     wire: ClassVar[Wire] = Wire(Antibodies, *MESSAGES)
+    spec_type: ClassVar[type] = LearnSpec
 
     def __init__(self, spec: LearnSpec) -> None:
-        self.run_spec = spec
+        super().__init__(spec)
         p = spec.params
         self.scenario = SCENARIOS[p.scenario]
-        self.plan = Plan(
-            nodes=p.robots,
-            iterations=p.iterations,
-            run_seed=spec.run_seed,
-            max_degree=p.max_degree,
-            rewire=p.rewire,
-            rewire_fraction=p.rewire_fraction,
-            rewire_every=p.rewire_every,
-            counting=p.counting,
-            latency=p.latency,
-            jitter=p.jitter,
-            period=p.period,
-            label=f"{p.scenario}-{spec.controller}-k{p.robots}-{p.sharing}-r{spec.run}",
+        label = f"{p.scenario}-{spec.controller}-k{p.robots}-{p.sharing}-r{spec.run}"
+        self.plan = make_plan(
+            p, nodes=p.robots, run_seed=spec.run_seed, label=label, stop_solved=None
         )
         # What one robot's antibody must reach to be shared, and an iPkt's trigger.
         self.share_c = p.share_concentration * self.scenario.max_reward * p.tau
 
-    # --- the zenoh spec ------------------------------------------------------------------------
-
-    def encode(self) -> bytes:
-        return msgspec.msgpack.encode(self.run_spec)
-
-    @classmethod
-    def decode(cls, data: bytes) -> LearningRobots:
-        try:
-            return cls(msgspec.msgpack.decode(data, type=LearnSpec))
-        except (msgspec.DecodeError, msgspec.ValidationError) as exc:
-            raise ValueError(f"not a learning run spec: {exc}") from None
-
     # --- robots --------------------------------------------------------------------------------
-
-    @cached_property
-    def registry(self) -> ProgramRegistry:
-        return ProgramRegistry.builtin(dict(self.run_spec.programs))
 
     @cached_property
     def light_threshold(self) -> float:

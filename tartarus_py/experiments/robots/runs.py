@@ -29,8 +29,8 @@ from tartarus_py.experiments.robots.bricks import emulated_bricks
 from tartarus_py.experiments.robots.experiment import (
     LearningRobots,
     LearnSpec,
-    learn_programs,
     resolve,
+    robot_programs,
 )
 from tartarus_py.experiments.robots.testing import mean_measures
 from tartarus_py.experiments.rows import build_row
@@ -115,12 +115,7 @@ def run_learn(
     exp = experiment(spec)
     with _locals(exp, bodies) as local:
         if runner is None:
-            backend = SimBackend(exp, local=local)
-            try:
-                record = backend.run()
-            finally:
-                for node in backend.nodes:
-                    node.close()
+            record = SimBackend(exp, local=local).run()  # it closes the robots' bodies
         else:
             record = runner(exp, local=local)
     return learn_row(spec, record, bodies), learn_events(spec, record)
@@ -158,7 +153,7 @@ def plan_learn(cfg: LearnConfig) -> list[LearnSpec]:
     """Runs 0..R-1, for one controller or (--controller both) the two, paired by seed."""
     p = dataclasses.replace(cfg.params, period=pace(cfg))
     controllers = ("immune", "single") if p.controller == "both" else (p.controller,)
-    programs = learn_programs(p)
+    programs = robot_programs(p)
     return [
         LearnSpec(resolve(p, c), c, r, cfg.seed, run_seed(cfg.seed, p.robots, r), programs)
         for r in range(cfg.runs)
