@@ -5,7 +5,10 @@ trusted registry (docs/architecture.md, "iPkts"). The code really travels with t
 registry is the list of digests a host accepts, and compiled code is cached per digest.
 Trusted are the built-in programs and those a user registers (`register_policy`); a run's
 spec carries the source of every non-built-in policy it uses, signed by its controller, so
-node processes elsewhere trust exactly those (docs/extending.md).
+node processes elsewhere trust exactly those (docs/extending.md). The source travels in every
+migration, comments included, so its bytes are part of every run's byte and energy counts:
+editing a program's comments changes those figures (they cite docs/architecture.md, "iPkts",
+in as few bytes as they did before).
 """
 
 from __future__ import annotations

@@ -1,6 +1,5 @@
-# iPkt program, common part (docs/architecture.md, "iPkts"). Runs at each host; the policy part
-# follows it and may redefine any function. Plain Python with no imports: a host compiles it
-# once per digest.
+# iPkt program, common part (docs: "iPkts"). Runs at each host; the policy part follows it and may
+# redefine any function. Plain Python with no imports: a host compiles it once per digest.
 
 
 def exchange(carried_fitness, host_fitness):

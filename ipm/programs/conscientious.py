@@ -1,5 +1,5 @@
 # Conscientious migration: the neighbour this iPkt has visited least often, never-visited first,
-# ties at random (docs/architecture.md, "iPkts").
+# ties at random (docs: "iPkts").
 
 
 def choose(visited, candidates, rng):
