@@ -24,7 +24,7 @@ def test_the_readme_table_is_what_the_default_sweep_prints(tmp_path):
 
     text = (ROOT / "README.md").read_text()
     section = text.split("## Results of the default sweep", 1)[1]
-    expected = re.search(r"```\n(.*?)```", section, re.S).group(1).strip().splitlines()
+    expected = re.search(r"```\n(.*?)```", section, re.S).group(1).rstrip().splitlines()
     out = subprocess.run(
         [sys.executable, "-m", "tartarus_py", "emulate", "--quiet", "--out", str(tmp_path / "o")],
         capture_output=True,
