@@ -25,7 +25,6 @@ from pathlib import Path
 import zenoh
 
 from tartarus_py.backends.sim import SimBackend
-from tartarus_py.backends.zenoh.launcher import ZenohLauncher
 from tartarus_py.backends.zenoh.session import (
     client_config,
     direct,
@@ -162,6 +161,10 @@ def main() -> None:
     )
     args = ap.parse_args()
     parts = set(args.parts.split(","))
+    # Imported here, not at the top: every node process imports this script again (it is the
+    # parent's __main__), and what it imports at the top each of them imports too.
+    from tartarus_py.backends.zenoh.launcher import ZenohLauncher
+
     with ZenohLauncher(ZenohSettings(), resolve=resolve, preload=PRELOAD) as launcher:
         if "launch" in parts:
             _launch(launcher)

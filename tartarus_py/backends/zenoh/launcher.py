@@ -32,7 +32,17 @@ from tartarus_py.core.record import RunRecord
 
 __all__ = ["ZenohLauncher"]
 
-_PRELOAD = ["zenoh", "numpy", "msgspec", "networkx", "tartarus_py.backends.zenoh.process"]
+# Node processes are forked from a forkserver that imported these: what they import again (the
+# parent's __main__ script, say) costs them nothing. The launcher itself is among them: a script
+# that imports it at its top would otherwise have every node process import it.
+_PRELOAD = [
+    "zenoh",
+    "numpy",
+    "msgspec",
+    "networkx",
+    "tartarus_py.backends.zenoh.process",
+    "tartarus_py.backends.zenoh.launcher",
+]
 _FREEZE = "tartarus_py.backends.zenoh.warm"  # last: warm up the control codec, gc.freeze()
 
 # (run id, endpoint, how many) when a run waits for nodes that join from elsewhere.

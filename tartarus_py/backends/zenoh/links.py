@@ -25,6 +25,7 @@ from tartarus_py.backends.zenoh.keys import Keys
 __all__ = ["KEEP_EPOCHS", "Links"]
 
 KEEP_EPOCHS = 64
+BLOCK = zenoh.CongestionControl.BLOCK
 
 
 class Links:
@@ -72,12 +73,7 @@ class Links:
         dropped = 0
         for d in dsts:
             try:
-                pub = self.inboxes.get(d)
-                if pub is None:
-                    pub = self.inboxes[d] = self.session.declare_publisher(
-                        self.keys.rx(d), congestion_control=zenoh.CongestionControl.BLOCK
-                    )
-                pub.put(frame)
+                self.session.put(self.keys.rx(d), frame, congestion_control=BLOCK)
             except zenoh.ZError:
                 dropped += 1
         return dropped
