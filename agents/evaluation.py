@@ -69,12 +69,14 @@ class Evaluation:
         weight_bound: float,
         init_range: float,
         robot: int,
+        evolution: str = "on",
     ) -> None:
         self.rng = rng
         self.tau, self.recovery, self.min_steps = tau, recovery, min_steps
         self.p_reeval = p_reeval
         self.init_range = init_range
         self.robot = robot
+        self.evolve = evolution == "on"  # 'off': a negative control, no mutation ever
         self.es_params = {
             "sigma0": sigma0,
             "sigma_min": sigma_min,
@@ -91,12 +93,12 @@ class Evaluation:
 
     def _begin(self, es: OnlineES) -> None:
         """Start an evaluation of `es`: its champion if never evaluated, a re-evaluation of
-        it with probability p_reeval, else a mutant."""
+        it with probability p_reeval, else a mutant (never with evolution off)."""
         self.es_now = es
         if es.fitness == -math.inf:
             self.kind = "first"
             self._start_eval(es.champion)
-        elif self.rng.random() < self.p_reeval:
+        elif not self.evolve or self.rng.random() < self.p_reeval:
             self.kind = "reeval"
             self._start_eval(es.champion)
         else:

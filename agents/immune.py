@@ -151,6 +151,12 @@ class ImmuneLearner(Evaluation):
             if ab.evaluated and ab.concentration > threshold
         ]
 
+    def forget(self) -> None:
+        """Empty the repertoire (a negative control for its memory, `--reset`); antibody ids
+        go on counting, so a later antibody is never mistaken for an earlier one."""
+        self.irep, self.xrep = [], []
+        self.best = self.previous = None
+
     # --- Algorithm 1 -------------------------------------------------------------------------
 
     def _affinity_candidates(self, ep: tuple[float, ...]) -> list[Antibody]:

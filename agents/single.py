@@ -63,6 +63,12 @@ class SingleLearner(Evaluation):
         self.phase = "idle"
         return True
 
+    def forget(self) -> None:
+        """Start again from a random controller (`--reset`)."""
+        self.es = new_es(
+            self.rng.uniform(-self.init_range, self.init_range, N_WEIGHTS), self.es_params
+        )
+
     def receive(self, items: list[SharedAntibody]) -> None:
         """A single controller has no repertoire to share into."""
 

@@ -394,10 +394,10 @@ class Arena:
         h = self.cfg.size / 2
         return [math.hypot(a - h, b - h) for a, b in zip(self.px, self.py, strict=True)]
 
-    def light_threshold(self) -> float:
+    def light_threshold(self, mode: str = "halfway") -> float:
         """b_light's threshold: halfway between the light-off level and the mean light-on level
         of max(LS) over the arena (docs/interpretations.md: the literal mean would call half the
-        lit arena dark)."""
+        lit arena dark); `mode="mean"` gives that mean, the paper's literal wording."""
         c = self.cfg
         g = np.linspace(c.robot_radius, c.size - c.robot_radius, 15)
         xs, ys = np.meshgrid(g, g)
@@ -405,4 +405,4 @@ class Arena:
         b = (LS_MAX - c.ambient) / (1.0 + d2 / c.light_d0**2)
         # Averaged over headings, max of the two sideways sensors' gains is 0.5 + 1/pi.
         mean_on = float(np.mean(c.ambient + b * (0.5 + 1 / math.pi)))
-        return 0.5 * (c.ambient + mean_on)
+        return mean_on if mode == "mean" else 0.5 * (c.ambient + mean_on)

@@ -71,20 +71,25 @@ class Scenario:
     max_reward: float  # upper bound of the per-step reward
 
     def reward(self, r: Reading, light_threshold: float) -> float:
+        return sum(self.terms(r, light_threshold).values())
+
+    def terms(self, r: Reading, light_threshold: float) -> dict[str, float]:
+        """The reward's terms, by name (the testing phase reports each; docs/immune.md)."""
         v_trans = abs(r.speed_left + r.speed_right) * 0.5
         v_rot = abs(r.speed_left - r.speed_right) * 0.5
-        f_obs = v_trans * (1.0 - v_rot) * (r.us / US_MAX)
-        f_light = max(r.ls_left, r.ls_right) / LS_MAX
-        total = f_obs + f_light
+        out = {
+            "f_obs": v_trans * (1.0 - v_rot) * (r.us / US_MAX),
+            "f_light": max(r.ls_left, r.ls_right) / LS_MAX,
+        }
         if not self.pucks:
-            return total
+            return out
         b_puck = 1.0 if r.cs == CS_PUCK else 0.0
-        if not self.switching:
-            return total + b_puck + v_trans
         # S3: push pucks while the light is sensed ON, repel them while it is OFF.
-        if max(r.ls_left, r.ls_right) > light_threshold:
-            return total + b_puck + v_trans
-        return total + (1.0 - b_puck) + v_trans
+        if self.switching and max(r.ls_left, r.ls_right) <= light_threshold:
+            b_puck = 1.0 - b_puck
+        out["f_puck"] = b_puck
+        out["v_trans"] = v_trans
+        return out
 
     def default_light(self) -> str:
         return "fixed" if self.switching else "on"

@@ -62,8 +62,8 @@ class LearnParams:
     min_steps: int = param(
         10,
         "an evaluation cut short before this many scored steps is scored over all its "
-        "steps, recovery included",
-        lo=1,
+        "steps, recovery included (0: the paper's literal rule, scored steps only)",
+        lo=0,
         hi=1_000_000,
     )
     c_min: float = param(0.01, "concentration of a new antibody (C_min)", lo=0, lo_open=True)
@@ -83,6 +83,42 @@ class LearnParams:
         lo=0,
     )
     xrep_size: int = param(50, "foreign antibodies kept in XRep", lo=1, hi=1_000_000)
+    evolution: str = param(
+        "on",
+        "'off': a negative control, every controller keeps its random initial weights (each "
+        "evaluation re-evaluates it; selection and the repertoire work as usual)",
+        choices=("on", "off"),
+    )
+    reset: str = param(
+        "never",
+        "a negative control for memory: 'switch' empties the repertoire whenever the light "
+        "changes, an integer N every N iterations; 'never'",
+    )
+    step_budget: int = param(
+        0,
+        "training stops after this many control steps (0: after --iterations); to give both "
+        "learners an equal control-step budget",
+        lo=0,
+        hi=10**12,
+    )
+    gripper_width: float = param(
+        0.12, "opening of the gripper in metres (docs/interpretations.md, 'Gripper')", lo=0.01, hi=1
+    )
+    slip: str = param(
+        "on",
+        "'on': a carried puck slips out in a sharp turn (v_rot > 0.5); 'off': only backing "
+        "away releases it",
+        choices=("on", "off"),
+    )
+    light_threshold: str = param(
+        "halfway",
+        "b_light's threshold: 'halfway' between light-off and the arena's mean light-on "
+        "reading; 'mean': that mean (the paper's literal wording)",
+        choices=("halfway", "mean"),
+    )
+    s1_pucks: str = param(
+        "off", "'on': S1's arena has 8-12 pucks too (they earn nothing)", choices=("on", "off")
+    )
     test_steps: int = param(
         1500, "control steps of one testing episode (per light condition in S3)", lo=1
     )
@@ -139,6 +175,23 @@ class LearnParams:
                 f"--ipkts: {self.ipkts} iPkts for {self.robots} robots (at most one per robot)"
             )
         self.start_pose()  # raises on a malformed --start
+        self.reset_every()  # raises on a malformed --reset
+
+    def reset_every(self) -> int | str | None:
+        """--reset as None (never), 'switch', or a period in iterations."""
+        if self.reset == "never":
+            return None
+        if self.reset == "switch":
+            return "switch"
+        try:
+            n = int(self.reset)
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise ConfigError(
+                f"--reset: expected never, switch or a number of iterations, got {self.reset!r}"
+            )
+        return n
 
     def start_pose(self) -> tuple[float, float, float] | None:
         """--start as (x, y, heading in radians), or None for a random start."""

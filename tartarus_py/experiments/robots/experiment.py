@@ -12,6 +12,7 @@ every robot in one process, a zenoh node process only its own, on whatever body 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
@@ -32,7 +33,7 @@ from tartarus_py.ipm.host import IPktHost
 from tartarus_py.ipm.messages import MESSAGES
 from tartarus_py.ipm.sharing import AntibodySharing
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
-from tartarus_py.scenarios.tasks import SCENARIOS, LightSchedule, Scenario
+from tartarus_py.scenarios.tasks import SCENARIOS, LightSchedule
 
 __all__ = [
     "LearnSpec",
@@ -61,6 +62,7 @@ LEARNER_KEYS = (
     "weight_bound",
     "init_range",
     "xrep_size",
+    "evolution",
 )
 
 
@@ -104,16 +106,23 @@ def resolve(p: LearnParams, controller: str) -> LearnParams:
     return p
 
 
-def arena_config(sc: Scenario) -> ArenaConfig:
-    """S1 is phototaxis and obstacle avoidance only: its arena has no pucks."""
-    return ArenaConfig() if sc.pucks else ArenaConfig(pucks_min=0, pucks_max=0)
+def arena_config(p: LearnParams) -> ArenaConfig:
+    """The arena of a run: S1 is phototaxis and obstacle avoidance only, so its arena has no
+    pucks unless --s1-pucks on; the gripper and the slip rule as the parameters say."""
+    sc = SCENARIOS[p.scenario]
+    pucks = {} if sc.pucks or p.s1_pucks == "on" else {"pucks_min": 0, "pucks_max": 0}
+    return ArenaConfig(
+        gripper_half_width=p.gripper_width / 2,
+        grip_turn=0.5 if p.slip == "on" else math.inf,
+        **pucks,
+    )
 
 
 def check_start(p: LearnParams) -> None:
     pose = p.start_pose()
     if pose is None:
         return
-    cfg = arena_config(SCENARIOS[p.scenario])
+    cfg = arena_config(p)
     lo, hi = cfg.robot_radius, cfg.size - cfg.robot_radius
     if not (lo <= pose[0] <= hi and lo <= pose[1] <= hi):
         raise ConfigError(
@@ -150,7 +159,8 @@ class LearningRobots(SpecExperiment):
     @cached_property
     def light_threshold(self) -> float:
         """b_light's threshold of the paper's 2 m arena (a real arena's is the same by design)."""
-        return Arena(arena_config(self.scenario)).light_threshold()
+        p = self.run_spec.params
+        return Arena(arena_config(p)).light_threshold(p.light_threshold)
 
     def learner(self, rng: np.random.Generator, robot: int) -> Any:
         """Robot learner: `act(reading)`, `feedback(reading, reward) -> ended`, `log`,
@@ -163,7 +173,7 @@ class LearningRobots(SpecExperiment):
 
     def body(self, local: Mapping[str, Any]) -> tuple[Any, str]:
         """(body, kind) of a robot, from its process's local settings (robots/bodies.py)."""
-        return make_body(local, arena_config(self.scenario))
+        return make_body(local, arena_config(self.run_spec.params))
 
     def ipkt_hosts(self, seeds: RunSeeds) -> list[int]:
         """Where each iPkt starts: distinct random robots, iPkt j on the j-th drawn."""
@@ -187,7 +197,9 @@ class LearningRobots(SpecExperiment):
             if pose is not None and hasattr(body, "pose"):
                 body.pose = pose
             light = LightSchedule(kind=p.light, seed=int(seeds.run.generate_state(1)[0]))
-            trainer = Trainer(body, learner, sc, light, self.light_threshold)
+            trainer = Trainer(
+                body, learner, sc, light, self.light_threshold, reset=p.reset_every()
+            )
             trainer.start(int(arena_ss.generate_state(1)[0]))
         except BaseException:
             body.close()
@@ -215,4 +227,5 @@ class LearningRobots(SpecExperiment):
             ipkt_ids=ids,
             policy=p.policy,
             body=kind,
+            step_budget=p.step_budget,
         )

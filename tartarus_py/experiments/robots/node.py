@@ -46,8 +46,11 @@ class Trainer:
         scenario: Scenario,
         light: LightSchedule,
         light_threshold: float,
+        reset: int | str | None = None,
     ) -> None:
         self.body = body
+        self.reset = reset  # LearnParams.reset_every(): None, 'switch' or a period
+        self.resets = 0
         self.learner = learner
         self.scenario = scenario
         self.light = light
@@ -70,6 +73,12 @@ class Trainer:
     def iteration(self) -> dict[str, Any]:
         """Run control steps until the learner ends one iteration; return its log record."""
         lrn, body, sc, thr = self.learner, self.body, self.scenario, self.threshold
+        # A reset falls between two iterations (never after the last: the test needs a
+        # repertoire), so it is made when the next one begins.
+        reset = self._resets_now()
+        if reset:
+            lrn.forget()
+            self.resets += 1
         reading = self.reading
         while True:
             left, right = lrn.act(reading)
@@ -80,8 +89,19 @@ class Trainer:
         self.reading = reading
         record = lrn.log[-1]
         record["light"] = self.light_log[-1]
+        if reset:
+            record["reset"] = True
         self._apply_light()
         return record
+
+    def _resets_now(self) -> bool:
+        """--reset: before an iteration whose light differs from the last one's, or every N."""
+        done = self.learner.iteration
+        if self.reset is None or done == 0:
+            return False
+        if self.reset == "switch":
+            return self.light_log[-1] != self.light_log[-2]
+        return done % self.reset == 0
 
 
 class RobotNode(NodeBase):
@@ -100,6 +120,7 @@ class RobotNode(NodeBase):
         ipkt_ids: tuple[int, ...] = (),
         policy: str = "conscientious",
         body: str = "sim",
+        step_budget: int = 0,
     ) -> None:
         super().__init__(node_id)
         self.trainer = trainer
@@ -111,6 +132,7 @@ class RobotNode(NodeBase):
         self._to_launch = list(ipkt_ids)  # launched once there is an antibody to carry
         self.policy = policy
         self.body = body
+        self.step_budget = step_budget
         self.test: dict[str, Any] | None = None
         self._drained = 0
 
@@ -162,12 +184,15 @@ class RobotNode(NodeBase):
             "sources": sorted(lrn.sources),
             "adopted": getattr(lrn, "adopted", 0),
             "purged": getattr(lrn, "purged", 0),
+            "resets": self.trainer.resets,
             "test": self.test,
         }
 
     # --- events --------------------------------------------------------------------------------
 
     def on_iteration(self, now: float) -> list[Action]:
+        if self.step_budget and self.trainer.steps >= self.step_budget:
+            return []  # its control-step budget is spent: no more training, no sharing
         record = self.trainer.iteration()
         record["t"] = round(now, 4)  # the backend's clock, in iterations
         record["received"] = self.learner.received  # foreign antibodies so far

@@ -29,6 +29,7 @@ from tartarus_py.experiments.robots.bricks import emulated_bricks
 from tartarus_py.experiments.robots.experiment import (
     LearningRobots,
     LearnSpec,
+    arena_config,
     resolve,
     robot_programs,
 )
@@ -68,7 +69,7 @@ def _locals(exp: LearningRobots, bodies: Bodies) -> Iterator[Callable[[int], dic
         seeds = RunSeeds(exp.plan.run_seed, exp.plan.nodes)
         scale = bodies.time_scale or 1.0
         arenas = [exp.arena_seed(seeds, i) for i in range(started)]
-        pucks = None if exp.scenario.pucks else 0
+        pucks = None if arena_config(exp.run_spec.params).pucks_max else 0
         with emulated_bricks(arenas, pucks=pucks, time_scale=scale) as paths:
             yield lambda i: {"body": "nxt", "device": paths[i], "time_scale": scale}
 

@@ -32,6 +32,7 @@ GROUND_TRUTH = (
     "pucks_near_end",
     "pucks_delivered",
     "puck_push_away",
+    "puck_light_end",
 )
 
 
@@ -43,8 +44,11 @@ def test_phase(trainer: Any, seed: int, p: LearnParams, sc: Scenario) -> dict[st
         eps = [_test_once(trainer, seed + 1000 * j + e, p, sc, on) for e in range(p.test_episodes)]
         merged = dict(eps[0])
         for k, v in eps[0].items():
-            if isinstance(v, (int, float)) and not isinstance(v, bool):
-                merged[k] = float(np.mean([ep[k] for ep in eps]))
+            if isinstance(v, list) or isinstance(v, bool):
+                continue
+            # None: not measured in that episode (no puck ever held, no arena)
+            known = [ep[k] for ep in eps if ep.get(k) is not None]
+            merged[k] = float(np.mean(known)) if known else None
         out[name] = merged
     return out
 
@@ -74,18 +78,25 @@ def _test_once(trainer: Any, seed: int, p: LearnParams, sc: Scenario, on: bool) 
     d0 = arena.puck_light_distances()
     pucks_start = _pucks(arena)
     thr = trainer.threshold
-    reward = near_steps = held = dist = 0.0
+    reward = near_steps = held = dist = began = kept = 0.0
+    terms: dict[str, float] = {}
     path = []
     contacts0 = arena.wall_contacts[0]
     wall0 = arena.wall_steps[0]
     for t in range(p.test_steps):
         left, right = policy(reading)
+        was_holding = arena.holding[0] >= 0
         reading = body.step(left, right)
-        reward += sc.reward(reading, thr)
+        step_terms = sc.terms(reading, thr)
+        reward += sum(step_terms.values())
+        for k, v in step_terms.items():
+            terms[k] = terms.get(k, 0.0) + v
         d = arena.light_distance(0)
         dist += d
         near_steps += d < near
         held += arena.holding[0] >= 0
+        began += was_holding
+        kept += was_holding and arena.holding[0] >= 0
         if t % 5 == 0:
             path.append([round(arena.x[0], 3), round(arena.y[0], 3)])
     d1 = arena.puck_light_distances()
@@ -97,12 +108,16 @@ def _test_once(trainer: Any, seed: int, p: LearnParams, sc: Scenario, on: bool) 
         "wall_contacts": arena.wall_contacts[0] - contacts0,
         "wall_time": (arena.wall_steps[0] - wall0) / n,
         "holding": held / n,
+        # Of the steps that began with a puck in the gripper, the share that ended with it.
+        "puck_retention": kept / began if began else None,
         "pucks_near_start": sum(d < near for d in d0),
         "pucks_near_end": sum(d < near for d in d1),
         "pucks_delivered": sum(d < near for d in d1) - sum(d < near for d in d0),
         "puck_push_away": float(np.mean([b - a for a, b in zip(d0, d1, strict=True)]))
         if d0
         else 0.0,
+        "puck_light_end": float(np.mean(d1)) if d1 else None,
+        **{f"term_{k}": v / n for k, v in terms.items()},
         "path": path,
         "pucks_start": pucks_start,
         "pucks_end": _pucks(arena),
@@ -116,14 +131,26 @@ def _sensed_only(trainer: Any, seed: int, p: LearnParams, sc: Scenario) -> dict:
     body = trainer.body
     reading = body.reset(seed)
     policy = trainer.learner.policy()
-    reward = held = 0.0
+    reward = held = began = kept = 0.0
+    terms: dict[str, float] = {}
     for _ in range(p.test_steps):
         left, right = policy(reading)
+        was_holding = reading.cs == CS_PUCK
         reading = body.step(left, right)
-        reward += sc.reward(reading, trainer.threshold)
+        step_terms = sc.terms(reading, trainer.threshold)
+        reward += sum(step_terms.values())
+        for k, v in step_terms.items():
+            terms[k] = terms.get(k, 0.0) + v
         held += reading.cs == CS_PUCK
+        began += was_holding
+        kept += was_holding and reading.cs == CS_PUCK
     n = p.test_steps
-    result: dict[str, Any] = {"reward": reward / n, "holding": held / n}
+    result: dict[str, Any] = {
+        "reward": reward / n,
+        "holding": held / n,
+        "puck_retention": kept / began if began else None,
+        **{f"term_{k}": v / n for k, v in terms.items()},
+    }
     result.update(dict.fromkeys(GROUND_TRUTH))
     result.update({"path": [], "pucks_start": [], "pucks_end": []})
     _switches(policy, result)
