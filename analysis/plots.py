@@ -1,6 +1,6 @@
-"""The sharing figure in the paper's layout: per N a group of b-cast, iPkt-x1, iPkt-x2, …;
-γ_avg bars on the left axis and η bars on the right axis, error bars = sd over runs, and the
-number of censored runs (η unknown) written over their bar."""
+"""The sharing figure in the paper's layout: per N a group of b-cast, (no sharing, if the sweep
+ran the control,) iPkt-x1, iPkt-x2, …; γ_avg bars on the left axis and η bars on the right
+axis, error bars = sd over runs, and the number of censored runs (η unknown) over their bar."""
 
 from __future__ import annotations
 

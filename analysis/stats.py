@@ -20,17 +20,23 @@ __all__ = ["Claim", "check_claims", "group_rows", "label", "summarize"]
 Key = tuple[int, str, int]
 
 
+_ORDER = {"bcast": 0, "none": 1, "ipkt": 2}
+
+
 def group_rows(rows: list[dict[str, Any]]) -> dict[Key, list[dict[str, Any]]]:
-    """Rows by (nodes, scheme, ipkts): bcast before ipkt, iPkt counts ascending."""
+    """Rows by (nodes, scheme, ipkts): bcast, then the no-sharing control, then ipkt with iPkt
+    counts ascending."""
     groups: dict[Key, list[dict[str, Any]]] = defaultdict(list)
     for row in rows:
         groups[(row["nodes"], row["scheme"], row["ipkts"])].append(row)
-    order = sorted(groups, key=lambda k: (k[0], k[1] != "bcast", k[2]))
+    order = sorted(groups, key=lambda k: (k[0], _ORDER.get(k[1], len(_ORDER)), k[1], k[2]))
     return {k: sorted(groups[k], key=lambda r: r["run"]) for k in order}
 
 
 def label(scheme: str, ipkts: int) -> str:
-    return "b-cast" if scheme == "bcast" else f"iPkt-{ipkts}"
+    if scheme == "bcast":
+        return "b-cast"
+    return "no sharing" if scheme == "none" else f"iPkt-{ipkts}"
 
 
 def _mean_sd(values: list[float]) -> tuple[float | None, float | None]:
@@ -40,13 +46,19 @@ def _mean_sd(values: list[float]) -> tuple[float | None, float | None]:
 
 
 def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (N, scheme, iPkts): means and sds over runs; η over uncensored runs only."""
+    """One row per (N, scheme, iPkts): means and sds over runs; η over uncensored runs only, next
+    to t90 (from the run's start) and η through sharing (over the rows that carry lineage)."""
     out = []
     for (n, scheme, x), rs in group_rows(rows).items():
         gamma, gamma_sd = _mean_sd([r["gamma"] for r in rs])
         etas = [r["eta"] for r in rs if not r["censored"]]
         eta, eta_sd = _mean_sd(etas)
         t_first = [r["t_first"] for r in rs if r["t_first"] is not None]
+        tracked = [r for r in rs if r.get("censored_lineage") is not None]
+        eta_lin, eta_lin_sd = _mean_sd(
+            [r["eta_lineage"] for r in tracked if r["eta_lineage"] is not None]
+        )
+        by_sharing = [r["solved_by_sharing"] for r in tracked]
         out.append(
             {
                 "nodes": n,
@@ -58,9 +70,16 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "gamma_sd": gamma_sd,
                 "eta_mean": eta,
                 "eta_sd": eta_sd,
-                "censored": sum(r["censored"] for r in rs),
-                "t_first_mean": fmean(t_first) if t_first else None,
                 "t90_mean": _mean_sd([r["t90"] for r in rs if not r["censored"]])[0],
+                "censored": sum(r["censored"] for r in rs),
+                "eta_lineage_mean": eta_lin,
+                "eta_lineage_sd": eta_lin_sd,
+                "censored_lineage": sum(r["censored_lineage"] for r in tracked)
+                if tracked
+                else None,
+                "solved_by_sharing_mean": fmean(by_sharing) if by_sharing else None,
+                "families_mean": fmean(r["families"] for r in tracked) if tracked else None,
+                "t_first_mean": fmean(t_first) if t_first else None,
                 "bytes_per_node": fmean(r["bytes"] for r in rs) / n,
                 "energy_j_per_node": fmean(r["energy_j"] for r in rs) / n,
             }

@@ -14,7 +14,10 @@ from tartarus_py.config.zenoh import ZenohSettings
 
 __all__ = ["SCHEMES", "RunParams", "SweepConfig", "parse_ipkts", "resolve_ipkts"]
 
-SCHEMES = ("bcast", "ipkt")
+SCHEMES = ("bcast", "ipkt", "none")
+"""Sharing schemes: broadcast, iPkts, and `none`, the no-sharing control (encapsulated learning,
+no message at all; docs/interpretations.md, "Lineage and the no-sharing control")."""
+DEFAULT_SCHEMES = ("bcast", "ipkt")  # the default sweep (README's table) compares these two
 
 
 @dataclass(frozen=True)
@@ -89,7 +92,11 @@ class SweepConfig:
     nodes: tuple[int, ...] = param(
         (20, 40, 80), "network sizes N, comma-separated", lo=1, hi=1_000_000
     )
-    schemes: tuple[str, ...] = param(SCHEMES, "sharing schemes, comma-separated", choices=SCHEMES)
+    schemes: tuple[str, ...] = param(
+        DEFAULT_SCHEMES,
+        "sharing schemes, comma-separated ('none': the no-sharing control)",
+        choices=SCHEMES,
+    )
     ipkts: tuple[str, ...] = param(
         ("5%", "10%", "20%"),
         "iPkt counts for the ipkt scheme: numbers "

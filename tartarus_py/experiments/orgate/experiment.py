@@ -64,7 +64,8 @@ def ipkt_hosts(spec: RunSpec, seeds: RunSeeds) -> list[int]:
 
 
 class OrGateSharing(SpecExperiment):
-    """N nodes learn a task (the OR gate) with a (1+1)-online ES and share by broadcast or iPkts."""
+    """N nodes learn a task (the OR gate) with a (1+1)-online ES and share by broadcast or
+    iPkts, or not at all (the `none` control)."""
 
     name: ClassVar[str] = "orgate"
     wire: ClassVar[Wire] = Wire(Controller, *MESSAGES)
@@ -116,7 +117,8 @@ class OrGateSharing(SpecExperiment):
         return Learner(es, task.evaluate, rng, p_reeval=p.p_reeval)
 
     def build_node(self, i: int, seeds: RunSeeds, local: Mapping[str, Any]) -> Any:
-        """Node i's logic, with its initial controller and, if it is a start host, its iPkts."""
+        """Node i's logic, with its initial controller and, if it is a start host, its iPkts
+        (`none`, the no-sharing control: encapsulated learning and no iPkt at all)."""
         spec, p = self.run_spec, self.run_spec.params
         task = self.task()
         rng = np.random.default_rng(seeds.nodes[i])

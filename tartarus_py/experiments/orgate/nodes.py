@@ -4,7 +4,9 @@
   threshold is broadcast to the current neighbours (a `Controller` message).
 - `IPMNode`: encapsulated learning; sharing happens only through the iPkts it hosts.
 
-Both answer hellos; the iPkt protocol itself is the host's (`tartarus_py.ipm.host`).
+Both answer hellos; the iPkt protocol itself is the host's (`tartarus_py.ipm.host`). The
+no-sharing control (`none`) is an `IPMNode` that hosts no iPkt. Both report their learner's
+lineage, if it keeps one (docs/interpretations.md, "Lineage and the no-sharing control").
 """
 
 from __future__ import annotations
@@ -43,6 +45,20 @@ class _Node(NodeBase):
     def counters(self) -> dict[str, int]:
         return {"evaluations": self.learner.evaluations, "migrations": 0, "hello_rounds": 0}
 
+    def result(self) -> dict[str, Any]:
+        """Where its solutions came from, for the results row's lineage measures."""
+        lineage = getattr(self.learner, "lineage", None)
+        if lineage is None:
+            return {}
+        return {"lineage": lineage.log, "lineage_dropped": lineage.dropped}
+
+    def learn(self, now: float) -> None:
+        """One evaluation, ending at `now`; its change of solution is logged at that time."""
+        self.learner.step()
+        lineage = getattr(self.learner, "lineage", None)
+        if lineage is not None:
+            lineage.stamp(now, self.learner.es)
+
     def on_message(self, now: float, src: int, msg: Any) -> list[Action]:
         actions = answer_hello(src, msg)
         if actions is None:
@@ -59,7 +75,7 @@ class BroadcastNode(_Node):
         self.share_fitness = share_fitness
 
     def on_iteration(self, now: float) -> list[Action]:
-        self.learner.step()
+        self.learn(now)
         es = self.learner.es
         if es.fitness > self.share_fitness:
             payload = Payload(weights=es.champion.tolist(), fitness=es.fitness)
@@ -96,7 +112,7 @@ class IPMNode(_Node):
         }
 
     def on_iteration(self, now: float) -> list[Action]:
-        self.learner.step()
+        self.learn(now)
         return self.host.after_iteration()
 
     def on_message(self, now: float, src: int, msg: Any) -> list[Action]:

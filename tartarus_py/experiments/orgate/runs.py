@@ -11,7 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.analysis.metrics import convergence
+from tartarus_py.analysis.metrics import convergence, lineage
 from tartarus_py.analysis.store import REQUIRED
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.config import ZENOH_FIELDS, SweepConfig, resolve_ipkts, to_toml_mapping
@@ -23,7 +23,18 @@ from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
 from tartarus_py.experiments.rows import build_row
 from tartarus_py.experiments.sweep import Results, execute, open_results, zenoh_runs
 
-__all__ = ["orgate_row", "plan", "run_one", "run_sweep"]
+__all__ = ["LINEAGE_KEYS", "lineage_measures", "orgate_row", "plan", "run_one", "run_sweep"]
+
+LINEAGE_KEYS = (
+    "t90_lineage",
+    "eta_lineage",
+    "censored_lineage",
+    "families",
+    "largest_family",
+    "solved_by_sharing",
+    "lineage_dropped",
+)
+"""The lineage measures of a row (docs/results.md), after t_first, t90, eta and censored."""
 
 # What a results folder must agree on to be resumed: everything that changes a run's outcome.
 _SHAPE_ONLY = (
@@ -48,8 +59,19 @@ def orgate_row(spec: RunSpec, record: RunRecord) -> dict[str, Any]:
         "seed": spec.seed,
         "run_seed": spec.run_seed,
     }
-    measures = {**convergence(record.curve, spec.nodes, p.solved_share), "curve": record.curve}
-    return build_row(identity, p, record, measures)
+    plain = convergence(record.curve, spec.nodes, p.solved_share)
+    measures = {**plain, **lineage_measures(record, p.solved_share, plain["t_first"])}
+    return build_row(identity, p, record, {**measures, "curve": record.curve})
+
+
+def lineage_measures(record: RunRecord, share: float, t_first: float | None) -> dict[str, Any]:
+    """Convergence through sharing from the nodes' lineage logs (analysis/metrics.py); every
+    value None if no node kept one (a learner without `lineage`, docs/extending.md)."""
+    logs = {i: r.result["lineage"] for i, r in record.reports.items() if "lineage" in r.result}
+    if not logs:
+        return dict.fromkeys(LINEAGE_KEYS)
+    dropped = sum(r.result.get("lineage_dropped", 0) for r in record.reports.values())
+    return {**lineage(logs, record.nodes, share, t_first), "lineage_dropped": dropped}
 
 
 def run_one(
@@ -75,7 +97,7 @@ def plan(cfg: SweepConfig) -> list[RunSpec]:
     specs = []
     for n in cfg.nodes:
         for scheme in cfg.schemes:
-            counts = (0,) if scheme == "bcast" else resolve_ipkts(cfg.ipkts, n)
+            counts = resolve_ipkts(cfg.ipkts, n) if scheme == "ipkt" else (0,)
             for x in counts:
                 for r in range(cfg.runs):
                     rs = run_seed(cfg.seed, n, r)
