@@ -15,6 +15,14 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from tartarus_py.analysis.measures import (
+    OPEN,
+    off_reselected,
+    on_off_differ,
+    open_and_obstacle,
+    puck_antibody,
+)
+
 __all__ = [
     "Claim",
     "OPEN",
@@ -25,8 +33,6 @@ __all__ = [
     "s3_claim",
 ]
 
-OPEN = 0.5  # an open-space antibody's paratope sees at least 1 m free (US/200 >= 0.5)
-PUCK_CS = 3 / 9  # the colour component of a puck in the gripper
 NEAR_SHARE = np.pi * 0.5**2 / 4.0  # share of the 2 m arena within 0.5 m of the light
 # An existence claim (an antibody of some kind appears, is re-selected, ...) holds when it
 # holds in at least this share of the runs: online learning from a random start can miss a
@@ -69,22 +75,7 @@ def s1_claim(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> list[C
     at least 1 m free."""
     immune = [r for r in rows if r["controller"] == "immune" and r["scenario"] == "s1"]
     eps = immune[0]["epsilon"] if immune else 0.45
-    ok = 0
-    for (_, _), evs in _by_run(events).items():
-        # An antibody's kind is its paratope: the epitope it was created for.
-        pt = {e["antibody"]: e["epitope"] for e in evs if e["event"] == "created"}
-        open_ids = {a for a, ep in pt.items() if ep[2] >= max(OPEN, eps)}
-        obst_ids = {a for a, ep in pt.items() if ep[2] < eps}
-        switches = sum(
-            1
-            for a, b in zip(evs, evs[1:], strict=False)
-            if a["antibody"] != b["antibody"]
-            and (
-                (a["antibody"] in open_ids and b["antibody"] in obst_ids)
-                or (a["antibody"] in obst_ids and b["antibody"] in open_ids)
-            )
-        )
-        ok += bool(open_ids and obst_ids and switches)
+    ok = sum(open_and_obstacle(evs, eps) for evs in _by_run(events).values())
     n = len(_by_run(events))
     claims = [
         Claim(
@@ -118,7 +109,7 @@ def s2_claim(rows: list[dict[str, Any]], events: list[dict[str, Any]]) -> list[C
     s1 = [r["antibodies"] for r in rows if r["controller"] == "immune" and r["scenario"] == "s1"]
     s2 = [r["antibodies"] for r in rows if r["controller"] == "immune" and r["scenario"] == "s2"]
     runs = _by_run([e for e in events if e.get("scenario", "s2") == "s2"])
-    puck = sum(any(abs(e["epitope"][3] - PUCK_CS) < 0.05 for e in evs) for evs in runs.values())
+    puck = sum(puck_antibody(evs, 0.0) for evs in runs.values())
     claims = [
         Claim(
             "S2 an antibody selected with a puck in the gripper",
@@ -150,22 +141,15 @@ def s3_claim(
     shares = []
     for evs in _by_run(events).values():
         n += 1
-        created = {e["antibody"]: e for e in evs if e["event"] in ("created", "adopted")}
-        on = [e for e in created.values() if off_until < e["iteration"] <= on_until]
-        off = [e for e in created.values() if e["iteration"] <= off_until]
-        light = lambda es: np.mean([max(e["epitope"][0], e["epitope"][1]) for e in es])  # noqa: E731
-        if (
-            on
-            and off
-            and light(on) > light(off)
-            and not {e["antibody"] for e in on} & {e["antibody"] for e in off}
-        ):
-            differ += 1
-        off_ids = {e["antibody"] for e in off}
+        differ += on_off_differ(evs, 0.0)
+        reselect += off_reselected(evs, 0.0)
+        off_ids = {
+            e["antibody"]
+            for e in evs
+            if e["event"] in ("created", "adopted") and e["iteration"] <= off_until
+        }
         after = [e for e in evs if e["iteration"] > on_until]
-        share = np.mean([e["antibody"] in off_ids for e in after]) if after else 0.0
-        shares.append(share)
-        reselect += share > 0
+        shares.append(np.mean([e["antibody"] in off_ids for e in after]) if after else 0.0)
     return [
         Claim(
             "S3 antibodies created while the light is ON differ from the OFF ones",

@@ -32,7 +32,7 @@ def test_every_package_folder_installs_beneath_the_one_namespace():
 
 FOLDERS = {"tartarus_py": "tartarus_py", "agents": "agents", "ipm": "ipm"}
 FOLDERS |= {"scenarios": "scenarios", "analysis": "analysis"}
-SUBPACKAGES = ("core", "backends", "experiments", "config", "cli")
+SUBPACKAGES = ("core", "backends", "experiments", "study", "config", "cli")
 # What the sans-I/O core must never import: no event loop, no network, no processes, no files.
 NOT_IN_CORE = {
     "simpy",

@@ -1,6 +1,7 @@
 """The `tartarus` command (docs/architecture.md, "Front door"), one module per topic:
 `emulate` (the sharing sweep), `learn` (learning runs), `node` and `router` (zenoh processes
-across machines), `plot` (redraw a results folder), `nxt-emulator` (an emulated NXT brick).
+across machines), `plot` (redraw a results folder), `study` (a protocol's runs and claims),
+`nxt-emulator` (an emulated NXT brick).
 
 Every flag comes from `tartarus_py.config` (one definition per parameter); `--config
 FILE.toml` uses the same names, and flags override it. User errors (bad values, unknown keys,
@@ -14,7 +15,7 @@ import os
 import sys
 
 from tartarus_py._version import __version__
-from tartarus_py.cli import emulate, learn, node, plot
+from tartarus_py.cli import emulate, learn, node, plot, study
 from tartarus_py.cli.common import Parser
 from tartarus_py.config import ConfigError
 
@@ -42,6 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     emu_nxt.set_defaults(func=None)
     plot.add_parser(sub)
+    study.add_parser(sub)
     return parser
 
 

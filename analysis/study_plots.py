@@ -1,0 +1,126 @@
+"""Figures of a study (docs/study.md, "Report"), from plain values: each claim's effect with its
+95 % CI, the sensitivity grid's verdicts, and what sharing buys and costs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+# matplotlib's object API: drawing never selects or switches the caller's backend.
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+
+__all__ = ["effects_figure", "sensitivity_figure", "sharing_figure"]
+
+VERDICTS = ("holds", "fails", "not reproduced")
+
+
+def _save(fig: Any, path: Path) -> Path:
+    fig.savefig(path, dpi=130)
+    return path
+
+
+def effects_figure(rows: list[dict[str, Any]], path: Path) -> Path | None:
+    """One small panel per claim row: the effect and its CI against 0, on the metric's own
+    scale (claims are on different scales, so they do not share an axis)."""
+    rows = [r for r in rows if r["effect"] is not None and r["ci_low"] is not None]
+    if not rows:
+        return None
+    fig = Figure(figsize=(8.5, 0.55 * len(rows) + 0.8), layout="constrained")
+    axes = fig.subplots(len(rows), 1, squeeze=False)[:, 0]
+    for ax, r in zip(axes, rows, strict=True):
+        colour = {"holds": "0.1", "fails": "0.55"}.get(r["verdict"], "0.8")
+        ax.errorbar(
+            [r["effect"]],
+            [0],
+            xerr=[[r["effect"] - r["ci_low"]], [r["ci_high"] - r["effect"]]],
+            fmt="o",
+            color=colour,
+            capsize=3,
+        )
+        ax.axvline(0, color="0.6", lw=0.8, ls=":")
+        lo, hi = min(r["ci_low"], 0), max(r["ci_high"], 0)
+        pad = 0.1 * (hi - lo or 1)
+        ax.set_xlim(lo - pad, hi + pad)
+        ax.set_yticks([])
+        ax.tick_params(axis="x", labelsize=7)
+        ax.set_ylabel(
+            f"{r['claim']}\n{r['verdict']}", rotation=0, ha="right", va="center", fontsize=7
+        )
+    fig.suptitle("Effects with 95 % bootstrap CIs (dark: holds, grey: fails)", fontsize=9)
+    return _save(fig, path)
+
+
+def sensitivity_figure(
+    grid: dict[tuple[str, str], str], claims: list[str], columns: list[str], path: Path
+) -> Path | None:
+    """Verdict of each claim (rows) at each factor value (columns); `grid[(claim, column)]`."""
+    if not grid:
+        return None
+    cmap = ListedColormap(["0.15", "0.65", "0.92"])
+    data = [
+        [VERDICTS.index(grid.get((c, col), "not reproduced")) for col in columns] for c in claims
+    ]
+    fig = Figure(figsize=(1.0 + 0.55 * len(columns), 1.0 + 0.4 * len(claims)), layout="constrained")
+    ax = fig.subplots()
+    ax.imshow(data, cmap=cmap, vmin=0, vmax=2, aspect="auto")
+    ax.set_xticks(range(len(columns)), columns, rotation=60, ha="right", fontsize=7)
+    ax.set_yticks(range(len(claims)), claims, fontsize=7)
+    for i, c in enumerate(claims):
+        for j, col in enumerate(columns):
+            v = grid.get((c, col))
+            if v:
+                mark = {"holds": "✓", "fails": "✗"}.get(v, "–")
+                ax.text(
+                    j,
+                    i,
+                    mark,
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="w" if v == "holds" else "k",
+                )
+    ax.set_title(
+        "Sensitivity, one factor at a time (✓ holds, ✗ fails, – not reproduced)", fontsize=8
+    )
+    return _save(fig, path)
+
+
+def sharing_figure(groups: list[dict[str, Any]], path: Path) -> Path | None:
+    """Learning speed (AUC) and radio energy per robot by swarm size and sharing, per
+    scenario; `groups`: {scenario, robots, sharing, auc, auc_ci, energy_j}."""
+    if not groups:
+        return None
+    scenarios = sorted({g["scenario"] for g in groups})
+    fig = Figure(figsize=(9, 3.2 * len(scenarios)), layout="constrained")
+    axes = fig.subplots(len(scenarios), 2, squeeze=False)
+    hatches = {"none": "", "bcast": "//", "ipkt": ".."}
+    shades = {"none": "0.85", "bcast": "0.55", "ipkt": "0.3"}
+    for row, sc in zip(axes, scenarios, strict=True):
+        gs = [g for g in groups if g["scenario"] == sc]
+        sizes = sorted({g["robots"] for g in gs})
+        for k, key, label in (
+            (0, "auc", "area under median fitness curve"),
+            (1, "energy_j", "radio energy per robot (J)"),
+        ):
+            ax = row[k]
+            for j, sharing in enumerate(("none", "bcast", "ipkt")):
+                xs, ys = [], []
+                for i, n in enumerate(sizes):
+                    g = next((g for g in gs if g["robots"] == n and g["sharing"] == sharing), None)
+                    if g is not None and g[key] is not None:
+                        xs.append(i + (j - 1) * 0.27)
+                        ys.append(g[key])
+                ax.bar(
+                    xs,
+                    ys,
+                    0.25,
+                    color=shades[sharing],
+                    hatch=hatches[sharing],
+                    edgecolor="k",
+                    label=sharing,
+                )
+            ax.set_xticks(range(len(sizes)), [f"{n} robot{'s' if n > 1 else ''}" for n in sizes])
+            ax.set_title(f"{sc.upper()}: {label}", fontsize=9)
+            ax.legend(fontsize=7)
+    return _save(fig, path)

@@ -1,0 +1,73 @@
+"""`tartarus study`: run a protocol's conditions and test its claims (docs/study.md)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from tartarus_py.cli.common import default_out, progress
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub: Any) -> None:
+    study = sub.add_parser(
+        "study",
+        help="run a study protocol (hypotheses, metrics, tests, seeds fixed in advance) and "
+        "report its claims",
+        description="Read a protocol (TOML: hypotheses, metrics, tests, alpha, seeds and run "
+        "counts), run every condition it names on the sim backend (resumable: the same --out "
+        "goes on where it stopped), test every claim and write claims.csv, conditions.csv, "
+        "sharing.csv, report.md and its figures.",
+    )
+    study.add_argument("protocol", nargs="?", help="the protocol file (or --preset)")
+    study.add_argument("--preset", help="a protocol shipped with tartarus-py: paper")
+    study.add_argument("--out", default="", help="results folder (default: a new one)")
+    study.add_argument("--jobs", type=int, default=0, help="worker processes (0: one per core)")
+    study.add_argument(
+        "--runs", type=int, default=0, help="runs per condition instead of the protocol's"
+    )
+    study.add_argument(
+        "--seeds",
+        choices=("confirmation", "development"),
+        default="confirmation",
+        help="the protocol's confirmation seeds (default) or its development seeds (every "
+        "result is then exploratory: for tuning, never for confirming)",
+    )
+    study.add_argument("--quiet", action="store_true", help="no progress bar")
+    study.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from tartarus_py.config import ConfigError
+    from tartarus_py.experiments.workers import WorkerDied
+    from tartarus_py.study.protocol import load_protocol, preset
+    from tartarus_py.study.report import write_report
+    from tartarus_py.study.run import run_study
+
+    if bool(args.protocol) == bool(args.preset):
+        raise ConfigError("give a protocol file or --preset NAME (one of them)")
+    if args.runs < 0 or args.jobs < 0:
+        raise ConfigError("--runs and --jobs must be >= 0")
+    protocol = load_protocol(args.protocol or preset(args.preset))
+    if args.runs:
+        protocol = protocol.with_runs(args.runs)
+    out = Path(args.out) if args.out else default_out("study-")
+    resume = f"finished runs are in {out / 'runs'}; run the same command with --out {out}"
+    t0 = time.monotonic()
+    try:
+        res = run_study(
+            protocol, out, args.jobs, progress(f"study {protocol.name}", args.quiet), args.seeds
+        )
+    except KeyboardInterrupt:
+        print(f"tartarus: interrupted; {resume} to resume", file=sys.stderr)
+        return 130
+    except WorkerDied as exc:
+        print(f"tartarus: error: {exc}; {resume} to resume", file=sys.stderr)
+        return 1
+    print(write_report(res, out, time.monotonic() - t0))
+    print(f"\nresults: {out}/  (report.md, claims.csv, conditions.csv, sharing.csv, figures)")
+    return 0

@@ -1,0 +1,159 @@
+"""Running a study's conditions (docs/study.md, "Running"): every condition at every seed is a
+results folder of its own, exactly what `tartarus learn` or `tartarus emulate` writes for the
+same parameters (config.toml, runs.jsonl, events.jsonl), under DIR/runs/.
+
+All missing runs of the study go to one pool of watched workers (experiments/workers.py), the
+longest first, so a study of many small conditions does not pay a pool per condition and the
+two cores stay busy to the end. A run's events are written before its row, each synced, so an
+interrupted study resumes with the runs it finished (the row is what marks a run done).
+"""
+
+from __future__ import annotations
+
+import re
+from collections import defaultdict
+from collections.abc import Callable
+from contextlib import ExitStack
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tartarus_py.analysis.store import LEARN_REQUIRED, REQUIRED, RunWriter
+from tartarus_py.config import learn_to_toml_mapping, to_toml_mapping
+from tartarus_py.experiments.orgate.runs import plan, run_one
+from tartarus_py.experiments.robots.runs import plan_learn, read_events, run_learn
+from tartarus_py.experiments.sweep import Results, open_results
+from tartarus_py.experiments.workers import run_all
+from tartarus_py.study.protocol import Condition, check_condition
+
+__all__ = ["Unit", "prepare", "run_units"]
+
+_SHAPE_ONLY = ("runs", "jobs", "out")  # --runs N looks at fewer runs of the same folders
+
+
+@dataclass
+class Unit:
+    """One condition at one base seed, and its results folder."""
+
+    condition: Condition
+    seed: int
+    folder: Path
+    specs: list[Any]
+    results: Results
+
+    @property
+    def learn(self) -> bool:
+        return self.condition.experiment == "learn"
+
+    def rows(self) -> list[dict[str, Any]]:
+        """The rows of this unit's runs (of `runs` runs: a bigger folder may hold more)."""
+        keys = {s.key for s in self.specs}
+        return sorted(
+            (r for r in self.results.rows() if self.results.key(r) in keys),
+            key=lambda r: r["run"],
+        )
+
+    def events(self) -> dict[int, dict[int, list[dict[str, Any]]]]:
+        """{run: {robot: event records in iteration order}} (learning runs)."""
+        out: dict[int, dict[int, list]] = defaultdict(lambda: defaultdict(list))
+        if self.learn:
+            for e in read_events(self.folder / "events.jsonl"):
+                out[e["run"]][e["robot"]].append(e)
+        for robots in out.values():
+            for evs in robots.values():
+                evs.sort(key=lambda e: e["iteration"])
+        return out
+
+
+def folder_name(name: str, seed: int) -> str:
+    """A condition's folder: its name made safe for a path, and the seed."""
+    safe = re.sub(r"[^A-Za-z0-9._=-]+", ".", name).strip(".")
+    return f"{safe}@{seed}"
+
+
+def _learn_key(row: dict[str, Any]) -> tuple:
+    return (row["controller"], row["run"])
+
+
+def _emulate_key(row: dict[str, Any]) -> tuple:
+    return (row["nodes"], row["scheme"], row["ipkts"], row["run"])
+
+
+def prepare(conditions: list[Condition], seeds: tuple[int, ...], out: Path) -> list[Unit]:
+    """Open (or reopen) the folder of every condition at every seed."""
+    units = []
+    for cond in conditions:
+        for seed in seeds:
+            cfg = check_condition(cond, seed)
+            folder = out / "runs" / folder_name(cond.name, seed)
+            if cond.experiment == "learn":
+                specs: list[Any] = plan_learn(cfg)
+                open_results(folder, learn_to_toml_mapping(cfg), _SHAPE_ONLY)
+                results = Results(folder, LEARN_REQUIRED, _learn_key, events=True)
+            else:
+                specs = plan(cfg)
+                open_results(folder, to_toml_mapping(cfg), _SHAPE_ONLY)
+                results = Results(folder, REQUIRED, _emulate_key)
+            units.append(Unit(cond, seed, folder, specs, results))
+    return units
+
+
+def _cost(spec: Any) -> float:
+    """A run's rough cost, to start the long ones first."""
+    p = spec.params
+    if hasattr(spec, "controller"):
+        return p.robots * (p.step_budget / 100 if p.step_budget else p.iterations) * 110
+    return spec.nodes * 50.0
+
+
+class _Run:
+    """A picklable run function: (kind, spec) -> (row, event records)."""
+
+    def __call__(self, item: tuple[str, Any]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+        kind, spec = item
+        if kind == "learn":
+            return run_learn(spec)
+        return run_one(spec), []
+
+
+def missing(units: list[Unit]) -> list[tuple[int, Any]]:
+    """(unit index, spec) of every run not yet in its folder."""
+    todo = []
+    for i, u in enumerate(units):
+        done = {u.results.key(r) for r in u.results.rows()}
+        todo += [(i, s) for s in u.specs if s.key not in done]
+    return todo
+
+
+def run_units(
+    units: list[Unit], jobs: int, progress: Callable[[int, int], Any] | None = None
+) -> int:
+    """Run every missing run; return how many ran."""
+    todo = sorted(missing(units), key=lambda t: -_cost(t[1]))
+    total = sum(len(u.specs) for u in units)
+    bar = progress(total, total - len(todo)) if progress else None
+    items = [("learn" if units[i].learn else "emulate", spec) for i, spec in todo]
+    with ExitStack() as stack:
+        writers: dict[int, tuple[RunWriter, RunWriter | None]] = {}
+
+        def writer(i: int) -> tuple[RunWriter, RunWriter | None]:
+            if i not in writers:
+                u = units[i]
+                ev = stack.enter_context(RunWriter(u.results.events)) if u.learn else None
+                writers[i] = (stack.enter_context(RunWriter(u.results.runs)), ev)
+            return writers[i]
+
+        try:
+            for k, (row, events) in run_all(_Run(), items, jobs):
+                rows_w, ev_w = writer(todo[k][0])
+                if ev_w is not None:  # a run's events first: a row is there only with them
+                    for e in events:
+                        ev_w.write_nosync(e)
+                    ev_w.sync()
+                rows_w.write(row)
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
+    return len(todo)

@@ -1,0 +1,239 @@
+"""What a study writes (docs/study.md, "Report"): claims.csv (one row per claim and condition,
+sensitivity rows included), conditions.csv (each condition's means), sharing.csv, report.md
+and its figures. Everything is computed from the runs on disk, so a resumed study writes the
+same files as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+from collections import Counter
+from pathlib import Path
+from statistics import fmean
+from typing import Any
+
+from tartarus_py.study.claims import COLUMNS, ClaimRow
+from tartarus_py.study.run import StudyResult
+
+__all__ = ["write_report"]
+
+SUMMARY = {
+    "learn": ("test_reward", "auc", "success", "antibodies", "energy_j"),
+    "emulate": ("gamma", "eta", "eta_lineage", "t90", "solved_by_sharing", "converged"),
+}
+
+
+def _g(v: Any) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        if v != 0 and (abs(v) < 0.001 or abs(v) >= 10000):
+            return f"{v:.2e}"
+        return f"{v:.3g}" if abs(v) < 100 else f"{v:.0f}"
+    return str(v)
+
+
+def _csv_value(v: Any) -> Any:
+    return "" if v is None else (round(v, 6) if isinstance(v, float) else v)
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
+    tmp = path.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows([[_csv_value(v) for v in r] for r in rows])
+    tmp.replace(path)
+
+
+def _table(header: list[str], rows: list[list[Any]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(_g(v) for v in r) + " |" for r in rows]
+    return out
+
+
+def _claim_cells(r: ClaimRow) -> list[Any]:
+    ci = "—" if r.ci_low is None else f"[{_g(r.ci_low)}, {_g(r.ci_high)}]"
+    return [r.claim, r.condition, r.verdict, r.role, r.mean_a, r.mean_b, r.effect, ci, r.p, r.runs]
+
+
+def _conditions(res: StudyResult) -> list[dict[str, Any]]:
+    """Each condition's runs, wall time and the means of its experiment's summary metrics."""
+    from tartarus_py.analysis.measures import measure
+
+    out = []
+    for name, cond in sorted(res.conditions.items()):
+        seen = [(u, r) for u in res.units[name] for r in u.rows() if r["run"] < cond.runs]
+        means: dict[str, float | None] = {}
+        for metric in SUMMARY[cond.experiment]:
+            m = measure(metric, cond.experiment)
+            vals = [m.of(r, u.events().get(r["run"], {}) if u.learn else {}) for u, r in seen]
+            known = [float(v) for v in vals if v is not None]
+            means[metric] = fmean(known) if known else None
+        out.append(
+            {
+                "condition": name,
+                "experiment": cond.experiment,
+                "params": dict(cond.params),
+                "runs": len(seen),
+                "wall_s": round(sum(r.get("wall_s", 0.0) for _, r in seen), 1),
+                "means": means,
+            }
+        )
+    return out
+
+
+def _sharing_groups(table: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Base learning conditions by (scenario, robots, sharing): the value-of-sharing figure."""
+    groups = []
+    for c in table:
+        p = c["params"]
+        if c["experiment"] != "learn" or "robots" not in p or "[" in c["condition"]:
+            continue
+        groups.append(
+            {
+                "condition": c["condition"],
+                "scenario": p.get("scenario", "s1"),
+                "robots": p["robots"],
+                "sharing": p.get("sharing", "none"),
+                **{k: c["means"][k] for k in ("auc", "success", "test_reward", "energy_j")},
+            }
+        )
+    return groups
+
+
+SHARING_COLUMNS = ("condition", "scenario", "robots", "sharing", "auc", "success")
+SHARING_COLUMNS += ("test_reward", "energy_j")
+
+
+def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> str:
+    """Write the study's files into `out`; return the lines to print (the verdicts)."""
+    from tartarus_py.analysis.study_plots import effects_figure, sensitivity_figure, sharing_figure
+
+    pr = res.protocol
+    sens_rows = [r for _, _, _, r in res.sensitivity]
+    all_rows = res.rows + sens_rows
+    _write_csv(
+        out / "claims.csv",
+        list(COLUMNS),
+        [[getattr(r, c) for c in COLUMNS] for r in all_rows],
+    )
+    table = _conditions(res)
+    _write_csv(
+        out / "conditions.csv",
+        ["condition", "experiment", "runs", "wall_s", "metric", "mean"],
+        [
+            [c["condition"], c["experiment"], c["runs"], c["wall_s"], m, v]
+            for c in table
+            for m, v in c["means"].items()
+        ],
+    )
+    groups = _sharing_groups(table)
+    _write_csv(
+        out / "sharing.csv",
+        list(SHARING_COLUMNS),
+        [[g[k] for k in SHARING_COLUMNS] for g in groups],
+    )
+    figures = []
+    f = effects_figure(
+        [dataclasses.asdict(r) for r in res.rows if r.role != "control"], out / "effects.png"
+    )
+    figures.append(f)
+    grid = {}
+    columns: list[str] = []
+    claims_seen: list[str] = []
+    for param, cid, value, r in res.sensitivity:
+        col = f"{param}={value}"
+        if col not in columns:
+            columns.append(col)
+        if cid not in claims_seen:
+            claims_seen.append(cid)
+        if r.role == "sensitivity":
+            grid[(cid, col)] = r.verdict
+    figures.append(sensitivity_figure(grid, claims_seen, columns, out / "sensitivity.png"))
+    figures.append(sharing_figure(groups, out / "sharing.png"))
+
+    verdicts = Counter(r.verdict for r in res.rows if r.role != "control")
+    lines = [
+        f"# Study: {pr.name}",
+        "",
+        pr.description,
+        "",
+        f"- Seeds: {'development' if res.exploratory_seeds else 'confirmation'} base seeds "
+        f"{', '.join(map(str, res.seeds))} (development seeds: "
+        f"{', '.join(map(str, pr.development))}; confirmation seeds: "
+        f"{', '.join(map(str, pr.confirmation))}).",
+        f"- α = {pr.alpha}, one-sided tests as the protocol states; 95 % bootstrap CIs over "
+        f"{pr.bootstrap} resamples; {pr.runs} runs per condition unless stated.",
+        "- Runs are paired by seed: run r of every condition uses the same derived seed where "
+        "the swarm size is the same, and paired tests pair them.",
+        f"- Verdicts: {', '.join(f'{k} {v}' for k, v in sorted(verdicts.items()))}.",
+    ]
+    if res.exploratory_seeds:
+        lines.append(
+            "- **Every result here is exploratory**: this study ran on the development seeds."
+        )
+    if wall_s is not None:
+        lines.append(f"- Wall time: {wall_s:.0f} s ({res.ran} runs made by this command).")
+    header = ["claim", "condition", "verdict", "role", "a", "b", "effect", "95 % CI", "p", "runs"]
+    for status in ("confirmatory", "exploratory"):
+        rows = [r for r in res.rows if r.status == status]
+        if not rows:
+            continue
+        lines += ["", f"## {status.capitalize()} claims", ""]
+        if status == "exploratory":
+            lines.append(
+                "Exploratory: not fixed by the paper's claims, or run on development "
+                "seeds; a reader should treat them as hypotheses for the next study."
+            )
+            lines.append("")
+        lines.append(
+            "a, b: the mean of the metric in the first and second condition (an existence "
+            "claim: the share of runs in which it holds; against a control, the control's); "
+            "effect: a - b (a trend: Kendall's τ; against a constant: a - constant)."
+        )
+        lines.append("")
+        lines += _table(header, [_claim_cells(r) for r in rows])
+        lines += ["", "Hypotheses:", ""]
+        for r in rows:
+            if r.role != "control":
+                lines.append(f"- **{r.claim}** ({r.metric}, {r.test}): {r.hypothesis}")
+    mech = [r for r in res.rows if r.role == "mechanism check"]
+    if mech:
+        lines += ["", "## Mechanism checks", ""]
+        lines.append(
+            "These existence checks also pass under a negative control (evolution off or a "
+            "reset repertoire): they show how the mechanism works, not that learning happened."
+        )
+        lines += [""] + [f"- {r.claim}: {r.condition}" for r in mech]
+    if res.sensitivity:
+        base = {r.claim: r.verdict for r in res.rows if r.role != "control"}
+        lines += ["", "## Sensitivity, one factor at a time (exploratory)", ""]
+        lines.append("⚑ marks a verdict that differs from the claim's verdict above.")
+        lines.append("")
+        srows = []
+        for param, cid, value, r in res.sensitivity:
+            flip = " ⚑" if r.role == "sensitivity" and r.verdict != base.get(cid) else ""
+            srows.append([cid, f"{param}={value}", r.verdict + flip, r.role, r.effect, r.p, r.runs])
+        lines += _table(["claim", "factor", "verdict", "role", "effect", "p", "runs"], srows)
+    lines += ["", "## Conditions", ""]
+    lines.append(
+        "Means over each condition's runs (censored η and t90 count as the cap + 1; "
+        "docs/study.md defines each metric); wall s: the runs' own wall time, summed."
+    )
+    for exp, metrics in SUMMARY.items():
+        rows = [c for c in table if c["experiment"] == exp]
+        if rows:
+            lines.append("")
+            lines += _table(
+                ["condition", "runs", "wall s", *metrics],
+                [[c["condition"], c["runs"], c["wall_s"], *c["means"].values()] for c in rows],
+            )
+    lines += ["", "## Figures", ""]
+    lines += [f"![{p.stem}]({p.name})" for p in figures if p is not None]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    return "\n".join(
+        f"[{r.verdict}] {r.claim} {r.condition}" + (f" ({r.role})" if r.role != "evidence" else "")
+        for r in res.rows
+    )

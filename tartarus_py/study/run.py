@@ -1,0 +1,136 @@
+"""A whole study (docs/study.md): the protocol's conditions and its sensitivity variants run
+into DIR/runs/, then every claim tested on them.
+
+Conditions with equal parameters share one folder (a sensitivity value equal to the default is
+the base condition's runs, not new ones). `--seeds development` runs the protocol on the
+development seeds instead: everything it reports is then exploratory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tartarus_py.analysis.measures import measure
+from tartarus_py.config import ConfigError
+from tartarus_py.study.claims import ClaimRow, evaluate, sensitivity_claims
+from tartarus_py.study.execute import Unit, prepare, run_units
+from tartarus_py.study.protocol import Condition, Protocol
+
+__all__ = ["StudyResult", "run_study"]
+
+
+@dataclass
+class StudyResult:
+    protocol: Protocol
+    seeds: tuple[int, ...]
+    exploratory_seeds: bool
+    rows: list[ClaimRow]
+    sensitivity: list[tuple[str, str, Any, ClaimRow]]  # (param, claim, value, row)
+    units: dict[str, list[Unit]]  # condition name -> its units, one per seed
+    ran: int = 0
+    conditions: dict[str, Condition] = field(default_factory=dict)
+
+
+def _all_conditions(protocol: Protocol) -> dict[str, Condition]:
+    """The base conditions the claims use, and every sensitivity variant of them (with the
+    sensitivity's run count)."""
+    used = {n for c in protocol.claims for n in c.uses()}
+    conds = {n: c for n, c in protocol.conditions.items() if n in used}
+    for s in protocol.sensitivity:
+        by_id = {c.id: c for c in protocol.claims}
+        for value in s.values:
+            for name in {n for cid in s.claims for n in by_id[cid].uses()}:
+                c = protocol.conditions[name].with_param(s.param, value)
+                conds.setdefault(c.name, dataclasses.replace(c, runs=s.runs))
+    return conds
+
+
+def run_study(
+    protocol: Protocol,
+    out: Path,
+    jobs: int = 0,
+    progress: Callable[[int, int], Any] | None = None,
+    seeds: str = "confirmation",
+) -> StudyResult:
+    """Run what is missing in `out` and test every claim."""
+    base_seeds = protocol.confirmation if seeds == "confirmation" else protocol.development
+    conds = _all_conditions(protocol)
+    for c in conds.values():
+        if dict(c.params).get("controller") == "both":
+            raise ConfigError(
+                f"condition {c.name!r}: controller 'both' (give each controller a condition, "
+                "so claims can pair them)"
+            )
+    # one folder per distinct (experiment, params): equal conditions share their runs
+    canonical: dict[tuple, Condition] = {}
+    for c in conds.values():
+        key = (c.experiment, c.params)
+        first = canonical.setdefault(key, c)
+        canonical[key] = dataclasses.replace(first, runs=max(first.runs, c.runs))
+    units_of = {key: prepare([c], base_seeds, out) for key, c in canonical.items()}
+    ran = run_units([u for us in units_of.values() for u in us], jobs, progress)
+    by_name = {n: units_of[(c.experiment, c.params)] for n, c in conds.items()}
+    runs_of = {n: c.runs for n, c in conds.items()}
+    cache: dict[tuple[str, str], dict[tuple[int, int], float]] = {}
+    events_cache: dict[int, Any] = {}
+
+    def lookup(metric: str) -> Callable[[str], dict[tuple[int, int], float]]:
+        """condition name -> {(seed, run): the metric of that run}, for its first `runs` runs."""
+
+        def values(name: str) -> dict[tuple[int, int], float]:
+            if (name, metric) not in cache:
+                found: dict[tuple[int, int], float] = {}
+                for u in by_name[name]:
+                    m = measure(metric, u.condition.experiment)
+                    evs = events_cache.setdefault(id(u), u.events())
+                    for r in u.rows():
+                        v = m.of(r, evs.get(r["run"], {})) if r["run"] < runs_of[name] else None
+                        if v is not None:
+                            found[(u.seed, r["run"])] = float(v)
+                cache[(name, metric)] = found
+            return cache[(name, metric)]
+
+        return values
+
+    def factor_of(name: str, claim: Any) -> Any:
+        return dict(conds[name].params).get(claim.factor)
+
+    status = None if seeds == "confirmation" else "exploratory"
+    rows: list[ClaimRow] = []
+    for claim in protocol.claims:
+        rows += evaluate(
+            claim,
+            lookup(claim.metric),
+            protocol,
+            status=status,
+            factor=lambda n, cl=claim: factor_of(n, cl),
+        )
+    sens: list[tuple[str, str, Any, ClaimRow]] = []
+    for s in protocol.sensitivity:
+        for value, claim, names in sensitivity_claims(protocol, s):
+            look = lookup(claim.metric)
+            varied = lambda n, names=names, look=look: look(names.get(n, n))  # noqa: E731
+            for r in evaluate(
+                claim,
+                varied,
+                protocol,
+                condition=f"{s.param}={value}",
+                role="sensitivity",
+                status="exploratory",
+                factor=lambda n, cl=claim: factor_of(n, cl),
+            ):
+                sens.append((s.param, claim.id, value, r))
+    return StudyResult(
+        protocol,
+        base_seeds,
+        seeds != "confirmation",
+        rows,
+        sens,
+        by_name,
+        ran,
+        conds,
+    )

@@ -1,0 +1,248 @@
+"""`tartarus study` (tartarus_py/study/): the protocol parser refuses what it does not know,
+every claim of the shipped protocol holds on data that supports it and fails on data that
+does not, an interrupted study resumes to the same claims.csv."""
+
+import csv
+import dataclasses
+import signal
+import time
+
+import numpy as np
+import pytest
+from conftest import cli
+
+from tartarus_py.config import ConfigError
+from tartarus_py.study.claims import evaluate
+from tartarus_py.study.protocol import load_protocol, preset
+
+PAPER = load_protocol(preset("paper"))
+
+# --- the protocol --------------------------------------------------------------------------------
+
+SMALL = """
+name = "small"
+runs = 3
+[seeds]
+development = [0]
+confirmation = [11]
+[conditions.b]
+experiment = "emulate"
+params = { nodes = 10, scheme = "bcast" }
+[conditions.i]
+experiment = "emulate"
+params = { nodes = 10, scheme = "ipkt", ipkts = 2 }
+[conditions.s1]
+experiment = "learn"
+params = { scenario = "s1", iterations = 12, test_steps = 30, test_episodes = 1 }
+[conditions.s1-off]
+experiment = "learn"
+params = { scenario = "s1", iterations = 12, test_steps = 30, test_episodes = 1, evolution = "off" }
+[[claims]]
+id = "gamma"
+hypothesis = "iPkts communicate less"
+metric = "gamma"
+test = "paired"
+a = "i"
+b = "b"
+alternative = "less"
+[[claims]]
+id = "kinds"
+hypothesis = "open and obstacle antibodies"
+metric = "open_and_obstacle"
+test = "rate"
+a = "s1"
+controls = ["s1-off"]
+[[sensitivity]]
+param = "tolerance"
+values = [0.3]
+claims = ["gamma"]
+runs = 2
+"""
+
+
+def _toml(text, tmp_path, name="p.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_the_shipped_protocol_parses_and_confirms_on_seeds_development_never_used():
+    assert PAPER.claims and PAPER.sensitivity
+    assert not set(PAPER.confirmation) & set(PAPER.development)
+    assert {c.paper for c in PAPER.claims} >= {"1", "2", "3", "4", "sharing"}
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (("runs = 3", "runs = 3\ncolour = 'red'"), "unknown key 'colour'"),
+        (('metric = "gamma"', 'metric = "gamma_avg"'), "unknown metric 'gamma_avg'"),
+        (('test = "paired"', 'test = "t-test"'), "unknown test 't-test'"),
+        (('a = "i"', 'a = "x"'), "unknown condition 'x'"),
+        (("confirmation = [11]", "confirmation = [0]"), "was used in development"),
+        (('scheme = "bcast"', 'scheme = "flood"'), "condition 'b'"),
+        (("nodes = 10, scheme", "nodes = 10, runs = 4, scheme"), "set by the study"),
+        (('alternative = "less"', 'alternative = "smaller"'), "alternative"),
+        (('claims = ["gamma"]', 'claims = ["nope"]'), "unknown claim 'nope'"),
+        (("values = [0.3]", "values = [7.0]"), "tolerance"),
+    ],
+)
+def test_the_parser_refuses_an_unknown_key_metric_test_or_value(tmp_path, change, message):
+    text = SMALL.replace(*change)
+    assert text != SMALL
+    with pytest.raises(ConfigError, match=message):
+        load_protocol(_toml(text, tmp_path))
+
+
+def test_a_bad_protocol_is_one_line_and_exit_status_2(tmp_path):
+    bad = _toml(SMALL.replace('test = "paired"', 'test = "t-test"'), tmp_path)
+    for args in ([str(bad)], [str(tmp_path / "missing.toml")], ["--preset", "nope"], []):
+        proc = cli("study", *args, "--out", str(tmp_path / "out"))
+        out, err = proc.communicate(timeout=60)
+        assert proc.returncode == 2, err
+        assert err.count("\n") == 1 and err.startswith("tartarus: error:"), err
+    assert not (tmp_path / "out" / "runs").exists()
+
+
+def test_an_invalid_toml_file_is_one_line(tmp_path):
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_protocol(_toml("name = [", tmp_path))
+
+
+# --- every claim of the shipped protocol can hold and can fail -----------------------------------
+
+
+def _values(claim, supports, rng):
+    """{condition: {(seed, run): value}} that support the claim, or do not."""
+    keys = [(7919, r) for r in range(20)]
+    noise = lambda: {k: float(rng.normal(0, 0.05)) for k in keys}  # noqa: E731
+    sign = 1.0 if claim.alternative == "greater" else -1.0
+    if claim.test == "rate":
+        hit = {k: 1.0 for k in keys}
+        half = {k: float(r % 2) for k, r in zip(keys, range(20), strict=True)}
+        miss = {k: 0.0 for k in keys}
+        vals = {claim.a: hit if supports else half}
+        vals |= dict.fromkeys(claim.controls, miss)
+        return vals
+    if claim.test == "trend":
+        out = {}
+        for j, name in enumerate(claim.conditions):
+            level = sign * j if supports else -sign * j
+            out[name] = {k: level + v for k, v in noise().items()}
+        return out
+    base = noise()
+    shift = (1.0 if supports else -1.0) * sign
+    if claim.test == "one-sample":
+        return {claim.a: {k: claim.mu + shift + v for k, v in base.items()}}
+    b = {k: 5.0 + v for k, v in base.items()}
+    a = {k: 5.0 + shift + v for k, v in noise().items()}
+    return {claim.a: a, claim.b: b}
+
+
+def _factor(claim):
+    """A trend's factor values in its conditions' order (5 %, 10 %, ...)."""
+    by_name = {n: dict(PAPER.conditions[n].params)[claim.factor] for n in claim.conditions}
+    return lambda name: by_name[name]
+
+
+@pytest.mark.parametrize("claim", PAPER.claims, ids=lambda c: c.id)
+def test_each_shipped_claim_holds_on_supporting_data_and_fails_on_data_against_it(claim):
+    rng = np.random.default_rng(0)
+    for supports, verdict in ((True, "holds"), (False, "fails")):
+        vals = _values(claim, supports, rng)
+        rows = evaluate(claim, lambda n, v=vals: v[n], PAPER, factor=_factor(claim))
+        assert rows[0].verdict == verdict, (supports, rows[0])
+        assert rows[0].role == "evidence"
+        if supports and claim.controls:  # it beats every control: evidence, not mechanism
+            assert all(r.role == "control" and r.verdict == "holds" for r in rows[1:])
+
+
+def test_an_existence_check_that_passes_under_its_control_is_a_mechanism_check():
+    claim = next(c for c in PAPER.claims if c.test == "rate" and c.controls)
+    keys = [(7919, r) for r in range(20)]
+    everywhere = {k: 1.0 for k in keys}
+    rows = evaluate(claim, lambda n: everywhere, PAPER)
+    assert rows[0].verdict == "holds" and rows[0].role == "mechanism check"
+    assert all(r.verdict == "fails" for r in rows[1:])  # no better than its controls
+
+
+def test_a_behaviour_that_never_occurs_is_not_reproduced():
+    claim = next(c for c in PAPER.claims if c.absent is not None)
+    zeros = {(7919, r): 0.0 for r in range(20)}
+    (row,) = evaluate(claim, lambda n: zeros, PAPER)
+    assert row.verdict == "not reproduced"
+    rate = next(c for c in PAPER.claims if c.test == "rate")
+    rows = evaluate(rate, lambda n: zeros, PAPER)
+    assert rows[0].verdict == "not reproduced"
+    (none,) = evaluate(claim, lambda n: {}, PAPER)  # nothing could be measured
+    assert none.verdict == "not reproduced"
+
+
+def test_claims_are_paired_by_seed_and_run():
+    claim = next(c for c in PAPER.claims if c.id == "4-s2")
+    a = {(7919, r): float(r) + 0.5 for r in range(20)}  # a beats b in every pair...
+    b = {(7919, r): float(r) for r in range(20)}  # ...though the groups overlap
+    (row,) = evaluate(claim, lambda n: a if n == claim.a else b, PAPER)
+    assert row.verdict == "holds" and row.p < 1e-4 and row.runs == 20
+    unpaired = dataclasses.replace(claim, test="unpaired")  # the same values, pairs ignored
+    (row,) = evaluate(unpaired, lambda n: a if n == claim.a else b, PAPER)
+    assert row.verdict == "fails"
+
+
+# --- running a study ----------------------------------------------------------------------------
+
+
+def _claims_csv(out):
+    with open(out / "claims.csv") as fh:
+        return list(csv.reader(fh))
+
+
+def test_a_study_interrupted_and_resumed_gives_the_same_claims(tmp_path, marker):
+    _, env = marker
+    protocol = _toml(SMALL, tmp_path)
+    whole = tmp_path / "whole"
+    proc = cli("study", str(protocol), "--out", str(whole), "--quiet", "--jobs", "2", env=env)
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    rows = _claims_csv(whole)
+    assert rows[0][:9] == [
+        "claim", "paper", "condition", "verdict", "effect", "ci_low", "ci_high", "p", "runs",
+    ]  # fmt: skip
+    assert {r[0] for r in rows[1:]} == {"gamma", "kinds"}
+    assert any(r[11] == "sensitivity" for r in rows[1:])
+    assert (whole / "report.md").read_text().startswith("# Study: small")
+
+    cut = tmp_path / "cut"
+    proc = cli("study", str(protocol), "--out", str(cut), "--quiet", "--jobs", "1", env=env)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:  # interrupt once some, not all, runs are written
+        done = sum(p.read_text().count("\n") for p in cut.glob("runs/*/runs.jsonl"))
+        if done >= 3:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "to resume" in err and not (cut / "claims.csv").exists()
+    proc = cli("study", str(protocol), "--out", str(cut), "--quiet", "--jobs", "2", env=env)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert _claims_csv(cut) == rows
+
+
+def test_a_folder_holding_another_protocols_runs_is_refused_and_kept(tmp_path):
+    text = (
+        SMALL.split("[conditions.s1]")[0]
+        + SMALL[SMALL.index("[[claims]]") :].split('[[claims]]\nid = "kinds"')[0]
+    )
+    first = _toml(text, tmp_path)
+    out = tmp_path / "out"
+    proc = cli("study", str(first), "--out", str(out), "--quiet", "--jobs", "1")
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    before = {p: p.read_bytes() for p in out.rglob("runs.jsonl")}
+    changed = _toml(text.replace("nodes = 10, scheme", "nodes = 12, scheme"), tmp_path, "q.toml")
+    proc = cli("study", str(changed), "--out", str(out), "--quiet")
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and "holds a different sweep" in err and err.count("\n") == 1
+    assert {p: p.read_bytes() for p in out.rglob("runs.jsonl")} == before
