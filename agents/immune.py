@@ -98,6 +98,7 @@ class ImmuneLearner(Evaluation):
         p_sharing: float,
         decay: float,
         xrep_size: int,
+        leave_steps: int = 1,
         robot: int = 0,
         **es_and_evaluation: Any,
     ) -> None:
@@ -107,6 +108,8 @@ class ImmuneLearner(Evaluation):
         self.stimulation, self.stimulation_mode = stimulation, stimulation_mode
         self.p_sharing, self.decay = p_sharing, decay
         self.xrep_size = xrep_size
+        self.leave_steps = leave_steps  # consecutive steps outside the region that end it
+        self.outside = 0
         self.irep: list[Antibody] = []
         self.xrep: list[SharedAntibody] = []
         self.next_id = 1
@@ -132,7 +135,11 @@ class ImmuneLearner(Evaluation):
             return False
         done = self._score(reward)
         if not done and math.dist(epitope(reading), self.best.paratope) > self.epsilon:
-            return self._end(aborted=True)
+            self.outside += 1
+            if self.outside >= self.leave_steps:
+                return self._end(aborted=True)
+        else:
+            self.outside = 0
         return self._end(aborted=False) if done else False
 
     def receive(self, items: list[SharedAntibody]) -> None:
@@ -252,6 +259,7 @@ class ImmuneLearner(Evaluation):
         )
         self.previous = best.id
         self.phase = "idle"
+        self.outside = 0
         return True
 
     # --- testing phase -----------------------------------------------------------------------

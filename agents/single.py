@@ -25,6 +25,7 @@ class SingleLearner(Evaluation):
         "p_sharing",
         "decay",
         "xrep_size",
+        "leave_steps",
     )
 
     def __init__(self, rng: np.random.Generator, *, robot: int = 0, **params: Any) -> None:

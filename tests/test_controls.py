@@ -90,3 +90,10 @@ def test_the_reward_is_the_sum_of_its_terms(scenario, light):
     terms = sc.terms(r, 50.0)
     assert sc.reward(r, 50.0) == sum(terms.values())
     assert set(terms) == ({"f_obs", "f_light"} | ({"f_puck", "v_trans"} if sc.pucks else set()))
+
+
+def test_leave_steps_lets_an_evaluation_run_on_through_a_brief_excursion():
+    _, strict = _run(iterations=60)
+    _, lenient = _run(iterations=60, leave_steps=20)
+    mean = lambda evs: sum(e["steps"] for e in evs) / len(evs)  # noqa: E731
+    assert mean(lenient) > 1.5 * mean(strict)

@@ -66,6 +66,13 @@ class LearnParams:
         lo=0,
         hi=1_000_000,
     )
+    leave_steps: int = param(
+        1,
+        "an evaluation is cut short once the epitope has been outside the antibody's active "
+        "region for this many consecutive scored steps",
+        lo=1,
+        hi=1_000_000,
+    )
     c_min: float = param(0.01, "concentration of a new antibody (C_min)", lo=0, lo_open=True)
     stimulation: float = param(0.1, "stimulation gain k of a candidate antibody", lo=0)
     stimulation_mode: str = param(

@@ -63,6 +63,7 @@ LEARNER_KEYS = (
     "init_range",
     "xrep_size",
     "evolution",
+    "leave_steps",
 )
 
 
