@@ -14,7 +14,7 @@ import re
 from collections import defaultdict
 from collections.abc import Callable
 from contextlib import ExitStack
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -40,21 +40,31 @@ class Unit:
     folder: Path
     specs: list[Any]
     results: Results
+    _rows: Any = field(default=None, repr=False)
+    _events: Any = field(default=None, repr=False)
 
     @property
     def learn(self) -> bool:
         return self.condition.experiment == "learn"
 
     def rows(self) -> list[dict[str, Any]]:
-        """The rows of this unit's runs (of `runs` runs: a bigger folder may hold more)."""
-        keys = {s.key for s in self.specs}
-        return sorted(
-            (r for r in self.results.rows() if self.results.key(r) in keys),
-            key=lambda r: r["run"],
-        )
+        """The rows of this unit's runs (of `runs` runs: a bigger folder may hold more), read
+        once: call it when the runs are done."""
+        if self._rows is None:
+            keys = {s.key for s in self.specs}
+            self._rows = sorted(
+                (r for r in self.results.rows() if self.results.key(r) in keys),
+                key=lambda r: r["run"],
+            )
+        return self._rows
 
     def events(self) -> dict[int, dict[int, list[dict[str, Any]]]]:
-        """{run: {robot: event records in iteration order}} (learning runs)."""
+        """{run: {robot: event records in iteration order}} (learning runs), read once."""
+        if self._events is None:
+            self._events = self._read_events()
+        return self._events
+
+    def _read_events(self) -> dict[int, dict[int, list[dict[str, Any]]]]:
         out: dict[int, dict[int, list]] = defaultdict(lambda: defaultdict(list))
         if self.learn:
             for e in read_events(self.folder / "events.jsonl"):

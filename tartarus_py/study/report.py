@@ -107,6 +107,37 @@ SHARING_COLUMNS = ("condition", "scenario", "robots", "sharing", "auc", "success
 SHARING_COLUMNS += ("test_reward", "energy_j")
 
 
+def _subtasks(res: StudyResult) -> list[str]:
+    """Claim 4 on the paper's terms: every test measure of the conditions claim 4 compares,
+    per light condition (exploratory beyond the claims that test them)."""
+    from tartarus_py.analysis.measures import TEST_MEASURES, measure
+
+    names = [n for c in res.protocol.claims if c.paper == "4" for n in (c.a, c.b) if n]
+    names = list(dict.fromkeys(names))
+    if not names:
+        return []
+    out = ["", "## Claim 4 on the paper's terms: the testing phase of each learner", ""]
+    out.append(
+        "Means over runs, light on (S3: and off). reward is per step; near_light, wall_time and "
+        "holding are shares of the test; term_* are the reward's terms per step."
+    )
+    header = ["condition", "light", *TEST_MEASURES]
+    rows = []
+    for name in names:
+        units = res.units[name]
+        runs = res.conditions[name].runs
+        for light in ("on", "off"):
+            cells: list[Any] = [name, light]
+            for m in TEST_MEASURES:
+                measure_ = measure(f"test_{m}_{light}", "learn")
+                vals = [measure_.of(r, {}) for u in units for r in u.rows() if r["run"] < runs]
+                known = [v for v in vals if v is not None]
+                cells.append(fmean(known) if known else None)
+            if any(v is not None for v in cells[2:]):
+                rows.append(cells)
+    return [*out, "", *_table(header, rows)]
+
+
 def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> str:
     """Write the study's files into `out`; return the lines to print (the verdicts)."""
     from tartarus_py.analysis.study_plots import effects_figure, sensitivity_figure, sharing_figure
@@ -217,6 +248,7 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
             flip = " ⚑" if r.role == "sensitivity" and r.verdict != base.get(cid) else ""
             srows.append([cid, f"{param}={value}", r.verdict + flip, r.role, r.effect, r.p, r.runs])
         lines += _table(["claim", "factor", "verdict", "role", "effect", "p", "runs"], srows)
+    lines += _subtasks(res)
     lines += ["", "## Conditions", ""]
     lines.append(
         "Means over each condition's runs (censored η and t90 count as the cap + 1; "

@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Any
 
 from tartarus_py.analysis.measures import measure
-from tartarus_py.config import ConfigError
+from tartarus_py.config import ConfigError, learn_to_toml_mapping, to_toml_mapping
 from tartarus_py.study.claims import ClaimRow, evaluate, sensitivity_claims
 from tartarus_py.study.execute import Unit, prepare, run_units
-from tartarus_py.study.protocol import Condition, Protocol
+from tartarus_py.study.protocol import Condition, Protocol, check_condition
 
 __all__ = ["StudyResult", "run_study"]
 
@@ -36,10 +36,9 @@ class StudyResult:
 
 
 def _all_conditions(protocol: Protocol) -> dict[str, Condition]:
-    """The base conditions the claims use, and every sensitivity variant of them (with the
-    sensitivity's run count)."""
-    used = {n for c in protocol.claims for n in c.uses()}
-    conds = {n: c for n, c in protocol.conditions.items() if n in used}
+    """The protocol's conditions, and every sensitivity variant of those its claims use (with
+    the sensitivity's run count)."""
+    conds = dict(protocol.conditions)  # every condition the protocol names runs
     for s in protocol.sensitivity:
         by_id = {c.id: c for c in protocol.claims}
         for value in s.values:
@@ -47,6 +46,14 @@ def _all_conditions(protocol: Protocol) -> dict[str, Condition]:
                 c = protocol.conditions[name].with_param(s.param, value)
                 conds.setdefault(c.name, dataclasses.replace(c, runs=s.runs))
     return conds
+
+
+def _config_key(c: Condition) -> tuple:
+    """What a condition's runs depend on: its resolved config, without the set's shape."""
+    cfg = check_condition(c)
+    mapping = learn_to_toml_mapping(cfg) if c.experiment == "learn" else to_toml_mapping(cfg)
+    kept = {k: repr(v) for k, v in mapping.items() if k not in ("runs", "seed", "jobs", "out")}
+    return (c.experiment, tuple(sorted(kept.items())))
 
 
 def run_study(
@@ -65,18 +72,18 @@ def run_study(
                 f"condition {c.name!r}: controller 'both' (give each controller a condition, "
                 "so claims can pair them)"
             )
-    # one folder per distinct (experiment, params): equal conditions share their runs
+    # One folder per distinct resolved config: conditions that mean the same runs (a default
+    # spelled out, a sensitivity value equal to the default) share them.
     canonical: dict[tuple, Condition] = {}
-    for c in conds.values():
-        key = (c.experiment, c.params)
-        first = canonical.setdefault(key, c)
-        canonical[key] = dataclasses.replace(first, runs=max(first.runs, c.runs))
+    key_of = {n: _config_key(c) for n, c in conds.items()}
+    for n, c in conds.items():
+        first = canonical.setdefault(key_of[n], c)
+        canonical[key_of[n]] = dataclasses.replace(first, runs=max(first.runs, c.runs))
     units_of = {key: prepare([c], base_seeds, out) for key, c in canonical.items()}
     ran = run_units([u for us in units_of.values() for u in us], jobs, progress)
-    by_name = {n: units_of[(c.experiment, c.params)] for n, c in conds.items()}
+    by_name = {n: units_of[key_of[n]] for n in conds}
     runs_of = {n: c.runs for n, c in conds.items()}
     cache: dict[tuple[str, str], dict[tuple[int, int], float]] = {}
-    events_cache: dict[int, Any] = {}
 
     def lookup(metric: str) -> Callable[[str], dict[tuple[int, int], float]]:
         """condition name -> {(seed, run): the metric of that run}, for its first `runs` runs."""
@@ -86,7 +93,7 @@ def run_study(
                 found: dict[tuple[int, int], float] = {}
                 for u in by_name[name]:
                     m = measure(metric, u.condition.experiment)
-                    evs = events_cache.setdefault(id(u), u.events())
+                    evs = u.events()
                     for r in u.rows():
                         v = m.of(r, evs.get(r["run"], {})) if r["run"] < runs_of[name] else None
                         if v is not None:
