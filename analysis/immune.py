@@ -135,8 +135,8 @@ def s3_claim(
     off_until: int = 176,
     on_until: int = 325,
 ) -> list[Claim]:
-    """Antibodies created while the light is ON differ from the OFF ones (their paratopes see
-    more light), and OFF antibodies are selected again after the light goes OFF."""
+    """A new set under the light (analysis/measures.py, `on_off_differ`), and OFF antibodies
+    selected again after the light goes OFF."""
     differ = reselect = n = 0
     shares = []
     for evs in _by_run(events).values():
@@ -152,7 +152,7 @@ def s3_claim(
         shares.append(np.mean([e["antibody"] in off_ids for e in after]) if after else 0.0)
     return [
         Claim(
-            "S3 antibodies created while the light is ON differ from the OFF ones",
+            "S3 a new set of antibodies under the light",
             _most(differ, n),
             f"{differ}/{n} runs (new antibodies, brighter paratopes)",
         ),

@@ -34,6 +34,7 @@ OPEN = 0.5  # an open-space antibody's paratope sees at least 1 m free (US/200 >
 PUCK_CS = 3 / 9  # the colour component of a puck in the gripper
 OFF_UNTIL, ON_UNTIL = 176, 325  # S3's fixed schedule (scenarios/tasks.py)
 AFTER = 50  # iterations after the light goes off again over which recall is measured
+MAX_REWARD = {"s1": 2.0, "s2": 4.0, "s3": 4.0}  # per step, by scenario
 
 Events = list[dict[str, Any]]
 Row = dict[str, Any]
@@ -80,16 +81,19 @@ def _created(evs: Events) -> dict[int, dict[str, Any]]:
 
 
 def on_off_differ(evs: Events, eps: float) -> bool:
-    """S3: antibodies created while the light is ON are new ones with brighter paratopes than
-    those created while it was OFF."""
+    """S3: under the light the robot runs a new set: most antibodies selected while the light
+    is ON were not created while it was OFF, and those created while it is ON have brighter
+    paratopes than those created while it was OFF."""
     created = _created(evs)
     on = [e for e in created.values() if OFF_UNTIL < e["iteration"] <= ON_UNTIL]
     off = [e for e in created.values() if e["iteration"] <= OFF_UNTIL]
     if not on or not off:
         return False
     light = lambda es: fmean(max(e["epitope"][0], e["epitope"][1]) for e in es)  # noqa: E731
-    disjoint = not {e["antibody"] for e in on} & {e["antibody"] for e in off}
-    return light(on) > light(off) and disjoint
+    off_ids = {e["antibody"] for e in off}
+    during = [e["antibody"] for e in evs if OFF_UNTIL < e["iteration"] <= ON_UNTIL]
+    new_set = sum(a not in off_ids for a in during) > len(during) / 2
+    return light(on) > light(off) and new_set
 
 
 def off_reselected(evs: Events, eps: float) -> bool:
@@ -147,7 +151,9 @@ def _auc(row: Row, events: dict[int, Events]) -> float | None:
         return None
     length = min(len(c) for c in curves)
     med = [median(c[i] for c in curves) for i in range(length)]
-    best = {"s1": 2.0, "s2": 4.0, "s3": 4.0}[row["scenario"]] * row["tau"]
+    # scenarios/tasks.py's max_reward (analysis imports no scenario; tests/test_measures.py
+    # checks the two agree)
+    best = MAX_REWARD[row["scenario"]] * row["tau"]
     return fmean(med) / best
 
 
@@ -210,9 +216,16 @@ LEARN_MEASURES |= {
 }
 
 
-def _censored(key: str, flag: str) -> Callable[[Row, dict[int, Events]], float]:
-    """η or t90 with a censored run ranked worse than every converged one: the cap + 1."""
-    return lambda row, events: float(row["iterations"] + 1) if row[flag] else float(row[key])
+def _censored(key: str, flag: str) -> Callable[[Row, dict[int, Events]], float | None]:
+    """η or t90 with a censored run ranked worse than every converged one: the cap + 1 (None
+    where the row has no such measure: a learner that keeps no lineage)."""
+
+    def per_run(row: Row, events: dict[int, Events]) -> float | None:
+        if row.get(flag) is None:
+            return None
+        return float(row["iterations"] + 1) if row[flag] else float(row[key])
+
+    return per_run
 
 
 EMULATE_MEASURES: dict[str, Measure] = {
@@ -230,7 +243,9 @@ EMULATE_MEASURES: dict[str, Measure] = {
         Measure(
             "solved_by_sharing",
             "emulate",
-            lambda r, e: r["solved_by_sharing"] / r["nodes"],
+            lambda r, e: (
+                None if r["solved_by_sharing"] is None else r["solved_by_sharing"] / r["nodes"]
+            ),
             "share of nodes whose first solution arrived by sharing",
         ),
         Measure("converged", "emulate", lambda r, e: float(not r["censored"]), "reached 90 %"),

@@ -16,7 +16,7 @@ VERDICTS = ("holds", "fails", "not reproduced")
 
 
 def _save(fig: Any, path: Path) -> Path:
-    fig.savefig(path, dpi=130)
+    fig.savefig(path, dpi=100)
     return path
 
 
@@ -51,19 +51,21 @@ def effects_figure(rows: list[dict[str, Any]], path: Path) -> Path | None:
     return _save(fig, path)
 
 
+def _code(verdict: str | None) -> int:
+    return VERDICTS.index(verdict) if verdict in VERDICTS else 3
+
+
 def sensitivity_figure(
     grid: dict[tuple[str, str], str], claims: list[str], columns: list[str], path: Path
 ) -> Path | None:
     """Verdict of each claim (rows) at each factor value (columns); `grid[(claim, column)]`."""
     if not grid:
         return None
-    cmap = ListedColormap(["0.15", "0.65", "0.92"])
-    data = [
-        [VERDICTS.index(grid.get((c, col), "not reproduced")) for col in columns] for c in claims
-    ]
+    cmap = ListedColormap(["0.15", "0.65", "0.85", "1.0"])  # the last: not tested there
+    data = [[_code(grid.get((c, col))) for col in columns] for c in claims]
     fig = Figure(figsize=(1.0 + 0.55 * len(columns), 1.0 + 0.4 * len(claims)), layout="constrained")
     ax = fig.subplots()
-    ax.imshow(data, cmap=cmap, vmin=0, vmax=2, aspect="auto")
+    ax.imshow(data, cmap=cmap, vmin=0, vmax=3, aspect="auto")
     ax.set_xticks(range(len(columns)), columns, rotation=60, ha="right", fontsize=7)
     ax.set_yticks(range(len(claims)), claims, fontsize=7)
     for i, c in enumerate(claims):

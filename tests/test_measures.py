@@ -41,9 +41,20 @@ def test_puck_and_pushing_obstacle_antibodies():
 
 def test_on_and_off_antibodies_differ_only_with_brighter_new_ones_under_the_light():
     off = [ev(10, 1, "created", OPEN)]
-    assert m.on_off_differ(off + [ev(200, 2, "created", BRIGHT)], EPS)
-    assert not m.on_off_differ(off + [ev(200, 2, "created", OPEN)], EPS)  # not brighter
+    new = [ev(200, 2, "created", BRIGHT), ev(201, 2, "reselected", BRIGHT)]
+    assert m.on_off_differ(off + new, EPS)
+    dull = [ev(200, 2, "created", OPEN), ev(201, 2, "reselected", OPEN)]
+    assert not m.on_off_differ(off + dull, EPS)  # not brighter
     assert not m.on_off_differ(off + [ev(200, 1, "reselected", BRIGHT)], EPS)  # none new
+    # a new bright antibody is made, but the robot goes on running its OFF set under the light
+    old_set = new[:1] + [ev(i, 1, "switched", BRIGHT) for i in range(202, 206)]
+    assert not m.on_off_differ(off + old_set, EPS)
+
+
+def test_the_best_fitness_of_learning_speed_is_the_scenarios():
+    from tartarus_py.scenarios.tasks import SCENARIOS
+
+    assert m.MAX_REWARD == {k: sc.max_reward for k, sc in SCENARIOS.items()}
 
 
 def test_off_antibodies_reselected_after_the_light_goes_off():

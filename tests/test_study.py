@@ -85,6 +85,19 @@ def test_the_shipped_protocol_parses_and_confirms_on_seeds_development_never_use
         (('alternative = "less"', 'alternative = "smaller"'), "alternative"),
         (('claims = ["gamma"]', 'claims = ["nope"]'), "unknown claim 'nope'"),
         (("values = [0.3]", "values = [7.0]"), "tolerance"),
+        (("values = [0.3]", "values = []"), "'values' is empty"),
+        (('param = "tolerance"', 'param = "seed"'), "set by the study"),
+        (('controls = ["s1-off"]', 'controls = ["s1-off"]\nmin_rate = "x"'), "must be a number"),
+        (('alternative = "less"', 'alternative = "less"\ncontrols = ["b"]'), "for a rate test"),
+        (('a = "i"', 'a = ["i"]'), "a must be a string"),
+        (('test = "paired"', 'test = "one-sample"'), "needs 'mu'"),
+        (
+            (
+                'test = "paired"\na = "i"\nb = "b"',
+                'test = "trend"\nconditions = ["b", "i"]\nfactor = "ipkts"',
+            ),
+            "sets no number for the trend's factor",
+        ),
     ],
 )
 def test_the_parser_refuses_an_unknown_key_metric_test_or_value(tmp_path, change, message):
@@ -107,6 +120,10 @@ def test_a_bad_protocol_is_one_line_and_exit_status_2(tmp_path):
 def test_an_invalid_toml_file_is_one_line(tmp_path):
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_protocol(_toml("name = [", tmp_path))
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes("name = 'caf\xe9'".encode("latin-1"))
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_protocol(latin)
 
 
 # --- every claim of the shipped protocol can hold and can fail -----------------------------------

@@ -128,7 +128,7 @@ def evaluate(
         else:
             verdict = "holds" if o.p < alpha else "fails"
         mb = claim.mu if claim.test == "one-sample" else _mean(bv)
-        return [row(o, verdict, label, role or "evidence", _mean(av), mb)]
+        return [row(o, verdict, label, _role(role, "evidence"), _mean(av), mb)]
 
     if claim.test == "trend":
         xs, ys = [], []
@@ -139,8 +139,11 @@ def evaluate(
                 ys.append(v)
         o = inference.trend(xs, ys, claim.alternative, boot, _seed(claim, label))
         label = condition or " < ".join(claim.conditions)
-        verdict = "not reproduced" if o.p is None else ("holds" if o.p < alpha else "fails")
-        return [row(o, verdict, label, role or "evidence", None, None)]
+        if o.p is None or absent(ys) or len(set(ys)) < 2:
+            verdict = "not reproduced"  # no values, or all alike: nothing varies to trend
+        else:
+            verdict = "holds" if o.p < alpha else "fails"
+        return [row(o, verdict, label, _role(role, "evidence"), None, None)]
 
     # rate: an existence claim, then one row per negative control
     def hits(vals: Values) -> list[bool]:
@@ -148,20 +151,31 @@ def evaluate(
 
     o = inference.rate(hits(a))
     controls = []
-    mechanism = False
+    beaten = True  # evidence only if it holds more often than under every control
     for c in claim.controls:
         ch = hits(values(c))
         oc = inference.versus_control(hits(a), ch, boot, _seed(claim, c))
         rc = inference.rate(ch)
-        mechanism |= rc.effect is not None and rc.effect >= claim.min_rate
-        verdict = "not reproduced" if oc.p is None else ("holds" if oc.p < alpha else "fails")
-        controls.append(row(oc, verdict, f"{label} vs {c}", "control", o.effect, rc.effect))
+        if oc.p is None or (not o.effect and not rc.effect):
+            verdict = "not reproduced"  # nothing measured, or it never happens in either
+        else:
+            verdict = "holds" if oc.p < alpha else "fails"
+        beaten &= verdict == "holds" and rc.effect is not None and rc.effect < claim.min_rate
+        cond = f"{label} vs {c}"
+        controls.append(row(oc, verdict, cond, _role(role, "control"), o.effect, rc.effect))
     if o.effect is None or o.effect == 0:
         verdict = "not reproduced"
     else:
         verdict = "holds" if o.effect >= claim.min_rate else "fails"
-    main_role = role or ("mechanism check" if mechanism else "evidence")
-    return [row(o, verdict, label, main_role, o.effect, None), *controls]
+    kind = "evidence" if beaten or verdict != "holds" else "mechanism check"
+    return [row(o, verdict, label, _role(role, kind), o.effect, None), *controls]
+
+
+def _role(given: str, kind: str) -> str:
+    """A row's role: the claim's own kind, within the sensitivity grid if it is a row of it."""
+    if not given:
+        return kind
+    return given if kind in ("evidence", given) else f"{given}, {kind}"
 
 
 def sensitivity_claims(

@@ -180,11 +180,26 @@ def _claim(i: int, raw: Any, conditions: dict[str, Condition]) -> Claim:
     if t["test"] not in TESTS:
         raise ConfigError(f"{where}: unknown test {t['test']!r} (known: {', '.join(TESTS)})")
     fields = {k: v for k, v in t.items() if k != "note"}
+    for k in ("paper", "a", "b", "alternative", "status", "factor"):
+        if k in fields and not isinstance(fields[k], str):
+            raise ConfigError(f"{where}: {k} must be a string")
     for k in ("controls", "conditions"):
         if k in fields:
-            if not isinstance(fields[k], list):
+            if not isinstance(fields[k], list) or not all(isinstance(n, str) for n in fields[k]):
                 raise ConfigError(f"{where}: {k} must be a list of condition names")
             fields[k] = tuple(fields[k])
+    for k in ("min_rate", "mu", "absent"):
+        if k in fields and (isinstance(fields[k], bool) or not isinstance(fields[k], (int, float))):
+            raise ConfigError(f"{where}: {k} must be a number")
+        if k in fields:
+            fields[k] = float(fields[k])
+    only = {"controls": "rate", "min_rate": "rate", "mu": "one-sample"}
+    only |= {"conditions": "trend", "factor": "trend"}
+    for k, test in only.items():
+        if k in fields and fields["test"] != test:
+            raise ConfigError(f"{where}: {k} is for a {test} test, not {fields['test']}")
+    if fields["test"] == "one-sample" and "mu" not in fields:
+        raise ConfigError(f"{where}: a one-sample test needs 'mu', the constant")
     fields.setdefault("paper", "")
     try:
         claim = Claim(**fields)
@@ -208,6 +223,15 @@ def _claim(i: int, raw: Any, conditions: dict[str, Condition]) -> Claim:
             raise ConfigError(f"{where}: unknown metric {claim.metric!r} for {exp} runs")
     if not 0 < claim.min_rate <= 1:
         raise ConfigError(f"{where}: min_rate must be in (0, 1]")
+    for name in claim.conditions:
+        value = dict(conditions[name].params).get(claim.factor)
+        try:
+            float(str(value).rstrip("%"))
+        except ValueError:
+            raise ConfigError(
+                f"{where}: condition {name!r} sets no number for the trend's factor "
+                f"{claim.factor!r}"
+            ) from None
     return claim
 
 
@@ -216,6 +240,10 @@ def _sensitivity(i: int, raw: Any, claims: dict[str, Claim], runs: int) -> Sensi
     where = f"sensitivity[{i}]"
     if not isinstance(t.get("param"), str) or not isinstance(t.get("values"), list):
         raise ConfigError(f"{where}: needs 'param' and a list of 'values'")
+    if not t["values"]:
+        raise ConfigError(f"{where}: 'values' is empty")
+    if t["param"] in OWNED:
+        raise ConfigError(f"{where}: {t['param']!r} is set by the study, not varied by it")
     names = t.get("claims", [])
     if not isinstance(names, list) or not names:
         raise ConfigError(f"{where}: needs a list of 'claims'")
@@ -280,6 +308,6 @@ def load_protocol(path: str | Path) -> Protocol:
         data = tomllib.loads(p.read_text())
     except OSError as exc:
         raise ConfigError(f"protocol {str(p)!r}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"protocol {str(p)!r}: not valid TOML ({exc})") from None
     return parse_protocol(data, p.stem)

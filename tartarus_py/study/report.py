@@ -35,7 +35,7 @@ def _g(v: Any) -> str:
 
 
 def _csv_value(v: Any) -> Any:
-    return "" if v is None else (round(v, 6) if isinstance(v, float) else v)
+    return "" if v is None else (float(f"{v:.6g}") if isinstance(v, float) else v)
 
 
 def _write_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
@@ -180,7 +180,7 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
             columns.append(col)
         if cid not in claims_seen:
             claims_seen.append(cid)
-        if r.role == "sensitivity":
+        if "control" not in r.role:
             grid[(cid, col)] = r.verdict
     figures.append(sensitivity_figure(grid, claims_seen, columns, out / "sensitivity.png"))
     figures.append(sharing_figure(groups, out / "sharing.png"))
@@ -205,8 +205,9 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         lines.append(
             "- **Every result here is exploratory**: this study ran on the development seeds."
         )
-    if wall_s is not None:
-        lines.append(f"- Wall time: {wall_s:.0f} s ({res.ran} runs made by this command).")
+    total = sum(c["wall_s"] for c in table)
+    made = f"this command: {wall_s:.0f} s, {res.ran} runs made; " if wall_s is not None else ""
+    lines.append(f"- Time: {made}the study's runs took {total:.0f} s of their own, summed.")
     header = ["claim", "condition", "verdict", "role", "a", "b", "effect", "95 % CI", "p", "runs"]
     for status in ("confirmatory", "exploratory"):
         rows = [r for r in res.rows if r.status == status]
@@ -245,7 +246,8 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         lines.append("")
         srows = []
         for param, cid, value, r in res.sensitivity:
-            flip = " ⚑" if r.role == "sensitivity" and r.verdict != base.get(cid) else ""
+            main = "control" not in r.role
+            flip = " ⚑" if main and r.verdict != base.get(cid) else ""
             srows.append([cid, f"{param}={value}", r.verdict + flip, r.role, r.effect, r.p, r.runs])
         lines += _table(["claim", "factor", "verdict", "role", "effect", "p", "runs"], srows)
     lines += _subtasks(res)

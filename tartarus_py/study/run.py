@@ -42,7 +42,7 @@ def _all_conditions(protocol: Protocol) -> dict[str, Condition]:
     for s in protocol.sensitivity:
         by_id = {c.id: c for c in protocol.claims}
         for value in s.values:
-            for name in {n for cid in s.claims for n in by_id[cid].uses()}:
+            for name in dict.fromkeys(n for cid in s.claims for n in by_id[cid].uses()):
                 c = protocol.conditions[name].with_param(s.param, value)
                 conds.setdefault(c.name, dataclasses.replace(c, runs=s.runs))
     return conds

@@ -198,9 +198,7 @@ class LearningRobots(SpecExperiment):
             if pose is not None and hasattr(body, "pose"):
                 body.pose = pose
             light = LightSchedule(kind=p.light, seed=int(seeds.run.generate_state(1)[0]))
-            trainer = Trainer(
-                body, learner, sc, light, self.light_threshold, reset=p.reset_every()
-            )
+            trainer = Trainer(body, learner, sc, light, self.light_threshold, reset=p.reset_every())
             trainer.start(int(arena_ss.generate_state(1)[0]))
         except BaseException:
             body.close()
