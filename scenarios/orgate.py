@@ -19,8 +19,9 @@ _T = np.array([0.0, 1.0, 1.0, 1.0])
 class OrGate:
     """Fitness = 4 − Σ(y − t)² over the four patterns, y = (tanh output + 1)/2 in [0, 1].
 
-    Solved when every |y − t| < tolerance (0.1 by default, so that nodes rarely solve the gate
-    alone and η measures sharing, not individual learning).
+    Solved when every |y − t| < tolerance (0.1 by default). Nodes do solve it alone: without
+    sharing, 90 % of 40 nodes hold a solution after about 250 iterations, against 47 with
+    sharing (docs/study.md, "Results"), so sharing is what makes convergence fast.
     """
 
     n_weights = N_WEIGHTS
