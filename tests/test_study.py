@@ -227,7 +227,9 @@ def test_a_study_interrupted_and_resumed_gives_the_same_claims(tmp_path, marker)
     ]  # fmt: skip
     assert {r[0] for r in rows[1:]} == {"gamma", "kinds"}
     assert any(r[11] == "sensitivity" for r in rows[1:])
-    assert (whole / "report.md").read_text().startswith("# Study: small")
+    report = (whole / "report.md").read_text()
+    assert report.startswith("# Study: small")
+    assert "A quick look" in report  # 2-3 runs: no paired test can pass, and it says so
 
     cut = tmp_path / "cut"
     proc = cli("study", str(protocol), "--out", str(cut), "--quiet", "--jobs", "1", env=env)

@@ -201,6 +201,13 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         "the swarm size is the same, and paired tests pair them.",
         f"- Verdicts: {', '.join(f'{k} {v}' for k, v in sorted(verdicts.items()))}.",
     ]
+    floor = 0.5 ** min(c.runs for c in res.conditions.values())
+    if floor >= pr.alpha:
+        lines.append(
+            f"- **A quick look**: with {pr.runs} runs per condition no paired test can reach "
+            f"p < {pr.alpha} (the smallest one-sided Wilcoxon p with n pairs is 2⁻ⁿ = "
+            f"{floor:.3g}), so its verdicts say little; read the effects and their CIs."
+        )
     if res.exploratory_seeds:
         lines.append(
             "- **Every result here is exploratory**: this study ran on the development seeds."
