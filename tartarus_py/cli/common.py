@@ -6,12 +6,14 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NoReturn
 
 from tartarus_py.config import ConfigError, load_toml
 
 __all__ = [
+    "resumable",
     "Parser",
     "add_fields",
     "config_flag",
@@ -95,3 +97,25 @@ def default_out(prefix: str = "") -> Path:
         k += 1
         out = Path("results") / f"{stamp}-{k}"
     return out
+
+
+def resumable(
+    call: Callable[[], Any], runs_at: Path, out: Path, fatal: tuple[type, ...] = ()
+) -> tuple[int, Any]:
+    """(0, call()), or the exit status of a set of runs that stopped, told in one line: how to
+    resume after Ctrl-C (130) or a worker's death (1); `fatal` errors (a zenoh or brick error)
+    are user errors (2)."""
+    from tartarus_py.experiments.workers import WorkerDied
+
+    resume = f"finished runs are in {runs_at}; run the same command with --out {out} to resume"
+    try:
+        return 0, call()
+    except KeyboardInterrupt:
+        print(f"tartarus: interrupted; {resume}", file=sys.stderr)
+        return 130, None
+    except WorkerDied as exc:
+        print(f"tartarus: error: {exc}; {resume}", file=sys.stderr)
+        return 1, None
+    except fatal as exc:
+        print(f"tartarus: error: {exc}", file=sys.stderr)
+        return 2, None

@@ -8,7 +8,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.cli.common import add_fields, config_flag, config_values, default_out, progress
+from tartarus_py.cli.common import (
+    add_fields,
+    config_flag,
+    config_values,
+    default_out,
+    progress,
+    resumable,
+)
 from tartarus_py.config import (
     EMULATE_TABLE,
     RUN_FIELDS,
@@ -40,22 +47,17 @@ def run(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.session import ZenohError
     from tartarus_py.experiments.orgate.runs import run_sweep
     from tartarus_py.experiments.rows import lag_warning
-    from tartarus_py.experiments.workers import WorkerDied
 
     cfg = sweep_from_mapping(config_values(args, EMULATE_TABLE))
     out = Path(cfg.out) if cfg.out else default_out()
-    resume = f"finished runs are in {out / 'runs.jsonl'}; run the same command with --out {out}"
-    try:
-        rows = run_sweep(cfg, out, progress("emulate", args.quiet))
-    except KeyboardInterrupt:
-        print(f"tartarus: interrupted; {resume} to resume", file=sys.stderr)
-        return 130
-    except WorkerDied as exc:
-        print(f"tartarus: error: {exc}; {resume} to resume", file=sys.stderr)
-        return 1
-    except ZenohError as exc:
-        print(f"tartarus: error: {exc}", file=sys.stderr)
-        return 2
+    code, rows = resumable(
+        lambda: run_sweep(cfg, out, progress("emulate", args.quiet)),
+        out / "runs.jsonl",
+        out,
+        (ZenohError,),
+    )
+    if code:
+        return code
     summary = write_outputs(rows, out)
     warning = lag_warning(rows)
     if warning:

@@ -9,7 +9,14 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.cli.common import add_fields, config_flag, config_values, default_out, progress
+from tartarus_py.cli.common import (
+    add_fields,
+    config_flag,
+    config_values,
+    default_out,
+    progress,
+    resumable,
+)
 from tartarus_py.config import (
     LEARN_CONFIG_FIELDS,
     LEARN_FIELDS,
@@ -46,27 +53,20 @@ def run(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.session import ZenohError
     from tartarus_py.experiments.robots.runs import plan_learn, run_learn_sweep
     from tartarus_py.experiments.rows import lag_warning
-    from tartarus_py.experiments.workers import WorkerDied
     from tartarus_py.scenarios.nxt_body import BrickError
 
     cfg = learn_from_mapping(config_values(args, LEARN_TABLE))
     plan_learn(cfg)  # every parameter checked before anything is written
     out = Path(cfg.out) if cfg.out else default_out("learn-")
 
-    resume = f"finished runs are in {out / 'runs.jsonl'}; run the same command with --out {out}"
     signal.signal(signal.SIGTERM, _terminate)
-    try:
-        bar = progress(f"learn {cfg.params.scenario}", args.quiet)
-        rows, events = run_learn_sweep(cfg, out, bar)
-    except KeyboardInterrupt:
-        print(f"tartarus: interrupted; {resume} to resume", file=sys.stderr)
-        return 130
-    except WorkerDied as exc:
-        print(f"tartarus: error: {exc}; {resume} to resume", file=sys.stderr)
-        return 1
-    except (ZenohError, BrickError) as exc:
-        print(f"tartarus: error: {exc}", file=sys.stderr)
-        return 2
+    bar = progress(f"learn {cfg.params.scenario}", args.quiet)
+    code, result = resumable(
+        lambda: run_learn_sweep(cfg, out, bar), out / "runs.jsonl", out, (ZenohError, BrickError)
+    )
+    if code:
+        return code
+    rows, events = result
     print(write_learn_outputs(rows, events, out))
     warning = lag_warning(rows)
     if warning:

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.cli.common import default_out, progress
+from tartarus_py.cli.common import default_out, progress, resumable
 
 __all__ = ["add_parser"]
 
@@ -43,7 +42,6 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from tartarus_py.config import ConfigError
-    from tartarus_py.experiments.workers import WorkerDied
     from tartarus_py.study.protocol import load_protocol, preset
     from tartarus_py.study.report import write_report
     from tartarus_py.study.run import run_study
@@ -56,18 +54,13 @@ def run(args: argparse.Namespace) -> int:
     if args.runs:
         protocol = protocol.with_runs(args.runs)
     out = Path(args.out) if args.out else default_out("study-")
-    resume = f"finished runs are in {out / 'runs'}; run the same command with --out {out}"
     t0 = time.monotonic()
-    try:
-        res = run_study(
-            protocol, out, args.jobs, progress(f"study {protocol.name}", args.quiet), args.seeds
-        )
-    except KeyboardInterrupt:
-        print(f"tartarus: interrupted; {resume} to resume", file=sys.stderr)
-        return 130
-    except WorkerDied as exc:
-        print(f"tartarus: error: {exc}; {resume} to resume", file=sys.stderr)
-        return 1
+    bar = progress(f"study {protocol.name}", args.quiet)
+    code, res = resumable(
+        lambda: run_study(protocol, out, args.jobs, bar, args.seeds), out / "runs", out
+    )
+    if code:
+        return code
     print(write_report(res, out, time.monotonic() - t0))
     print(f"\nresults: {out}/  (report.md, claims.csv, conditions.csv, sharing.csv, figures)")
     return 0
