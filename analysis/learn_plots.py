@@ -19,13 +19,15 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
+from tartarus_py.analysis.store import save_figure
+
 __all__ = ["evolution_figure", "repertoire_figure", "trajectory_figure"]
 
 
 def _save(fig: Any, stem: Path) -> list[Path]:
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    fig.savefig(paths[0], dpi=150)
-    fig.savefig(paths[1])
+    save_figure(fig, paths[0], dpi=150)
+    save_figure(fig, paths[1])
     return paths
 
 

@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from tartarus_py.analysis.stats import summarize
+from tartarus_py.analysis.store import save_figure
 
 __all__ = ["draw_figure"]
 
@@ -104,6 +105,6 @@ def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "
     fig.suptitle(title or "Broadcast vs Intelligent Packet Migration", fontsize=11)
     out_stem = Path(out_stem)
     paths = [out_stem.with_suffix(".png"), out_stem.with_suffix(".svg")]
-    fig.savefig(paths[0], dpi=150)
-    fig.savefig(paths[1])
+    save_figure(fig, paths[0], dpi=150)
+    save_figure(fig, paths[1])
     return paths

@@ -2,36 +2,81 @@
 
 A line is written whole and flushed before the next run is recorded, so an interrupted sweep
 leaves complete lines; a torn last line (a killed process, a full disk) is cut off on resume.
+Any other line that is not a results row (edited by hand) is a `ResultsError` naming it, as
+is a write that fails (a full disk): one line for the user, and nothing written is lost.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["LEARN_REQUIRED", "REQUIRED", "RunWriter", "read_runs", "repair"]
+__all__ = [
+    "LEARN_REQUIRED",
+    "REQUIRED",
+    "ResultsError",
+    "RunWriter",
+    "atomic",
+    "save_figure",
+    "complete_rows",
+    "read_runs",
+    "repair",
+]
+
+
+class ResultsError(ValueError):
+    """A results file that cannot be read or written as it should (one line for the user)."""
+
 
 REQUIRED = ("nodes", "scheme", "ipkts", "run", "seed", "gamma", "eta", "censored")
 LEARN_REQUIRED = ("scenario", "controller", "run", "seed", "antibodies", "test")
 
 
 def read_runs(path: str | Path, required: tuple[str, ...] = REQUIRED) -> list[dict[str, Any]]:
-    """Every complete, well-formed row of a runs.jsonl file (torn or foreign lines skipped);
-    a row must hold the `required` keys (default: an emulation row's)."""
+    """Every row of a runs.jsonl file (a torn last line left out); a row must hold the
+    `required` keys (default: an emulation row's). Raises ResultsError on any other line."""
     rows = []
     with open(path, "rb") as fh:
-        for line in fh:
+        for number, line in enumerate(fh, 1):
             if not line.endswith(b"\n"):
                 break
             try:
                 row = json.loads(line)
             except ValueError:
-                continue
-            if isinstance(row, dict) and all(k in row for k in required):
-                rows.append(row)
+                row = None
+            if not isinstance(row, dict) or not all(k in row for k in required):
+                raise ResultsError(
+                    f"{str(path)!r} line {number} is not a results row (edited by hand?): "
+                    "correct or delete that line"
+                )
+            rows.append(row)
     return rows
+
+
+def complete_rows(rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], int]:
+    """(the rows of runs that completed as planned, how many did not); docs/results.md,
+    `complete`. Rows written before the field existed count as complete."""
+    kept = [r for r in rows if r.get("complete", True)]
+    return kept, len(rows) - len(kept)
+
+
+@contextlib.contextmanager
+def atomic(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside `path` to write to; it replaces `path` only once written, so a
+    reader never sees half a file."""
+    target = Path(path)
+    tmp = target.with_name(f".{target.name}.tmp")
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise ResultsError(f"cannot write {str(target)!r}: {exc.strerror}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def repair(path: str | Path) -> None:
@@ -50,26 +95,49 @@ class RunWriter:
 
     def __init__(self, path: str | Path) -> None:
         repair(path)
+        self.path = str(path)
         self._fh: IO[str] = open(path, "a", encoding="utf-8")  # noqa: SIM115
 
     def write(self, row: dict[str, Any]) -> None:
-        self._fh.write(json.dumps(row, separators=(",", ":")) + "\n")
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
+        self.write_nosync(row)
+        self.sync()
 
     def write_nosync(self, row: dict[str, Any]) -> None:
         """Append a row without syncing (many small records; `sync()` after the batch)."""
-        self._fh.write(json.dumps(row, separators=(",", ":")) + "\n")
+        try:
+            self._fh.write(json.dumps(row, separators=(",", ":")) + "\n")
+        except OSError as exc:
+            self._failed(exc)
 
     def sync(self) -> None:
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
+        try:
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+        except OSError as exc:
+            self._failed(exc)
+
+    def _failed(self, exc: OSError) -> None:
+        # A torn line is cut off when the file is next opened (`repair`): the row is not
+        # counted as written, so the run is made again, never recorded twice.
+        raise ResultsError(
+            f"cannot write {self.path!r}: {exc.strerror}; the runs written before are kept"
+        ) from None
 
     def close(self) -> None:
-        self._fh.close()
+        try:
+            self._fh.close()
+        except OSError:  # buffered bytes a full disk refused: already reported by a write
+            pass
 
     def __enter__(self) -> RunWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def save_figure(fig: Any, path: Path, dpi: int | None = None) -> Path:
+    """Save a matplotlib figure atomically, in the format its suffix names."""
+    with atomic(path) as tmp:
+        fig.savefig(tmp, format=path.suffix[1:], dpi=dpi or "figure")
+    return path

@@ -10,14 +10,15 @@ from typing import Any
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
+from tartarus_py.analysis.store import save_figure
+
 __all__ = ["effects_figure", "sensitivity_figure", "sharing_figure"]
 
 VERDICTS = ("holds", "fails", "not reproduced")
 
 
 def _save(fig: Any, path: Path) -> Path:
-    fig.savefig(path, dpi=100)
-    return path
+    return save_figure(fig, path, dpi=100)
 
 
 def effects_figure(rows: list[dict[str, Any]], path: Path) -> Path | None:

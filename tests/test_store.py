@@ -1,6 +1,8 @@
 import json
 
-from tartarus_py.analysis.store import RunWriter, read_runs
+import pytest
+
+from tartarus_py.analysis.store import ResultsError, RunWriter, atomic, complete_rows, read_runs
 
 
 def _row(run):
@@ -30,7 +32,24 @@ def test_torn_last_line_is_ignored_and_cut_before_appending(tmp_path):
     assert [json.loads(x)["run"] for x in lines] == [0, 1, 2]
 
 
-def test_foreign_lines_are_skipped(tmp_path):
+@pytest.mark.parametrize("bad", ["not json", "[1, 2]", '{"nodes": 1}'])
+def test_a_line_that_is_not_a_row_is_named_not_skipped(tmp_path, bad):
     path = tmp_path / "runs.jsonl"
-    path.write_text('not json\n[1, 2]\n{"nodes": 1}\n' + json.dumps(_row(5)) + "\n")
-    assert [r["run"] for r in read_runs(path)] == [5]
+    path.write_text(json.dumps(_row(4)) + "\n" + bad + "\n" + json.dumps(_row(5)) + "\n")
+    with pytest.raises(ResultsError, match="line 2 is not a results row"):
+        read_runs(path)
+
+
+def test_complete_rows_leave_out_runs_that_did_not_complete():
+    rows = [_row(0), {**_row(1), "complete": False}, {**_row(2), "complete": True}]
+    kept, broken = complete_rows(rows)
+    assert [r["run"] for r in kept] == [0, 2] and broken == 1
+
+
+def test_an_atomic_write_leaves_the_old_file_whole_when_it_fails(tmp_path):
+    path = tmp_path / "summary.csv"
+    path.write_text("old\n")
+    with pytest.raises(RuntimeError), atomic(path) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("interrupted")
+    assert path.read_text() == "old\n" and list(tmp_path.iterdir()) == [path]

@@ -244,6 +244,9 @@ def test_a_node_killed_mid_run_is_reported_and_the_run_completes(tmp_path, marke
     assert len(row["dead_nodes"]) == 1
     assert row["reports_missing"] == row["dead_nodes"]
     assert row["evaluations"] >= 9 * 60
+    # the row is kept, marked as a run that did not go as planned, and left out of summaries
+    assert row["complete"] is False and "1 dead nodes" in row["incomplete"]
+    assert "did not complete as planned" in err
 
 
 # --- security -------------------------------------------------------------------------------

@@ -15,6 +15,7 @@ import os
 import sys
 
 from tartarus_py._version import __version__
+from tartarus_py.analysis.store import ResultsError
 from tartarus_py.cli import emulate, learn, node, plot, study
 from tartarus_py.cli.common import Parser
 from tartarus_py.config import ConfigError
@@ -57,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         return args.func(args)
-    except ConfigError as exc:
+    except (ConfigError, ResultsError) as exc:
         print(f"tartarus: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -13,6 +13,7 @@ from typing import Any, NoReturn
 from tartarus_py.config import ConfigError, load_toml
 
 __all__ = [
+    "complete_only",
     "resumable",
     "Parser",
     "add_fields",
@@ -119,3 +120,22 @@ def resumable(
     except fatal as exc:
         print(f"tartarus: error: {exc}", file=sys.stderr)
         return 2, None
+
+
+def complete_only(rows: list[dict[str, Any]], out: Path) -> list[dict[str, Any]]:
+    """The rows of runs that completed as planned, for summaries and claims; a line on stderr
+    for the others (docs/results.md, `complete`), and one more if none did."""
+    from tartarus_py.analysis.store import complete_rows
+
+    kept, broken = complete_rows(rows)
+    if broken:
+        reasons = sorted({why for r in rows for why in r.get("incomplete", [])})
+        print(
+            f"tartarus: {broken} of {len(rows)} runs did not complete as planned "
+            f"({'; '.join(reasons[:3])}) and are left out of the summary and claims; the same "
+            f"command with --out {out} makes them again",
+            file=sys.stderr,
+        )
+    if rows and not kept:
+        print("tartarus: no run completed as planned: nothing to summarise", file=sys.stderr)
+    return kept

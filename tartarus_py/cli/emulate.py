@@ -10,6 +10,7 @@ from typing import Any
 
 from tartarus_py.cli.common import (
     add_fields,
+    complete_only,
     config_flag,
     config_values,
     default_out,
@@ -58,8 +59,12 @@ def run(args: argparse.Namespace) -> int:
     )
     if code:
         return code
-    summary = write_outputs(rows, out)
     warning = lag_warning(rows)
+    rows = complete_only(rows, out)
+    if not rows:
+        print(f"results: {out}/runs.jsonl")
+        return 0
+    summary = write_outputs(rows, out)
     if warning:
         print(f"tartarus: {warning}", file=sys.stderr)
     print(format_summary(summary))
@@ -76,9 +81,10 @@ def write_outputs(rows: list[dict[str, Any]], out: Path) -> list[dict[str, Any]]
     """summary.csv and the figure of a sweep's rows; returns the summary."""
     from tartarus_py.analysis.plots import draw_figure
     from tartarus_py.analysis.stats import summarize
+    from tartarus_py.analysis.store import atomic
 
     summary = summarize(rows)
-    with open(out / "summary.csv", "w", newline="") as fh:
+    with atomic(out / "summary.csv") as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(summary[0]))
         writer.writeheader()
         writer.writerows(summary)

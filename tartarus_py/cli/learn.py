@@ -11,6 +11,7 @@ from typing import Any
 
 from tartarus_py.cli.common import (
     add_fields,
+    complete_only,
     config_flag,
     config_values,
     default_out,
@@ -67,8 +68,12 @@ def run(args: argparse.Namespace) -> int:
     if code:
         return code
     rows, events = result
-    print(write_learn_outputs(rows, events, out))
     warning = lag_warning(rows)
+    rows = complete_only(rows, out)
+    if not rows:
+        print(f"results: {out}/runs.jsonl, events.jsonl")
+        return 0
+    print(write_learn_outputs(rows, events, out))
     if warning:
         print(f"tartarus: {warning}", file=sys.stderr)
     print(
@@ -82,9 +87,10 @@ def write_learn_outputs(rows: list[dict[str, Any]], events: list[dict[str, Any]]
     """Write summary.csv and the figures of a set of learning runs; return the text to print
     (the testing phase's table and the claims)."""
     from tartarus_py.analysis.immune import check_learning_claims, measures_table
+    from tartarus_py.analysis.store import atomic
 
     table = measures_table(rows)
-    with open(out / "summary.csv", "w", newline="") as fh:
+    with atomic(out / "summary.csv") as tmp, open(tmp, "w", newline="") as fh:
         csv.writer(fh).writerows(table)
     widths = [max(len(r[i]) for r in table) for i in range(len(table[0]))]
     lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in table]

@@ -21,6 +21,7 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
+    from tartarus_py.cli.common import complete_only
 
     out = Path(args.dir)
     runs = out / "runs.jsonl"
@@ -31,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
             from tartarus_py.cli.learn import write_learn_outputs
             from tartarus_py.experiments.robots.runs import read_events
 
-            rows = read_runs(runs, LEARN_REQUIRED)
+            rows = complete_only(read_runs(runs, LEARN_REQUIRED), out)
             if not rows:
                 raise ConfigError(f"{str(runs)!r} holds no complete run")
             write_learn_outputs(rows, read_events(out / "events.jsonl"), out)  # figures
@@ -39,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
             return 0
         from tartarus_py.cli.emulate import write_outputs
 
-        rows = read_runs(runs)
+        rows = complete_only(read_runs(runs), out)
         if not rows:
             raise ConfigError(f"{str(runs)!r} holds no complete run")
         write_outputs(rows, out)

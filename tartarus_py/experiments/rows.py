@@ -16,7 +16,7 @@ from tartarus_py._version import __version__
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.record import RunRecord
 
-__all__ = ["MEASURED", "build_row", "comparable", "lag_warning"]
+__all__ = ["MEASURED", "REFUSED_BOUND", "build_row", "comparable", "completeness", "lag_warning"]
 
 
 MEASURED = ("started", "launch_s", "wall_s", "cpu_s_per_node")
@@ -86,6 +86,7 @@ def build_row(
         "ipkts_lost": record.ipkts_lost,
         "max_lag": round(max((r.lag for r in record.reports.values()), default=0.0), 3),
         "reports_missing": sorted(i for i in range(n) if i not in record.reports),
+        **completeness(record, receives, rejected, p),
         "run_id": record.run_id,
         "version": __version__,
         "started": round(record.started, 3),
@@ -93,6 +94,38 @@ def build_row(
         "wall_s": round(record.wall_s, 4),
         "cpu_s_per_node": round(cpu / max(1, len(record.reports)), 6),
     }
+
+
+REFUSED_BOUND = 0.01
+"""A run whose own frames were lost beyond this share of the frames that reached a node did
+not run as planned (an overloaded machine refuses frames that arrive after their epoch)."""
+LOST = ("epoch", "not-a-neighbour", "send-dropped")
+"""Refusals of the run's own frames, lost to timing or a full queue. Forged or corrupt frames
+(a bad MAC, schema or payload) are refused and counted too, but they are an attacker's, not
+the run's: they do not make it incomplete."""
+
+
+def completeness(record: RunRecord, receives: int, rejected: Any, params: Any) -> dict[str, Any]:
+    """`complete` and, if not, why (`incomplete`): a node died or never reported, iPkts were
+    lost with it, the run's own frames were lost (LOST) beyond REFUSED_BOUND, or nodes fell
+    more than a topology epoch behind the clock. Summaries and claims leave such runs out;
+    resume makes them again."""
+    refused = sum(rejected.get(k, 0) for k in LOST)
+    n = record.nodes
+    why = []
+    if record.dead_nodes:
+        why.append(f"{len(record.dead_nodes)} dead nodes")
+    missing = sum(1 for i in range(n) if i not in record.reports)
+    if missing:
+        why.append(f"{missing} reports missing")
+    if record.ipkts_lost:
+        why.append(f"{record.ipkts_lost} iPkts lost")
+    if refused > REFUSED_BOUND * max(receives + refused, 1):
+        why.append(f"{refused} frames lost of {receives + refused}")
+    lag = max((r.lag for r in record.reports.values()), default=0.0)
+    if lag > getattr(params, "rewire_every", float("inf")):
+        why.append(f"nodes {lag:.0f} iterations behind the clock")
+    return {"complete": not why, "incomplete": why}
 
 
 def lag_warning(rows: list[dict[str, Any]]) -> str | None:

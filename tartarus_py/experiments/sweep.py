@@ -11,6 +11,8 @@ zenoh one after another, each its own swarm of processes, through one launcher.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import sys
 import tomllib
@@ -25,7 +27,7 @@ from tartarus_py.analysis.store import RunWriter, read_runs
 from tartarus_py.config import ConfigError, ZenohSettings
 from tartarus_py.experiments.workers import run_all
 
-__all__ = ["Results", "execute", "open_results", "zenoh_runs"]
+__all__ = ["Results", "execute", "locked", "open_results", "zenoh_runs"]
 
 # A run function: spec (and, on zenoh, the launcher's run) -> (row, event records).
 RunFn = Callable[..., tuple[dict[str, Any], list[dict[str, Any]]]]
@@ -47,6 +49,11 @@ def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]
     except OSError as exc:
         raise ConfigError(f"--out {str(out)!r} is not writable: {exc.strerror}") from None
     cfg_path = out / "config.toml"
+    if (out / "runs.jsonl").exists() and not cfg_path.exists():
+        raise ConfigError(
+            f"--out {str(out)!r} holds runs.jsonl but no config.toml, so its runs cannot be "
+            "told from another sweep's; choose another --out"
+        )
     if cfg_path.exists():
         try:
             old = tomllib.loads(cfg_path.read_text())
@@ -80,12 +87,38 @@ class Results:
         self.events = out / "events.jsonl" if events else None
 
     def rows(self) -> list[dict[str, Any]]:
-        """Every complete row, one per run (the first, should a run appear twice)."""
+        """One row per run: its first complete one, else its last (a run that did not complete
+        as planned is made again on resume, and its old row stays in the file)."""
         seen: dict[tuple, dict[str, Any]] = {}
         if self.runs.exists():
             for row in read_runs(self.runs, self.required):
-                seen.setdefault(self.key(row), row)
+                old = seen.get(self.key(row))
+                if old is None or not old.get("complete", True):
+                    seen[self.key(row)] = row
         return list(seen.values())
+
+    def done(self) -> set[tuple]:
+        """The runs that completed as planned."""
+        return {self.key(r) for r in self.rows() if r.get("complete", True)}
+
+
+@contextlib.contextmanager
+def locked(out: Path) -> Iterator[None]:
+    """Hold `out`'s lock while writing into it: a second sweep on the same folder is refused
+    (the lock dies with its process, so a killed sweep leaves none behind)."""
+    fh = open(out / ".lock", "a")  # noqa: SIM115
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise ConfigError(
+            f"--out {str(out)!r} is being written by another sweep; wait for it to finish or "
+            "choose another --out"
+        ) from None
+    try:
+        yield
+    finally:
+        fh.close()
 
 
 def execute(
@@ -98,7 +131,7 @@ def execute(
     newly recorded). `runs`: (run function, jobs) for the sim backend's workers, or a
     function of the specs to do (`zenoh_runs`)."""
     rows = results.rows()
-    done = {results.key(r) for r in rows}
+    done = results.done()
     todo = [s for s in specs if s.key not in done]
     if isinstance(runs, tuple):
         fn, jobs = runs
@@ -108,6 +141,7 @@ def execute(
     ahead: dict[int, tuple[dict, list]] = {}
     written = 0
     with ExitStack() as stack:
+        stack.enter_context(locked(results.out))
         writer = stack.enter_context(RunWriter(results.runs))
         ev_writer = stack.enter_context(RunWriter(results.events)) if results.events else None
 
@@ -138,7 +172,7 @@ def execute(
             if bar is not None:
                 bar.close()
     keys = {s.key for s in specs}
-    return [r for r in rows if results.key(r) in keys], events
+    return [r for r in results.rows() if results.key(r) in keys], events
 
 
 def waiting(run: str, endpoint: str, count: int) -> None:

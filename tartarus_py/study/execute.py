@@ -18,11 +18,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.analysis.store import LEARN_REQUIRED, REQUIRED, RunWriter
+from tartarus_py.analysis.store import LEARN_REQUIRED, REQUIRED, RunWriter, complete_rows
 from tartarus_py.config import learn_to_toml_mapping, to_toml_mapping
 from tartarus_py.experiments.orgate.runs import plan, run_one
 from tartarus_py.experiments.robots.runs import plan_learn, read_events, run_learn
-from tartarus_py.experiments.sweep import Results, open_results
+from tartarus_py.experiments.sweep import Results, locked, open_results
 from tartarus_py.experiments.workers import run_all
 from tartarus_py.study.protocol import Condition, check_condition
 
@@ -41,6 +41,7 @@ class Unit:
     specs: list[Any]
     results: Results
     _rows: Any = field(default=None, repr=False)
+    _incomplete: int = 0
     _events: Any = field(default=None, repr=False)
 
     @property
@@ -48,15 +49,19 @@ class Unit:
         return self.condition.experiment == "learn"
 
     def rows(self) -> list[dict[str, Any]]:
-        """The rows of this unit's runs (of `runs` runs: a bigger folder may hold more), read
-        once: call it when the runs are done."""
+        """The rows of this unit's runs that completed as planned (of `runs` runs: a bigger
+        folder may hold more), read once: call it when the runs are done."""
         if self._rows is None:
             keys = {s.key for s in self.specs}
-            self._rows = sorted(
-                (r for r in self.results.rows() if self.results.key(r) in keys),
-                key=lambda r: r["run"],
-            )
+            mine = [r for r in self.results.rows() if self.results.key(r) in keys]
+            kept, self._incomplete = complete_rows(mine)
+            self._rows = sorted(kept, key=lambda r: r["run"])
         return self._rows
+
+    def incomplete(self) -> int:
+        """How many of its runs did not complete as planned (no claim uses them)."""
+        self.rows()
+        return self._incomplete
 
     def events(self) -> dict[int, dict[int, list[dict[str, Any]]]]:
         """{run: {robot: event records in iteration order}} (learning runs), read once."""
@@ -130,7 +135,7 @@ def missing(units: list[Unit]) -> list[tuple[int, Any]]:
     """(unit index, spec) of every run not yet in its folder."""
     todo = []
     for i, u in enumerate(units):
-        done = {u.results.key(r) for r in u.results.rows()}
+        done = u.results.done()
         todo += [(i, s) for s in u.specs if s.key not in done]
     return todo
 
@@ -144,6 +149,8 @@ def run_units(
     bar = progress(total, total - len(todo)) if progress else None
     items = [("learn" if units[i].learn else "emulate", spec) for i, spec in todo]
     with ExitStack() as stack:
+        for folder in dict.fromkeys(u.folder for u in units):  # no second study writes here
+            stack.enter_context(locked(folder))
         writers: dict[int, tuple[RunWriter, RunWriter | None]] = {}
 
         def writer(i: int) -> tuple[RunWriter, RunWriter | None]:

@@ -13,6 +13,7 @@ from pathlib import Path
 from statistics import fmean
 from typing import Any
 
+from tartarus_py.analysis.store import atomic
 from tartarus_py.study.claims import COLUMNS, ClaimRow
 from tartarus_py.study.run import StudyResult
 
@@ -39,12 +40,10 @@ def _csv_value(v: Any) -> Any:
 
 
 def _write_csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as fh:
+    with atomic(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows([[_csv_value(v) for v in r] for r in rows])
-    tmp.replace(path)
 
 
 def _table(header: list[str], rows: list[list[Any]]) -> list[str]:
@@ -201,6 +200,13 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         "the swarm size is the same, and paired tests pair them.",
         f"- Verdicts: {', '.join(f'{k} {v}' for k, v in sorted(verdicts.items()))}.",
     ]
+    every = {id(u): u for us in res.units.values() for u in us}.values()  # folders are shared
+    broken = sum(u.incomplete() for u in every)
+    if broken:
+        lines.append(
+            f"- **{broken} runs did not complete as planned** (docs/results.md, `complete`) "
+            "and no claim uses them; the same command makes them again."
+        )
     floor = 0.5 ** min(c.runs for c in res.conditions.values())
     if floor >= pr.alpha:
         lines.append(
@@ -273,7 +279,8 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
             )
     lines += ["", "## Figures", ""]
     lines += [f"![{p.stem}]({p.name})" for p in figures if p is not None]
-    (out / "report.md").write_text("\n".join(lines) + "\n")
+    with atomic(out / "report.md") as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
     return "\n".join(
         f"[{r.verdict}] {r.claim} {r.condition}" + (f" ({r.role})" if r.role != "evidence" else "")
         for r in res.rows
