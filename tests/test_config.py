@@ -90,3 +90,54 @@ def test_toml_values_are_type_checked(tmp_path):
     path.write_text("runs = true\n")
     with pytest.raises(ConfigError, match="--runs"):
         sweep_from_mapping(load_toml(path))
+
+
+# --- secrets (issue 11, point 7) -------------------------------------------------------------
+
+
+def test_a_password_never_shows_in_a_repr():
+    from tartarus_py.config import ZenohSettings
+
+    z = ZenohSettings(password="hunter2", node_password="swordfish")
+    assert "hunter2" not in repr(z) and "swordfish" not in repr(z)
+
+
+def test_passwords_come_from_a_private_file_or_the_environment(tmp_path, monkeypatch):
+    from tartarus_py.config import ZenohSettings
+
+    secret = tmp_path / "pw"
+    secret.write_text("hunter2\n")
+    secret.chmod(0o600)
+    assert ZenohSettings(password_file=str(secret)).password == "hunter2"
+    monkeypatch.setenv("TARTARUS_NODE_PASSWORD", "swordfish")
+    assert ZenohSettings().node_password == "swordfish"
+    assert ZenohSettings(node_password="given").node_password == "given"  # a flag wins
+    secret.chmod(0o644)
+    with pytest.raises(ConfigError, match="readable by group or others .*chmod 600"):
+        ZenohSettings(password_file=str(secret))
+    with pytest.raises(ConfigError, match="cannot be read"):
+        ZenohSettings(password_file=str(tmp_path / "missing"))
+
+
+def test_a_tls_setting_with_a_plain_endpoint_is_refused():
+    from tartarus_py.config import ZenohSettings
+
+    with pytest.raises(ConfigError, match="non-TLS endpoint would mean plaintext"):
+        ZenohSettings(tls_root_ca="/ca.pem", connect="tcp/10.0.0.1:7447")
+    with pytest.raises(ConfigError, match="--listen tcp/"):
+        ZenohSettings(tls_cert="/c.pem", tls_key="/k.pem")  # the default listen is tcp/
+    ZenohSettings(tls_root_ca="/ca.pem", connect="tls/10.0.0.1:7447")  # fine
+    ZenohSettings(tls_cert="/c.pem", tls_key="/k.pem", listen="tls/127.0.0.1:0")
+
+
+def test_a_swarm_key_file_others_can_read_is_refused(tmp_path):
+    from tartarus_py.backends.zenoh.session import ZenohError, swarm_key
+    from tartarus_py.config import ZenohSettings
+
+    key = tmp_path / "swarm.key"
+    key.write_text("ab" * 32)
+    key.chmod(0o640)
+    with pytest.raises(ZenohError, match="readable by group or others"):
+        swarm_key(ZenohSettings(swarm_key_file=str(key)))
+    key.chmod(0o600)
+    assert swarm_key(ZenohSettings(swarm_key_file=str(key))) == bytes.fromhex("ab" * 32)

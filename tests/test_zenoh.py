@@ -256,6 +256,7 @@ def test_wrong_password_cannot_join_and_says_so(tmp_path, marker):
     _, env = marker
     users = tmp_path / "users"
     users.write_text(USERS)
+    users.chmod(0o600)
     with router(env, "tcp/127.0.0.1:0", "--users-file", str(users)) as loc:
         rc, err = _emulate(
             env,
@@ -307,6 +308,7 @@ def test_acl_lets_only_the_controller_publish_control_keys(tmp_path, marker):
     _, env = marker
     users = tmp_path / "users"
     users.write_text(USERS)
+    users.chmod(0o600)
     with router(
         env, "tcp/127.0.0.1:0", "--users-file", str(users), "--acl", "on", "--user", "controller"
     ) as loc:
@@ -407,6 +409,7 @@ def _certificates(tmp_path):
         ),
     ):
         (tmp_path / name).write_bytes(data)
+        (tmp_path / name).chmod(0o600)
         paths[name] = str(tmp_path / name)
     return paths
 

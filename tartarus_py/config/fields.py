@@ -47,9 +47,10 @@ def param(
         "secret": secret,
         "type": typ,
     }
+    # A secret never shows in a repr (a log line, a traceback, a notebook cell).
     if isinstance(default, (list, tuple)):
-        return field(default=tuple(default), metadata=meta)
-    return field(default=default, metadata=meta)
+        return field(default=tuple(default), metadata=meta, repr=not secret)
+    return field(default=default, metadata=meta, repr=not secret)
 
 
 SHARED: dict[str, Any] = {

@@ -3,11 +3,32 @@ ACL, and the nodes that join a run from elsewhere."""
 
 from __future__ import annotations
 
+import os
+import stat
 from dataclasses import dataclass
+from pathlib import Path
 
-from tartarus_py.config.fields import check_fields, param
+from tartarus_py.config.fields import ConfigError, check_fields, param
 
-__all__ = ["ZenohSettings"]
+__all__ = ["ZenohSettings", "private_file"]
+
+
+def private_file(path: str, flag: str) -> str:
+    """The text of a file of secrets (a password, a key), refused if group or others may read
+    it: such a file is as good as published."""
+    p = Path(path)
+    try:
+        mode = p.stat().st_mode
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = getattr(exc, "strerror", None) or "not text"
+        raise ConfigError(f"{flag} {path!r} cannot be read: {reason}") from None
+    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+        raise ConfigError(
+            f"{flag} {path!r} is readable by group or others (mode {stat.S_IMODE(mode):o}): "
+            f"chmod 600 {path}"
+        )
+    return text
 
 
 @dataclass(frozen=True)
@@ -31,11 +52,23 @@ class ZenohSettings:
         "$TARTARUS_SWARM_KEY, else a fresh key per run",
     )
     user: str = param("", "zenoh user of this process (the launcher is the controller)")
-    password: str = param("", "password of --user", secret=True)
+    password: str = param(
+        "",
+        "password of --user (visible to other users in `ps`: prefer --password-file or "
+        "$TARTARUS_PASSWORD)",
+        secret=True,
+    )
+    password_file: str = param(
+        "", "file holding the password of --user (mode 600); default: $TARTARUS_PASSWORD"
+    )
     node_user: str = param(
         "", "zenoh user of the node processes the launcher starts (default: --user)"
     )
     node_password: str = param("", "password of --node-user (default: --password)", secret=True)
+    node_password_file: str = param(
+        "",
+        "file holding the password of --node-user (mode 600); default: $TARTARUS_NODE_PASSWORD",
+    )
     users_file: str = param("", "router: a file of user:password lines; turns authentication on")
     tls_root_ca: str = param("", "TLS: certificate authority that signs the router's certificate")
     tls_cert: str = param("", "TLS: the router's certificate (PEM)")
@@ -63,3 +96,23 @@ class ZenohSettings:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        tls = [f for f in ("tls_root_ca", "tls_cert", "tls_key") if getattr(self, f)]
+        for flag, endpoint in (("--connect", self.connect), ("--listen", self.listen)):
+            if tls and endpoint and not endpoint.startswith("tls/"):
+                if flag == "--listen" and not ({"tls_cert", "tls_key"} & set(tls)):
+                    continue  # a client's CA does not concern the router it may start
+                raise ConfigError(
+                    f"--{tls[0].replace('_', '-')} with {flag} {endpoint}: a TLS setting with a "
+                    "non-TLS endpoint would mean plaintext; use a tls/ endpoint"
+                )
+        # Passwords from a file or the environment rather than the command line (docs/zenoh.md).
+        for name, env in (
+            ("password", "TARTARUS_PASSWORD"),
+            ("node_password", "TARTARUS_NODE_PASSWORD"),
+        ):
+            path = getattr(self, f"{name}_file")
+            if path:
+                value = private_file(path, f"--{name.replace('_', '-')}-file").strip()
+                object.__setattr__(self, name, value)
+            elif not getattr(self, name) and os.environ.get(env):
+                object.__setattr__(self, name, os.environ[env])

@@ -19,7 +19,8 @@ from typing import Any
 
 import zenoh
 
-from tartarus_py.config import ZenohSettings
+from tartarus_py.config import ConfigError, ZenohSettings
+from tartarus_py.config.zenoh import private_file
 
 __all__ = [
     "ZenohError",
@@ -59,6 +60,16 @@ def _readable(path: str, what: str) -> str:
     return str(p.resolve())
 
 
+def _private(path: str, what: str) -> str:
+    """A readable file of secrets that only its owner may read (its absolute path)."""
+    full = _readable(path, what)
+    try:
+        private_file(full, what)
+    except ConfigError as exc:
+        raise ZenohError(str(exc).replace(repr(full), repr(path))) from None
+    return full
+
+
 def _tls_pem(path: str, what: str) -> str:
     full = _readable(path, what)
     if b"-----BEGIN " not in Path(full).read_bytes():
@@ -81,7 +92,7 @@ def router_config(z: ZenohSettings) -> zenoh.Config:
     _insert(conf, "listen/exit_on_failure", True)
     _insert(conf, "adminspace/enabled", True)  # to read back the real locator of port 0
     if z.users_file:
-        users = _readable(z.users_file, "--users-file")
+        users = _private(z.users_file, "--users-file")
         if not _users(users):
             raise ZenohError(f"--users-file {z.users_file!r} holds no user:password line")
         _insert(conf, "transport/auth/usrpwd/dictionary_file", users)
@@ -89,6 +100,7 @@ def router_config(z: ZenohSettings) -> zenoh.Config:
         if not (z.tls_cert and z.tls_key):
             raise ZenohError("TLS needs both --tls-cert and --tls-key")
         _insert(conf, "transport/link/tls/listen_certificate", _tls_pem(z.tls_cert, "--tls-cert"))
+        _private(z.tls_key, "--tls-key")
         _insert(conf, "transport/link/tls/listen_private_key", _tls_pem(z.tls_key, "--tls-key"))
     if z.acl == "on":
         if not (z.users_file and z.user):
@@ -208,9 +220,9 @@ def swarm_key(z: ZenohSettings) -> bytes | None:
     if z.swarm_key_file:
         source = f"--swarm-key-file {z.swarm_key_file!r}"
         try:
-            text = Path(z.swarm_key_file).read_text().strip()
-        except OSError as exc:
-            raise ZenohError(f"{source} cannot be read: {exc.strerror}") from None
+            text = private_file(z.swarm_key_file, "--swarm-key-file").strip()
+        except ConfigError as exc:
+            raise ZenohError(str(exc)) from None
     elif os.environ.get("TARTARUS_SWARM_KEY"):
         source, text = "$TARTARUS_SWARM_KEY", os.environ["TARTARUS_SWARM_KEY"].strip()
     if not source:
