@@ -57,7 +57,7 @@ class IPkt(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     payload: Payload
     visited: Annotated[
         list[Annotated[int, msgspec.Meta(ge=0, le=2**31)]],
-        msgspec.Meta(min_length=1, max_length=10_000_000),
+        msgspec.Meta(min_length=1, max_length=1_000_000),
     ]
-    hops: Annotated[int, msgspec.Meta(ge=0)]
+    hops: Annotated[int, msgspec.Meta(ge=0, le=2**31)]
     born: _Float

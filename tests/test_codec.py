@@ -138,3 +138,30 @@ def test_a_wire_counts_each_message_under_its_kind():
     assert OrGateSharing.wire.kinds == ("controller", "hello", "hello-reply", "ipkt-migration")
     with pytest.raises(TypeError, match="kind"):
         Wire(Envelope)
+
+
+def test_an_oversize_frame_is_refused_before_its_mac_or_a_byte_of_it_is_read():
+    from tartarus_py.core.wire import DATA_FRAME
+
+    big = b"\x00" * (DATA_FRAME + 1)  # no MAC could be right; the size alone refuses it
+    with pytest.raises(Rejected) as exc:
+        codec.decode(big)
+    assert exc.value.reason == "size"
+    assert codec.decode(codec.encode(1, Hello(seq=1))).msg == Hello(seq=1)  # normal ones pass
+
+
+def test_an_ipkt_with_absurd_hops_or_history_is_a_schema_rejection():
+    """Validly signed, but no run makes 2**64 hops or a ten-million-host history: refused on
+    decoding, so its next host never fails to re-encode it."""
+    ok = IPkt(id=1, program=PROGRAM, payload=Payload(weights=[0.1], fitness=0.0),
+              visited=[0], hops=3, born=0.0)  # fmt: skip
+    cases = (
+        (msgspec.structs.replace(ok, hops=2**64 - 1), {"schema"}),
+        # a million-entry history is over the data frame's size before its schema is reached
+        (msgspec.structs.replace(ok, visited=[0] * 1_000_001), {"size", "schema"}),
+    )
+    for bad, reasons in cases:
+        with pytest.raises(Rejected) as exc:
+            codec.decode(codec.encode(0, Migrate(ipkt=bad)))
+        assert exc.value.reason in reasons
+    assert codec.decode(codec.encode(0, Migrate(ipkt=ok))).msg.ipkt == ok

@@ -18,13 +18,17 @@ from typing import Any
 
 import msgspec
 
-__all__ = ["MAC_SIZE", "Codec", "Rejected"]
+__all__ = ["MAC_SIZE", "MAX_FRAME", "Codec", "Rejected"]
 
 MAC_SIZE = 32
+MAX_FRAME = 1 << 20
+"""The largest frame a codec looks at (1 MiB; zenoh itself would carry 1 GiB): a bigger one is
+refused as `size` before its MAC is computed or a byte of it parsed. Node data frames have a
+smaller cap (core/wire.py)."""
 
 
 class Rejected(Exception):
-    """A frame from the network was refused; `reason` is one of short, mac, schema."""
+    """A frame from the network was refused; `reason` is one of short, size, mac, schema."""
 
     def __init__(self, reason: str, detail: str = "") -> None:
         super().__init__(f"{reason}: {detail}" if detail else reason)
@@ -35,8 +39,9 @@ class Codec:
     """Encodes and authenticates messages with one swarm key; decodes into `schema` only
     (a `Wire`'s envelope for node messages, `ControlEnvelope` for a zenoh run's control)."""
 
-    def __init__(self, key: bytes | None, schema: Any) -> None:
+    def __init__(self, key: bytes | None, schema: Any, max_frame: int = MAX_FRAME) -> None:
         self.schema = schema
+        self.max_frame = max_frame
         # Envelope[Union[...]] decodes; its plain class builds (a generic alias's call is slow).
         self._envelope = typing.get_origin(schema) or schema
         self.key = key if key is not None else secrets.token_bytes(32)
@@ -72,6 +77,8 @@ class Codec:
     def decode(self, frame: bytes) -> Any:
         if len(frame) <= MAC_SIZE:
             raise Rejected("short", f"{len(frame)} bytes")
+        if len(frame) > self.max_frame:
+            raise Rejected("size", f"{len(frame)} bytes, at most {self.max_frame}")
         view = memoryview(frame)  # no copies of the body on the way to the parser
         body = view[MAC_SIZE:]
         if not hmac.compare_digest(view[:MAC_SIZE], self.mac(body)):

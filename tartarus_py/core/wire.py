@@ -33,6 +33,11 @@ class Envelope(
     msg: M
 
 
+DATA_FRAME = 256 * 1024
+"""The largest node data frame (256 KiB): a broadcast of 256 antibodies is about 100 kB, an
+iPkt with its program and a long `visited` list a few kB; a bigger frame is refused as `size`."""
+
+
 class Wire:
     """The messages of one experiment: their union and their accounting kinds, in order."""
 
@@ -50,5 +55,6 @@ class Wire:
         self.envelope: Any = Envelope[Union[messages]]  # noqa: UP007 - a runtime union of types
 
     def codec(self, key: bytes | None = None) -> Codec:
-        """A codec that signs with `key` and decodes into this wire's messages only."""
-        return Codec(key, self.envelope)
+        """A codec that signs with `key` and decodes into this wire's messages only, none
+        bigger than DATA_FRAME."""
+        return Codec(key, self.envelope, max_frame=DATA_FRAME)
