@@ -8,7 +8,10 @@ colour numbers (yellow is 4 there) become the paper's (yellow 3, anything else t
 7). Wheel speeds come from the motors' tachometers. Safety: the motors stop on `stop()`,
 `close()`, leaving the context manager whatever happened, on SIGTERM (see `run_safely`) and by
 a watchdog when `step()` is not called for `watchdog` seconds; the battery is read every
-`battery_every` steps and below `low_battery_mv` the body stops and raises `LowBattery`.
+`battery_every` steps and below `low_battery_mv` the body stops and raises `LowBattery`. And
+the brick stops on its own: every motor command carries a tacho limit (the degrees the wheel
+turns in `hold` seconds at that power), so a robot whose controller dies (SIGKILL, a crashed
+Pi, a Bluetooth link gone) rolls at most that far (docs/nxt.md, "Safety").
 """
 
 from __future__ import annotations
@@ -78,7 +81,12 @@ class NxtBody:
         battery_every: int = 50,
         low_battery_mv: int = 6500,
         v_max: float = 0.3,
+        hold: float = 0.5,
+        time_scale: float = 1.0,
     ) -> None:
+        """`hold`: seconds a command keeps the wheels turning if no other comes (at least
+        five periods); `time_scale`: brick seconds per wall-clock second (an emulated brick
+        may run faster than life; a real one is 1)."""
         import nxt.motor
         import nxt.sensor
         from nxt.sensor.generic import Color, Ultrasonic
@@ -96,6 +104,8 @@ class NxtBody:
         )
         # Degrees of wheel per second at full command (v_max at the cap).
         self._deg_full = v_max * power_cap / 100 * 360 / (math.pi * WHEEL_DIAMETER)
+        # Brick-side bound of one command: degrees at full command in `hold` brick seconds.
+        self._limit_full = self._deg_full * max(hold, 5 * period) * time_scale
         self.faults: Counter[str] = Counter()
         self.battery_mv: int | None = None
         self.steps = 0
@@ -246,6 +256,9 @@ class NxtBody:
         mode = m.Mode.ON | m.Mode.BRAKE if brake or (left == 0 and right == 0) else m.Mode.ON
         try:
             for port, power in zip(self._m, (left, right), strict=True):
+                # The firmware counts a tacho limit from the command that sets it and stops
+                # the motor there: the next step's command renews it; no command, no motion.
+                limit = math.ceil(abs(power) / self.power_cap * self._limit_full) + 1 if power else 0
                 self.brick.set_output_state(
                     port,
                     power,
@@ -253,7 +266,7 @@ class NxtBody:
                     m.RegulationMode.SPEED if power else m.RegulationMode.IDLE,
                     0,
                     m.RunState.RUNNING,
-                    0,
+                    limit,
                 )
         except Exception as exc:  # noqa: BLE001
             raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
@@ -297,9 +310,16 @@ def _why(exc: BaseException) -> str:
 
 
 def _read_timeout(brick: Any, seconds: float) -> None:
-    """Make a devfile brick's reads give up after `seconds` of silence: nxt-python opens the
-    device with VMIN=1, VTIME=0, so a brick that stops answering would block a read forever."""
-    device = getattr(getattr(brick, "_sock", None), "_device", None)
+    """Make a brick's reads give up after `seconds` of silence. nxt-python opens a devfile
+    (an rfcomm port, the emulator's pty) with VMIN=1, VTIME=0 and a Bluetooth socket blocking,
+    so a brick that stops answering would block a read (and the watchdog's stop) forever.
+    (Its USB backend reads with pyusb's own timeout.)"""
+    sock = getattr(brick, "_sock", None)
+    bt = getattr(sock, "_sock", None)
+    if bt is not None and hasattr(bt, "settimeout"):
+        bt.settimeout(seconds)
+        return
+    device = getattr(sock, "_device", None)
     if device is None or not hasattr(device, "fileno"):
         return
     try:

@@ -60,6 +60,7 @@ class _Output:
     turn_ratio: int = 0
     run_state: int = 0
     tacho_limit: int = 0
+    run: float = 0.0  # degrees since the command that set tacho_limit
     tacho: float = 0.0  # degrees since the last reset
     block: float = 0.0
     rotation: float = 0.0
@@ -132,6 +133,10 @@ class Brick:
             o.tacho += deg
             o.block += deg
             o.rotation += deg
+            o.run += deg
+            if o.tacho_limit and o.run_state and abs(o.run) >= o.tacho_limit:
+                # As the firmware does: the goal is reached, the motor stops (idle).
+                o.run_state, o.power = 0, 0
         self.arena_seconds += a.cfg.dt
         self.battery_mv = max(0, int(self.battery_mv - self.battery_drain_mv_per_s * a.cfg.dt))
 
@@ -166,6 +171,7 @@ class Brick:
             for o in self.outputs if port == 0xFF else [self._out(port)]:
                 o.power, o.mode, o.regulation = power, mode, reg
                 o.turn_ratio, o.run_state, o.tacho_limit = turn, state, limit
+                o.run = 0.0  # a new goal: the limit counts from here
             return OK, b""
         if op == GET_OUT:
             port = b[0]

@@ -115,6 +115,33 @@ def test_sigterm_stops_the_motors(tmp_path, marker):
         emu.close()
 
 
+def test_a_killed_robot_process_leaves_a_brick_that_stops_on_its_own(tmp_path, marker):
+    """SIGKILL (or a crashed Pi, a Bluetooth link gone): nobody stops the motors, and the
+    brick does, at the tacho limit each motor command carries (docs/nxt.md, "Safety")."""
+    _, env = marker
+    emu = Emulator()
+    try:
+        robot = cli(
+            "learn", "--body", "nxt", "--nxt-device", emu.path, "--time-scale", "10",
+            "--scenario", "s1", "--iterations", "1000", *FAST, "--out", str(tmp_path / "r"),
+            env=env,
+        )  # fmt: skip
+        deadline = time.monotonic() + 30
+        while not any(emu.powers()) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        _end(robot, signal.SIGKILL)
+        assert robot.returncode == -signal.SIGKILL
+        # The last commands are still in force: the brick has not been told anything since.
+        limits = [o.tacho_limit for o in emu.brick.outputs if o.power]
+        assert limits and all(0 < t < 10_000 for t in limits), limits
+        time.sleep(1.0)  # twice the bound of a command
+        emu.brick.advance()  # the brick's time catches up with the wall clock
+        assert emu.powers() == [0, 0, 0]
+        assert all(o.run_state == 0 for o in emu.brick.outputs)
+    finally:
+        emu.close()
+
+
 def test_a_device_that_is_not_a_brick_exits_2_with_one_line(tmp_path, marker):
     _, env = marker
     robot = cli(

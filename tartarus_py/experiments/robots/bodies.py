@@ -37,7 +37,8 @@ def make_body(local: Mapping[str, Any], arena: ArenaConfig) -> tuple[Any, str]:
         from tartarus_py.scenarios.nxt_body import NxtBody
 
         period = arena.dt / (scale or 1.0)
-        return NxtBody.connect(local.get("device") or None, period=period), "nxt"
+        body = NxtBody.connect(local.get("device") or None, period=period, time_scale=scale or 1.0)
+        return body, "nxt"
     if kind != "sim":
         raise ValueError(f"unknown body {kind!r}")
     body = SimBody(Arena(arena))

@@ -1,0 +1,86 @@
+"""The emulated brick's protocol (scenarios/nxt_emulator.py), fuzzed: whatever telegrams come,
+it answers in the protocol's shape or not at all, never raises; and motors honour their
+tacho limits as the firmware does."""
+
+import struct
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tartarus_py.scenarios.arena import Arena, ArenaConfig
+from tartarus_py.scenarios.nxt_emulator import GET_OUT, SET_OUT, Brick
+
+NO_NOISE = ArenaConfig(us_noise=0.0, ls_noise=0.0, pucks_min=0, pucks_max=0)
+
+
+class Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def _brick():
+    arena = Arena(NO_NOISE)
+    arena.reset(0, [(1.0, 0.5, 0.0)])
+    clock = Clock()
+    return Brick(arena, clock=clock), clock
+
+
+opcodes = st.integers(0, 0x14) | st.integers(0, 255)
+telegrams = st.builds(
+    lambda kind, op, body: bytes((kind, op)) + body,
+    st.sampled_from([0x00, 0x80, 0x01, 0x81, 0x02, 0xFF]),
+    opcodes,
+    st.binary(max_size=40),
+) | st.binary(max_size=64)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.tuples(telegrams, st.floats(0, 0.5)), max_size=30))
+def test_any_telegram_gets_a_well_formed_reply_or_none(seq):
+    brick, clock = _brick()
+    for telegram, dt in seq:
+        clock.t += dt
+        reply = brick.handle(telegram)
+        if reply is None:
+            continue
+        assert reply[0] == 0x02 and reply[1] == telegram[1] and len(reply) <= 64
+    # and it still works as a brick afterwards
+    assert brick.handle(bytes((0x00, GET_OUT, 1)))[2] == 0x00
+
+
+def _set(brick, port, power, limit):
+    # port, power, mode (MOTORON | REGULATED), regulation (speed), turn, run state, limit
+    brick.handle(
+        bytes((0x80, SET_OUT)) + struct.pack("<BbBBbBI", port, power, 0x05, 1, 0, 0x20, limit)
+    )
+
+
+@settings(max_examples=50, deadline=None)
+@given(power=st.integers(20, 70), limit=st.integers(10, 400))
+def test_a_motor_stops_at_its_tacho_limit_counted_from_its_command(power, limit):
+    brick, clock = _brick()
+    _set(brick, 1, power, limit)
+    _set(brick, 2, power, limit)
+    for _ in range(100):  # ten seconds with no other command
+        clock.t += 0.1
+        brick.advance()
+    for port in (1, 2):
+        o = brick.outputs[port]
+        assert o.run_state == 0 and o.power == 0
+        # it stopped at the limit, coasting on by at most a tenth of a wheel turn
+        assert limit <= abs(o.run) <= limit + 36
+    # a new command renews the limit from where the wheel is
+    _set(brick, 1, power, limit)
+    assert brick.outputs[1].run == 0 and brick.outputs[1].run_state == 0x20
+
+
+def test_a_motor_without_a_limit_runs_on():
+    """What the NXT body never sends any more: tacho limit 0 runs until told otherwise."""
+    brick, clock = _brick()
+    _set(brick, 1, 50, 0)
+    clock.t += 5.0
+    brick.advance()
+    assert brick.outputs[1].power == 50 and brick.outputs[1].run > 100
