@@ -37,9 +37,16 @@ messages = st.one_of(
 )
 
 
-@given(src=st.integers(0, 2**31), epoch=st.integers(0, 2**62), msg=messages)
-def test_round_trip(src, epoch, msg):
-    assert codec.decode(codec.encode(src, msg, epoch)) == Envelope(src, epoch, msg)
+@given(
+    src=st.integers(0, 2**31),
+    epoch=st.integers(0, 2**62),
+    seq=st.integers(1, 2**62),
+    dst=st.integers(-1, 2**31),
+    msg=messages,
+)
+def test_round_trip(src, epoch, seq, dst, msg):
+    frame = codec.encode(src, msg, epoch, seq, dst)
+    assert codec.decode(frame) == Envelope(src, epoch, seq, dst, msg)
 
 
 @given(msg=messages, data=st.data())
@@ -70,26 +77,69 @@ def test_forged_with_another_key_is_rejected():
 def _signed(body: bytes) -> bytes:
     import hmac
 
-    return hmac.digest(KEY, body, "sha256") + body
+    return hmac.digest(KEY, b"\x04data" + body, "sha256") + body
+
+
+def test_a_frame_is_valid_on_its_own_channel_only():
+    """The MAC covers the channel: a data frame replayed as control (or the reverse), or one
+    of another run's key, is a MAC rejection."""
+    from tartarus_py.backends.zenoh.control import Channels, Stop
+    from tartarus_py.core.codec import run_key
+
+    k1, k2 = run_key(KEY, "r-1", b"n" * 16), run_key(KEY, "r-1", b"m" * 16)
+    assert k1 != k2 and k1 != run_key(KEY, "r-2", b"n" * 16)  # run id and nonce both count
+    a = Channels(k1, 2**31)
+    stop = a.seal("ctl", Stop())
+    counts: dict = __import__("collections").Counter()
+    assert Channels(k1, 0).open("ctl", stop, counts).msg == Stop()
+    for channel in ("topo", "status", "report"):
+        assert Channels(k1, 0).open(channel, stop, counts) is None
+    assert Channels(k2, 0).open("ctl", stop, counts) is None  # another run
+    assert counts["control-mac"] == 4
+    data = OrGateSharing.wire.codec(k1)
+    with pytest.raises(Rejected, match="mac"):
+        data.decode(stop)
+    with pytest.raises(Rejected, match="mac"):
+        Codec(k1, Envelope, channel=b"ctl").decode(data.encode(1, Hello(seq=1)))
+
+
+def test_a_control_frame_is_taken_once_and_only_from_its_sender():
+    from collections import Counter
+
+    from tartarus_py.backends.zenoh.control import Beat, Channels
+
+    controller, node = Channels(KEY, 2**31), Channels(KEY, 5)
+    beat = controller.seal("ctl", Beat())
+    counts: Counter = Counter()
+    assert node.open("ctl", beat, counts) is not None
+    assert node.open("ctl", beat, counts) is None  # the same frame again: a replay
+    assert counts == {"control-replay": 1}
+    assert node.open("ctl", node.seal("ctl", Beat()), counts) is None  # a node as controller
+    assert counts["control-source"] == 1
+
+
+def _frame(msg: dict, head: tuple = (1, 0, 1, -1)) -> bytes:
+    """An envelope body by hand: [src, epoch, seq, dst, msg]."""
+    return msgspec.msgpack.encode([*head, msg])
+
+
+HELLO = {"type": "hello", "seq": 1}
 
 
 @pytest.mark.parametrize(
     "body",
     [
         b"\xc1",  # not msgpack
-        msgspec.msgpack.encode([1, 0, {"type": "nope"}]),  # unknown message tag
-        msgspec.msgpack.encode([1, 0, {"type": "hello", "seq": -1}]),  # out of range
-        msgspec.msgpack.encode([1, 0, {"type": "hello", "seq": 1, "extra": 2}]),  # unknown field
-        msgspec.msgpack.encode([1, 0, {"type": "ctl", "payload": {"weights": [], "fitness": 1.0}}]),
-        msgspec.msgpack.encode(
-            [1, 0, {"type": "ctl", "payload": {"weights": [1.0], "fitness": math.nan}}]
-        ),
-        msgspec.msgpack.encode(
-            [1, 0, {"type": "ctl", "payload": {"weights": [1.0, math.nan, 2.0], "fitness": 1.0}}]
-        ),
-        msgspec.msgpack.encode(
-            [1, 0, {"type": "ctl", "payload": {"weights": [math.inf, -math.inf], "fitness": 1.0}}]
-        ),
+        _frame({"type": "nope"}),  # unknown message tag
+        _frame({"type": "hello", "seq": -1}),  # out of range
+        _frame({"type": "hello", "seq": 1, "extra": 2}),  # unknown field
+        _frame({"type": "ctl", "payload": {"weights": [], "fitness": 1.0}}),
+        _frame({"type": "ctl", "payload": {"weights": [1.0], "fitness": math.nan}}),
+        _frame({"type": "ctl", "payload": {"weights": [1.0, math.nan, 2.0], "fitness": 1.0}}),
+        _frame({"type": "ctl", "payload": {"weights": [math.inf, -math.inf], "fitness": 1.0}}),
+        _frame(HELLO, (1, 0, 0, -1)),  # frame number 0: none is ever sent
+        _frame(HELLO, (1, 0, 1, -2)),  # an addressee that is no node
+        _frame(HELLO, (1, 0)),  # the envelope of an older version, without seq and dst
         msgspec.msgpack.encode({"__reduce__": "os.system"}),
     ],
 )
@@ -114,6 +164,10 @@ def test_mac_is_standard_hmac_sha256(key, body):
     import hmac
 
     assert Codec(key, Envelope).mac(body) == hmac.digest(key, body, "sha256")
+    # with a channel, the same HMAC over its length, its name, then the body
+    assert Codec(key, Envelope, channel=b"ctl").mac(body) == hmac.digest(
+        key, b"\x03ctl" + body, "sha256"
+    )
 
 
 def test_weak_key_is_refused():

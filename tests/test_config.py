@@ -124,8 +124,12 @@ def test_a_tls_setting_with_a_plain_endpoint_is_refused():
 
     with pytest.raises(ConfigError, match="non-TLS endpoint would mean plaintext"):
         ZenohSettings(tls_root_ca="/ca.pem", connect="tcp/10.0.0.1:7447")
+    with pytest.raises(ConfigError, match="--listen private"):
+        ZenohSettings(tls_cert="/c.pem", tls_key="/k.pem")  # the default: a unix socket
     with pytest.raises(ConfigError, match="--listen tcp/"):
-        ZenohSettings(tls_cert="/c.pem", tls_key="/k.pem")  # the default listen is tcp/
+        ZenohSettings(tls_cert="/c.pem", tls_key="/k.pem", listen="tcp/127.0.0.1:0")
+    # a client's own certificate (mutual TLS) with a tls/ router: fine
+    ZenohSettings(tls_cert="/c.pem", tls_key="/k.pem", connect="tls/10.0.0.1:7447")
     ZenohSettings(tls_root_ca="/ca.pem", connect="tls/10.0.0.1:7447")  # fine
     ZenohSettings(tls_cert="/c.pem", tls_key="/k.pem", listen="tls/127.0.0.1:0")
 

@@ -1,8 +1,13 @@
 """Joining a run from elsewhere (tartarus_py/backends/zenoh/join.py): the controller's book of
-the ids it keeps for nodes that join, as pure logic."""
+the ids it keeps for nodes that join, as pure logic; and what a node takes from the
+controller's answers (every reply, the signed one, a clock close enough)."""
+
+import pytest
+import zenoh
 
 from tartarus_py.backends.zenoh.control import Join, Refused, Slot
 from tartarus_py.backends.zenoh.join import JoinSlots
+from tartarus_py.backends.zenoh.session import ZenohError
 
 
 def test_a_joiner_gets_a_free_kept_id_and_a_second_cannot_take_it():
@@ -32,3 +37,77 @@ def test_once_the_run_has_started_nobody_joins():
     assert book.answer(Join(node=-1, claim=False), alive=set()) is None
     answer = book.answer(Join(node=2, claim=True), alive=set())
     assert isinstance(answer, Refused) and "has started" in answer.reason
+
+
+# --- what a node takes from the controller's answers ---------------------------------------
+
+
+class _Reply:
+    def __init__(self, frame):
+        self.ok = type("Sample", (), {"payload": type("P", (), {"to_bytes": lambda _s: frame})()})()
+
+
+class _Session:
+    """Answers every query with the given frames, in order (what `ask` collects)."""
+
+    def __init__(self, *frames):
+        self.frames = frames
+        self.asked = []
+
+    def get(self, key, **kw):
+        self.asked.append((key, kw))
+        return [_Reply(f) for f in self.frames]
+
+
+def _spec(key, run, clock, src=None):
+    import msgspec
+
+    from tartarus_py.backends.zenoh.control import CONTROLLER, ControlEnvelope, Spec, spec_codec
+
+    spec = Spec(
+        experiment="orgate", spec=msgspec.Raw(b"\x80"), nodes=2, nonce=b"n" * 16, clock=clock
+    )
+    return spec_codec(key, run).seal(ControlEnvelope(CONTROLLER if src is None else src, 1, spec))
+
+
+KEY = b"\x22" * 32
+
+
+def test_a_forged_reply_cannot_hide_the_controllers_spec():
+    """Every reply is kept (no consolidation, every queryable asked): the forged ones, before
+    or after, are counted and skipped."""
+    import time
+
+    from tartarus_py.backends.zenoh.join import fetch_spec
+    from tartarus_py.backends.zenoh.keys import Keys
+
+    k = Keys("r1")
+    good = _spec(KEY, "r1", time.time())
+    forged = (
+        b"\x00" * 40,
+        _spec(b"\x33" * 32, "r1", 0.0),
+        _spec(KEY, "r2", 0.0),
+        _spec(KEY, "r1", 0.0, src=3),
+    )
+    for frames in ((*forged, good), (good, *forged)):
+        s = _Session(*frames)
+        assert fetch_spec(s, KEY, k, "tcp/x:1", 1.0).nonce == b"n" * 16
+        ((_, kw),) = s.asked
+        assert kw["consolidation"] == zenoh.ConsolidationMode.NONE
+        assert kw["target"] == zenoh.QueryTarget.ALL
+    with pytest.raises(ZenohError, match="refused"):
+        fetch_spec(_Session(*forged), KEY, k, "tcp/x:1", 1.0)  # another run's, another key's
+
+
+def test_a_node_whose_clock_is_off_the_controllers_is_refused_in_one_line():
+    import time
+
+    from tartarus_py.backends.zenoh.join import fetch_spec
+    from tartarus_py.backends.zenoh.keys import Keys
+
+    k = Keys("r1")
+    off = _Session(_spec(KEY, "r1", time.time() + 5.0))
+    with pytest.raises(ZenohError, match=r"clock is [45]\.\d+ s behind .*at most 0\.5 s apart"):
+        fetch_spec(off, KEY, k, "tcp/x:1", 1.0, max_skew=0.5)
+    assert fetch_spec(off, KEY, k, "tcp/x:1", 1.0, max_skew=0.0)  # 0: not checked
+    assert fetch_spec(_Session(_spec(KEY, "r1", time.time())), KEY, k, "e", 1.0, max_skew=0.5)

@@ -26,7 +26,12 @@ import pytest
 from conftest import cli, marked_processes
 
 from tartarus_py.backends.zenoh.control import ControlEnvelope, Stop
-from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
+from tartarus_py.backends.zenoh.session import (
+    ZenohError,
+    client_config,
+    node_password,
+    open_session,
+)
 from tartarus_py.config import RunParams, ZenohSettings
 from tartarus_py.core.codec import Codec
 from tartarus_py.core.seeds import run_seed
@@ -180,12 +185,14 @@ def test_forged_and_corrupt_packets_are_counted_and_the_nodes_run_on(tmp_path, m
             time.sleep(0.5)  # the run is iterating
             stranger = OrGateSharing.wire.codec(b"s" * 32)
             good_shape = stranger.encode(1, Hello(seq=1))
-            rx = f"tartarus/{run}/node/0/rx"
+            rx = f"tartarus/{run}/node/0/rx/1"
             s.put(rx, good_shape)  # signed with another key
             s.put(rx, good_shape[:20])  # truncated
             s.put(rx, b"\x00" * 64)  # garbage
-            s.put(f"tartarus/{run}/node/3/rx", good_shape)  # into another node's inbox
-            forged_stop = Codec(b"s" * 32, ControlEnvelope).seal(ControlEnvelope(2**31, Stop()))
+            s.put(f"tartarus/{run}/node/3/rx/1", good_shape)  # into another node's inbox
+            forged_stop = Codec(b"s" * 32, ControlEnvelope, channel=b"ctl").seal(
+                ControlEnvelope(2**31, 1, Stop())
+            )
             s.put(f"tartarus/{run}/ctl", forged_stop)  # must not stop anyone
             _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
@@ -304,13 +311,27 @@ def test_wrong_password_cannot_join_and_says_so(tmp_path, marker):
         assert "cpw" not in (tmp_path / "ok" / "config.toml").read_text()  # no secrets written
 
 
-def test_acl_lets_only_the_controller_publish_control_keys(tmp_path, marker):
+def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path, marker):
     _, env = marker
     users = tmp_path / "users"
-    users.write_text(USERS)
+    users.write_text("controller:cpw\nwatcher:wpw\n")
     users.chmod(0o600)
+    master = tmp_path / "master"
+    master.write_text("node-master-password\n")
+    master.chmod(0o600)
     with router(
-        env, "tcp/127.0.0.1:0", "--users-file", str(users), "--acl", "on", "--user", "controller"
+        env,
+        "tcp/127.0.0.1:0",
+        "--users-file",
+        str(users),
+        "--acl",
+        "on",
+        "--user",
+        "controller",
+        "--node-accounts",
+        "4",
+        "--node-password-file",
+        str(master),
     ) as loc:
         z = ZenohSettings()
         got: queue.SimpleQueue = queue.SimpleQueue()
@@ -318,31 +339,51 @@ def test_acl_lets_only_the_controller_publish_control_keys(tmp_path, marker):
         def session(user, password):
             return open_session(client_config(z, loc, user=user, password=password), joining=loc)
 
+        one = node_password("node-master-password", "node-1")
         # Three sessions: a put is seen by its own session's subscribers without the router.
         with (
             session("controller", "cpw") as ctl,
-            session("node", "npw") as node,
+            session("node-1", one) as node,
+            session("watcher", "wpw") as watcher,
             session("controller", "cpw") as observer,
         ):
             sub = observer.declare_subscriber("tartarus/r1/**", lambda s: got.put(str(s.key_expr)))
             time.sleep(0.3)
-            node.put("tartarus/r1/ctl", b"x")  # denied
-            node.put("tartarus/r1/topo", b"x")  # denied
-            node.put("tartarus/r1/status/1", b"x")  # allowed
-            ctl.put("tartarus/r1/ctl", b"y")  # allowed: the controller
+            allowed = ["tartarus/r1/status/1", "tartarus/r1/node/0/rx/1", "tartarus/r1/report/1"]
+            denied = [
+                "tartarus/r1/ctl",  # control and topology: the controller's
+                "tartarus/r1/topo",
+                "tartarus/r1/status/2",  # another node's keys
+                "tartarus/r1/report/0",
+                "tartarus/r1/node/0/rx/2",  # a frame in node 0's inbox as if from node 2
+                "tartarus/r1/other",  # anything not named
+            ]
+            for key in allowed + denied:
+                node.put(key, b"x")
+            watcher.put("tartarus/r1/status/3", b"x")  # an account that is no node: nothing
+            ctl.put("tartarus/r1/ctl", b"y")  # the controller may
             time.sleep(0.5)
+            # the admin space is the controller's
+            assert not [r for r in node.get(f"@/{observer.zid()}/**", timeout=0.5) if r.ok]
             sub.undeclare()
         keys = []
         while not got.empty():
             keys.append(got.get())
-        assert sorted(keys) == ["tartarus/r1/ctl", "tartarus/r1/status/1"]
-        # Nodes (not the controller) still receive control and topology: a whole run works.
+        assert sorted(keys) == sorted([*allowed, "tartarus/r1/ctl"])
+        # A whole run through it, every node process logged in as its own account.
         rc, err = _emulate(
             env,
             tmp_path / "o",
             "--connect",
             loc,
-            *SECURE_ACCOUNTS,
+            "--user",
+            "controller",
+            "--password",
+            "cpw",
+            "--node-password-file",
+            str(master),
+            "--acl",
+            "on",
             "--nodes",
             "4",
             "--runs",
@@ -359,6 +400,7 @@ def test_acl_lets_only_the_controller_publish_control_keys(tmp_path, marker):
         assert rc == 0, err
         (row,) = _rows(tmp_path / "o")
         assert row["evaluations"] == 4 * 20 and row["reports_missing"] == []
+        assert row["complete"], row["incomplete"]
 
 
 def _certificates(tmp_path):
@@ -437,6 +479,20 @@ def test_tls_router_and_a_run_over_it(tmp_path, marker):
         assert row["evaluations"] == 4 * 20 and row["sends"] == row["receives"] > 0
 
 
+def test_mutual_tls_refuses_a_client_without_a_certificate_and_runs_with_one(tmp_path, marker):
+    _, env = marker
+    c = _certificates(tmp_path)
+    tls = ["--tls-cert", c["cert.pem"], "--tls-key", c["key.pem"], "--tls-root-ca", c["ca.pem"]]
+    with router(env, "tls/127.0.0.1:0", *tls) as loc:
+        trusting = ZenohSettings(tls_root_ca=c["ca.pem"], connect=loc)
+        with pytest.raises(ZenohError, match="refused this session"):
+            open_session(client_config(trusting, loc), joining=loc)  # no certificate of its own
+        rc, err = _emulate(env, tmp_path / "o", "--connect", loc, *tls, *TINY_BCAST)
+        assert rc == 0, err
+        (row,) = _rows(tmp_path / "o")
+        assert row["evaluations"] == 4 * 20 and row["complete"]
+
+
 # --- errors a user can cause ----------------------------------------------------------------
 
 
@@ -507,21 +563,30 @@ def test_a_spec_naming_an_unknown_experiment_is_one_line_and_exit_2(tmp_path, ma
     refuses it in one line, whatever else the controller says."""
     import msgspec
 
-    from tartarus_py.backends.zenoh.control import CONTROLLER, Epoch, Epochs, Spec
+    from tartarus_py.backends.zenoh.control import (
+        CONTROLLER,
+        Channels,
+        Epoch,
+        Epochs,
+        Spec,
+        spec_codec,
+    )
+    from tartarus_py.core.codec import run_key
 
     _, env = marker
     key = b"\x11" * 32
-    ctl = Codec(key, ControlEnvelope)
-    spec = Spec(experiment="weather", spec=msgspec.Raw(msgspec.msgpack.encode({})), nodes=2)
+    nonce = b"n" * 16
+    plane = Channels(run_key(key, "r1", nonce), CONTROLLER)
+    spec = Spec(
+        experiment="weather", spec=msgspec.Raw(msgspec.msgpack.encode({})), nodes=2, nonce=nonce
+    )
     with router(env) as loc:
         # The test's session answers as a controller would; the node is a separate process,
         # started (fork + exec) after the session is open, which runs no Python in the child.
         with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
             answers = {
-                "spec": ctl.seal(ControlEnvelope(CONTROLLER, spec)),
-                "topo": ctl.seal(
-                    ControlEnvelope(CONTROLLER, Epochs(epochs=[Epoch(epoch=0, adj=[[1], [0]])]))
-                ),
+                "spec": spec_codec(key, "r1").seal(ControlEnvelope(CONTROLLER, 1, spec)),
+                "topo": plane.seal("topo", Epochs(epochs=[Epoch(epoch=0, adj=[[1], [0]])])),
             }
             qs = [
                 s.declare_queryable(

@@ -4,7 +4,9 @@ another machine runs) and `tartarus router` (a router for swarms across machines
 from __future__ import annotations
 
 import argparse
+import shutil
 import signal
+import tempfile
 import threading
 from typing import Any
 
@@ -64,6 +66,14 @@ def add_parsers(sub: Any) -> None:
     )
     config_flag(router)
     add_fields(router.add_argument_group("zenoh"), ZENOH_FIELDS)
+    router.add_argument(
+        "--node-accounts",
+        type=int,
+        default=0,
+        metavar="N",
+        help="hold the accounts <node-user>-0 .. -(N-1), each password derived from "
+        "--node-password (with --acl on, node i may put only on its own keys)",
+    )
     router.set_defaults(func=run_router)
 
 
@@ -71,7 +81,12 @@ def run_node(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.keys import valid_run_id
     from tartarus_py.backends.zenoh.process import NodeArgs
     from tartarus_py.backends.zenoh.process import main as node_main
-    from tartarus_py.backends.zenoh.session import ZenohError, swarm_key
+    from tartarus_py.backends.zenoh.session import (
+        ZenohError,
+        node_account,
+        node_password,
+        swarm_key,
+    )
     from tartarus_py.experiments import resolve
 
     z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
@@ -95,6 +110,11 @@ def run_node(args: argparse.Namespace) -> int:
     if key is None:
         raise ConfigError("a node needs the swarm key: --swarm-key-file or $TARTARUS_SWARM_KEY")
     local = {"body": args.body, "device": args.nxt_device, "time_scale": args.time_scale}
+    user, password = z.user, z.password
+    if not user and z.node_password and args.id >= 0:
+        # Its own account from the node master password (a machine trusted with it).
+        user = node_account(z, args.id)
+        password = node_password(z.node_password, user)
     return node_main(
         NodeArgs(
             z.connect,
@@ -103,8 +123,8 @@ def run_node(args: argparse.Namespace) -> int:
             key,
             resolve,
             z,
-            z.user,
-            z.password,
+            user,
+            password,
             local,
             launched=False,
             out=args.out,
@@ -121,9 +141,15 @@ def run_router(args: argparse.Namespace) -> int:
     )
 
     z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
+    if not 0 <= args.node_accounts <= 1_000_000:
+        raise ConfigError(f"--node-accounts {args.node_accounts} must be in 0..1000000")
+    if args.node_accounts and not z.node_password:
+        raise ConfigError("--node-accounts needs --node-password (or --node-password-file)")
+    private = tempfile.mkdtemp(prefix="tartarus-router-")  # mode 700: the users file
     try:
-        session = open_session(router_config(z))
+        session = open_session(router_config(z, args.node_accounts, private))
     except ZenohError as exc:
+        shutil.rmtree(private, ignore_errors=True)
         raise ConfigError(str(exc)) from None
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
@@ -135,4 +161,5 @@ def run_router(args: argparse.Namespace) -> int:
         pass
     finally:
         session.close()
+        shutil.rmtree(private, ignore_errors=True)
     return 0

@@ -44,7 +44,9 @@ class ZenohSettings:
         "of starting one on loopback",
     )
     listen: str = param(
-        "tcp/127.0.0.1:0", "where a router started here listens (port 0: a free port)"
+        "private",
+        "where a router started here listens: 'private' (a unix socket in a folder only "
+        "this user can enter) or an endpoint such as tcp/127.0.0.1:0 (port 0: a free port)",
     )
     swarm_key_file: str = param(
         "",
@@ -62,9 +64,16 @@ class ZenohSettings:
         "", "file holding the password of --user (mode 600); default: $TARTARUS_PASSWORD"
     )
     node_user: str = param(
-        "", "zenoh user of the node processes the launcher starts (default: --user)"
+        "",
+        "zenoh user of the node processes the launcher starts (default: --user); with node "
+        "accounts, their prefix (<node-user>-<id>, default node-<id>)",
     )
-    node_password: str = param("", "password of --node-user (default: --password)", secret=True)
+    node_password: str = param(
+        "",
+        "password of --node-user (default: --password); with node accounts (--acl on), the "
+        "master each node's own password is derived from",
+        secret=True,
+    )
     node_password_file: str = param(
         "",
         "file holding the password of --node-user (mode 600); default: $TARTARUS_NODE_PASSWORD",
@@ -75,7 +84,9 @@ class ZenohSettings:
     tls_key: str = param("", "TLS: the router's private key (PEM)")
     acl: str = param(
         "off",
-        "router: 'on' lets only --user (the controller) publish topology and control keys",
+        "router: 'on' denies all but what each account needs: --user (the controller) "
+        "everything, node-<i> only its own keys (docs/zenoh.md); the launcher's own router "
+        "has it on",
         choices=("off", "on"),
     )
     launch_timeout: float = param(
@@ -86,6 +97,13 @@ class ZenohSettings:
         hi=3600,
     )
 
+    max_clock_skew: float = param(
+        0.5,
+        "a node whose wall clock is off the controller's by more than this many seconds "
+        "(measured when it fetches the spec) is refused; 0: not checked",
+        lo=0,
+        hi=3600,
+    )
     join: int = param(
         0,
         "nodes that join the run from elsewhere (`tartarus node --connect ENDPOINT` on a robot "
@@ -99,8 +117,10 @@ class ZenohSettings:
         tls = [f for f in ("tls_root_ca", "tls_cert", "tls_key") if getattr(self, f)]
         for flag, endpoint in (("--connect", self.connect), ("--listen", self.listen)):
             if tls and endpoint and not endpoint.startswith("tls/"):
-                if flag == "--listen" and not ({"tls_cert", "tls_key"} & set(tls)):
-                    continue  # a client's CA does not concern the router it may start
+                if flag == "--listen" and (self.connect or not {"tls_cert", "tls_key"} & set(tls)):
+                    # A client's CA (or, with --connect, its own mutual-TLS certificate)
+                    # does not concern a router this process does not start.
+                    continue
                 raise ConfigError(
                     f"--{tls[0].replace('_', '-')} with {flag} {endpoint}: a TLS setting with a "
                     "non-TLS endpoint would mean plaintext; use a tls/ endpoint"

@@ -77,6 +77,7 @@ class Interpreter:
         self.active = True
         self.undeliverable: Counter[int] = Counter()  # per sender: sends to a non-neighbour
         self.rejected: Counter[str] = Counter()  # frames refused at decoding, per receiver
+        self.seq: dict[int, int] = {}  # per sender: the number of its last frame
 
     # --- events into nodes -------------------------------------------------------------------
 
@@ -156,7 +157,10 @@ class Interpreter:
     def _transmit(
         self, src: int, epoch: int, dsts: tuple[int, ...], msg: Any, broadcast: bool
     ) -> None:
-        frame = self.codec.encode(src, msg, epoch)
+        # Numbered per sender, addressed (-1: every neighbour): a receiver on a network can
+        # refuse a replay or a frame re-sent to another node (docs/architecture.md).
+        seq = self.seq[src] = self.seq.get(src, 0) + 1
+        frame = self.codec.encode(src, msg, epoch, seq, -1 if broadcast else dsts[0])
         self.acc.transmit(src, self.kind_of[type(msg)], len(frame), len(dsts), broadcast)
         if self.trace is not None:
             self.trace(self.now(), src, dsts, msg, len(frame))

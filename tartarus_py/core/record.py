@@ -17,7 +17,7 @@ import msgspec
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.node import NodeLogic
 
-__all__ = ["NodeReport", "RunRecord", "node_report"]
+__all__ = ["NodeReport", "RunRecord", "node_report", "solved_curve"]
 
 _Count = Annotated[int, msgspec.Meta(ge=0)]
 
@@ -80,9 +80,25 @@ class RunRecord:
     solved_final: int
     rejected: dict[str, int] = field(default_factory=dict)  # refused by the driver itself
     dead_nodes: list[int] = field(default_factory=list)
+    hung_nodes: list[int] = field(default_factory=list)  # alive but silent: evicted (zenoh)
     ipkts_lost: int = 0  # iPkts held by nodes that died
     run_id: str = ""  # its id in zenoh key expressions ('' in sim)
     started: float = 0.0  # wall clock (Unix time) when it started iterating
     launch_s: float = 0.0  # seconds to build (sim) or start (zenoh) every node
     wall_s: float = 0.0  # seconds, start to finish
     cpu_s: float = 0.0  # CPU seconds of every node together
+
+
+def solved_curve(events: list[tuple[float, int, bool]], nodes: int) -> list[list[float]]:
+    """[t, nodes solved] at each change, from (t, node, solved) events in any order."""
+    solved = dict.fromkeys(range(nodes), False)
+    curve: list[list[float]] = [[0.0, 0]]
+    for t, node, s in sorted(events):
+        if solved[node] != s:
+            solved[node] = s
+            count = sum(solved.values())
+            if t == curve[-1][0]:
+                curve[-1][1] = count
+            else:
+                curve.append([t, count])
+    return curve

@@ -22,14 +22,18 @@ M = TypeVar("M")
 class Envelope(
     msgspec.Struct, Generic[M], frozen=True, forbid_unknown_fields=True, array_like=True
 ):
-    """What is signed and sent: the sender's id, the topology epoch it sent in, the message.
+    """What is signed and sent: the sender's id, the topology epoch it sent in, the sender's
+    frame number, the addressee (-1: every neighbour), the message.
 
     The epoch lets a receiver in another process check that the link existed when the frame
-    was sent, whatever the delay (docs/interpretations.md, "Edges at send time").
+    was sent, whatever the delay (docs/interpretations.md, "Edges at send time"); `seq` lets
+    it refuse a frame it has had before (a replay), `dst` one meant for another node.
     """
 
     src: Annotated[int, msgspec.Meta(ge=0, le=2**31)]
     epoch: Annotated[int, msgspec.Meta(ge=0, le=2**62)]
+    seq: Annotated[int, msgspec.Meta(ge=1, le=2**62)]
+    dst: Annotated[int, msgspec.Meta(ge=-1, le=2**31)]
     msg: M
 
 
@@ -55,6 +59,6 @@ class Wire:
         self.envelope: Any = Envelope[Union[messages]]  # noqa: UP007 - a runtime union of types
 
     def codec(self, key: bytes | None = None) -> Codec:
-        """A codec that signs with `key` and decodes into this wire's messages only, none
-        bigger than DATA_FRAME."""
-        return Codec(key, self.envelope, max_frame=DATA_FRAME)
+        """A codec that signs with `key` on the `data` channel and decodes into this wire's
+        messages only, none bigger than DATA_FRAME."""
+        return Codec(key, self.envelope, max_frame=DATA_FRAME, channel=b"data")

@@ -83,6 +83,7 @@ def build_row(
         "rejected": dict(sorted(rejected.items())),
         "solved_final": record.solved_final,
         "dead_nodes": sorted(record.dead_nodes),
+        "hung_nodes": sorted(record.hung_nodes),
         "ipkts_lost": record.ipkts_lost,
         "max_lag": round(max((r.lag for r in record.reports.values()), default=0.0), 3),
         "reports_missing": sorted(i for i in range(n) if i not in record.reports),
@@ -99,7 +100,7 @@ def build_row(
 REFUSED_BOUND = 0.01
 """A run whose own frames were lost beyond this share of the frames that reached a node did
 not run as planned (an overloaded machine refuses frames that arrive after their epoch)."""
-LOST = ("epoch", "not-a-neighbour", "send-dropped")
+LOST = ("epoch", "not-a-neighbour", "send-dropped", "queue-full")
 """Refusals of the run's own frames, lost to timing or a full queue. Forged or corrupt frames
 (a bad MAC, schema or payload) are refused and counted too, but they are an attacker's, not
 the run's: they do not make it incomplete."""
@@ -114,7 +115,8 @@ def completeness(record: RunRecord, receives: int, rejected: Any, params: Any) -
     n = record.nodes
     why = []
     if record.dead_nodes:
-        why.append(f"{len(record.dead_nodes)} dead nodes")
+        hung = f" ({len(record.hung_nodes)} hung)" if record.hung_nodes else ""
+        why.append(f"{len(record.dead_nodes)} dead nodes{hung}")
     missing = sum(1 for i in range(n) if i not in record.reports)
     if missing:
         why.append(f"{missing} reports missing")

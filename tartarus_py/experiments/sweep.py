@@ -186,6 +186,15 @@ def waiting(run: str, endpoint: str, count: int) -> None:
     )
 
 
+def _nodes(spec: Any) -> int:
+    """How many nodes a run spec's run has (an emulation's nodes, a learning run's robots):
+    the launcher's router holds that many node accounts."""
+    nodes = getattr(spec, "nodes", None)
+    if nodes is None:
+        nodes = getattr(getattr(spec, "params", None), "robots", 0)
+    return int(nodes)
+
+
 def zenoh_runs(fn: RunFn, z: ZenohSettings) -> Runs:
     """Run specs one after another on one zenoh launcher (each run is N processes already):
     `fn(spec, launcher.run)`."""
@@ -194,7 +203,10 @@ def zenoh_runs(fn: RunFn, z: ZenohSettings) -> Runs:
         from tartarus_py.backends.zenoh.launcher import ZenohLauncher
         from tartarus_py.experiments import resolve
 
-        with ZenohLauncher(z, resolve=resolve, preload=PRELOAD, notify=waiting) as launcher:
+        nodes = max((_nodes(spec) for spec in todo), default=0)
+        with ZenohLauncher(
+            z, resolve=resolve, preload=PRELOAD, notify=waiting, nodes=nodes
+        ) as launcher:
             for i, spec in enumerate(todo):
                 yield i, fn(spec, launcher.run)
 

@@ -1,13 +1,19 @@
 """Control messages of a zenoh run (controller <-> node processes), as msgspec schemas.
 
-They travel in the same HMAC frame as data messages (`Codec(key, ControlEnvelope)`), so a
-forged `stop` or topology is refused like a forged iPkt. The spec names the run's experiment
-and carries its parameters as that experiment encodes them; a node process decodes them with
-the experiment's own schema (tartarus_py.experiments.resolve).
+They travel in the same HMAC frame as data messages, so a forged `stop` or topology is refused
+like a forged iPkt. Each key of a run is a channel of its own (`Channels`): the MAC covers the
+channel, a frame carries its sender's sequence number, and everything after the spec is signed
+with the run's own key (core/codec.py `run_key`), so a control frame is valid once, on one key,
+in one run. The spec and the join, which a node needs before it knows that key, are signed
+with the swarm key on a channel that names the run (docs/zenoh.md, "Frames and identities").
+The spec names the run's experiment and carries its parameters as that experiment encodes
+them; a node process decodes them with the experiment's own schema
+(tartarus_py.experiments.resolve).
 """
 
 from __future__ import annotations
 
+import itertools
 from collections import Counter
 from typing import Annotated, Any
 
@@ -15,10 +21,13 @@ import msgspec
 
 from tartarus_py.core.codec import Codec, Rejected
 from tartarus_py.core.record import NodeReport
+from tartarus_py.core.replay import ReplayWindow
 
 __all__ = [
     "CONTROLLER",
     "JOINER",
+    "Beat",
+    "Channels",
     "Collect",
     "Control",
     "ControlEnvelope",
@@ -33,7 +42,8 @@ __all__ = [
     "Spec",
     "Status",
     "Stop",
-    "from_controller",
+    "join_codec",
+    "spec_codec",
 ]
 
 CONTROLLER = 2**31  # the sender id of the launcher / topology controller
@@ -61,6 +71,11 @@ class Collect(msgspec.Struct, frozen=True, tag="collect", forbid_unknown_fields=
 
 class Stop(msgspec.Struct, frozen=True, tag="stop", forbid_unknown_fields=True):
     """Close the session and exit."""
+
+
+class Beat(msgspec.Struct, frozen=True, tag="beat", forbid_unknown_fields=True):
+    """The controller is there (every BEAT_S on the control key): a node that hears no valid
+    frame from it for a while, with the router in reach, ends (node.py)."""
 
 
 class Epoch(msgspec.Struct, frozen=True, tag="epoch", forbid_unknown_fields=True):
@@ -104,6 +119,11 @@ class Spec(msgspec.Struct, frozen=True, tag="spec", forbid_unknown_fields=True):
     experiment: Annotated[str, msgspec.Meta(min_length=1, max_length=200)]
     spec: msgspec.Raw
     nodes: Annotated[int, msgspec.Meta(ge=1, le=1_000_000)]
+    nonce: Annotated[bytes, msgspec.Meta(min_length=16, max_length=64)]
+    """The controller's random nonce: with the swarm key and the run id, the run key."""
+    clock: float = 0.0
+    """The controller's wall clock (time.time()) when it answered: a joining node measures
+    its skew against it (join.py)."""
 
 
 class Join(msgspec.Struct, frozen=True, tag="join", forbid_unknown_fields=True):
@@ -129,24 +149,79 @@ class Refused(msgspec.Struct, frozen=True, tag="refused", forbid_unknown_fields=
 
 
 Control = (
-    Go | Quiesce | Collect | Stop | Epoch | Epochs | Status | Report | Spec | Join | Slot | Refused
+    Go
+    | Quiesce
+    | Collect
+    | Stop
+    | Beat
+    | Epoch
+    | Epochs
+    | Status
+    | Report
+    | Spec
+    | Join
+    | Slot
+    | Refused
 )
 
 
 class ControlEnvelope(msgspec.Struct, frozen=True, forbid_unknown_fields=True, array_like=True):
+    """Who signed (a node id, CONTROLLER or JOINER), its frame number, the message."""
+
     src: _Id
+    seq: Annotated[int, msgspec.Meta(ge=1, le=2**62)]
     msg: Control
 
 
-def from_controller(ctl: Codec, frame: bytes, rejected: Counter[str]) -> Any:
-    """The message of a control frame the controller signed, or None: a frame that fails to
-    decode, or that another sender signed, is counted in `rejected` as `control-<reason>`."""
-    try:
-        env = ctl.decode(frame)
-    except Rejected as exc:
-        rejected["control-" + exc.reason] += 1
-        return None
-    if env.src != CONTROLLER:
-        rejected["control-source"] += 1
-        return None
-    return env.msg
+CHANNELS = ("ctl", "topo", "status", "report")
+
+
+class Channels:
+    """One sender's control frames of one run: a codec per channel (the run key), its
+    frame numbers, and the replay windows of what it receives."""
+
+    def __init__(self, key: bytes, sender: int) -> None:
+        self.codecs = {c: Codec(key, ControlEnvelope, channel=c.encode()) for c in CHANNELS}
+        self.sender = sender
+        self._seq = itertools.count(1)  # next() is atomic under the GIL: zenoh threads seal too
+        self.windows = {c: ReplayWindow() for c in CHANNELS}
+
+    def seal(self, channel: str, msg: Any) -> bytes:
+        return self.codecs[channel].seal(ControlEnvelope(self.sender, next(self._seq), msg))
+
+    def open(
+        self,
+        channel: str,
+        frame: bytes,
+        rejected: Counter[str],
+        sender: int | None = CONTROLLER,
+        *,
+        replay: bool = True,
+    ) -> Any:
+        """The envelope of a valid frame on `channel` from `sender` (None: any), or None with
+        the refusal counted as `control-<reason>`: a bad frame, another sender, a replay.
+        Topology answers are idempotent (an epoch is the same whoever repeats it) and are
+        opened with `replay=False`: query replies are numbered out of publication order."""
+        try:
+            env = self.codecs[channel].decode(frame)
+        except Rejected as exc:
+            rejected["control-" + exc.reason] += 1
+            return None
+        if sender is not None and env.src != sender:
+            rejected["control-source"] += 1
+            return None
+        if replay and not self.windows[channel].fresh(env.src, env.seq):
+            rejected["control-replay"] += 1
+            return None
+        return env
+
+
+def spec_codec(swarm_key: bytes, run: str) -> Codec:
+    """The spec of run `run`: signed with the swarm key (a node has no run key before it), on
+    a channel naming the run, so a spec from another run is refused."""
+    return Codec(swarm_key, ControlEnvelope, channel=b"spec/" + run.encode())
+
+
+def join_codec(swarm_key: bytes) -> Codec:
+    """Joins and their answers (a joining node knows no run yet): the swarm key."""
+    return Codec(swarm_key, ControlEnvelope, channel=b"join")

@@ -14,44 +14,68 @@ import time
 from collections import Counter
 from typing import Any
 
+import zenoh
+
 from tartarus_py.backends.zenoh.control import (
+    CONTROLLER,
     JOINER,
     ControlEnvelope,
     Join,
     Refused,
     Slot,
     Spec,
-    from_controller,
+    join_codec,
+    spec_codec,
 )
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.session import ZenohError
-from tartarus_py.core.codec import Codec
+from tartarus_py.core.codec import Codec, Rejected
 
-__all__ = ["CLAIM_S", "JoinSlots", "claim_id", "fetch_spec", "find_run", "query_controller"]
+__all__ = ["CLAIM_S", "JoinSlots", "ask", "claim_id", "fetch_spec", "find_run"]
 
-CLAIM_S = 15.0  # a claim not followed by the node's liveliness token is released after this
+CLAIM_S = 15.0  # a claim not followed by the node's readiness is released after this
 
 
-def query_controller(
-    session: Any, ctl: Codec, key: str, msg: Any, timeout: float, rejected: Counter[str]
-) -> list[Any]:
-    """The controller's valid answers to a query on `key` (`msg` as its payload, if any);
-    refused frames are counted in `rejected`."""
-    payload = None if msg is None else ctl.seal(ControlEnvelope(JOINER, msg))
+def ask(session: Any, key: str, payload: bytes | None, timeout: float) -> list[bytes]:
+    """Every reply to a query on `key`, as bytes. Every queryable is asked and no reply is
+    consolidated away: zenoh's default keeps one reply per key, the latest, so a forged
+    answer sent after the controller's would replace it (docs/zenoh.md, "Frames and
+    identities"). The caller keeps the replies the controller signed."""
+    replies = session.get(
+        key,
+        payload=payload,
+        timeout=timeout,
+        target=zenoh.QueryTarget.ALL,
+        consolidation=zenoh.ConsolidationMode.NONE,
+    )
+    return [r.ok.payload.to_bytes() for r in replies if r.ok is not None]
+
+
+def _signed(codec: Codec, frames: list[bytes], rejected: Counter[str]) -> list[Any]:
+    """The messages of the frames the controller signed with `codec`; the others counted."""
     out = []
-    for reply in session.get(key, payload=payload, timeout=timeout):
-        if reply.ok is not None:
-            msg = from_controller(ctl, reply.ok.payload.to_bytes(), rejected)
-            if msg is not None:
-                out.append(msg)
+    for frame in frames:
+        try:
+            env = codec.decode(frame)
+        except Rejected as exc:
+            rejected["control-" + exc.reason] += 1
+            continue
+        if env.src != CONTROLLER:
+            rejected["control-source"] += 1
+            continue
+        out.append(env.msg)
     return out
 
 
-def find_run(session: Any, ctl: Codec, endpoint: str, rejected: Counter[str]) -> str:
+def _join(swarm_key: bytes, session: Any, key: str, msg: Join, timeout: float, rejected: Any):
+    codec = join_codec(swarm_key)
+    payload = codec.seal(ControlEnvelope(JOINER, 1, msg))
+    return _signed(codec, ask(session, key, payload, timeout), rejected)
+
+
+def find_run(session: Any, swarm_key: bytes, endpoint: str, rejected: Counter[str]) -> str:
     """The one run at the router that waits for nodes to join."""
-    answers = query_controller(
-        session, ctl, Keys.JOIN_ALL, Join(node=-1, claim=False), 5.0, rejected
-    )
+    answers = _join(swarm_key, session, Keys.JOIN_ALL, Join(node=-1, claim=False), 5.0, rejected)
     runs = sorted({m.run for m in answers if isinstance(m, Slot)})
     if not runs:
         raise ZenohError(
@@ -63,21 +87,46 @@ def find_run(session: Any, ctl: Codec, endpoint: str, rejected: Counter[str]) ->
     return runs[0]
 
 
-def claim_id(session: Any, ctl: Codec, keys: Keys, want: int, rejected: Counter[str]) -> int:
+def claim_id(session: Any, swarm_key: bytes, keys: Keys, want: int, rejected: Counter[str]) -> int:
     """The id the controller grants (`want`, or any free one for -1); refusals are errors."""
-    for m in query_controller(session, ctl, keys.join, Join(node=want, claim=True), 10.0, rejected):
-        if isinstance(m, Slot) and m.node >= 0:
+    claim = Join(node=want, claim=True)
+    for m in _join(swarm_key, session, keys.join, claim, 10.0, rejected):
+        if isinstance(m, Slot) and m.node >= 0 and m.run == keys.run:
             return m.node
         if isinstance(m, Refused):
             raise ZenohError(m.reason)
     raise ZenohError(f"the controller of run {keys.run} did not answer the join")
 
 
-def fetch_spec(session: Any, ctl: Codec, keys: Keys, endpoint: str, timeout: float) -> Spec:
+def fetch_spec(
+    session: Any,
+    swarm_key: bytes,
+    keys: Keys,
+    endpoint: str,
+    timeout: float,
+    max_skew: float = 0.0,
+) -> Spec:
+    """The run's spec, signed by its controller. With `max_skew` > 0, a node whose wall clock
+    differs from the controller's by more than that is refused: nodes start at the
+    controller's wall time t0, so skew is a phase error between robots (docs/zenoh.md)."""
     refused: Counter[str] = Counter()
-    for msg in query_controller(session, ctl, keys.spec, None, timeout, refused):
-        if isinstance(msg, Spec):
-            return msg
+    sent = time.time()
+    frames = ask(session, keys.spec, None, timeout)
+    got = time.time()
+    for msg in _signed(spec_codec(swarm_key, keys.run), frames, refused):
+        if not isinstance(msg, Spec):
+            continue
+        # The controller read its clock between `sent` and `got`: the skew is known to
+        # within half the round trip, and only what exceeds that is held against us.
+        skew = msg.clock - (sent + got) / 2
+        if max_skew > 0 and msg.clock and abs(skew) - (got - sent) / 2 > max_skew:
+            side = "behind" if skew > 0 else "ahead of"
+            raise ZenohError(
+                f"this machine's clock is {abs(skew):.3f} s {side} the controller's of run "
+                f"{keys.run} (at most {max_skew:g} s apart, --max-clock-skew): synchronise "
+                "it (NTP)"
+            )
+        return msg
     if refused:
         raise ZenohError(
             f"the spec of run {keys.run} was refused: is the swarm key the controller's?"

@@ -1,15 +1,20 @@
 """Every zenoh key expression of a run, built in one place (docs/zenoh.md).
 
-tartarus/<run>/node/<id>/rx     a node's inbox: its neighbours' broadcasts and unicasts
-tartarus/<run>/topo             topology epochs (controller only; also a queryable)
-tartarus/<run>/ctl              go / quiesce / collect / stop (controller only)
-tartarus/<run>/status/<id>      a node's solved / hosted-iPkt changes
-tartarus/<run>/report/<id>      a node's final counters
-tartarus/<run>/alive/<id>       a node's liveliness token
-tartarus/<run>/spec             the run's parameters (controller's queryable)
-tartarus/<run>/controller       the controller's liveliness token (nodes exit without it)
-tartarus/<run>/join             where a node that joins from elsewhere asks for its id
-                                (controller's queryable; tartarus/*/join finds waiting runs)
+tartarus/<run>/node/<id>/rx/<src>  node <id>'s inbox, frames from node <src>: its neighbours'
+                                   broadcasts and unicasts (a node listens on .../rx/*)
+tartarus/<run>/topo                topology epochs (controller only; also a queryable)
+tartarus/<run>/ctl                 go / quiesce / collect / stop / beat (controller only)
+tartarus/<run>/status/<id>         a node's signed readiness, heartbeat, solved / hosted changes
+tartarus/<run>/report/<id>         a node's final counters
+tartarus/<run>/alive/<id>          a node's liveliness token (a hint for observers: the
+                                   controller believes signed statuses only)
+tartarus/<run>/spec                the run's parameters (controller's queryable)
+tartarus/<run>/join                where a node that joins from elsewhere asks for its id
+                                   (controller's queryable; tartarus/*/join finds waiting runs)
+
+The sender is part of every key a node puts on, so a router rule can let node i put only on
+keys ending in i (session.py, the node ACL), and a receiver refuses a frame whose signed
+sender is not its key's (docs/zenoh.md, "Frames and identities").
 """
 
 from __future__ import annotations
@@ -42,11 +47,15 @@ class Keys:
         self.report_all = f"{self.root}/report/*"
         self.alive_all = f"{self.root}/alive/*"
         self.spec = f"{self.root}/spec"
-        self.controller = f"{self.root}/controller"
         self.join = f"{self.root}/join"
 
-    def rx(self, node: int) -> str:
-        return f"{self.root}/node/{node}/rx"
+    def rx(self, node: int, src: int) -> str:
+        """Where node `src` puts a frame for node `node`."""
+        return f"{self.root}/node/{node}/rx/{src}"
+
+    def inbox(self, node: int) -> str:
+        """What node `node` listens on: frames from every sender."""
+        return f"{self.root}/node/{node}/rx/*"
 
     def status(self, node: int) -> str:
         return f"{self.root}/status/{node}"
@@ -59,12 +68,11 @@ class Keys:
 
     @staticmethod
     def node_of(key: str) -> int | None:
-        """The node id in '.../<kind>/<id>' or '.../node/<id>/<kind>' keys, else None. Only
-        ASCII digits are ids ('³'.isdigit() is true, and int('³') raises)."""
-        parts = key.split("/")
-        for candidate in (parts[-1], parts[-2] if len(parts) > 1 else ""):
-            if 0 < len(candidate) <= 10 and candidate.isascii() and candidate.isdigit():
-                return int(candidate)
+        """The node id that ends a key ('.../status/<id>', '.../rx/<src>'), else None. Only
+        ASCII digits of at most 10 are ids ('³'.isdigit() is true, and int('³') raises)."""
+        last = key.rpartition("/")[2]
+        if 0 < len(last) <= 10 and last.isascii() and last.isdigit():
+            return int(last)
         return None
 
     @staticmethod

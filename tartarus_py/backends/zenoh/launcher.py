@@ -1,16 +1,28 @@
 """The zenoh backend's launcher: one session and one process factory for a set of runs.
 
-`ZenohLauncher` opens a router on a free loopback port (or joins the router given by
---connect as a client) and starts a forkserver before any session is open, with zenoh, numpy,
+`ZenohLauncher` opens its own router (by default on a unix socket in a private folder, so no
+other user of the machine can reach it; or where --listen says) or joins the router given by
+--connect as a client, and starts a forkserver before any session is open, with zenoh, numpy,
 the node module and the caller's modules preloaded and warmed; `run(experiment)` runs one
 experiment of any kind through its control plane (run.py) and returns its RunRecord. The
 backend imports no experiment: it is handed the experiment object and `resolve`, the function
 node processes turn the spec's experiment name back into an experiment with.
+
+Its own router binds identities (docs/zenoh.md, "The router's rules"): every node process it
+starts logs in as its own account (`node-<i>`, a password derived from a master it makes up
+or is given), and a deny-by-default ACL lets node i put only on its own keys. The launcher's
+controller is the router itself, which the rules do not constrain. Nodes from elsewhere
+(--join) log in as their own accounts too when --node-password is given; without it the ACL
+would lock them out, so the router then runs without one (and says so in docs/zenoh.md).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing as mp
+import secrets
+import shutil
+import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from multiprocessing import forkserver
 from typing import Any
@@ -21,6 +33,8 @@ from tartarus_py.backends.zenoh.run import ZenohRun
 from tartarus_py.backends.zenoh.session import (
     ZenohError,
     client_config,
+    node_account,
+    node_password,
     open_session,
     router_config,
     router_locators,
@@ -59,8 +73,12 @@ class ZenohLauncher:
         resolve: Callable[[str, bytes], Any],
         preload: Sequence[str] = (),
         notify: Notify | None = None,
+        nodes: int = 0,
     ) -> None:
+        """`nodes`: the most nodes a run of this launcher has (its router's node accounts)."""
         self.z = z
+        self.nodes = nodes
+        self.private_dir = ""
         self.resolve = resolve
         self.preload = [*_PRELOAD, *preload, _FREEZE]
         self.notify = notify
@@ -82,12 +100,40 @@ class ZenohLauncher:
                 joining=self.endpoint,
             )
         else:
-            self.session = open_session(router_config(self.z))
-            self.endpoint = self._local_endpoint(router_locators(self.session))
+            self.private_dir = tempfile.mkdtemp(prefix="tartarus-")  # mode 700
+            try:
+                self._open_router()
+            except BaseException:
+                shutil.rmtree(self.private_dir, ignore_errors=True)
+                raise
         return self
 
+    def _open_router(self) -> None:
+        z = self.z
+        changes: dict[str, object] = {}
+        if self.nodes and (z.node_password or not z.join):
+            # Node accounts, each with its own password; a master made up here when the user
+            # gave none (nodes from elsewhere would need it: then --node-password is theirs).
+            changes["node_password"] = z.node_password or secrets.token_hex(16)
+            changes["acl"] = "on"
+        if changes:
+            self.z = z = dataclasses.replace(z, **changes)
+        self.accounts = bool(self.nodes and "acl" in changes)
+        self.session = open_session(router_config(z, self.nodes, self.private_dir))
+        self.endpoint = self._local_endpoint(router_locators(self.session))
+
+    def credentials(self, node: int) -> tuple[str, str]:
+        """The zenoh user and password node `node`'s process logs in with."""
+        z = self.z
+        if getattr(self, "accounts", False) or (z.connect and z.node_password and z.acl == "on"):
+            account = node_account(z, node)
+            return account, node_password(z.node_password, account)
+        user = z.node_user or z.user
+        return user, z.node_password or (z.password if not z.node_user else "")
+
     def _local_endpoint(self, locators: list[str]) -> str:
-        proto = self.z.listen.split("/", 1)[0]
+        listen = self.z.listen
+        proto = "unixsock-stream" if listen == "private" else listen.split("/", 1)[0]
         for loc in locators:
             if loc.startswith(proto + "/"):
                 return loc
@@ -99,6 +145,9 @@ class ZenohLauncher:
         if self.session is not None:
             self.session.close()
             self.session = None
+        if self.private_dir:
+            shutil.rmtree(self.private_dir, ignore_errors=True)
+            self.private_dir = ""
 
     def run(
         self,

@@ -1,12 +1,14 @@
 """A zenoh node's links: the topology epochs it knows, and the inboxes it sends to.
 
-Every node listens on one key, its inbox (`tartarus/<run>/node/<id>/rx`); a sender puts a
-broadcast on the inbox of each of its neighbours in the epoch it sends in, and a unicast on
-one. So no subscription follows the topology (a node declares a publisher for a peer's inbox
-the first time it sends to it) and zenoh delivers exactly along the emulated edges. Every
+Every node listens on its inbox (`tartarus/<run>/node/<id>/rx/*`); a sender puts a broadcast
+on the inbox of each of its neighbours in the epoch it sends in, and a unicast on one, under
+its own id (`.../rx/<src>`). So no subscription follows the topology and zenoh delivers
+exactly along the emulated edges. Every
 frame carries the epoch its sender was in; a receiver takes it only if the sender was its
 neighbour in that epoch (`admit`), so delivery follows the edges at send time whatever the
-delay (docs/interpretations.md, "Edges at send time across processes"). A node remembers
+delay (docs/interpretations.md, "Edges at send time across processes"), and only once, and
+only if it was addressed to it (a replay window per sender; docs/zenoh.md, "Frames and
+identities"). A node remembers
 `KEEP_EPOCHS` epochs, so that a frame that waited in a queue is still judged by the epoch it
 was sent in.
 """
@@ -21,6 +23,7 @@ import zenoh
 
 from tartarus_py.backends.zenoh.control import Epoch
 from tartarus_py.backends.zenoh.keys import Keys
+from tartarus_py.core.replay import ReplayWindow
 
 __all__ = ["KEEP_EPOCHS", "Links"]
 
@@ -35,7 +38,8 @@ class Links:
         self.session, self.keys, self.me = session, keys, me
         self.adj: dict[int, frozenset[int]] = {}
         self.sorted_adj: dict[int, tuple[int, ...]] = {}
-        self.inboxes: dict[int, Any] = {}
+        self.inboxes: dict[int, str] = {}  # peer -> the key of our frames in its inbox
+        self.window = ReplayWindow()
 
     def add(self, epochs: list[Any]) -> None:
         """Learn epochs (from the controller's publication or query answer)."""
@@ -65,22 +69,25 @@ class Links:
         if env.src not in nbrs:
             rejected["not-a-neighbour"] += 1
             return False
+        if env.dst != -1 and env.dst != self.me:  # a unicast to another node, re-sent here
+            rejected["not-addressed"] += 1
+            return False
+        if not self.window.fresh(env.src, env.seq):
+            rejected["replay"] += 1
+            return False
         return True
 
     def put(self, dsts: tuple[int, ...], frame: bytes) -> int:
         """The frame into each destination's inbox; the number of puts zenoh refused (no
         router at this moment: the node learns on)."""
         dropped = 0
+        inboxes, put = self.inboxes, self.session.put
         for d in dsts:
+            key = inboxes.get(d)
+            if key is None:
+                key = inboxes[d] = self.keys.rx(d, self.me)
             try:
-                self.session.put(self.keys.rx(d), frame, congestion_control=BLOCK)
+                put(key, frame, congestion_control=BLOCK)
             except zenoh.ZError:
                 dropped += 1
         return dropped
-
-    def close(self) -> None:
-        for pub in self.inboxes.values():
-            try:
-                pub.undeclare()
-            except Exception:  # noqa: BLE001 - closing anyway
-                pass

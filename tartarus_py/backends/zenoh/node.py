@@ -4,15 +4,19 @@ messages (docs/zenoh.md). This is what `tartarus node` runs and what the launche
 The process joins the router as a client, fetches the run's spec from its controller (the
 spec names the experiment; `resolve` turns it back into one), builds its own node from the run
 seed (a node that joins from elsewhere first asks the controller for its id), declares its
-liveliness token, and waits for `go`. Zenoh callbacks only put raw bytes on a queue; one
-thread decodes them and calls the node through the interpreter, so node logic is never entered
-concurrently. The node iterates once per `period` seconds (1 ± jitter); one that falls behind
-iterates back to back until it has caught up.
+liveliness token (a hint for observers) and its signed readiness (the status it sends every
+STATUS_EVERY_S, its heartbeat), and waits for `go`. Zenoh callbacks only put raw bytes on a
+bounded queue (what does not fit is dropped and counted); one thread decodes them and calls
+the node through the interpreter, so node logic is never entered concurrently. The node
+iterates once per `period` seconds (1 ± jitter); one that falls behind iterates back to back
+until it has caught up.
 
 Every node listens on its own inbox, and senders address the neighbours of the epoch they send
 in (links.py): delivery follows the edges at send time whatever the delay, and sends and
 receives are counted alike on both sides. Losing the router does not
-stop a node: it learns on, zenoh reconnects, and the node fetches the epochs it missed.
+stop a node: it learns on, zenoh reconnects, and the node fetches the epochs it missed. Losing
+the controller does: no valid frame from it (it beats every BEAT_S) for CONTROLLER_GRACE_S
+while the router is in reach ends the node.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import json
 import math
 import os
 import queue
+import threading
 import time
 from collections import Counter
 from pathlib import Path
@@ -31,22 +36,21 @@ import numpy as np
 import zenoh
 
 from tartarus_py.backends.zenoh.control import (
+    Channels,
     Collect,
-    ControlEnvelope,
     Epochs,
     Go,
     Quiesce,
     Report,
     Status,
     Stop,
-    from_controller,
 )
-from tartarus_py.backends.zenoh.join import claim_id, fetch_spec, find_run, query_controller
+from tartarus_py.backends.zenoh.join import ask, claim_id, fetch_spec, find_run
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.links import Links
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, direct, open_session
 from tartarus_py.core.accounting import Accounting
-from tartarus_py.core.codec import Codec
+from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter
 from tartarus_py.core.record import node_report
 from tartarus_py.core.seeds import RunSeeds
@@ -56,20 +60,25 @@ if TYPE_CHECKING:
 
 __all__ = ["NodeDriver"]
 
-_DATA, _CTL, _TOPO, _GONE, _BACK = "data", "ctl", "topo", "gone", "back"
+_DATA, _CTL, _TOPO = "data", "ctl", "topo"
 _WAKE = ("wake", None, None)
 DATA_BUDGET = 1000  # frames handed to the node between two looks at its clock
-STATUS_EVERY_S = 1.0  # a node re-sends its status this often (a router may have lost it)
-CONTROLLER_GRACE_S = 10.0  # a controller gone this long (not a router restart) ends the node
+CONTROL_BUDGET = 100  # control frames handled between two looks at data and the clock
+DATA_QUEUE = 20_000  # frames waiting for the node: more are dropped and counted (queue-full)
+CONTROL_QUEUE = 1_000
+STATUS_EVERY_S = 0.5  # a node's heartbeat: its status, sent this often even when unchanged
+CONTROLLER_GRACE_S = 10.0  # no valid controller frame this long (router in reach): node ends
 
 
 class NodeDriver:
     def __init__(self, args: NodeArgs) -> None:
         self.args = args
         self.me = args.node
-        self.ctl = Codec(args.key, ControlEnvelope)
+        self.plane: Channels | None = None  # the run's control channels, once the spec is in
         self.q: queue.SimpleQueue = queue.SimpleQueue()  # data frames
         self.cq: queue.SimpleQueue = queue.SimpleQueue()  # control and topology: served first
+        self.overflow: Counter[str] = Counter()  # frames dropped by a full queue (zenoh threads)
+        self.overflow_lock = threading.Lock()
         self.timers: list[tuple[float, int, Any]] = []
         self.timer_seq = 0
         self.rejected: Counter[str] = Counter()  # control frames refused, sends dropped
@@ -81,7 +90,6 @@ class NodeDriver:
         self.last_status: tuple | None = None
         self.status_at = 0.0
         self.links_: Links | None = None
-        self.controller_lost: float | None = None
         self.router_checked_at = 0.0
         self.heard_at = time.monotonic()  # the last valid frame from the controller
         self.topo_query_at = 0.0
@@ -102,7 +110,6 @@ class NodeDriver:
             # Each on its own: a robot's body must stop even if zenoh refuses to undeclare.
             for close in (
                 *(obj.undeclare for obj in reversed(self._closers)),
-                self.links_.close if self.links_ is not None else None,
                 self.node.close if self.node is not None else None,
                 self.events.close if self.events is not None else None,
                 self.session.close,
@@ -115,17 +122,20 @@ class NodeDriver:
 
     def _setup(self) -> None:
         a, s = self.args, self.session
-        run = a.run or find_run(s, self.ctl, a.endpoint, self.rejected)
+        key = a.key
+        run = a.run or find_run(s, key, a.endpoint, self.rejected)
         self.keys = Keys(run)
-        spec = fetch_spec(s, self.ctl, self.keys, a.endpoint, a.spec_timeout)
+        spec = fetch_spec(s, key, self.keys, a.endpoint, a.spec_timeout, a.zenoh.max_clock_skew)
+        self.run_key = run_key(key, run, spec.nonce)
+        self.plane = Channels(self.run_key, self.me)
         try:
             self.experiment = a.resolve(spec.experiment, bytes(spec.spec))
         except ValueError as exc:
             raise ZenohError(f"the spec of run {run} is refused: {exc}") from None
         plan = self.experiment.plan
         if not a.launched:
-            self.me = claim_id(s, self.ctl, self.keys, a.node, self.rejected)
-            print(f"tartarus node: joined run {run} as node {self.me}", flush=True)
+            self.me = claim_id(s, key, self.keys, a.node, self.rejected)
+            self.plane = Channels(self.run_key, self.me)
         if not 0 <= self.me < plan.nodes:
             raise ZenohError(f"node id {self.me} is not in run {run} (0..{plan.nodes - 1})")
         self.plan = plan
@@ -139,7 +149,7 @@ class NodeDriver:
         wire = self.experiment.wire
         self.acc = Accounting(plan.nodes, plan.counting, wire.kinds)
         self.interp = Interpreter(
-            {self.me: self.node}, wire.codec(a.key), self.acc, wire.kind_of, self
+            {self.me: self.node}, wire.codec(self.run_key), self.acc, wire.kind_of, self
         )
         self.interp.active = False  # until go
         if a.out:
@@ -147,26 +157,40 @@ class NodeDriver:
             self.events = open(Path(a.out) / "events.jsonl", "a", encoding="utf-8")  # noqa: SIM115
         self.links_ = Links(s, self.keys, self.me)
         self._declare()
+        self._publish_status()  # ready: the controller counts a node alive from this frame
+        if not a.launched:
+            print(f"tartarus node: joined run {run} as node {self.me}", flush=True)
+
+    def _dropped(self, what: str) -> None:
+        with self.overflow_lock:
+            self.overflow[what] += 1
 
     def _declare(self) -> None:
-        s, k, put = self.session, self.keys, self.q.put
+        s, k, q, cq = self.session, self.keys, self.q, self.cq
+        put, qsize, node_of = q.put, q.qsize, Keys.node_of
 
         def cput(item: tuple) -> None:
-            self.cq.put(item)
+            if cq.qsize() >= CONTROL_QUEUE:
+                self._dropped("queue-full-control")
+                return
+            cq.put(item)
             put(_WAKE)  # wake the loop if it is waiting for data
 
-        def gone(x: Any) -> None:
-            cput((_GONE if x.kind == zenoh.SampleKind.DELETE else _BACK, None, None))
+        def data(x: Any) -> None:
+            if qsize() >= DATA_QUEUE:  # a flood: the node iterates on, the loss is counted
+                self._dropped("queue-full")
+                return
+            # The sender named by the key (the router lets node i put only on .../rx/i when
+            # its ACL is on); a frame that claims another is refused as `source`.
+            src = node_of(str(x.key_expr))
+            put((_DATA, x.payload.to_bytes(), -1 if src is None else src))
 
         self._closers += [
             s.declare_subscriber(k.ctl, direct(lambda x: cput((_CTL, x.payload.to_bytes(), None)))),
             s.declare_subscriber(
                 k.topo, direct(lambda x: cput((_TOPO, x.payload.to_bytes(), None)))
             ),
-            s.declare_subscriber(
-                k.rx(self.me), direct(lambda x: put((_DATA, x.payload.to_bytes(), None)))
-            ),
-            s.liveliness().declare_subscriber(k.controller, direct(gone)),
+            s.declare_subscriber(k.inbox(self.me), direct(data)),
         ]
         block = zenoh.CongestionControl.BLOCK
         self.status_pub = s.declare_publisher(k.status(self.me), congestion_control=block)
@@ -198,7 +222,8 @@ class NodeDriver:
     def _loop(self) -> None:
         while not self.stopped:
             # Control and topology first: a node behind on data must not apply epochs late.
-            while True:
+            # A budget: a flood of (forged) control frames cannot stop the node's iterations.
+            for _ in range(CONTROL_BUDGET):
                 try:
                     self._handle(*self.cq.get_nowait())
                 except queue.Empty:
@@ -229,23 +254,17 @@ class NodeDriver:
             self._check_controller()
 
     def _check_controller(self) -> None:
-        """End the node when its controller is gone: its liveliness token has been away for
-        CONTROLLER_GRACE_S while this node could see the router (an outage of the router
-        takes every token away and is not counted), or a finished node has heard nothing
-        from it for three topology epochs and at least two minutes."""
+        """End the node when its controller is gone: no valid frame from it (it beats every
+        BEAT_S) for CONTROLLER_GRACE_S while this node could see the router. An outage of the
+        router silences everyone and is not counted. A forged token or a replayed beat
+        cannot keep a node waiting: only fresh frames signed with the run key count."""
         at = time.monotonic()
         if at - self.router_checked_at > 0.5:
             self.router_checked_at = at
             if not self.session.info.routers_zid():  # no router now: nothing is known
-                if self.controller_lost is not None:
-                    self.controller_lost = at
                 self.heard_at = at
-        lost = self.controller_lost
-        if lost is not None and at - lost > CONTROLLER_GRACE_S:
+        if at - self.heard_at > CONTROLLER_GRACE_S:
             self.stopped = True  # nobody will collect or stop us
-        silence = max(120.0, 3 * self.plan.rewire_every * self.period)
-        if self.iterations >= self.plan.iterations and at - self.heard_at > silence:
-            self.stopped = True
 
     def _wait(self) -> float:
         if self.t0 is None or self.quiesced:
@@ -307,23 +326,21 @@ class NodeDriver:
             self._on_ctl(payload)
         elif kind == _TOPO:
             self._on_topo(payload)
-        elif kind == _GONE:
-            self.controller_lost = self.controller_lost or time.monotonic()
-        elif kind == _BACK:
-            self.controller_lost = None
 
     def _admit(self, dst: int, env: Any) -> bool:
         return self.links_.admit(env, self.interp.rejected)
 
-    def _control(self, frame: bytes) -> Any:
-        """The message of a control frame from the controller, or None (refusal counted)."""
-        msg = from_controller(self.ctl, frame, self.rejected)
-        if msg is not None:
-            self.heard_at = time.monotonic()
-        return msg
+    def _control(self, channel: str, frame: bytes) -> Any:
+        """The message of a fresh control frame from the controller, or None (refusal
+        counted). Topology is idempotent, so its repeats are not refused (control.py)."""
+        env = self.plane.open(channel, frame, self.rejected, replay=channel != "topo")
+        if env is None:
+            return None
+        self.heard_at = time.monotonic()
+        return env.msg
 
     def _on_ctl(self, frame: bytes) -> None:
-        msg = self._control(frame)
+        msg = self._control("ctl", frame)
         if isinstance(msg, Go) and self.t0 is None:
             self.t0, self.period = msg.t0, msg.period
             self.next_at = float(self.timing.random())  # start phase, as in the sim backend
@@ -337,7 +354,7 @@ class NodeDriver:
             self.stopped = True
 
     def _on_topo(self, frame: bytes) -> None:
-        msg = self._control(frame)
+        msg = self._control("topo", frame)
         if msg is not None:
             self._add_epochs(msg.epochs if isinstance(msg, Epochs) else [msg])
 
@@ -345,9 +362,8 @@ class NodeDriver:
         self.links_.add(epochs)
 
     def _query_topology(self, timeout: float) -> None:
-        for msg in query_controller(
-            self.session, self.ctl, self.keys.topo, None, timeout, self.rejected
-        ):
+        for frame in ask(self.session, self.keys.topo, None, timeout):
+            msg = self._control("topo", frame)
             if isinstance(msg, Epochs):
                 self._add_epochs(msg.epochs)
 
@@ -356,8 +372,8 @@ class NodeDriver:
         return self.links_.epoch(self.now() if self.t0 is not None else None, self.plan_every)
 
     def _publish_status(self, testing: bool = False) -> None:
-        if self.t0 is None:
-            return
+        """The node's status when it changes, and every STATUS_EVERY_S: before go it says the
+        node is ready, after it is the heartbeat the controller judges hung nodes by."""
         state = (
             self.node.solved,
             self.node.hosted,
@@ -379,22 +395,24 @@ class NodeDriver:
                 testing=testing,
             )
             try:
-                self.status_pub.put(self.ctl.seal(ControlEnvelope(self.me, status)))
+                self.status_pub.put(self.plane.seal("status", status))
             except Exception:  # noqa: BLE001 - no router now: sent again within a second
                 pass
 
     def _report(self) -> None:
+        with self.overflow_lock:
+            dropped = Counter(self.overflow)
         report = node_report(
             self.node,
             self.acc,
             undeliverable=self.interp.undeliverable[self.me],
-            rejected=dict(self.interp.rejected + self.rejected),
+            rejected=dict(self.interp.rejected + self.rejected + dropped),
             cpu_s=time.process_time(),
             lag=self.lag,
         )
         self.session.put(
             self.keys.report(self.me),
-            self.ctl.seal(ControlEnvelope(self.me, Report(report=report))),
+            self.plane.seal("report", Report(report=report)),
             congestion_control=zenoh.CongestionControl.BLOCK,
         )
         if self.args.out:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -20,7 +21,7 @@ from tartarus_py.backends.zenoh.node import NodeDriver
 from tartarus_py.backends.zenoh.session import ZenohError
 from tartarus_py.config import ZenohSettings
 
-__all__ = ["NodeArgs", "main"]
+__all__ = ["NodeArgs", "check_rebuilds", "end_processes", "main"]
 
 # A node sends a few messages per iteration: one pool of two zenoh worker threads is plenty,
 # where zenoh's default of several pools costs ~17 threads (and their malloc arenas) per
@@ -83,3 +84,35 @@ def main(args: NodeArgs) -> int:
             sys.exit(2)
         return 2
     return 0
+
+
+def end_processes(procs: list[Any], seconds: float) -> None:
+    """Join every started process within `seconds`, then SIGTERM, then SIGKILL what is left
+    (a second each): no node outlives its run by more than that."""
+    started = [proc for proc in procs if proc.pid is not None]
+    deadline = time.monotonic() + seconds
+    for proc in started:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc in started:
+        if proc.is_alive():
+            proc.terminate()
+    for proc in started:
+        proc.join(1.0)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(1.0)
+
+
+def check_rebuilds(experiment: Any, spec: bytes, resolve: Callable[[str, bytes], Any]) -> None:
+    """Node processes rebuild the experiment from its name: it must name this very class (a
+    subclass that kept its parent's name would run the parent there)."""
+    try:
+        again = resolve(experiment.name, spec)
+    except ValueError as exc:
+        raise ZenohError(f"experiment {experiment.name!r} cannot be rebuilt: {exc}") from None
+    if type(again) is not type(experiment):
+        raise ZenohError(
+            f"experiment {type(experiment).__name__} is named {experiment.name!r}, which node "
+            f"processes take for {type(again).__name__}: give it name = "
+            f"'{type(experiment).__module__}:{type(experiment).__qualname__}'"
+        )

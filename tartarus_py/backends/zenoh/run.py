@@ -5,14 +5,16 @@ encoded parameters) and the topology epochs (queryables, for late joiners), star
 process per node it owns, answers the joins of nodes from elsewhere, waits for every node's
 liveliness token, sends `go`, publishes each topology epoch ahead on the wall clock, follows
 the nodes' status (convergence, progress), then quiesces, collects every node's report and
-stops them. A node that dies is seen through its exit code (nodes started here) or through
-liveliness (nodes from elsewhere, after a grace: a router restart is not a death), recorded
-with the iPkts it held, and the run goes on. On any exit every child is joined or killed
-within a bounded time and every declaration is undone.
+stops them. A node is alive from its signed readiness on (never from a liveliness token,
+which anyone could declare); a node that dies is seen through its exit code or its silence
+(liveness.py), recorded with the iPkts it held, and the run goes on. The controller beats on
+the control key every BEAT_S, so nodes see it gone. On any exit every child is joined or
+killed within a bounded time and every declaration is undone.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import queue
 import secrets
@@ -29,6 +31,8 @@ import zenoh
 from tartarus_py.backends.zenoh.control import (
     CONTROLLER,
     JOINER,
+    Beat,
+    Channels,
     Collect,
     ControlEnvelope,
     Epoch,
@@ -40,15 +44,18 @@ from tartarus_py.backends.zenoh.control import (
     Spec,
     Status,
     Stop,
+    join_codec,
+    spec_codec,
 )
 from tartarus_py.backends.zenoh.join import JoinSlots
 from tartarus_py.backends.zenoh.keys import Keys
-from tartarus_py.backends.zenoh.process import NodeArgs
+from tartarus_py.backends.zenoh.liveness import Heartbeats
+from tartarus_py.backends.zenoh.process import NodeArgs, check_rebuilds, end_processes
 from tartarus_py.backends.zenoh.process import main as node_main
 from tartarus_py.backends.zenoh.session import ZenohError, direct
-from tartarus_py.core.codec import Codec, Rejected
+from tartarus_py.core.codec import Rejected, run_key
 from tartarus_py.core.experiment import Experiment, build_topology
-from tartarus_py.core.record import NodeReport, RunRecord
+from tartarus_py.core.record import NodeReport, RunRecord, solved_curve
 from tartarus_py.core.seeds import RunSeeds
 
 __all__ = ["ZenohRun"]
@@ -56,7 +63,9 @@ __all__ = ["ZenohRun"]
 _STOP_S = 5.0  # every child is joined or killed within this after a run ends
 AHEAD = 3  # epochs are published this many epochs in advance
 _START_LEAD_S = 0.1
-GONE_GRACE_S = 5.0  # a node from elsewhere whose token is gone this long is dead
+BEAT_S = 0.5  # the controller's heartbeat on the control key
+PUMP_BUDGET = 5_000  # frames handled between two looks at the clock (a flood cannot stall us)
+QUEUE_MAX = 50_000  # frames waiting for the controller: more are dropped and counted
 STALL_S = 30.0  # past the cap, a node that shows no progress this long is waited for no more
 
 
@@ -80,30 +89,24 @@ class ZenohRun:
         if self.join > self.n:
             raise ZenohError(f"--join {self.join} is more than the run's {self.n} nodes")
         self.spec = msgspec.Raw(experiment.encode())
-        # Node processes rebuild the experiment from its name: it must name this very class
-        # (a subclass that kept its parent's name would run the parent there).
-        try:
-            again = launcher.resolve(experiment.name, bytes(self.spec))
-        except ValueError as exc:
-            raise ZenohError(f"experiment {experiment.name!r} cannot be rebuilt: {exc}") from None
-        if type(again) is not type(experiment):
-            raise ZenohError(
-                f"experiment {type(experiment).__name__} is named {experiment.name!r}, which node "
-                f"processes take for {type(again).__name__}: give it name = "
-                f"'{type(experiment).__module__}:{type(experiment).__qualname__}'"
-            )
-        self.run_id = f"{plan.label}-{secrets.token_hex(4)}"
+        check_rebuilds(experiment, bytes(self.spec), launcher.resolve)
+        self.run_id = f"{plan.label}-{secrets.token_hex(8)}"
         self.keys = Keys(self.run_id)
         self.key = launcher.key or secrets.token_bytes(32)
-        self.ctl = Codec(self.key, ControlEnvelope)
+        self.nonce = secrets.token_bytes(16)
+        self.plane = Channels(run_key(self.key, self.run_id, self.nonce), CONTROLLER)
+        self.spec_codec = spec_codec(self.key, self.run_id)
+        self.join_codec = join_codec(self.key)
         self.q: queue.SimpleQueue = queue.SimpleQueue()
         self.lock = threading.Lock()
         self.topology = build_topology(plan, RunSeeds(plan.run_seed, plan.nodes))
         self.epochs: dict[int, Epoch] = {}
         self.procs: dict[int, Any] = {}
         self.decls: list[Any] = []
-        self.alive: set[int] = set()
-        self.gone: dict[int, float] = {}  # node from elsewhere -> when its token went
+        self.alive: set[int] = set()  # nodes whose signed readiness has come
+        self.beats = Heartbeats(plan.period)
+        self.hung: set[int] = set()
+        self.beat_at = 0.0
         self.router_checked_at = 0.0
         self.slots = JoinSlots(self.run_id, self.n, self.join)
         self.dead: dict[int, float] = {}
@@ -117,8 +120,8 @@ class ZenohRun:
 
     # --- control plane ---------------------------------------------------------------------
 
-    def _seal(self, msg: Any) -> bytes:
-        return self.ctl.seal(ControlEnvelope(CONTROLLER, msg))
+    def _seal(self, msg: Any, channel: str = "ctl") -> bytes:
+        return self.plane.seal(channel, msg)
 
     def _add_epoch(self) -> Epoch:
         e = len(self.epochs)
@@ -132,17 +135,24 @@ class ZenohRun:
     def _serve_topo(self, query: Any) -> None:
         with self.lock:
             recent = [self.epochs[k] for k in sorted(self.epochs)[-(AHEAD + 2) :]]
-        query.reply(self.keys.topo, self._seal(Epochs(epochs=recent)))
+        query.reply(self.keys.topo, self._seal(Epochs(epochs=recent), "topo"))
 
     def _serve_spec(self, query: Any) -> None:
-        spec = Spec(experiment=self.experiment.name, spec=self.spec, nodes=self.n)
-        query.reply(self.keys.spec, self._seal(spec))
+        spec = Spec(
+            experiment=self.experiment.name,
+            spec=self.spec,
+            nodes=self.n,
+            nonce=self.nonce,
+            clock=time.time(),
+        )
+        # Repeating a spec is harmless (the same run, the same bytes): no number to check.
+        query.reply(self.keys.spec, self.spec_codec.seal(ControlEnvelope(CONTROLLER, 1, spec)))
 
     def _serve_join(self, query: Any) -> None:
         """A node from elsewhere asks for an id (zenoh thread: under the lock)."""
         try:
             payload = query.payload
-            env = self.ctl.decode(payload.to_bytes() if payload is not None else b"")
+            env = self.join_codec.decode(payload.to_bytes() if payload is not None else b"")
             if env.src != JOINER or not isinstance(env.msg, Join):
                 raise Rejected("source")
         except Rejected as exc:
@@ -152,10 +162,19 @@ class ZenohRun:
         with self.lock:
             answer = self.slots.answer(env.msg, self.alive)
         if answer is not None:
-            query.reply(self.keys.join, self._seal(answer))
+            query.reply(
+                self.keys.join, self.join_codec.seal(ControlEnvelope(CONTROLLER, 1, answer))
+            )
 
     def _declare(self) -> None:
-        s, k, put = self.s, self.keys, self.q.put
+        s, k, q = self.s, self.keys, self.q
+
+        def put(item: tuple) -> None:
+            if q.qsize() >= QUEUE_MAX:
+                self.rejected["queue-full-controller"] += 1  # zenoh threads: a rare path
+                return
+            q.put(item)
+
         for _ in range(1 + AHEAD):  # epochs are published AHEAD epochs in advance
             self._add_epoch()
         block = zenoh.CongestionControl.BLOCK
@@ -168,17 +187,13 @@ class ZenohRun:
             s.declare_queryable(k.spec, self._serve_spec),
             s.declare_queryable(k.join, self._serve_join),
             s.declare_subscriber(
-                k.status_all, direct(lambda x: put(("status", x.payload.to_bytes())))
+                k.status_all,
+                direct(lambda x: put(("status", str(x.key_expr), x.payload.to_bytes()))),
             ),
             s.declare_subscriber(
-                k.report_all, direct(lambda x: put(("report", x.payload.to_bytes())))
+                k.report_all,
+                direct(lambda x: put(("report", str(x.key_expr), x.payload.to_bytes()))),
             ),
-            s.liveliness().declare_subscriber(
-                k.alive_all,
-                direct(lambda x: put(("alive", (str(x.key_expr), x.kind)))),
-                history=True,
-            ),
-            s.liveliness().declare_token(k.controller),
         ]
 
     # --- the run -----------------------------------------------------------------------------
@@ -197,16 +212,21 @@ class ZenohRun:
 
     def _start_nodes(self) -> None:
         z = self.l.z
-        user = z.node_user or z.user
-        password = z.node_password or (z.password if not z.node_user else "")
+        if self.n > self.l.nodes and getattr(self.l, "accounts", False):
+            raise ZenohError(f"run of {self.n} nodes on a launcher made for {self.l.nodes}")
+        # A node process is given its own password and no other secret (not the master).
+        node_z = dataclasses.replace(
+            z, password="", password_file="", node_password="", node_password_file=""
+        )
         for i in range(self.n - self.join):
+            user, password = self.l.credentials(i)
             args = NodeArgs(
                 self.l.endpoint,
                 self.run_id,
                 i,
                 self.key,
                 self.l.resolve,
-                z,
+                node_z,
                 user,
                 password,
                 dict(self.local(i)) if self.local else {},
@@ -246,6 +266,7 @@ class ZenohRun:
         with self.lock:
             self.slots.close()  # a node that joined after go would never be told to start
         self.ctl_pub.put(self._seal(Go(t0=self.t0, period=p.period)))
+        self.beat_at = time.monotonic()
         limit = p.iterations * (1.0 + p.jitter) + 3.0  # past it, a run is over or stalled
         stall = max(STALL_S, 20 * p.period)
         at_go = time.monotonic()
@@ -255,7 +276,7 @@ class ZenohRun:
             # Epoch e starts at e·R; publish e+AHEAD when e starts, so that a node whose queue
             # lags still subscribes to its new neighbours before they send to it.
             while now >= (len(self.epochs) - AHEAD) * p.rewire_every:
-                self.topo_pub.put(self._seal(self._add_epoch()))
+                self.topo_pub.put(self._seal(self._add_epoch(), "topo"))
             self._pump(0.01)
             self._check_nodes()
             solved = sum(1 for st in self.state.values() if st.solved)
@@ -297,48 +318,47 @@ class ZenohRun:
             self._check_nodes()
 
     def _pump(self, timeout: float) -> None:
+        at = time.monotonic()
+        if at - self.beat_at >= BEAT_S and hasattr(self, "ctl_pub"):
+            self.beat_at = at
+            self.ctl_pub.put(self._seal(Beat()))
         try:
             item = self.q.get(timeout=timeout)
         except queue.Empty:
             return
-        while item is not None:
+        for _ in range(PUMP_BUDGET):
             self._handle(*item)
             try:
                 item = self.q.get_nowait()
             except queue.Empty:
-                item = None
+                break
 
-    def _handle(self, kind: str, payload: Any) -> None:
-        if kind == "alive":
-            key, sample_kind = payload
-            node = Keys.node_of(key)
-            if node is None or node >= self.n:
-                self.rejected["alive-key"] += 1
-                return
-            with self.lock:
-                if sample_kind == zenoh.SampleKind.PUT:
-                    self.alive.add(node)
-                    self.gone.pop(node, None)
-                    self.slots.arrived(node)
-                else:
-                    self.alive.discard(node)
-                    self.gone.setdefault(node, time.monotonic())
+    def _handle(self, channel: str, key: str, payload: bytes) -> None:
+        # The sender is the key's (a node ACL lets node i put only on .../status/i), the
+        # envelope's and the message's: any disagreement is a forgery, refused and counted.
+        node = Keys.node_of(key)
+        if node is None or node >= self.n:
+            self.rejected[f"{channel}-key"] += 1
             return
-        try:
-            env = self.ctl.decode(payload)
-        except Rejected as exc:
-            self.rejected["control-" + exc.reason] += 1
+        env = self.plane.open(channel, payload, self.rejected, node)
+        if env is None:
             return
         msg = env.msg
-        if isinstance(msg, Status) and env.src == msg.node < self.n:
+        if isinstance(msg, Status) and msg.node == node:
+            if self.beats.beat(node, time.monotonic()):
+                with self.lock:
+                    self.alive.add(node)
+                    self.slots.arrived(node)
             if msg.node not in self.dead:
                 old = self.state.get(msg.node)
                 if old is None or old.iterations != msg.iterations or old.testing != msg.testing:
                     self.progress[msg.node] = (msg.iterations, msg.testing, time.monotonic())
                 self.state[msg.node] = msg
                 self.events.append((msg.t, msg.node, msg.solved))
-        elif isinstance(msg, Report) and env.src == msg.report.node < self.n:
-            self.reports[msg.report.node] = msg.report
+        elif isinstance(msg, Report) and msg.report.node == node:
+            self.reports[node] = msg.report
+        else:
+            self.rejected[f"{channel}-source"] += 1
 
     def _check_nodes(self) -> None:
         if self.stopping:
@@ -347,14 +367,15 @@ class ZenohRun:
         if self.l.z.connect and at - self.router_checked_at > 0.5:
             self.router_checked_at = at
             if not self.s.info.routers_zid():
-                # Our router is away: every token looks gone, and none of it is a death.
-                self.gone = dict.fromkeys(self.gone, at)
+                self.beats.router_away(at)
         for i, proc in self.procs.items():
             if proc.exitcode is not None and i not in self.dead:
                 self._died(i, now)
-        for i, since in list(self.gone.items()):
-            if i not in self.procs and i not in self.dead and at - since > GONE_GRACE_S:
-                self._died(i, now)
+        testing = lambda i: i in self.state and self.state[i].testing  # noqa: E731
+        for i, hung in list(self.beats.silent(at, self.procs, self.dead, testing)):
+            if hung:
+                self.hung.add(i)
+            self._died(i, now)
 
     def _died(self, node: int, now: float) -> None:
         self.dead[node] = now
@@ -373,18 +394,7 @@ class ZenohRun:
                 self.ctl_pub.put(self._seal(Stop()))
         except Exception:  # noqa: BLE001 - the session may already be gone
             pass
-        started = [proc for proc in self.procs.values() if proc.pid is not None]
-        deadline = time.monotonic() + _STOP_S
-        for proc in started:
-            proc.join(max(0.0, deadline - time.monotonic()))
-        for proc in started:
-            if proc.is_alive():
-                proc.terminate()
-        for proc in started:
-            proc.join(1.0)
-            if proc.is_alive():
-                proc.kill()
-                proc.join(1.0)
+        end_processes(list(self.procs.values()), _STOP_S)
         for d in reversed(self.decls):
             try:
                 d.undeclare()
@@ -393,32 +403,20 @@ class ZenohRun:
 
     # --- the record ----------------------------------------------------------------------------
 
-    def _curve(self) -> list[list[float]]:
-        solved = {i: False for i in range(self.n)}
-        curve: list[list[float]] = [[0.0, 0]]
-        for t, node, s in sorted(self.events):
-            if solved[node] != s:
-                solved[node] = s
-                count = sum(solved.values())
-                if t == curve[-1][0]:
-                    curve[-1][1] = count
-                else:
-                    curve.append([t, count])
-        return curve
-
     def _record(self, end_t: float, launch_s: float, wall_s: float) -> RunRecord:
         return RunRecord(
             backend="zenoh",
             nodes=self.n,
             kinds=self.experiment.wire.kinds,
             reports=dict(sorted(self.reports.items())),
-            curve=self._curve(),
+            curve=solved_curve(self.events, self.n),
             end_time=end_t,
             # The epochs the run's clock reached (more were published ahead of it).
             epochs=min(len(self.epochs) - 1, math.floor(end_t / self.plan.rewire_every)),
             solved_final=sum(1 for st in self.state.values() if st.solved),
             rejected=dict(self.rejected),
             dead_nodes=sorted(self.dead),
+            hung_nodes=sorted(self.hung),
             ipkts_lost=sum(self.state[i].residents for i in self.dead if i in self.state),
             run_id=self.run_id,
             started=self.t0 or 0.0,

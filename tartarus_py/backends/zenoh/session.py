@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import hmac
 import json
 import os
 import re
@@ -32,6 +33,9 @@ __all__ = [
 ]
 
 
+WAIT_CLOSE_US = 500_000
+
+
 class ZenohError(Exception):
     """A zenoh session could not be opened or used; the message is one line for the user."""
 
@@ -46,6 +50,13 @@ def _base(mode: str) -> zenoh.Config:
     _insert(conf, "scouting/multicast/enabled", False)
     _insert(conf, "scouting/gossip/enabled", False)
     _insert(conf, "scouting/delay", 0)
+    # A receiver that stops reading (a SIGSTOPped node, a hung robot) blocks whoever sends to
+    # it with BLOCK congestion control: zenoh waits 5 s by default before closing its link.
+    # Half a second bounds what one hung node costs the others; it is then evicted
+    # (liveness.py, HUNG_S) and the run goes on (docs/zenoh.md, "A hung node").
+    _insert(
+        conf, "transport/link/tx/queue/congestion_control/block/wait_before_close", WAIT_CLOSE_US
+    )
     return conf
 
 
@@ -85,47 +96,174 @@ def _users(path: str) -> list[str]:
     return names
 
 
-def router_config(z: ZenohSettings) -> zenoh.Config:
-    """A router listening on z.listen, with the authentication, TLS and ACL z asks for."""
+def node_account(z: ZenohSettings, node: int) -> str:
+    """The zenoh user of node `node`: `<node-user>-<id>` (default `node-<id>`)."""
+    return f"{z.node_user or 'node'}-{node}"
+
+
+def node_password(master: str, account: str) -> str:
+    """Node account `account`'s password, derived from the node master password: a node is
+    given its own, never the master, so it cannot log in as another (docs/zenoh.md)."""
+    return hmac.new(
+        master.encode(), b"tartarus node account\0" + account.encode(), "sha256"
+    ).hexdigest()
+
+
+_ACCOUNT = re.compile(r"^(?P<prefix>.+)-(?P<id>[0-9]{1,9})$")
+
+
+def _rule(rid: str, flow: str, messages: list[str], keys: list[str]) -> dict[str, Any]:
+    return {
+        "id": rid,
+        "permission": "allow",
+        "flows": [flow],
+        "messages": messages,
+        "key_exprs": keys,
+    }
+
+
+def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, Any]:
+    """A deny-by-default access control (docs/zenoh.md, "The router's rules").
+
+    The controller (`controller`, and the launcher itself, which is the router) may do
+    anything. Node i (`<node_prefix>-<i>`) may put only on keys that name it as the sender
+    (its frames in any inbox, its status, its report), listen only on its own inbox and on
+    control and topology, declare only its own token, and ask the spec, topology and join
+    queryables. Any other user may only listen to control and topology and ask those
+    queryables (an observer, or a node that has not logged in as its own account). Nothing
+    else, and not the admin space, is open to anyone but the controller.
+    """
+    t = "tartarus/*"
+    shared = [
+        _rule("ask", "ingress", ["query"], [f"{t}/spec", f"{t}/topo", f"{t}/join"]),
+        _rule("listen", "ingress", ["declare_subscriber"], [f"{t}/ctl", f"{t}/topo"]),
+        _rule("hear", "egress", ["put"], [f"{t}/ctl", f"{t}/topo"]),
+        _rule("answers", "egress", ["reply"], [f"{t}/spec", f"{t}/topo", f"{t}/join"]),
+        # What exists (subscribers, queryables): a publisher's matching needs to know.
+        _rule(
+            "interest",
+            "egress",
+            ["declare_subscriber", "declare_queryable"],
+            ["tartarus/**"],
+        ),
+    ]
+    rules = list(shared)
+    subjects: list[dict[str, Any]] = []
+    policies: list[dict[str, Any]] = []
+    guests = []
+    for user in users:
+        m = _ACCOUNT.match(user)
+        if user == controller:
+            continue
+        if not m or m.group("prefix") != node_prefix:
+            guests.append(user)
+            continue
+        i = int(m.group("id"))
+        own = [
+            _rule(f"n{i}-put", "ingress", ["put"],
+                  [f"{t}/node/*/rx/{i}", f"{t}/status/{i}", f"{t}/report/{i}"]),
+            _rule(f"n{i}-sub", "ingress", ["declare_subscriber"], [f"{t}/node/{i}/rx/*"]),
+            _rule(f"n{i}-token", "ingress", ["liveliness_token"], [f"{t}/alive/{i}"]),
+            _rule(f"n{i}-inbox", "egress", ["put"], [f"{t}/node/{i}/rx/*"]),
+        ]  # fmt: skip
+        rules += own
+        subjects.append({"id": f"s-{user}", "usernames": [user]})
+        policies.append(
+            {
+                "id": f"p-{user}",
+                "rules": [r["id"] for r in (*shared, *own)],
+                "subjects": [f"s-{user}"],
+            }
+        )
+    if guests:
+        subjects.append({"id": "guests", "usernames": guests})
+        policies.append(
+            {"id": "p-guests", "rules": [r["id"] for r in shared], "subjects": ["guests"]}
+        )
+    if controller:
+        rules.append(
+            {
+                "id": "controller",
+                "permission": "allow",
+                "flows": ["ingress", "egress"],
+                "messages": [
+                    "put", "delete", "declare_subscriber", "query", "declare_queryable",
+                    "reply", "liveliness_token", "declare_liveliness_subscriber",
+                    "liveliness_query",
+                ],
+                "key_exprs": ["tartarus/**", "@/**"],
+            }
+        )  # fmt: skip
+        subjects.append({"id": "s-controller", "usernames": [controller]})
+        policies.append(
+            {"id": "p-controller", "rules": ["controller"], "subjects": ["s-controller"]}
+        )
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }
+
+
+def router_config(z: ZenohSettings, nodes: int = 0, users_dir: str = "") -> zenoh.Config:
+    """A router listening on z.listen, with the authentication, TLS and ACL z asks for.
+
+    With a node master password (--node-password) and `nodes`, the router also holds the
+    accounts `<node-user>-0` .. `-<nodes-1>`, their passwords derived from it (written, with
+    the users of --users-file, to a private file in `users_dir`)."""
     conf = _base("router")
-    _insert(conf, "listen/endpoints", [z.listen])
+    listen = z.listen
+    if listen == "private":
+        if not users_dir:
+            raise ZenohError("a private router needs a private folder for its socket")
+        listen = f"unixsock-stream/{users_dir}/router.sock"
+    _insert(conf, "listen/endpoints", [listen])
     _insert(conf, "listen/exit_on_failure", True)
     _insert(conf, "adminspace/enabled", True)  # to read back the real locator of port 0
+    lines: list[str] = []
     if z.users_file:
         users = _private(z.users_file, "--users-file")
         if not _users(users):
             raise ZenohError(f"--users-file {z.users_file!r} holds no user:password line")
-        _insert(conf, "transport/auth/usrpwd/dictionary_file", users)
+        lines = [ln for ln in Path(users).read_text().splitlines() if ":" in ln]
+    if nodes and z.node_password:
+        for i in range(nodes):
+            account = node_account(z, i)
+            lines.append(f"{account}:{node_password(z.node_password, account)}")
+    if lines:
+        if z.users_file and not (nodes and z.node_password):
+            dictionary = str(Path(z.users_file).resolve())
+        else:
+            if not users_dir:
+                raise ZenohError("node accounts need a private folder for the router's users")
+            dictionary = str(Path(users_dir) / "users")
+            fd = os.open(dictionary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+            with os.fdopen(fd, "w") as fh:
+                fh.write("\n".join(lines) + "\n")
+        _insert(conf, "transport/auth/usrpwd/dictionary_file", dictionary)
     if z.tls_cert or z.tls_key:
         if not (z.tls_cert and z.tls_key):
             raise ZenohError("TLS needs both --tls-cert and --tls-key")
         _insert(conf, "transport/link/tls/listen_certificate", _tls_pem(z.tls_cert, "--tls-cert"))
         _private(z.tls_key, "--tls-key")
         _insert(conf, "transport/link/tls/listen_private_key", _tls_pem(z.tls_key, "--tls-key"))
+        if z.tls_root_ca:  # mutual TLS: a client must show a certificate this CA signed
+            _insert(
+                conf,
+                "transport/link/tls/root_ca_certificate",
+                _tls_pem(z.tls_root_ca, "--tls-root-ca"),
+            )
+            _insert(conf, "transport/link/tls/enable_mtls", True)
     if z.acl == "on":
-        if not (z.users_file and z.user):
-            raise ZenohError("--acl on needs --users-file and --user (the controller's name)")
-        others = [u for u in _users(z.users_file) if u != z.user]
-        # Only the controller may put on topology and control keys; everything else is open.
-        _insert(
-            conf,
-            "access_control",
-            {
-                "enabled": True,
-                "default_permission": "allow",
-                "rules": [
-                    {
-                        "id": "controller-only",
-                        "messages": ["put", "delete"],
-                        "flows": ["ingress"],  # what they send; they must still receive control
-                        "permission": "deny",
-                        "key_exprs": ["tartarus/*/topo", "tartarus/*/ctl"],
-                    }
-                ],
-                "subjects": [{"id": "not-controller", "usernames": others or ["-"]}],
-                "policies": [{"rules": ["controller-only"], "subjects": ["not-controller"]}],
-            },
-        )
+        if not (lines and (z.user or nodes)):
+            raise ZenohError(
+                "--acl on needs accounts: --users-file and --user (the controller's name), "
+                "or --node-password for per-node accounts"
+            )
+        names = [ln.split(":", 1)[0].strip() for ln in lines]
+        _insert(conf, "access_control", node_acl(z.user, names, z.node_user or "node"))
     return conf
 
 
@@ -160,6 +298,14 @@ def client_config(
         _insert(
             conf, "transport/link/tls/root_ca_certificate", _tls_pem(z.tls_root_ca, "--tls-root-ca")
         )
+    if endpoint.startswith("tls/") and (z.tls_cert or z.tls_key):
+        # This client's own certificate, for a router that asks for one (mutual TLS).
+        if not (z.tls_cert and z.tls_key):
+            raise ZenohError("a client certificate needs both --tls-cert and --tls-key")
+        _insert(conf, "transport/link/tls/connect_certificate", _tls_pem(z.tls_cert, "--tls-cert"))
+        _private(z.tls_key, "--tls-key")
+        _insert(conf, "transport/link/tls/connect_private_key", _tls_pem(z.tls_key, "--tls-key"))
+        _insert(conf, "transport/link/tls/enable_mtls", True)
     return conf
 
 
@@ -181,7 +327,15 @@ def _join_problem(endpoint: str, detail: str) -> str:
     host_port = endpoint.split("/", 1)[-1].split("?")[0]
     host, _, port = host_port.rpartition(":")
     reachable = False
-    if port.isdigit():
+    if endpoint.startswith("unixsock-stream/"):
+        try:
+            with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
+                sock.settimeout(1.0)
+                sock.connect(host_port)
+                reachable = True
+        except OSError:
+            reachable = False
+    elif port.isdigit():
         try:
             with socket.create_connection((host.strip("[]"), int(port)), timeout=1.0):
                 reachable = True

@@ -8,16 +8,15 @@ shared pages into private copies: CPU at start-up and memory (PSS) for nothing.
 """
 
 import gc
+from collections import Counter
 
-from tartarus_py.backends.zenoh.control import ControlEnvelope, Status
-from tartarus_py.core.codec import Codec
+from tartarus_py.backends.zenoh.control import Channels, Status
 
 
 def _warm() -> None:
-    ctl = Codec(b"w" * 32, ControlEnvelope)
-    ctl.decode(
-        ctl.seal(ControlEnvelope(0, Status(node=0, t=0.0, solved=False, residents=0, done=False)))
-    )
+    plane = Channels(b"w" * 32, 0)
+    status = Status(node=0, t=0.0, solved=False, residents=0, done=False)
+    plane.open("status", plane.seal("status", status), Counter(), 0)
 
 
 _warm()

@@ -1,0 +1,57 @@
+"""Who of a run's nodes is still there, judged by the controller from signed frames only
+(docs/zenoh.md, "What happens in a run").
+
+A node is alive from its signed readiness (its first status) on; its statuses, at least every
+STATUS_EVERY_S, are its heartbeat. A node started here whose process lives but is silent for
+`hung_s` is hung (SIGSTOPped, stuck) and evicted; a node from elsewhere silent for
+GONE_GRACE_S is dead. A router that goes away silences everyone, which is nobody's death.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Collection, Iterator
+
+__all__ = ["GONE_GRACE_S", "HUNG_S", "Heartbeats"]
+
+GONE_GRACE_S = 5.0  # a node from elsewhere silent this long (router in reach) is dead
+HUNG_S = 3.0  # a node started here silent this long (six heartbeats) is hung
+
+
+class Heartbeats:
+    """When each node was last heard from; `silent` names the ones to give up on."""
+
+    def __init__(self, period: float) -> None:
+        # An iteration (a robot's evaluation) may take a period: silence is judged against it.
+        self.hung_s = max(HUNG_S, 5 * period)
+        self.heard: dict[int, float] = {}
+
+    def beat(self, node: int, at: float) -> bool:
+        """A valid status of `node` at `at`; True the first time (its readiness)."""
+        first = node not in self.heard
+        self.heard[node] = at
+        return first
+
+    def router_away(self, at: float) -> None:
+        """Our router is away: every node is silent, and none of it is a death."""
+        self.heard = dict.fromkeys(self.heard, at)
+
+    def silent(
+        self,
+        at: float,
+        started_here: Collection[int],
+        gone: Collection[int],
+        busy: Callable[[int], bool],
+    ) -> Iterator[tuple[int, bool]]:
+        """(node, hung) for each node not in `gone` silent past its bound at `at`; a node
+        `busy` (running a robot's test phase, which sends nothing) is not judged."""
+        for i, since in self.heard.items():
+            if i in gone or busy(i):
+                continue
+            if i in started_here:
+                # Its process lives (an exit is seen first) but says nothing. The router has
+                # cut it off (a stalled receiver blocks others at most wait_before_close,
+                # session.py); the run goes on without it.
+                if at - since > self.hung_s:
+                    yield i, True
+            elif at - since > GONE_GRACE_S:
+                yield i, False
