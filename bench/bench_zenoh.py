@@ -165,7 +165,8 @@ def main() -> None:
     # parent's __main__), and what it imports at the top each of them imports too.
     from tartarus_py.backends.zenoh.launcher import ZenohLauncher
 
-    with ZenohLauncher(ZenohSettings(), resolve=resolve, preload=PRELOAD) as launcher:
+    # As `tartarus emulate` opens it: a private router holding 100 node accounts, its ACL on.
+    with ZenohLauncher(ZenohSettings(), resolve=resolve, preload=PRELOAD, nodes=100) as launcher:
         if "launch" in parts:
             _launch(launcher)
         if "throughput" in parts:
@@ -194,7 +195,7 @@ def codec_cost(size: int, n: int = 20000) -> tuple[float, float]:
     codec = OrGateSharing.wire.codec(b"k" * 32)
     msg = Controller(payload=Payload(weights=[0.5] * max(1, (size - 60) // 9), fitness=3.0))
     frame = codec.encode(1, msg, 0)
-    enc = min(timeit.repeat(lambda: codec.encode(1, msg, 0), number=n, repeat=5))
+    enc = min(timeit.repeat(lambda: codec.encode(1, msg, 0, 7), number=n, repeat=5))
     dec = min(timeit.repeat(lambda: codec.decode(frame), number=n, repeat=5))
     return enc / n * 1e6, dec / n * 1e6
 
@@ -202,7 +203,7 @@ def codec_cost(size: int, n: int = 20000) -> tuple[float, float]:
 def _throughput() -> None:
     # Alternate the modes and take medians: a burst of tiny puts finishes in tens of ms, and
     # one disturbance on this machine changes it several-fold.
-    with open_session(router_config(ZenohSettings())) as r:
+    with open_session(router_config(ZenohSettings(listen="tcp/127.0.0.1:0"))) as r:
         ep = router_locators(r)[0]
         for size, count in ((100, 60000), (2000, 20000)):
             runs = [throughput(ep, size, count) for _ in range(3)]

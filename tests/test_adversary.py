@@ -197,3 +197,35 @@ def test_a_killed_controller_leaves_no_node_behind(tmp_path, marker):
     out = tmp_path / "o"
     assert not (out / "runs.jsonl").exists() or not (out / "runs.jsonl").read_text().strip()
     _report("a killed controller", ["SIGKILL the controller"])
+
+
+def test_a_killed_router_cuts_the_run_short_and_its_row_says_so(tmp_path, marker):
+    mark, env = marker
+    env = {**env, **SWARM}
+    server = cli("router", "--listen", "tcp/127.0.0.1:0", env=env)
+    try:
+        loc = server.stdout.readline().split()[-1]
+        proc = cli(
+            "emulate", "--backend", "zenoh", "--connect", loc, "--nodes", "4",
+            "--schemes", "bcast", "--iterations", "100000", *RUN, "--out", str(tmp_path / "o"),
+            env=env,
+        )  # fmt: skip
+        with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
+            _wait_alive(s, 4)
+        time.sleep(0.5)
+        server.kill()  # SIGKILL: gone for good
+        server.communicate(timeout=10)
+        t0 = time.monotonic()
+        _, err = proc.communicate(timeout=90)
+        took = time.monotonic() - t0
+    finally:
+        if server.poll() is None:
+            server.kill()
+            server.communicate()
+    assert proc.returncode == 0, err
+    (row,) = _rows(tmp_path / "o")
+    assert row["complete"] is False and "router lost" in row["incomplete"]
+    assert row["reports_missing"] == [0, 1, 2, 3]
+    assert "did not complete as planned" in err
+    assert took < 10 + 5 + 10  # the grace, the nodes' end, and slack: not the run's 10,000 s
+    _report("a killed router", ["SIGKILL the router"])

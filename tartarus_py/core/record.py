@@ -81,6 +81,7 @@ class RunRecord:
     rejected: dict[str, int] = field(default_factory=dict)  # refused by the driver itself
     dead_nodes: list[int] = field(default_factory=list)
     hung_nodes: list[int] = field(default_factory=list)  # alive but silent: evicted (zenoh)
+    router_lost: bool = False  # the controller lost its router for good: the run was cut short
     ipkts_lost: int = 0  # iPkts held by nodes that died
     run_id: str = ""  # its id in zenoh key expressions ('' in sim)
     started: float = 0.0  # wall clock (Unix time) when it started iterating

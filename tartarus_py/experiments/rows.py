@@ -107,13 +107,15 @@ the run's: they do not make it incomplete."""
 
 
 def completeness(record: RunRecord, receives: int, rejected: Any, params: Any) -> dict[str, Any]:
-    """`complete` and, if not, why (`incomplete`): a node died or never reported, iPkts were
-    lost with it, the run's own frames were lost (LOST) beyond REFUSED_BOUND, or nodes fell
-    more than a topology epoch behind the clock. Summaries and claims leave such runs out;
-    resume makes them again."""
+    """`complete` and, if not, why (`incomplete`): the router was lost, a node died or never
+    reported, iPkts were lost with it, the run's own frames were lost (LOST) beyond
+    REFUSED_BOUND, or nodes fell more than a topology epoch behind the clock. Summaries and
+    claims leave such runs out; resume makes them again."""
     refused = sum(rejected.get(k, 0) for k in LOST)
     n = record.nodes
     why = []
+    if record.router_lost:
+        why.append("router lost")
     if record.dead_nodes:
         hung = f" ({len(record.hung_nodes)} hung)" if record.hung_nodes else ""
         why.append(f"{len(record.dead_nodes)} dead nodes{hung}")

@@ -31,7 +31,7 @@ from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.session import ZenohError
 from tartarus_py.core.codec import Codec, Rejected
 
-__all__ = ["CLAIM_S", "JoinSlots", "ask", "claim_id", "fetch_spec", "find_run"]
+__all__ = ["CLAIM_S", "JoinSlots", "ask", "claim_id", "fetch_spec", "find_run", "serve_join"]
 
 CLAIM_S = 15.0  # a claim not followed by the node's readiness is released after this
 
@@ -186,3 +186,30 @@ class JoinSlots:
     def arrived(self, node: int) -> None:
         """The node's liveliness token is up: its claim is fulfilled."""
         self.claims.pop(node, None)
+
+
+def serve_join(
+    query: Any,
+    key: str,
+    codec: Codec,
+    book: JoinSlots,
+    alive: set[int],
+    lock: Any,
+    rejected: Counter[str],
+) -> None:
+    """The controller's answer on `key` (its run's join key) to a join query (on a zenoh
+    thread: `book`, `alive` and `rejected` under `lock`); a query the swarm key did not sign
+    is counted, not answered."""
+    try:
+        payload = query.payload
+        env = codec.decode(payload.to_bytes() if payload is not None else b"")
+        if env.src != JOINER or not isinstance(env.msg, Join):
+            raise Rejected("source")
+    except Rejected as exc:
+        with lock:
+            rejected["join-" + exc.reason] += 1
+        return
+    with lock:
+        answer = book.answer(env.msg, alive)
+    if answer is not None:
+        query.reply(key, codec.seal(ControlEnvelope(CONTROLLER, 1, answer)))

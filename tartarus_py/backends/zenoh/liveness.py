@@ -11,10 +11,11 @@ from __future__ import annotations
 
 from collections.abc import Callable, Collection, Iterator
 
-__all__ = ["GONE_GRACE_S", "HUNG_S", "Heartbeats"]
+__all__ = ["GONE_GRACE_S", "HUNG_S", "ROUTER_GRACE_S", "Heartbeats"]
 
 GONE_GRACE_S = 5.0  # a node from elsewhere silent this long (router in reach) is dead
 HUNG_S = 3.0  # a node started here silent this long (six heartbeats) is hung
+ROUTER_GRACE_S = 10.0  # a router away this long is lost: the run ends, marked incomplete
 
 
 class Heartbeats:
@@ -24,6 +25,8 @@ class Heartbeats:
         # An iteration (a robot's evaluation) may take a period: silence is judged against it.
         self.hung_s = max(HUNG_S, 5 * period)
         self.heard: dict[int, float] = {}
+        self.away_since: float | None = None
+        self.router_lost = False
 
     def beat(self, node: int, at: float) -> bool:
         """A valid status of `node` at `at`; True the first time (its readiness)."""
@@ -31,9 +34,16 @@ class Heartbeats:
         self.heard[node] = at
         return first
 
-    def router_away(self, at: float) -> None:
-        """Our router is away: every node is silent, and none of it is a death."""
+    def router(self, present: bool, at: float) -> None:
+        """Whether our router is there at `at`. While it is away every node is silent, and
+        none of it is a death; away for ROUTER_GRACE_S, it is lost (`router_lost`)."""
+        if present:
+            self.away_since = None
+            return
         self.heard = dict.fromkeys(self.heard, at)
+        self.away_since = self.away_since or at
+        if at - self.away_since > ROUTER_GRACE_S:
+            self.router_lost = True
 
     def silent(
         self,

@@ -30,7 +30,6 @@ import zenoh
 
 from tartarus_py.backends.zenoh.control import (
     CONTROLLER,
-    JOINER,
     Beat,
     Channels,
     Collect,
@@ -38,7 +37,6 @@ from tartarus_py.backends.zenoh.control import (
     Epoch,
     Epochs,
     Go,
-    Join,
     Quiesce,
     Report,
     Spec,
@@ -47,13 +45,13 @@ from tartarus_py.backends.zenoh.control import (
     join_codec,
     spec_codec,
 )
-from tartarus_py.backends.zenoh.join import JoinSlots
+from tartarus_py.backends.zenoh.join import JoinSlots, serve_join
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.liveness import Heartbeats
 from tartarus_py.backends.zenoh.process import NodeArgs, check_rebuilds, end_processes
 from tartarus_py.backends.zenoh.process import main as node_main
 from tartarus_py.backends.zenoh.session import ZenohError, direct
-from tartarus_py.core.codec import Rejected, run_key
+from tartarus_py.core.codec import run_key
 from tartarus_py.core.experiment import Experiment, build_topology
 from tartarus_py.core.record import NodeReport, RunRecord, solved_curve
 from tartarus_py.core.seeds import RunSeeds
@@ -123,6 +121,12 @@ class ZenohRun:
     def _seal(self, msg: Any, channel: str = "ctl") -> bytes:
         return self.plane.seal(channel, msg)
 
+    def _put(self, pub: Any, msg: Any, channel: str = "ctl") -> None:
+        try:
+            pub.put(self._seal(msg, channel))
+        except zenoh.ZError:  # no router at this moment (--connect): said again, or lost
+            self.rejected["control-dropped"] += 1
+
     def _add_epoch(self) -> Epoch:
         e = len(self.epochs)
         if e:
@@ -149,22 +153,9 @@ class ZenohRun:
         query.reply(self.keys.spec, self.spec_codec.seal(ControlEnvelope(CONTROLLER, 1, spec)))
 
     def _serve_join(self, query: Any) -> None:
-        """A node from elsewhere asks for an id (zenoh thread: under the lock)."""
-        try:
-            payload = query.payload
-            env = self.join_codec.decode(payload.to_bytes() if payload is not None else b"")
-            if env.src != JOINER or not isinstance(env.msg, Join):
-                raise Rejected("source")
-        except Rejected as exc:
-            with self.lock:
-                self.rejected["join-" + exc.reason] += 1
-            return
-        with self.lock:
-            answer = self.slots.answer(env.msg, self.alive)
-        if answer is not None:
-            query.reply(
-                self.keys.join, self.join_codec.seal(ControlEnvelope(CONTROLLER, 1, answer))
-            )
+        """A node from elsewhere asks for an id (zenoh thread)."""
+        k, book = self.keys.join, self.slots
+        serve_join(query, k, self.join_codec, book, self.alive, self.lock, self.rejected)
 
     def _declare(self) -> None:
         s, k, q = self.s, self.keys, self.q
@@ -265,7 +256,7 @@ class ZenohRun:
         self.t0 = time.time() + _START_LEAD_S
         with self.lock:
             self.slots.close()  # a node that joined after go would never be told to start
-        self.ctl_pub.put(self._seal(Go(t0=self.t0, period=p.period)))
+        self._put(self.ctl_pub, Go(t0=self.t0, period=p.period))
         self.beat_at = time.monotonic()
         limit = p.iterations * (1.0 + p.jitter) + 3.0  # past it, a run is over or stalled
         stall = max(STALL_S, 20 * p.period)
@@ -276,9 +267,11 @@ class ZenohRun:
             # Epoch e starts at e·R; publish e+AHEAD when e starts, so that a node whose queue
             # lags still subscribes to its new neighbours before they send to it.
             while now >= (len(self.epochs) - AHEAD) * p.rewire_every:
-                self.topo_pub.put(self._seal(self._add_epoch(), "topo"))
+                self._put(self.topo_pub, self._add_epoch(), "topo")
             self._pump(0.01)
             self._check_nodes()
+            if self.beats.router_lost:  # nobody can be told or heard: the run is broken
+                break
             solved = sum(1 for st in self.state.values() if st.solved)
             if p.stop_solved is not None and solved >= p.stop_solved:
                 break
@@ -295,7 +288,9 @@ class ZenohRun:
         return self._now()
 
     def _finish(self) -> None:
-        self.ctl_pub.put(self._seal(Quiesce()))
+        if self.beats.router_lost:
+            return
+        self._put(self.ctl_pub, Quiesce())
         # Every node confirms it sends no more; then frames in flight arrive (and are counted)
         # before the counters are asked for, so nothing is half-counted at the end of a run.
         self._wait_for(lambda i: i in self.state and self.state[i].quiesced, Quiesce(), _STOP_S)
@@ -313,7 +308,7 @@ class ZenohRun:
                 return
             if time.monotonic() - asked > 0.5:
                 asked = time.monotonic()
-                self.ctl_pub.put(self._seal(ask))
+                self._put(self.ctl_pub, ask)
             self._pump(0.02)
             self._check_nodes()
 
@@ -321,7 +316,7 @@ class ZenohRun:
         at = time.monotonic()
         if at - self.beat_at >= BEAT_S and hasattr(self, "ctl_pub"):
             self.beat_at = at
-            self.ctl_pub.put(self._seal(Beat()))
+            self._put(self.ctl_pub, Beat())
         try:
             item = self.q.get(timeout=timeout)
         except queue.Empty:
@@ -366,8 +361,7 @@ class ZenohRun:
         now, at = self._now(), time.monotonic()
         if self.l.z.connect and at - self.router_checked_at > 0.5:
             self.router_checked_at = at
-            if not self.s.info.routers_zid():
-                self.beats.router_away(at)
+            self.beats.router(bool(self.s.info.routers_zid()), at)
         for i, proc in self.procs.items():
             if proc.exitcode is not None and i not in self.dead:
                 self._died(i, now)
@@ -417,6 +411,7 @@ class ZenohRun:
             rejected=dict(self.rejected),
             dead_nodes=sorted(self.dead),
             hung_nodes=sorted(self.hung),
+            router_lost=self.beats.router_lost,
             ipkts_lost=sum(self.state[i].residents for i in self.dead if i in self.state),
             run_id=self.run_id,
             started=self.t0 or 0.0,
