@@ -207,8 +207,8 @@ def test_a_killed_router_cuts_the_run_short_and_its_row_says_so(tmp_path, marker
         loc = server.stdout.readline().split()[-1]
         proc = cli(
             "emulate", "--backend", "zenoh", "--connect", loc, "--nodes", "4",
-            "--schemes", "bcast", "--iterations", "100000", *RUN, "--out", str(tmp_path / "o"),
-            env=env,
+            "--schemes", "bcast", "--iterations", "100000", "--router-grace", "3", *RUN,
+            "--out", str(tmp_path / "o"), env=env,
         )  # fmt: skip
         with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
             _wait_alive(s, 4)
@@ -227,5 +227,5 @@ def test_a_killed_router_cuts_the_run_short_and_its_row_says_so(tmp_path, marker
     assert row["complete"] is False and "router lost" in row["incomplete"]
     assert row["reports_missing"] == [0, 1, 2, 3]
     assert "did not complete as planned" in err
-    assert took < 10 + 5 + 10  # the grace, the nodes' end, and slack: not the run's 10,000 s
+    assert took < 3 + 5 + 10  # the grace, the nodes' end, and slack: not the run's 10,000 s
     _report("a killed router", ["SIGKILL the router"])

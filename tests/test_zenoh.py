@@ -362,7 +362,21 @@ def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path,
                 node.put(key, b"x")
             watcher.put("tartarus/r1/status/3", b"x")  # an account that is no node: nothing
             ctl.put("tartarus/r1/ctl", b"y")  # the controller may
+            # A node cannot answer the run's queries, nor declare another node's token.
+            forged = node.declare_queryable(
+                "tartarus/r1/spec", lambda q: q.reply("tartarus/r1/spec", b"forged")
+            )
+            token = node.liveliness().declare_token("tartarus/r1/alive/2")
+            own = node.liveliness().declare_token("tartarus/r1/alive/1")
             time.sleep(0.5)
+            assert not [r for r in observer.get("tartarus/r1/spec", timeout=0.5) if r.ok]
+            alive = [
+                str(r.ok.key_expr)
+                for r in observer.liveliness().get("tartarus/r1/alive/*", timeout=1.0)
+            ]
+            assert alive == ["tartarus/r1/alive/1"]
+            for d in (forged, token, own):
+                d.undeclare()
             # the admin space is the controller's
             assert not [r for r in node.get(f"@/{observer.zid()}/**", timeout=0.5) if r.ok]
             sub.undeclare()

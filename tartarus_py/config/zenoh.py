@@ -97,6 +97,14 @@ class ZenohSettings:
         hi=3600,
     )
 
+    router_grace: float = param(
+        60.0,
+        "with --connect: seconds the controller waits for a router it has lost before it ends "
+        "the run, marked incomplete (robots learn on through shorter outages)",
+        lo=0,
+        lo_open=True,
+        hi=86400,
+    )
     max_clock_skew: float = param(
         0.5,
         "a node whose wall clock is off the controller's by more than this many seconds "

@@ -11,20 +11,20 @@ from __future__ import annotations
 
 from collections.abc import Callable, Collection, Iterator
 
-__all__ = ["GONE_GRACE_S", "HUNG_S", "ROUTER_GRACE_S", "Heartbeats"]
+__all__ = ["GONE_GRACE_S", "HUNG_S", "Heartbeats"]
 
 GONE_GRACE_S = 5.0  # a node from elsewhere silent this long (router in reach) is dead
 HUNG_S = 3.0  # a node started here silent this long (six heartbeats) is hung
-ROUTER_GRACE_S = 10.0  # a router away this long is lost: the run ends, marked incomplete
 
 
 class Heartbeats:
     """When each node was last heard from; `silent` names the ones to give up on."""
 
-    def __init__(self, period: float) -> None:
+    def __init__(self, period: float, router_grace: float = 60.0) -> None:
         # An iteration (a robot's evaluation) may take a period: silence is judged against it.
         self.hung_s = max(HUNG_S, 5 * period)
         self.heard: dict[int, float] = {}
+        self.router_grace = router_grace  # a router away this long is lost
         self.away_since: float | None = None
         self.router_lost = False
 
@@ -36,13 +36,13 @@ class Heartbeats:
 
     def router(self, present: bool, at: float) -> None:
         """Whether our router is there at `at`. While it is away every node is silent, and
-        none of it is a death; away for ROUTER_GRACE_S, it is lost (`router_lost`)."""
+        none of it is a death; away for `router_grace` s, it is lost (`router_lost`)."""
         if present:
             self.away_since = None
             return
         self.heard = dict.fromkeys(self.heard, at)
         self.away_since = self.away_since or at
-        if at - self.away_since > ROUTER_GRACE_S:
+        if at - self.away_since > self.router_grace:
             self.router_lost = True
 
     def silent(

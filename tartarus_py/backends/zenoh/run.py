@@ -102,7 +102,7 @@ class ZenohRun:
         self.procs: dict[int, Any] = {}
         self.decls: list[Any] = []
         self.alive: set[int] = set()  # nodes whose signed readiness has come
-        self.beats = Heartbeats(plan.period)
+        self.beats = Heartbeats(plan.period, launcher.z.router_grace)
         self.hung: set[int] = set()
         self.beat_at = 0.0
         self.router_checked_at = 0.0
