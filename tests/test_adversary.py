@@ -58,7 +58,8 @@ class Hostile:
 
 
 def _report(name, tried):
-    print(f"adversary suite, {name}: {len(tried)} attacks tried, none succeeded")
+    kinds = len(set(tried))
+    print(f"adversary suite, {name}: {kinds} kinds of attack, {len(tried)} tries, none succeeded")
 
 
 def test_replays_forgeries_odd_ids_floods_and_forged_replies_change_nothing(tmp_path, marker):

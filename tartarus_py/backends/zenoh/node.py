@@ -204,7 +204,7 @@ class NodeDriver:
 
     def now(self) -> float:
         """Time in iterations since go."""
-        return 0.0 if self.t0 is None else (time.time() - self.t0) / self.period
+        return 0.0 if self.t0 is None else (time.monotonic() - self.t0) / self.period
 
     def links(self, node: int) -> tuple[int, tuple[int, ...], frozenset[int]]:
         e = self._epoch()
@@ -274,7 +274,7 @@ class NodeDriver:
             due.append(self.timers[0][0])
         if not due:
             return 0.2
-        return min(0.2, max(0.0, (self.t0 + min(due) * self.period) - time.time()))
+        return min(0.2, max(0.0, (self.t0 + min(due) * self.period) - time.monotonic()))
 
     def _due(self) -> None:
         if self.t0 is None or self.quiesced:
@@ -342,7 +342,9 @@ class NodeDriver:
     def _on_ctl(self, frame: bytes) -> None:
         msg = self._control("ctl", frame)
         if isinstance(msg, Go) and self.t0 is None:
-            self.t0, self.period = msg.t0, msg.period
+            # The controller's wall-clock start, on this process's monotonic clock: a later
+            # step of the wall clock (NTP, a user) neither bursts nor stalls iterations.
+            self.t0, self.period = time.monotonic() + (msg.t0 - time.time()), msg.period
             self.next_at = float(self.timing.random())  # start phase, as in the sim backend
             self.interp.active = True
         elif isinstance(msg, Quiesce):

@@ -249,11 +249,13 @@ class ZenohRun:
                 )
 
     def _now(self) -> float:
-        return 0.0 if self.t0 is None else (time.time() - self.t0) / self.plan.period
+        # On the monotonic clock (node.py does the same with go's wall-clock t0).
+        return 0.0 if self.t0 is None else (time.monotonic() - self.t0_mono) / self.plan.period
 
     def _drive(self) -> float:
         p = self.plan
         self.t0 = time.time() + _START_LEAD_S
+        self.t0_mono = time.monotonic() + _START_LEAD_S
         with self.lock:
             self.slots.close()  # a node that joined after go would never be told to start
         self._put(self.ctl_pub, Go(t0=self.t0, period=p.period))
