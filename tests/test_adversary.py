@@ -19,7 +19,7 @@ import time
 
 import zenoh
 from conftest import cli, marked_processes
-from test_zenoh import _ppid, _rows, _wait_alive, router
+from test_zenoh import _ppid, _rows, _wait_alive, node_pids, router
 
 from tartarus_py.backends.zenoh.session import client_config, open_session
 from tartarus_py.config import ZenohSettings
@@ -55,6 +55,17 @@ class Hostile:
 
     def close(self):
         self.sub.undeclare()
+
+
+def _started(env, loc, tmp_path, nodes, *args):
+    """A b-cast emulation of `nodes` node processes at `loc`, once every node is alive."""
+    proc = cli(
+        "emulate", "--backend", "zenoh", "--connect", loc, "--nodes", str(nodes),
+        "--schemes", "bcast", *args, *RUN, "--out", str(tmp_path / "o"), env=env,
+    )  # fmt: skip
+    with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
+        _wait_alive(s, nodes)
+    return proc
 
 
 def _report(name, tried):
@@ -140,19 +151,9 @@ def test_a_sigstopped_node_is_evicted_as_hung_and_the_run_completes(tmp_path, ma
     mark, env = marker
     env = {**env, **SWARM}
     with router(env) as loc:
-        proc = cli(
-            "emulate", "--backend", "zenoh", "--connect", loc, "--nodes", "8",
-            "--schemes", "bcast", "--iterations", "150", "--period", "0.05",
-            *RUN, "--out", str(tmp_path / "o"), env=env,
-        )  # fmt: skip
-        with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
-            _wait_alive(s, 8)
+        proc = _started(env, loc, tmp_path, 8, "--iterations", "150", "--period", "0.05")
         time.sleep(1.0)
-        nodes = [
-            p
-            for p in marked_processes(mark)
-            if p != proc.pid and _ppid(p) not in (proc.pid, os.getpid())
-        ]
+        nodes = node_pids(mark, proc.pid)
         assert len(nodes) == 8
         stopped = nodes[2]
         os.kill(stopped, signal.SIGSTOP)
@@ -176,13 +177,7 @@ def test_a_killed_controller_leaves_no_node_behind(tmp_path, marker):
     mark, env = marker
     env = {**env, **SWARM}
     with router(env) as loc:
-        proc = cli(
-            "emulate", "--backend", "zenoh", "--connect", loc, "--nodes", "4",
-            "--schemes", "bcast", "--iterations", "100000", *RUN, "--out", str(tmp_path / "o"),
-            env=env,
-        )  # fmt: skip
-        with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
-            _wait_alive(s, 4)
+        proc = _started(env, loc, tmp_path, 4, "--iterations", "100000")
         time.sleep(0.5)
         proc.kill()  # SIGKILL: no clean-up of any kind
         proc.communicate(timeout=10)
@@ -206,13 +201,7 @@ def test_a_killed_router_cuts_the_run_short_and_its_row_says_so(tmp_path, marker
     server = cli("router", "--listen", "tcp/127.0.0.1:0", env=env)
     try:
         loc = server.stdout.readline().split()[-1]
-        proc = cli(
-            "emulate", "--backend", "zenoh", "--connect", loc, "--nodes", "4",
-            "--schemes", "bcast", "--iterations", "100000", "--router-grace", "3", *RUN,
-            "--out", str(tmp_path / "o"), env=env,
-        )  # fmt: skip
-        with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
-            _wait_alive(s, 4)
+        proc = _started(env, loc, tmp_path, 4, "--iterations", "100000", "--router-grace", "3")
         time.sleep(0.5)
         server.kill()  # SIGKILL: gone for good
         server.communicate(timeout=10)

@@ -208,6 +208,16 @@ def _ppid(pid: int) -> int:
         return int(fh.read().rsplit(")", 1)[1].split()[1])
 
 
+def node_pids(mark: str, launcher: int) -> list[int]:
+    """The node processes of a launcher started by this test: the children of its forkserver
+    (the launcher's and this process's own children are not nodes)."""
+    return [
+        p
+        for p in marked_processes(mark)
+        if p != launcher and _ppid(p) not in (launcher, os.getpid())
+    ]
+
+
 def test_a_node_killed_mid_run_is_reported_and_the_run_completes(tmp_path, marker):
     mark, env = marker
     with router(env) as loc:
@@ -237,12 +247,7 @@ def test_a_node_killed_mid_run_is_reported_and_the_run_completes(tmp_path, marke
         with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
             _wait_alive(s, 10)
         time.sleep(0.5)
-        # Node processes are the children of the launcher's forkserver.
-        nodes = [
-            p
-            for p in marked_processes(mark)
-            if p != proc.pid and _ppid(p) not in (proc.pid, os.getpid())
-        ]
+        nodes = node_pids(mark, proc.pid)
         assert len(nodes) == 10
         os.kill(nodes[3], signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
