@@ -2,13 +2,14 @@
 it answers in the protocol's shape or not at all, never raises; and motors honour their
 tacho limits as the firmware does."""
 
+import math
 import struct
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
-from tartarus_py.scenarios.nxt_emulator import GET_OUT, SET_OUT, Brick
+from tartarus_py.scenarios.nxt_emulator import GET_OUT, SET_OUT, WHEEL_DIAMETER, Brick
 
 NO_NOISE = ArenaConfig(us_noise=0.0, ls_noise=0.0, pucks_min=0, pucks_max=0)
 
@@ -51,6 +52,12 @@ def test_any_telegram_gets_a_well_formed_reply_or_none(seq):
     assert brick.handle(bytes((0x00, GET_OUT, 1)))[2] == 0x00
 
 
+def _step_degrees(brick):
+    """A wheel's turn in one arena step at full speed."""
+    c = brick.arena.cfg
+    return c.v_max * c.speed_cap * c.dt * 360 / (math.pi * WHEEL_DIAMETER)
+
+
 def _set(brick, port, power, limit):
     # port, power, mode (MOTORON | REGULATED), regulation (speed), turn, run state, limit
     brick.handle(
@@ -70,8 +77,8 @@ def test_a_motor_stops_at_its_tacho_limit_counted_from_its_command(power, limit)
     for port in (1, 2):
         o = brick.outputs[port]
         assert o.run_state == 0 and o.power == 0
-        # it stopped at the limit, coasting on by at most a tenth of a wheel turn
-        assert limit <= abs(o.run) <= limit + 36
+        # it stopped at the limit: the arena moves in steps of dt, so at most one step late
+        assert limit <= abs(o.run) <= limit + _step_degrees(brick) + 1e-6
     # a new command renews the limit from where the wheel is
     _set(brick, 1, power, limit)
     assert brick.outputs[1].run == 0 and brick.outputs[1].run_state == 0x20
