@@ -14,6 +14,7 @@ them; a node process decodes them with the experiment's own schema
 from __future__ import annotations
 
 import itertools
+import time
 from collections import Counter
 from typing import Annotated, Any
 
@@ -183,7 +184,10 @@ class Channels:
     def __init__(self, key: bytes, sender: int) -> None:
         self.codecs = {c: Codec(key, ControlEnvelope, channel=c.encode()) for c in CHANNELS}
         self.sender = sender
-        self._seq = itertools.count(1)  # next() is atomic under the GIL: zenoh threads seal too
+        # Numbered from the wall clock in µs (about 2**51), not from 1: a process that comes
+        # back under the same id (a joiner restarted before go) is not taken for a replay of
+        # its former self. next() is atomic under the GIL: zenoh threads seal too.
+        self._seq = itertools.count(time.time_ns() // 1000)
         self.windows = {c: ReplayWindow() for c in CHANNELS}
 
     def seal(self, channel: str, msg: Any) -> bytes:
