@@ -21,6 +21,9 @@ class Hello(msgspec.Struct, frozen=True, tag="hello", forbid_unknown_fields=True
     """An iPkt host asks who its neighbours are."""
 
     kind: ClassVar[str] = "hello"
+    # Its receiver replies at once, within the sender's hello_timeout: a network backend
+    # hands it over on arrival, not at the receiver's next iteration (core/wire.py).
+    answered: ClassVar[bool] = True
     seq: _Seq
 
 

@@ -91,7 +91,7 @@ class Harness:
     def links(self, node):
         return 0, tuple(sorted(self.adj[node])), self.adj[node]
 
-    def send(self, src, dsts, frame, broadcast) -> None:
+    def send(self, src, dsts, frame, broadcast, prompt=False) -> None:
         self.queue.append((src, dsts, frame))
 
     def set_timer(self, node, delay, event) -> None:

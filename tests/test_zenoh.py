@@ -135,6 +135,9 @@ def test_zenoh_agrees_with_sim_on_gamma_and_eta(tmp_path, marker):
         # One row builder: the same keys, with the same meanings (docs/results.md); e.g.
         # end_time is when the run was quiesced, here once every node reached the cap.
         assert set(zen[0]) == set(sim[0])
+        # CPU while the run ran, start-up left out; zenoh's own threads' share in every row.
+        assert all(r["cpu_us_per_iteration"] > 0 for r in zen + sim)
+        assert all(0 < r["cpu_parts_us"]["zenoh-threads"] < r["cpu_us_per_iteration"] for r in zen)
         e_zen, e_sim = fmean(r["end_time"] for r in zen), fmean(r["end_time"] for r in sim)
         assert abs(e_zen - e_sim) <= 0.1 * e_sim, (e_zen, e_sim)
 
@@ -354,8 +357,14 @@ def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path,
         ):
             sub = observer.declare_subscriber("tartarus/r1/**", lambda s: got.put(str(s.key_expr)))
             time.sleep(0.3)
-            allowed = ["tartarus/r1/status/1", "tartarus/r1/node/0/rx/1", "tartarus/r1/report/1"]
+            allowed = [
+                "tartarus/r1/status/1",
+                "tartarus/r1/node/0/rx/1",
+                "tartarus/r1/node/0/now/1",  # a hello: the frame that wakes node 0
+                "tartarus/r1/report/1",
+            ]
             denied = [
+                "tartarus/r1/node/0/now/2",  # ... as if from node 2
                 "tartarus/r1/ctl",  # control and topology: the controller's
                 "tartarus/r1/topo",
                 "tartarus/r1/status/2",  # another node's keys

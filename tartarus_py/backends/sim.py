@@ -80,7 +80,9 @@ class SimBackend:
     def links(self, node: int) -> tuple[int, tuple[int, ...], frozenset[int]]:
         return self.topology.links[node]
 
-    def send(self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool) -> None:
+    def send(
+        self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool, prompt: bool
+    ) -> None:
         self.deliver(src, dsts, frame, self.plan.latency)
 
     def set_timer(self, node: int, delay: float, event: Any) -> None:

@@ -112,6 +112,12 @@ class ZenohSettings:
         lo=0,
         hi=3600,
     )
+    cpu_parts: str = param(
+        "off",
+        "'on': each node process splits its CPU into logic, codec, zenoh and loop (results' "
+        "cpu_parts_us; a system call per reading, so a little slower)",
+        choices=("off", "on"),
+    )
     join: int = param(
         0,
         "nodes that join the run from elsewhere (`tartarus node --connect ENDPOINT` on a robot "

@@ -37,8 +37,11 @@ class Port(Protocol):
         of the clock, so that a frame's epoch and its receivers always agree."""
         ...
 
-    def send(self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool) -> None:
-        """Put `frame` on the links from `src` to `dsts` (never empty)."""
+    def send(
+        self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool, prompt: bool
+    ) -> None:
+        """Put `frame` on the links from `src` to `dsts` (never empty). `prompt`: its
+        receivers answer it at once (its type is in the wire's `prompt`)."""
         ...
 
     def set_timer(self, node: int, delay: float, event: Any) -> None:
@@ -65,6 +68,7 @@ class Interpreter:
         *,
         on_change: Callable[[int], None] | None = None,
         trace: Trace | None = None,
+        prompt: Collection[type] = frozenset(),
     ) -> None:
         self.nodes = nodes
         self.codec = codec
@@ -74,6 +78,7 @@ class Interpreter:
         self.now = port.now
         self.on_change = on_change
         self.trace = trace
+        self.prompt = prompt
         self.active = True
         self.undeliverable: Counter[int] = Counter()  # per sender: sends to a non-neighbour
         self.rejected: Counter[str] = Counter()  # frames refused at decoding, per receiver
@@ -165,4 +170,4 @@ class Interpreter:
         if self.trace is not None:
             self.trace(self.now(), src, dsts, msg, len(frame))
         if dsts:
-            self.port.send(src, dsts, frame, broadcast)
+            self.port.send(src, dsts, frame, broadcast, type(msg) in self.prompt)

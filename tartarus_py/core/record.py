@@ -35,6 +35,8 @@ class NodeReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     cpu_s: Annotated[float, msgspec.Meta(ge=0)] = 0.0  # the node process's CPU time (zenoh)
     result: dict[str, Any] = {}  # the experiment's record of the node (JSON-like)
     lag: Annotated[float, msgspec.Meta(ge=0)] = 0.0  # most iterations behind its schedule
+    # CPU seconds from go by part (zenoh: backends/zenoh/meter.py): 'run', 'zenoh-threads', ...
+    cpu: dict[str, Annotated[float, msgspec.Meta(ge=0)]] = {}
 
 
 def node_report(
@@ -45,6 +47,7 @@ def node_report(
     rejected: dict[str, int] | None = None,
     cpu_s: float = 0.0,
     lag: float = 0.0,
+    cpu: dict[str, float] | None = None,
 ) -> NodeReport:
     """The report of `node` from its driver's accounting; `rejected` adds what the driver
     refused on its behalf (frames that failed to decode at it)."""
@@ -63,6 +66,7 @@ def node_report(
         cpu_s=cpu_s,
         result=node.result(),
         lag=lag,
+        cpu=cpu or {},
     )
 
 

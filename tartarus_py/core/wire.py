@@ -56,6 +56,12 @@ class Wire:
         if len(set(self.kinds)) != len(self.kinds):
             raise ValueError(f"two messages share an accounting kind: {self.kinds}")
         self.kind_of: dict[type, str] = {m: m.kind for m in messages}
+        # Types whose receiver answers at once (class attribute `answered = True`): a
+        # network backend wakes the receiver for them; any other frame may wait for the
+        # receiver's next iteration or timer, which changes nothing (it is answered by none).
+        self.prompt: frozenset[type] = frozenset(
+            m for m in messages if getattr(m, "answered", False)
+        )
         self.envelope: Any = Envelope[Union[messages]]  # noqa: UP007 - a runtime union of types
 
     def codec(self, key: bytes | None = None) -> Codec:

@@ -19,7 +19,14 @@ from tartarus_py.core.record import RunRecord
 __all__ = ["MEASURED", "REFUSED_BOUND", "build_row", "comparable", "completeness", "lag_warning"]
 
 
-MEASURED = ("started", "launch_s", "wall_s", "cpu_s_per_node")
+MEASURED = (
+    "started",
+    "launch_s",
+    "wall_s",
+    "cpu_s_per_node",
+    "cpu_us_per_iteration",
+    "cpu_parts_us",
+)
 """Fields that measure this execution (times, CPU), not the run: they vary between runs of the
 same seed; a zenoh run's `run_id` also holds a random part."""
 
@@ -94,6 +101,24 @@ def build_row(
         "launch_s": round(record.launch_s, 4),
         "wall_s": round(record.wall_s, 4),
         "cpu_s_per_node": round(cpu / max(1, len(record.reports)), 6),
+        **cpu_per_iteration(record, evaluations),
+    }
+
+
+def cpu_per_iteration(record: RunRecord, iterations: int) -> dict[str, Any]:
+    """CPU microseconds per node-iteration while the run ran (start-up left out): sim, the
+    process's; zenoh, every node process's from go, and by part (backends/zenoh/meter.py)."""
+    per = 1e6 / max(1, iterations)
+    if record.backend == "sim":
+        return {"cpu_us_per_iteration": round(record.cpu_s * per, 2), "cpu_parts_us": {}}
+    parts: dict[str, float] = {}
+    for r in record.reports.values():
+        for k, v in r.cpu.items():
+            parts[k] = parts.get(k, 0.0) + v
+    run = parts.pop("run", 0.0)
+    return {
+        "cpu_us_per_iteration": round(run * per, 2),
+        "cpu_parts_us": {k: round(v * per, 2) for k, v in sorted(parts.items())},
     }
 
 

@@ -2,6 +2,8 @@
 
 tartarus/<run>/node/<id>/rx/<src>  node <id>'s inbox, frames from node <src>: its neighbours'
                                    broadcasts and unicasts (a node listens on .../rx/*)
+tartarus/<run>/node/<id>/now/<src> the same for frames <id> answers at once (a hello: they
+                                   wake the node; inbox.py)
 tartarus/<run>/topo                topology epochs (controller only; also a queryable)
 tartarus/<run>/ctl                 go / quiesce / collect / stop / beat (controller only)
 tartarus/<run>/status/<id>         a node's signed readiness, heartbeat, solved / hosted changes
@@ -56,6 +58,14 @@ class Keys:
     def inbox(self, node: int) -> str:
         """What node `node` listens on: frames from every sender."""
         return f"{self.root}/node/{node}/rx/*"
+
+    def now(self, node: int, src: int) -> str:
+        """Where node `src` puts a frame that node `node` answers at once."""
+        return f"{self.root}/node/{node}/now/{src}"
+
+    def prompt_inbox(self, node: int) -> str:
+        """What node `node` listens on for frames it answers at once."""
+        return f"{self.root}/node/{node}/now/*"
 
     def status(self, node: int) -> str:
         return f"{self.root}/status/{node}"

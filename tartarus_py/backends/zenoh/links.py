@@ -38,7 +38,8 @@ class Links:
         self.session, self.keys, self.me = session, keys, me
         self.adj: dict[int, frozenset[int]] = {}
         self.sorted_adj: dict[int, tuple[int, ...]] = {}
-        self.inboxes: dict[int, str] = {}  # peer -> the key of our frames in its inbox
+        self.inboxes: dict[int, Any] = {}  # peer -> the key of our frames in its inbox
+        self.prompt_inboxes: dict[int, Any] = {}  # ... of our frames it answers at once
         self.window = ReplayWindow()
 
     def add(self, epochs: list[Any]) -> None:
@@ -77,15 +78,16 @@ class Links:
             return False
         return True
 
-    def put(self, dsts: tuple[int, ...], frame: bytes) -> int:
-        """The frame into each destination's inbox; the number of puts zenoh refused (no
-        router at this moment: the node learns on)."""
+    def put(self, dsts: tuple[int, ...], frame: bytes, prompt: bool = False) -> int:
+        """The frame into each destination's inbox (`prompt`: the one that wakes it); the
+        number of puts zenoh refused (no router at this moment: the node learns on)."""
         dropped = 0
-        inboxes, put = self.inboxes, self.session.put
+        inboxes, put = self.prompt_inboxes if prompt else self.inboxes, self.session.put
         for d in dsts:
             key = inboxes.get(d)
             if key is None:
-                key = inboxes[d] = self.keys.rx(d, self.me)
+                where = self.keys.now(d, self.me) if prompt else self.keys.rx(d, self.me)
+                key = inboxes[d] = zenoh.KeyExpr(where)
             try:
                 put(key, frame, congestion_control=BLOCK)
             except zenoh.ZError:

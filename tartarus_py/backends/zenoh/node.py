@@ -5,11 +5,10 @@ The process joins the router as a client, fetches the run's spec from its contro
 spec names the experiment; `resolve` turns it back into one), builds its own node from the run
 seed (a node that joins from elsewhere first asks the controller for its id), declares its
 liveliness token (a hint for observers) and its signed readiness (the status it sends every
-STATUS_EVERY_S, its heartbeat), and waits for `go`. Zenoh callbacks only put raw bytes on a
-bounded queue (what does not fit is dropped and counted); one thread decodes them and calls
-the node through the interpreter, so node logic is never entered concurrently. The node
-iterates once per `period` seconds (1 ± jitter); one that falls behind iterates back to back
-until it has caught up.
+STATUS_EVERY_S, its heartbeat), and waits for `go`. Frames wait in zenoh's channels until the
+node's one loop takes them (inbox.py), so node logic is never entered concurrently and a frame
+costs no Python callback. The node iterates once per `period` seconds (1 ± jitter); one that
+falls behind iterates back to back until it has caught up.
 
 Every node listens on its own inbox, and senders address the neighbours of the epoch they send
 in (links.py): delivery follows the edges at send time whatever the delay, and sends and
@@ -25,8 +24,6 @@ import heapq
 import json
 import math
 import os
-import queue
-import threading
 import time
 from collections import Counter
 from pathlib import Path
@@ -45,10 +42,12 @@ from tartarus_py.backends.zenoh.control import (
     Status,
     Stop,
 )
+from tartarus_py.backends.zenoh.inbox import Inbox
 from tartarus_py.backends.zenoh.join import ask, claim_id, fetch_spec, find_run
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.links import Links
-from tartarus_py.backends.zenoh.session import ZenohError, client_config, direct, open_session
+from tartarus_py.backends.zenoh.meter import Meter, TimedCodec
+from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter
@@ -60,12 +59,9 @@ if TYPE_CHECKING:
 
 __all__ = ["NodeDriver"]
 
-_DATA, _CTL, _TOPO = "data", "ctl", "topo"
-_WAKE = ("wake", None, None)
+_CTL, _TOPO = "ctl", "topo"
 DATA_BUDGET = 1000  # frames handed to the node between two looks at its clock
 CONTROL_BUDGET = 100  # control frames handled between two looks at data and the clock
-DATA_QUEUE = 20_000  # frames waiting for the node: more are dropped and counted (queue-full)
-CONTROL_QUEUE = 1_000
 STATUS_EVERY_S = 0.5  # a node's heartbeat: its status, sent this often even when unchanged
 CONTROLLER_GRACE_S = 10.0  # no valid controller frame this long (router in reach): node ends
 
@@ -75,10 +71,7 @@ class NodeDriver:
         self.args = args
         self.me = args.node
         self.plane: Channels | None = None  # the run's control channels, once the spec is in
-        self.q: queue.SimpleQueue = queue.SimpleQueue()  # data frames
-        self.cq: queue.SimpleQueue = queue.SimpleQueue()  # control and topology: served first
-        self.overflow: Counter[str] = Counter()  # frames dropped by a full queue (zenoh threads)
-        self.overflow_lock = threading.Lock()
+        self.inbox: Inbox | None = None
         self.timers: list[tuple[float, int, Any]] = []
         self.timer_seq = 0
         self.rejected: Counter[str] = Counter()  # control frames refused, sends dropped
@@ -110,6 +103,7 @@ class NodeDriver:
             # Each on its own: a robot's body must stop even if zenoh refuses to undeclare.
             for close in (
                 *(obj.undeclare for obj in reversed(self._closers)),
+                self.inbox.close if self.inbox is not None else None,
                 self.node.close if self.node is not None else None,
                 self.events.close if self.events is not None else None,
                 self.session.close,
@@ -148,50 +142,34 @@ class NodeDriver:
         self.timing = np.random.default_rng(seeds.timing[self.me])
         wire = self.experiment.wire
         self.acc = Accounting(plan.nodes, plan.counting, wire.kinds)
+        self.meter = m = Meter(a.zenoh.cpu_parts == "on")
+        codec = wire.codec(self.run_key)
         self.interp = Interpreter(
-            {self.me: self.node}, wire.codec(self.run_key), self.acc, wire.kind_of, self
+            {self.me: self.node},
+            TimedCodec(codec, m) if m.split else codec,
+            self.acc,
+            wire.kind_of,
+            self,
+            prompt=wire.prompt,
         )
+        for entry in ("start", "iterate", "done", "timer", "deliver"):
+            setattr(self.interp, entry, m.timed("interp", getattr(self.interp, entry)))
         self.interp.active = False  # until go
         if a.out:
             Path(a.out).mkdir(parents=True, exist_ok=True)
             self.events = open(Path(a.out) / "events.jsonl", "a", encoding="utf-8")  # noqa: SIM115
         self.links_ = Links(s, self.keys, self.me)
+        self._put = m.timed("put", self.links_.put)
         self._declare()
         self._publish_status()  # ready: the controller counts a node alive from this frame
         if not a.launched:
             print(f"tartarus node: joined run {run} as node {self.me}", flush=True)
 
-    def _dropped(self, what: str) -> None:
-        with self.overflow_lock:
-            self.overflow[what] += 1
-
     def _declare(self) -> None:
-        s, k, q, cq = self.session, self.keys, self.q, self.cq
-        put, qsize, node_of = q.put, q.qsize, Keys.node_of
-
-        def cput(item: tuple) -> None:
-            if cq.qsize() >= CONTROL_QUEUE:
-                self._dropped("queue-full-control")
-                return
-            cq.put(item)
-            put(_WAKE)  # wake the loop if it is waiting for data
-
-        def data(x: Any) -> None:
-            if qsize() >= DATA_QUEUE:  # a flood: the node iterates on, the loss is counted
-                self._dropped("queue-full")
-                return
-            # The sender named by the key (the router lets node i put only on .../rx/i when
-            # its ACL is on); a frame that claims another is refused as `source`.
-            src = node_of(str(x.key_expr))
-            put((_DATA, x.payload.to_bytes(), -1 if src is None else src))
-
-        self._closers += [
-            s.declare_subscriber(k.ctl, direct(lambda x: cput((_CTL, x.payload.to_bytes(), None)))),
-            s.declare_subscriber(
-                k.topo, direct(lambda x: cput((_TOPO, x.payload.to_bytes(), None)))
-            ),
-            s.declare_subscriber(k.inbox(self.me), direct(data)),
-        ]
+        s, k = self.session, self.keys
+        self.inbox = Inbox(s, k, self.me, (_CTL, _TOPO))
+        self.inbox.frame = self.meter.timed("take", self.inbox.frame)
+        self.inbox.wait = self.meter.timed("take", self.inbox.wait)
         block = zenoh.CongestionControl.BLOCK
         self.status_pub = s.declare_publisher(k.status(self.me), congestion_control=block)
         self._closers.append(self.status_pub)
@@ -210,8 +188,10 @@ class NodeDriver:
         e = self._epoch()
         return e, self.links_.sorted_adj[e], self.links_.adj[e]
 
-    def send(self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool) -> None:
-        self.rejected["send-dropped"] += self.links_.put(dsts, frame)
+    def send(
+        self, src: int, dsts: tuple[int, ...], frame: bytes, broadcast: bool, prompt: bool
+    ) -> None:
+        self.rejected["send-dropped"] += self._put(dsts, frame, prompt)
 
     def set_timer(self, node: int, delay: float, event: Any) -> None:
         self.timer_seq += 1
@@ -220,33 +200,31 @@ class NodeDriver:
     # --- the loop ------------------------------------------------------------------------------
 
     def _loop(self) -> None:
+        inbox, me, deliver, admit = self.inbox, self.me, self.interp.deliver, self._admit
         while not self.stopped:
             # Control and topology first: a node behind on data must not apply epochs late.
             # A budget: a flood of (forged) control frames cannot stop the node's iterations.
             for _ in range(CONTROL_BUDGET):
-                try:
-                    self._handle(*self.cq.get_nowait())
-                except queue.Empty:
+                item = inbox.control()
+                if item is None:
                     break
-            try:
-                item = self.q.get(timeout=self._wait() if self.cq.empty() else 0.0)
-            except queue.Empty:
-                item = None
-            # Everything that has arrived goes to the node before its next iteration: a node
-            # whose iterations are long (a robot) would otherwise fall behind its queue and
-            # meet frames of epochs it no longer knows. A budget keeps iterations going
-            # under a flood; control frames interrupt it.
-            handled = 0
-            while item is not None:
                 self._handle(*item)
+            frame = inbox.frame()
+            if frame is None and not inbox.cq:
+                inbox.wait(self._wait())
+                frame = inbox.frame()
+            # Everything that has arrived goes to the node before its next iteration or
+            # timer (a node whose iterations are long, a robot, would otherwise meet frames
+            # of epochs it no longer knows). A budget keeps iterations going under a flood;
+            # control frames interrupt it.
+            handled = 0
+            while frame is not None:
+                deliver(frame[0], (me,), frame[1], admit)
                 handled += 1
-                if handled >= DATA_BUDGET or not self.cq.empty():
+                if handled >= DATA_BUDGET or inbox.cq:
                     break
-                try:
-                    item = self.q.get_nowait()
-                except queue.Empty:
-                    item = None
-            if self.collect and self.q.empty():
+                frame = inbox.frame()
+            if self.collect and frame is None:
                 self.collect = False
                 self._report()
             self._due()
@@ -319,10 +297,8 @@ class NodeDriver:
 
     # --- incoming ------------------------------------------------------------------------------
 
-    def _handle(self, kind: str, payload: bytes | None, src: int | None) -> None:
-        if kind == _DATA:
-            self.interp.deliver(payload, (self.me,), src, self._admit)
-        elif kind == _CTL:
+    def _handle(self, kind: str, payload: bytes) -> None:
+        if kind == _CTL:
             self._on_ctl(payload)
         elif kind == _TOPO:
             self._on_topo(payload)
@@ -347,6 +323,7 @@ class NodeDriver:
             self.t0, self.period = time.monotonic() + (msg.t0 - time.time()), msg.period
             self.next_at = float(self.timing.random())  # start phase, as in the sim backend
             self.interp.active = True
+            self.meter.start()
         elif isinstance(msg, Quiesce):
             self.quiesced = True
             self.interp.active = False
@@ -402,8 +379,8 @@ class NodeDriver:
                 pass
 
     def _report(self) -> None:
-        with self.overflow_lock:
-            dropped = Counter(self.overflow)
+        with self.inbox.lock:
+            dropped = Counter(self.inbox.dropped)
         report = node_report(
             self.node,
             self.acc,
@@ -411,6 +388,7 @@ class NodeDriver:
             rejected=dict(self.interp.rejected + self.rejected + dropped),
             cpu_s=time.process_time(),
             lag=self.lag,
+            cpu=self.meter.parts(),
         )
         self.session.put(
             self.keys.report(self.me),

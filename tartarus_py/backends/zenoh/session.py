@@ -161,10 +161,12 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
         i = int(m.group("id"))
         own = [
             _rule(f"n{i}-put", "ingress", ["put"],
-                  [f"{t}/node/*/rx/{i}", f"{t}/status/{i}", f"{t}/report/{i}"]),
-            _rule(f"n{i}-sub", "ingress", ["declare_subscriber"], [f"{t}/node/{i}/rx/*"]),
+                  [f"{t}/node/*/rx/{i}", f"{t}/node/*/now/{i}", f"{t}/status/{i}",
+                   f"{t}/report/{i}"]),
+            _rule(f"n{i}-sub", "ingress", ["declare_subscriber"],
+                  [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*"]),
             _rule(f"n{i}-token", "ingress", ["liveliness_token"], [f"{t}/alive/{i}"]),
-            _rule(f"n{i}-inbox", "egress", ["put"], [f"{t}/node/{i}/rx/*"]),
+            _rule(f"n{i}-inbox", "egress", ["put"], [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*"]),
         ]  # fmt: skip
         rules += own
         subjects.append({"id": f"s-{user}", "usernames": [user]})
