@@ -1,15 +1,19 @@
-"""Benchmark of the zenoh backend (issues 3 and 9's performance figures).
+"""Benchmark of the zenoh backend (issues 3, 9 and 12's figures), each next to its baseline
+measured in the same command.
 
-Prints: launch-to-all-alive time and total PSS of a 100-node swarm; message throughput of the
-project's transport as a node runs it (codec frame + BLOCK publisher + direct callback + queue
-+ MAC check and decode on the node's thread) as a ratio of raw zenoh-python pub/sub measured in
-the same process on the same frame sizes (100 B, 2 KB), with its default callback and a direct
-one; 100 nodes at 10 iterations/s for --soak seconds (lost messages = sends − receives in
-unicast counting, CPU per node); the wall time of one 80-node b-cast and one 80-node iPkt run;
-and learning robots (`--parts robots`): 100 robot processes with simulated bodies, launch to
-all alive, CPU per robot-iteration against the sim backend's in this process, and the wall
-time of a 100-robot S1 run on zenoh and on sim.
-Run: .venv/bin/python bench/bench_zenoh.py [--soak 60] [--parts launch,throughput,soak,runs,robots]
+Parts (`--parts`, comma-separated):
+- `launch`: 100 node processes, launch to all alive and total PSS;
+- `cost`: CPU per node-iteration of a 100-node b-cast run on zenoh against the same run on
+  the sim backend in this process, and its split by part (a second run, `--cpu-parts on`);
+- `fast`: faster than real time, 100 nodes at --period 0.02 and 20 at 0.01, against sim
+  (frames lost, gamma, eta, lag);
+- `throughput`: the transport as a node runs it against raw zenoh-python with a channel
+  handler and with a direct callback, 100 B and 2 KB (bench/transport.py), and the codec's
+  microseconds per frame;
+- `soak`: 100 nodes at 10 iterations/s for --soak seconds (lost = sends - receives);
+- `runs`: one 80-node b-cast and one 80-node iPkt run, wall time;
+- `robots`: 100 robot processes with simulated bodies against sim.
+Run: .venv/bin/python bench/bench_zenoh.py [--soak 60] [--parts launch,cost,fast,throughput]
 """
 
 from __future__ import annotations
@@ -17,17 +21,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import queue
 import threading
 import time
 from pathlib import Path
 
-import zenoh
-
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.backends.zenoh.session import (
-    client_config,
-    direct,
     open_session,
     router_config,
     router_locators,
@@ -35,13 +34,11 @@ from tartarus_py.backends.zenoh.session import (
 from tartarus_py.config import RunParams, ZenohSettings, learn_from_mapping
 from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments import resolve
-from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
-from tartarus_py.experiments.orgate.nodes import Controller
+from tartarus_py.experiments.orgate.experiment import RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
 from tartarus_py.experiments.robots.experiment import LearningRobots
 from tartarus_py.experiments.robots.runs import Bodies, learn_row, plan_learn
 from tartarus_py.experiments.sweep import PRELOAD
-from tartarus_py.ipm.ipkt import Payload
 
 
 def _descendants(root: int) -> list[int]:
@@ -92,72 +89,13 @@ def swarm_launch_and_pss(launcher, n: int = 100) -> dict:
     return {"launch_s": row["launch_s"], "pss_mb": peak["kb"] / 1024, "procs": peak["procs"]}
 
 
-def throughput(endpoint: str, size: int, count: int) -> dict[str, float]:
-    """Messages per second on one key, same frame size: raw zenoh-python pub/sub (its default
-    callback, and a direct one) against the project's transport as a node runs it."""
-    z = ZenohSettings()
-    codec = OrGateSharing.wire.codec(b"k" * 32)
-
-    # A controller message whose frame is about `size` bytes; the application builds it once,
-    # the transport encodes, MACs, sends, receives, checks and decodes it every time.
-    k = max(1, (size - 60) // 9)
-    msg = Controller(payload=Payload(weights=[0.5] * k, fitness=3.0))
-    raw_payload = b"x" * len(codec.encode(1, msg, 0))
-    results = {}
-    with (
-        open_session(client_config(z, endpoint), joining=endpoint) as pub_s,
-        open_session(client_config(z, endpoint), joining=endpoint) as sub_s,
-    ):
-        for mode in ("raw", "raw-direct", "ours"):
-            key = f"bench/{mode}/{size}"
-            done = threading.Event()
-            got = [0]
-            if mode != "ours":
-
-                def cb(sample, got=got, done=done):
-                    sample.payload.to_bytes()
-                    got[0] += 1
-                    if got[0] == count:
-                        done.set()
-
-                sub = sub_s.declare_subscriber(key, cb if mode == "raw" else direct(cb))
-            else:
-                # As NodeDriver does: a direct callback queues the bytes, the node's one
-                # thread checks and decodes them.
-                q: queue.SimpleQueue = queue.SimpleQueue()
-                sub = sub_s.declare_subscriber(
-                    key, direct(lambda s, q=q: q.put(s.payload.to_bytes()))
-                )
-
-                def consume(q=q, got=got, done=done):
-                    while got[0] < count:
-                        codec.decode(q.get())
-                        got[0] += 1
-                    done.set()
-
-                threading.Thread(target=consume, daemon=True).start()
-            # Publishers as node processes set theirs: BLOCK, zenoh's batching on.
-            pub = pub_s.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
-            time.sleep(0.3)
-            t0 = time.perf_counter()
-            if mode == "ours":
-                for _ in range(count):
-                    pub.put(codec.encode(1, msg, 0))
-            else:
-                for _ in range(count):
-                    pub.put(raw_payload)
-            done.wait(60)
-            results[mode] = got[0] / (time.perf_counter() - t0)
-            sub.undeclare()
-            pub.undeclare()
-    return results
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--soak", type=float, default=60.0, help="seconds of the 100-node soak")
     ap.add_argument(
-        "--parts", default="launch,throughput,soak,runs", help="which parts to run, comma-separated"
+        "--parts",
+        default="launch,cost,fast,throughput",
+        help="which parts to run, comma-separated (launch,cost,fast,throughput,soak,runs,robots)",
     )
     args = ap.parse_args()
     parts = set(args.parts.split(","))
@@ -169,6 +107,10 @@ def main() -> None:
     with ZenohLauncher(ZenohSettings(), resolve=resolve, preload=PRELOAD, nodes=100) as launcher:
         if "launch" in parts:
             _launch(launcher)
+        if "cost" in parts:
+            _cost(launcher)
+        if "fast" in parts:
+            _fast(launcher)
         if "throughput" in parts:
             _throughput()
         if "soak" in parts:
@@ -183,43 +125,82 @@ def _launch(launcher) -> None:
     s = swarm_launch_and_pss(launcher)
     print(
         f"100 node processes: launch to all alive {s['launch_s']:.2f} s "
-        f"(= {s['launch_s'] / 2:.2f} x the 2 s budget); total PSS {s['pss_mb']:.0f} MB "
-        f"over {s['procs']} processes (= {s['pss_mb'] / 1024:.2f} x the 1 GB budget)"
+        f"(= {s['launch_s']:.2f} x the 1 s target); total PSS {s['pss_mb']:.0f} MB "
+        f"over {s['procs']} processes (= {s['pss_mb'] / 700:.2f} x the 0.7 GB target)"
     )
 
 
-def codec_cost(size: int, n: int = 20000) -> tuple[float, float]:
-    """Microseconds to encode and to decode one frame of about `size` bytes (best of 5)."""
-    import timeit
-
-    codec = OrGateSharing.wire.codec(b"k" * 32)
-    msg = Controller(payload=Payload(weights=[0.5] * max(1, (size - 60) // 9), fitness=3.0))
-    frame = codec.encode(1, msg, 0)
-    enc = min(timeit.repeat(lambda: codec.encode(1, msg, 0, 7), number=n, repeat=5))
-    dec = min(timeit.repeat(lambda: codec.decode(frame), number=n, repeat=5))
-    return enc / n * 1e6, dec / n * 1e6
-
-
 def _throughput() -> None:
-    # Alternate the modes and take medians: a burst of tiny puts finishes in tens of ms, and
+    from transport import codec_cost, throughput
+
+    # Alternate the receivers and take medians: a burst of puts finishes in tens of ms, and
     # one disturbance on this machine changes it several-fold.
     with open_session(router_config(ZenohSettings(listen="tcp/127.0.0.1:0"))) as r:
         ep = router_locators(r)[0]
-        for size, count in ((100, 60000), (2000, 20000)):
+        for size, count in ((100, 100_000), (2000, 30_000)):
             runs = [throughput(ep, size, count) for _ in range(3)]
-            med = {m: sorted(r[m] for r in runs)[1] for m in runs[0]}
-            ratio = sorted(r["ours"] / r["raw"] for r in runs)[1]
-            ratio_d = sorted(r["ours"] / r["raw-direct"] for r in runs)[1]
+            med = {m: sorted(x[m] for x in runs)[1] for m in runs[0]}
+            ratio = sorted(x["ours"] / x["raw-channel"] for x in runs)[1]
+            ratio_cb = sorted(x["ours"] / x["raw-callback"] for x in runs)[1]
             enc, dec = codec_cost(size)
             print(
-                f"throughput {size:>4} B: raw zenoh {med['raw']:,.0f} msg/s (direct callback "
-                f"{med['raw-direct']:,.0f}), project transport {med['ours']:,.0f} msg/s (medians "
-                f"of 3); ratio {ratio:.2f} x raw, {ratio_d:.2f} x raw with a direct callback"
+                f"throughput {size:>4} B: the node's path {med['ours']:,.0f} msg/s "
+                f"(= {med['ours'] / 200_000:.2f} x the 200,000 target); raw zenoh-python with a "
+                f"channel handler {med['raw-channel']:,.0f}, with a direct callback "
+                f"{med['raw-callback']:,.0f} (medians of 3); ratio {ratio:.2f} x raw with a "
+                f"channel (target 0.35), {ratio_cb:.2f} x raw with a callback"
             )
-            print(
-                f"  per message: raw zenoh put+callback {1e6 / med['raw']:.1f} us; the project's "
-                f"codec alone {enc:.1f} us to encode+MAC, {dec:.1f} us to check+decode"
-            )
+            print(f"  codec: {enc:.1f} us to encode+MAC, {dec:.1f} us to check+decode a frame")
+
+
+def _run_pair(launcher, n: int, period: float, iterations: int) -> tuple[dict, dict]:
+    """One b-cast run of n nodes to the cap on zenoh (through `launcher`) and on sim."""
+    p = RunParams(until="cap", iterations=iterations, period=period)
+    spec = RunSpec(n, "bcast", 0, 0, 0, run_seed(0, n, 0), p)
+    return run_one(spec, runner=launcher.run), run_one(spec)
+
+
+def _cost(launcher) -> None:
+    from tartarus_py.backends.zenoh.launcher import ZenohLauncher
+
+    # 0.05 s: the shortest period at which this machine keeps 100 nodes on time.
+    zen, sim = _run_pair(launcher, 100, 0.05, 200)
+    z, s = zen["cpu_us_per_iteration"], sim["cpu_us_per_iteration"]
+    print(
+        f"CPU per node-iteration, 100 nodes at --period 0.05 (200 iterations, b-cast): zenoh "
+        f"{z:.0f} us (= {z / 250:.2f} x the 250 us target), sim {s:.0f} us in this process "
+        f"(zenoh = {z / s:.1f} x sim; goal 5 x); of it zenoh's own threads "
+        f"{zen['cpu_parts_us']['zenoh-threads']:.0f} us; max lag {zen['max_lag']:.1f}"
+    )
+    z_parts = dataclasses.replace(launcher.z, cpu_parts="on")
+    with ZenohLauncher(z_parts, resolve=resolve, preload=PRELOAD, nodes=100) as split:
+        zen, _ = _run_pair(split, 100, 0.05, 200)
+    parts = zen["cpu_parts_us"]
+    text = ", ".join(f"{k} {v:.0f}" for k, v in sorted(parts.items(), key=lambda kv: -kv[1]))
+    print(
+        f"  split (--cpu-parts on, {zen['cpu_us_per_iteration']:.0f} us in all, the readings "
+        f"included): {text} us"
+    )
+
+
+def _fast(launcher) -> None:
+    for n, period, iterations in ((100, 0.02, 300), (20, 0.01, 500)):
+        zen, sim = _run_pair(launcher, n, period, iterations)
+        lost = zen["sends"] - zen["receives"]
+        eta = (
+            f"eta {zen['eta']:.2f} vs {sim['eta']:.2f}"
+            if zen["eta"] is not None and sim["eta"] is not None
+            else f"eta {zen['eta']} vs {sim['eta']}"
+        )
+        print(
+            f"faster than real time, {n} nodes at --period {period:g} ({iterations} iterations, "
+            f"b-cast): {zen['sends']} sent, {zen['receives']} received, lost {lost}; gamma "
+            f"{zen['gamma']:.1f} vs sim {sim['gamma']:.1f} "
+            f"({(zen['gamma'] / sim['gamma'] - 1) * 100:+.1f} %, target within 5 %); {eta}; "
+            f"max lag {zen['max_lag']:.1f} iterations; "
+            f"{'complete' if zen['complete'] else 'incomplete: ' + '; '.join(zen['incomplete'])}"
+            f"; CPU {zen['cpu_us_per_iteration']:.0f} us per node-iteration"
+        )
 
 
 def _soak(launcher, seconds: float) -> None:
