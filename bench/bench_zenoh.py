@@ -12,7 +12,9 @@ Parts (`--parts`, comma-separated):
   microseconds per frame;
 - `soak`: 100 nodes at 10 iterations/s for --soak seconds (lost = sends - receives);
 - `runs`: one 80-node b-cast and one 80-node iPkt run, wall time;
-- `robots`: 100 robot processes with simulated bodies against sim.
+- `robots`: 100 robot processes with simulated bodies against sim;
+- `hosts`: 60 nodes over 3 host agents in network namespaces (each with its own router,
+  chained over veth links; needs root), wall time against the same run from this launcher.
 Run: .venv/bin/python bench/bench_zenoh.py [--soak 60] [--parts launch,cost,fast,throughput]
 """
 
@@ -94,8 +96,9 @@ def main() -> None:
     ap.add_argument("--soak", type=float, default=60.0, help="seconds of the 100-node soak")
     ap.add_argument(
         "--parts",
-        default="launch,cost,fast,throughput",
-        help="which parts to run, comma-separated (launch,cost,fast,throughput,soak,runs,robots)",
+        default="launch,cost,fast,throughput,hosts",
+        help="which parts to run, comma-separated "
+        "(launch,cost,fast,throughput,hosts,soak,runs,robots)",
     )
     args = ap.parse_args()
     parts = set(args.parts.split(","))
@@ -119,6 +122,8 @@ def main() -> None:
             _runs(launcher)
         if "robots" in parts:
             _robots(launcher)
+        if "hosts" in parts:
+            _hosts(launcher)
 
 
 def _launch(launcher) -> None:
@@ -265,6 +270,45 @@ def _robots(launcher) -> None:
         f"max lag {zen['max_lag']:.0f} iterations), sim {sim['wall_s']:.1f} s "
         f"(= {zen['wall_s'] / sim['wall_s']:.2f} x); antibodies per robot "
         f"{zen['antibodies']:.1f} vs {sim['antibodies']:.1f}"
+    )
+
+
+def _hosts(launcher) -> None:
+    import json
+    import subprocess
+    import sys
+    import tempfile
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    from netns import hosted, in_ns, netns_reason
+
+    why = netns_reason()
+    if why is not None:
+        print(f"hosts: skipped ({why})")
+        return
+    spec = RunSpec(60, "bcast", 0, 0, 0, run_seed(0, 60, 0), RunParams(until="cap", iterations=40))
+    t0 = time.perf_counter()
+    local = run_one(spec, runner=launcher.run)
+    one = time.perf_counter() - t0
+    env = {**os.environ, "TARTARUS_SWARM_KEY": "5a" * 32}
+    with tempfile.TemporaryDirectory() as out, hosted(3, 20, env) as (ctl, _, endpoint, _):
+        args = [
+            "emulate", "--backend", "zenoh", "--connect", endpoint, "--hosts", "3",
+            "--nodes", "60", "--runs", "1", "--schemes", "bcast", "--until", "cap",
+            "--iterations", "40", "--quiet", "--out", out,
+        ]  # fmt: skip
+        t0 = time.perf_counter()
+        proc = in_ns(ctl, *args, env=env)
+        _, err = proc.communicate(timeout=300)
+        wall = time.perf_counter() - t0
+        if proc.returncode != 0:
+            raise subprocess.SubprocessError(err)
+        row = json.loads((Path(out) / "runs.jsonl").read_text().splitlines()[0])
+    print(
+        f"60 nodes over 3 namespaced hosts (40 iterations, b-cast): {wall:.1f} s wall for the "
+        f"whole command (hosts gathered, run, results written) against {one:.1f} s for the "
+        f"same run from this launcher; gamma {row['gamma']:.1f} vs {local['gamma']:.1f}, "
+        f"sends = receives: {row['sends'] == row['receives']}, complete: {row['complete']}"
     )
 
 

@@ -154,7 +154,9 @@ def run_router(args: argparse.Namespace) -> int:
     done = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: done.set())
     try:
-        print("tartarus router: listening on " + " ".join(router_locators(session)), flush=True)
+        joined = f", joining {z.connect}" if z.connect else ""
+        locators = " ".join(router_locators(session))
+        print(f"tartarus router: listening on {locators}{joined}", flush=True)
         while not done.wait(0.5):
             pass
     except KeyboardInterrupt:

@@ -112,6 +112,13 @@ class ZenohSettings:
         lo=0,
         hi=3600,
     )
+    hosts: int = param(
+        0,
+        "with --connect: wait for this many host agents (`tartarus host --connect ENDPOINT "
+        "--slots K` on each machine) and run every node on them",
+        lo=0,
+        hi=10_000,
+    )
     cpu_parts: str = param(
         "off",
         "'on': each node process splits its CPU into logic, codec, zenoh and loop (results' "
@@ -128,6 +135,8 @@ class ZenohSettings:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.hosts and not self.connect:
+            raise ConfigError("--hosts needs --connect ENDPOINT: the router the host agents reach")
         tls = [f for f in ("tls_root_ca", "tls_cert", "tls_key") if getattr(self, f)]
         for flag, endpoint in (("--connect", self.connect), ("--listen", self.listen)):
             if tls and endpoint and not endpoint.startswith("tls/"):

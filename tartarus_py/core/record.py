@@ -85,6 +85,7 @@ class RunRecord:
     rejected: dict[str, int] = field(default_factory=dict)  # refused by the driver itself
     dead_nodes: list[int] = field(default_factory=list)
     hung_nodes: list[int] = field(default_factory=list)  # alive but silent: evicted (zenoh)
+    hosts: dict[str, list[int]] = field(default_factory=dict)  # host agent -> its nodes (zenoh)
     router_lost: bool = False  # the controller lost its router for good: the run was cut short
     ipkts_lost: int = 0  # iPkts held by nodes that died
     run_id: str = ""  # its id in zenoh key expressions ('' in sim)

@@ -91,6 +91,7 @@ def build_row(
         "solved_final": record.solved_final,
         "dead_nodes": sorted(record.dead_nodes),
         "hung_nodes": sorted(record.hung_nodes),
+        "hosts": record.hosts,
         "ipkts_lost": record.ipkts_lost,
         "max_lag": round(max((r.lag for r in record.reports.values()), default=0.0), 3),
         "reports_missing": sorted(i for i in range(n) if i not in record.reports),

@@ -23,12 +23,15 @@ import multiprocessing as mp
 import secrets
 import shutil
 import tempfile
+import threading
+import time
 from collections.abc import Callable, Mapping, Sequence
 from multiprocessing import forkserver
 from typing import Any
 
 import zenoh
 
+from tartarus_py.backends.zenoh.hosts import Assign, HostPool
 from tartarus_py.backends.zenoh.run import ZenohRun
 from tartarus_py.backends.zenoh.session import (
     ZenohError,
@@ -85,6 +88,8 @@ class ZenohLauncher:
         self.session: zenoh.Session | None = None
         self.endpoint = ""
         self.key = swarm_key(z)
+        self.pool: HostPool | None = None
+        self.pool_lock = threading.Lock()
 
     def __enter__(self) -> ZenohLauncher:
         if "forkserver" in mp.get_all_start_methods():
@@ -106,7 +111,73 @@ class ZenohLauncher:
             except BaseException:
                 shutil.rmtree(self.private_dir, ignore_errors=True)
                 raise
+        if self.z.hosts:
+            try:
+                self._gather_hosts()
+            except BaseException:
+                self.__exit__()
+                raise
         return self
+
+    # --- host agents (hosts.py) --------------------------------------------------------------
+
+    def _gather_hosts(self) -> None:
+        """Take the first z.hosts host agents that offer, within --launch-timeout."""
+        z = self.z
+        if self.key is None:
+            raise ZenohError(
+                "--hosts needs the swarm key (--swarm-key-file or $TARTARUS_SWARM_KEY): host "
+                "agents know their controller by it"
+            )
+        self.pool = pool = HostPool(self.key, z.hosts)
+        s = self.session
+
+        def on_offer(sample: Any) -> None:
+            with self.pool_lock:
+                answers = pool.on_offer(sample.payload.to_bytes(), time.monotonic())
+                frames = [(key, pool.signer.seal(msg)) for key, msg in answers]
+            for key, frame in frames:
+                try:
+                    s.put(key, frame)
+                except zenoh.ZError:  # no router now: the agent offers again
+                    pass
+
+        self._host_sub = s.declare_subscriber("tartarus/host/*/offer", on_offer)
+        print(f"tartarus: waiting for {z.hosts} host agents at {self.endpoint}", flush=True)
+        deadline = time.monotonic() + z.launch_timeout
+        while not pool.complete():
+            if time.monotonic() > deadline:
+                raise ZenohError(
+                    f"only {len(pool.hosts)} of {z.hosts} host agents offered within "
+                    f"{z.launch_timeout:g} s (tartarus host --connect ... --slots K)"
+                )
+            time.sleep(0.05)
+        print("tartarus: hosts " + ", ".join(pool.hosts), flush=True)
+
+    def place(self, run: str, nodes: int) -> dict[str, list[int]]:
+        """Nodes 0..nodes-1 of `run` on the hosts ({} without hosts), each host told."""
+        if self.pool is None:
+            return {}
+        with self.pool_lock:
+            try:
+                placed = self.pool.place(nodes)
+            except ValueError as exc:
+                raise ZenohError(str(exc)) from None
+            frames = [
+                (self.pool.agent_key(h), self.pool.signer.seal(Assign(run=run, nodes=ns)))
+                for h, ns in placed.items()
+                if ns
+            ]
+        for key, frame in frames:
+            self.session.put(key, frame, congestion_control=zenoh.CongestionControl.BLOCK)
+        return placed
+
+    def gone_hosts(self) -> list[str]:
+        """Hosts whose agent has been silent too long (their nodes are dead)."""
+        if self.pool is None:
+            return []
+        with self.pool_lock:
+            return self.pool.gone(time.monotonic())
 
     def _open_router(self) -> None:
         z = self.z
@@ -142,6 +213,17 @@ class ZenohLauncher:
         return locators[0]
 
     def __exit__(self, *exc: object) -> None:
+        if getattr(self, "_host_sub", None) is not None:
+            try:
+                self._host_sub.undeclare()
+                with self.pool_lock:
+                    frames = [(k, self.pool.signer.seal(m)) for k, m in self.pool.release()]
+                block = zenoh.CongestionControl.BLOCK
+                for key, frame in frames:  # the hosts may serve another controller now
+                    self.session.put(key, frame, congestion_control=block)
+            except Exception:  # noqa: BLE001 - the session closes anyway
+                pass
+            self._host_sub = None
         if self.session is not None:
             self.session.close()
             self.session = None

@@ -7,6 +7,7 @@ The launcher starts `main(NodeArgs(...))` in a forkserver child for every node i
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import sys
@@ -31,6 +32,7 @@ _NODE_RUNTIME = (
     "rx: (handover: app), net: (handover: app))"
 )
 NODE_NICENESS = 5  # launched node processes yield to their launcher
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,19 @@ def _one_line(exc: BaseException) -> str:
     return text[0] if text else type(exc).__name__
 
 
+def _end_with_parent() -> None:
+    """SIGTERM from the kernel when the process that started this one (the forkserver of a
+    launcher or host agent) ends: a killed launcher or host agent leaves no node behind."""
+    parent = os.getppid()
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):  # not Linux: the launcher's end_processes only
+        return
+    now = os.getppid()
+    if now == 1 or now != parent:  # it ended before the request: init or a subreaper has us
+        raise SystemExit(143)
+
+
 def _terminate(signum: int, frame: Any) -> None:
     raise SystemExit(143)  # unwinds through the node's close(): a robot's motors stop
 
@@ -75,6 +90,8 @@ def main(args: NodeArgs) -> int:
         os.nice(NODE_NICENESS)
     os.environ.setdefault("ZENOH_RUNTIME", _NODE_RUNTIME)
     signal.signal(signal.SIGTERM, _terminate)
+    if args.launched:
+        _end_with_parent()
     try:
         NodeDriver(args).run()
     except (ZenohError, OSError, zenoh.ZError) as exc:

@@ -100,6 +100,7 @@ class ZenohRun:
         self.topology = build_topology(plan, RunSeeds(plan.run_seed, plan.nodes))
         self.epochs: dict[int, Epoch] = {}
         self.procs: dict[int, Any] = {}
+        self.placed: dict[str, list[int]] = {}  # host agent -> the nodes it runs (hosts.py)
         self.decls: list[Any] = []
         self.alive: set[int] = set()  # nodes whose signed readiness has come
         self.beats = Heartbeats(plan.period, launcher.z.router_grace)
@@ -209,7 +210,9 @@ class ZenohRun:
         node_z = dataclasses.replace(
             z, password="", password_file="", node_password="", node_password_file=""
         )
-        for i in range(self.n - self.join):
+        self.placed = self.l.place(self.run_id, self.n - self.join)
+        remote = {i for nodes in self.placed.values() for i in nodes}
+        for i in (i for i in range(self.n - self.join) if i not in remote):
             user, password = self.l.credentials(i)
             args = NodeArgs(
                 self.l.endpoint,
@@ -368,6 +371,10 @@ class ZenohRun:
             if proc.exitcode is not None and i not in self.dead:
                 self._died(i, now)
         testing = lambda i: i in self.state and self.state[i].testing  # noqa: E731
+        for host in self.l.gone_hosts():  # its agent is gone: its nodes with it
+            for i in self.placed.get(host, ()):
+                if i not in self.dead:
+                    self._died(i, now)
         for i, hung in list(self.beats.silent(at, self.procs, self.dead, testing)):
             if hung:
                 self.hung.add(i)
@@ -413,6 +420,7 @@ class ZenohRun:
             rejected=dict(self.rejected),
             dead_nodes=sorted(self.dead),
             hung_nodes=sorted(self.hung),
+            hosts=self.placed,
             router_lost=self.beats.router_lost,
             ipkts_lost=sum(self.state[i].residents for i in self.dead if i in self.state),
             run_id=self.run_id,

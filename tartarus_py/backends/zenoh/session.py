@@ -224,6 +224,14 @@ def router_config(z: ZenohSettings, nodes: int = 0, users_dir: str = "") -> zeno
     _insert(conf, "listen/endpoints", [listen])
     _insert(conf, "listen/exit_on_failure", True)
     _insert(conf, "adminspace/enabled", True)  # to read back the real locator of port 0
+    if z.connect:
+        # A chain of routers, one per machine (`tartarus router --listen A --connect B`):
+        # this one joins the router at B (retrying while it is away), and zenoh routes each
+        # frame to the router of its receiver, so co-located nodes talk through their own.
+        _insert(conf, "connect/endpoints", [z.connect])
+        if z.user and z.password:  # its account at the router it joins
+            _insert(conf, "transport/auth/usrpwd/user", z.user)
+            _insert(conf, "transport/auth/usrpwd/password", z.password)
     lines: list[str] = []
     if z.users_file:
         users = _private(z.users_file, "--users-file")

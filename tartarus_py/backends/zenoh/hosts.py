@@ -1,0 +1,197 @@
+"""Swarms across hosts: the host agents a controller places nodes on (docs/zenoh.md, "Swarms
+across hosts").
+
+A host agent (`tartarus host --connect ENDPOINT --slots K`, hostagent.py) offers K slots,
+under its name, every OFFER_S on `tartarus/host/<name>/offer`: its offer is its heartbeat.
+A controller started with `--hosts M` takes the first M names it hears (`HostPool.on_offer`)
+and tells each it is taken, again at each of its offers (the controller's heartbeat to it); it
+releases them when it ends. An agent whose controller is silent for 2 × HOST_GRACE_S while
+it runs no node frees itself. Before each run it places the run's nodes on them (`place`, in
+proportion to their slots), and it tells each host which nodes of which run to start
+(`Assign`). A host then starts them from its own forkserver, connected to its own router,
+and ends them by PID. A second agent under a name already taken, or a host beyond the M, is
+refused with a one-line reason, which the agent prints before it exits. A taken host that
+falls silent for HOST_GRACE_S is gone: the run records its nodes dead and completes.
+
+Frames are signed with the swarm key on the channel `host`, carry their sender (an agent's
+random id, or the controller's) and a number, and are replay-checked.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+import secrets
+import time
+from collections import Counter
+from typing import Annotated, Any
+
+import msgspec
+
+from tartarus_py.core.codec import Codec, Rejected
+
+__all__ = [
+    "HOST_GRACE_S",
+    "OFFER_S",
+    "Assign",
+    "HostPool",
+    "Offer",
+    "Refuse",
+    "Release",
+    "Taken",
+    "host_codec",
+    "offer_key",
+    "to_agent_key",
+    "valid_host_name",
+]
+
+OFFER_S = 0.5  # a host agent offers (and so beats) this often
+HOST_GRACE_S = 3.0  # a taken host silent this long is gone, and its nodes with it
+_NAME = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+_Text = Annotated[str, msgspec.Meta(max_length=200)]
+_Agent = Annotated[str, msgspec.Meta(min_length=1, max_length=64)]
+
+
+def valid_host_name(name: str) -> bool:
+    """Host names go inside key expressions: letters, digits, '.', '_', '-'."""
+    return bool(_NAME.match(name))
+
+
+def offer_key(name: str) -> str:
+    return f"tartarus/host/{name}/offer"
+
+
+def to_agent_key(name: str, agent: str) -> str:
+    """Where the controller speaks to one agent of host `name`."""
+    return f"tartarus/host/{name}/{agent}"
+
+
+class Offer(msgspec.Struct, frozen=True, tag="offer", forbid_unknown_fields=True):
+    """A host agent's slots (its heartbeat); `taken_by`: the controller that took it, or ''."""
+
+    name: _Text
+    slots: Annotated[int, msgspec.Meta(ge=1, le=100_000)]
+    taken_by: _Text = ""
+
+
+class Taken(msgspec.Struct, frozen=True, tag="taken", forbid_unknown_fields=True):
+    """The controller `controller` takes this host for its runs."""
+
+    controller: _Text
+
+
+class Assign(msgspec.Struct, frozen=True, tag="assign", forbid_unknown_fields=True):
+    """Start nodes `nodes` of run `run`."""
+
+    run: _Text
+    nodes: list[Annotated[int, msgspec.Meta(ge=0, le=2**31)]]
+
+
+class Release(msgspec.Struct, frozen=True, tag="release", forbid_unknown_fields=True):
+    """The controller is done with this host: it may offer itself to another."""
+
+
+class Refuse(msgspec.Struct, frozen=True, tag="refuse", forbid_unknown_fields=True):
+    """This agent is not taken, and why (one line)."""
+
+    why: _Text
+
+
+class HostFrame(msgspec.Struct, frozen=True, forbid_unknown_fields=True, array_like=True):
+    src: _Agent
+    seq: Annotated[int, msgspec.Meta(ge=1, le=2**62)]
+    msg: Offer | Taken | Assign | Release | Refuse
+
+
+def host_codec(swarm_key: bytes) -> Codec:
+    return Codec(swarm_key, HostFrame, channel=b"host")
+
+
+class Signer:
+    """One sender's host frames: sealed with its id and number, opened with replay checks."""
+
+    def __init__(self, swarm_key: bytes, me: str) -> None:
+        self.codec = host_codec(swarm_key)
+        self.me = me
+        self._seq = itertools.count(time.time_ns() // 1000)  # as control.py: restarts differ
+        self._top: dict[str, int] = {}
+
+    def seal(self, msg: Any) -> bytes:
+        return self.codec.seal(HostFrame(self.me, next(self._seq), msg))
+
+    def open(self, frame: bytes, rejected: Counter[str]) -> HostFrame | None:
+        try:
+            f = self.codec.decode(frame)
+        except Rejected as exc:
+            rejected["host-" + exc.reason] += 1
+            return None
+        # Offers and orders are few and in order per sender: a strictly rising number.
+        if f.seq <= self._top.get(f.src, 0):
+            rejected["host-replay"] += 1
+            return None
+        self._top[f.src] = f.seq
+        return f
+
+
+class HostPool:
+    """A controller's hosts: the first `wanted` names heard, each with its agent and slots."""
+
+    def __init__(self, swarm_key: bytes, wanted: int) -> None:
+        self.me = "controller-" + secrets.token_hex(6)
+        self.signer = Signer(swarm_key, self.me)
+        self.wanted = wanted
+        self.hosts: dict[str, tuple[str, int]] = {}  # name -> (agent, slots), in order taken
+        self.heard: dict[str, float] = {}  # name -> monotonic time of its last offer
+        self.rejected: Counter[str] = Counter()
+
+    def on_offer(self, frame: bytes, now: float) -> list[tuple[str, Any]]:
+        """Handle one offer frame: the (key, message) answers to send."""
+        f = self.signer.open(frame, self.rejected)
+        if f is None or not isinstance(f.msg, Offer) or not valid_host_name(f.msg.name):
+            return []
+        name, agent = f.msg.name, f.src
+        back = to_agent_key(name, agent)
+        if name in self.hosts:
+            if self.hosts[name][0] == agent:
+                self.heard[name] = now
+                return [(back, Taken(controller=self.me))]  # still ours: the agent hears us
+            if f.msg.taken_by:  # another controller's host under the same name: not ours
+                return []
+            return [(back, Refuse(why=f"host name {name!r} is already taken by another agent"))]
+        if f.msg.taken_by and f.msg.taken_by != self.me:
+            return []  # another controller's
+        if len(self.hosts) >= self.wanted:
+            return [(back, Refuse(why=f"the run already has its {self.wanted} hosts"))]
+        self.hosts[name] = (agent, f.msg.slots)
+        self.heard[name] = now
+        return [(back, Taken(controller=self.me))]
+
+    def complete(self) -> bool:
+        return len(self.hosts) >= self.wanted
+
+    def place(self, nodes: int) -> dict[str, list[int]]:
+        """Nodes 0..nodes-1 on the hosts, in proportion to their slots (a host's nodes are
+        consecutive ids: docs/zenoh.md). More nodes than slots is an error."""
+        slots = sum(s for _, s in self.hosts.values())
+        if nodes > slots:
+            raise ValueError(f"{nodes} nodes do not fit the hosts' {slots} slots")
+        out: dict[str, list[int]] = {}
+        start = 0
+        items = list(self.hosts.items())
+        for k, (name, (_, s)) in enumerate(items):
+            left = nodes - start
+            count = left if k == len(items) - 1 else min(left, round(nodes * s / slots))
+            out[name] = list(range(start, start + count))
+            start += count
+        return out
+
+    def gone(self, now: float) -> list[str]:
+        """Taken hosts silent for HOST_GRACE_S."""
+        return [n for n in self.hosts if now - self.heard.get(n, now) > HOST_GRACE_S]
+
+    def release(self) -> list[tuple[str, Any]]:
+        """Every host let go (the controller ends)."""
+        return [(self.agent_key(n), Release()) for n in self.hosts]
+
+    def agent_key(self, name: str) -> str:
+        return to_agent_key(name, self.hosts[name][0])

@@ -1,0 +1,145 @@
+"""Swarms across hosts (tartarus_py/backends/zenoh/hosts.py, hostagent.py): host agents take
+the nodes a controller places on them, over chained routers; on loopback, and across network
+namespaces joined by veth links, each "host" with its own address and its own router."""
+
+from __future__ import annotations
+
+import signal
+import time
+from contextlib import ExitStack
+
+import pytest
+from conftest import cli
+from netns import Lines, hosted, in_ns, ip, netns_reason, router_pids
+from test_zenoh import _rows, router
+
+from tartarus_py.backends.zenoh.hosts import HostPool, Offer, Refuse, Release, Signer, Taken
+from tartarus_py.config import RunParams
+from tartarus_py.core.seeds import run_seed
+from tartarus_py.experiments.orgate.experiment import RunSpec
+from tartarus_py.experiments.orgate.runs import run_one
+
+KEY = "5a" * 32
+
+
+def test_the_pool_takes_the_first_names_places_by_slots_and_refuses_the_rest():
+    key = bytes.fromhex(KEY)
+    pool = HostPool(key, 2)
+    a, b, c, a2 = (Signer(key, f"agent-{x}") for x in "abcd")
+    assert pool.on_offer(a.seal(Offer(name="a", slots=30)), 0.0)[0][1] == Taken(pool.me)
+    assert pool.on_offer(b.seal(Offer(name="b", slots=10)), 0.0)[0][1] == Taken(pool.me)
+    assert pool.complete()
+    ((_, late),) = pool.on_offer(c.seal(Offer(name="c", slots=5)), 0.0)
+    ((_, twice),) = pool.on_offer(a2.seal(Offer(name="a", slots=5)), 0.0)
+    assert isinstance(late, Refuse) and "already has its 2 hosts" in late.why
+    assert isinstance(twice, Refuse) and "already taken" in twice.why
+    assert pool.place(40) == {"a": list(range(30)), "b": list(range(30, 40))}
+    with pytest.raises(ValueError, match="do not fit"):
+        pool.place(41)
+    # Offers are heartbeats, each answered (the agent hears its controller); a replayed one
+    # is refused and keeps nobody alive.
+    frame = a.seal(Offer(name="a", slots=30, taken_by=pool.me))
+    assert [m for _, m in pool.on_offer(frame, 2.0)] == [Taken(pool.me)]
+    assert pool.on_offer(frame, 10.0) == []
+    assert pool.rejected["host-replay"] == 1
+    assert pool.gone(3.0) == [] and pool.gone(4.0) == ["b"] and pool.gone(10.0) == ["a", "b"]
+    assert pool.on_offer(b"\x00" * 60, 0.0) == [] and pool.rejected["host-mac"] == 1
+    assert [type(m) for _, m in pool.release()] == [Release, Release]
+
+
+def test_hosts_run_a_sweep_through_chained_routers_and_extra_agents_are_refused(tmp_path, marker):
+    _, env = marker
+    env = {**env, "TARTARUS_SWARM_KEY": KEY}
+    with ExitStack() as stack:
+        top = stack.enter_context(router(env))
+        # A second machine's router, chained to the first: its host's nodes talk through it.
+        low = stack.enter_context(router(env, "tcp/127.0.0.1:0", "--connect", top))
+        h1 = Lines(cli("host", "--connect", low, "--slots", "3", "--name", "h1", env=env))
+        h2 = Lines(cli("host", "--connect", top, "--slots", "3", "--name", "h2", env=env))
+        stack.callback(h1.end)
+        stack.callback(h2.end)
+        out = tmp_path / "o"
+        run = cli(
+            "emulate", "--backend", "zenoh", "--connect", top, "--hosts", "2", "--nodes", "6",
+            "--runs", "2", "--schemes", "bcast,ipkt", "--ipkts", "2", "--until", "cap",
+            "--iterations", "40", "--quiet", "--out", str(out), env=env,
+        )  # fmt: skip
+        h1.wait_for("taken by")
+        h2.wait_for("taken by")
+        twice = cli("host", "--connect", top, "--slots", "3", "--name", "h1", env=env)
+        late = cli("host", "--connect", low, "--slots", "3", "--name", "h9", env=env)
+        for proc, why in ((twice, "already taken"), (late, "already has its 2 hosts")):
+            _, err = proc.communicate(timeout=60)
+            assert proc.returncode == 2 and err.count("\n") == 1, err
+            assert err.startswith("tartarus host: refused:") and why in err, err
+        _, err = run.communicate(timeout=240)
+        assert run.returncode == 0, err
+    rows = _rows(out)
+    assert len(rows) == 4
+    for r in rows:
+        assert r["complete"] and r["sends"] == r["receives"] > 0, r["incomplete"]
+        assert sorted(r["hosts"]) == ["h1", "h2"]
+        assert sorted(i for ns in r["hosts"].values() for i in ns) == list(range(6))
+
+
+@pytest.mark.skipif(netns_reason() is not None, reason=str(netns_reason()))
+def test_sixty_nodes_over_three_namespaced_hosts_agree_with_sim_and_survive_a_dead_host(
+    tmp_path, marker
+):
+    _, env = marker
+    env = {**env, "TARTARUS_SWARM_KEY": KEY}
+    nodes, iterations = 60, 40
+    with hosted(3, 20, env) as (ctl, hosts, endpoint, agents):
+        common = [
+            "emulate", "--backend", "zenoh", "--connect", endpoint, "--hosts",
+            "3", "--nodes", str(nodes), "--runs", "1", "--schemes", "bcast", "--until", "cap",
+            "--iterations", str(iterations), "--quiet",
+        ]  # fmt: skip
+        t0 = time.monotonic()
+        run = in_ns(ctl, *common, "--out", str(tmp_path / "whole"), env=env)
+        _, err = run.communicate(timeout=300)
+        wall = time.monotonic() - t0
+        assert run.returncode == 0, err
+        (row,) = _rows(tmp_path / "whole")
+        assert row["complete"] and row["sends"] == row["receives"] > 0, row["incomplete"]
+        assert sorted(row["hosts"]) == sorted(hosts)
+        assert all(len(ns) == 20 for ns in row["hosts"].values())
+        sim = run_one(
+            RunSpec(
+                nodes,
+                "bcast",
+                0,
+                0,
+                0,
+                run_seed(0, nodes, 0),
+                RunParams(until="cap", iterations=iterations),
+            )
+        )
+        # The same seed on sim: the same topology and learners, timing aside.
+        assert abs(row["gamma"] - sim["gamma"]) <= 0.10 * sim["gamma"], (row["gamma"], sim["gamma"])
+        print(
+            f"60 nodes over 3 namespaced hosts: {wall:.1f} s wall, gamma {row['gamma']:.1f} "
+            f"(sim {sim['gamma']:.1f})"
+        )
+        # A second run, in which one host agent is killed once its nodes run.
+        run = in_ns(ctl, *common, "--iterations", "80", "--out", str(tmp_path / "cut"), env=env)
+        victim = agents[1]
+        victim.wait_for("started 20 nodes", timeout=5)  # of the first run, read already
+        victim.wait_for("started 20 nodes", timeout=60)  # of this one
+        time.sleep(2.0)
+        victim.proc.send_signal(signal.SIGKILL)
+        _, err = run.communicate(timeout=120)
+        assert run.returncode == 0, err
+        (row,) = _rows(tmp_path / "cut")
+        dead = row["hosts"][hosts[1]]
+        assert row["dead_nodes"] == dead and len(dead) == 20, row["dead_nodes"]
+        assert not row["complete"] and any("20 dead nodes" in w for w in row["incomplete"])
+        # The killed agent's nodes went with it: nothing is left in its namespace but its router.
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline:
+            pids = set(ip("netns", "pids", hosts[1]).stdout.split())
+            if pids <= {str(p) for p in router_pids(hosts[1])}:
+                break
+            time.sleep(0.2)
+        else:
+            raise AssertionError(f"processes left in {hosts[1]}: {pids}")
