@@ -18,6 +18,9 @@ builds its own node from them, on any machine.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
 __all__ = ["RunSeeds", "run_seed"]
@@ -28,6 +31,28 @@ def run_seed(seed: int, nodes: int, run: int) -> int:
     return int(np.random.SeedSequence([seed, nodes, run]).generate_state(2, np.uint64)[0] >> 1)
 
 
+class _Children(Sequence):
+    """The first `n` children of `parent`, each built when asked for: child k is exactly what
+    `parent.spawn(n)[k]` would be (spawn key `(*parent.spawn_key, k)`). A node process needs
+    only its own, and spawning all of a 100-node run's took 2 ms of its start-up."""
+
+    def __init__(self, parent: np.random.SeedSequence, n: int) -> None:
+        self.parent, self.n = parent, n
+
+    def __len__(self) -> int:
+        return self.n
+
+    def __getitem__(self, k: Any) -> Any:
+        if isinstance(k, slice):
+            return [self[j] for j in range(*k.indices(self.n))]
+        if not -self.n <= k < self.n:
+            raise IndexError(k)
+        p = self.parent
+        return np.random.SeedSequence(
+            p.entropy, spawn_key=(*p.spawn_key, k % self.n), pool_size=p.pool_size
+        )
+
+
 class RunSeeds:
     """The streams of one run (module docstring), as numpy SeedSequences."""
 
@@ -35,8 +60,8 @@ class RunSeeds:
         self.run_seed, self.n = run_seed, nodes
         topology, placement, key, per_node, timing, run = np.random.SeedSequence(run_seed).spawn(6)
         self.topology, self.placement, self.key, self.run = topology, placement, key, run
-        self.nodes = per_node.spawn(nodes)
-        self.timing = timing.spawn(nodes)
+        self.nodes: Sequence[np.random.SeedSequence] = _Children(per_node, nodes)
+        self.timing: Sequence[np.random.SeedSequence] = _Children(timing, nodes)
 
     def swarm_key(self) -> bytes:
         """The sim backend's 32-byte swarm key (zenoh runs use their own)."""
