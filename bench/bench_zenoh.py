@@ -127,11 +127,21 @@ def main() -> None:
 
 
 def _launch(launcher) -> None:
+    # PSS in one run, launch times in three others: reading a hundred processes' smaps every
+    # 0.2 s costs CPU the launch then waits for.
     s = swarm_launch_and_pss(launcher)
+    times = []
+    for r in range(1, 4):
+        spec = RunSpec(
+            100, "bcast", 0, r, 0, run_seed(0, 100, r), RunParams(until="cap", iterations=5)
+        )
+        times.append(run_one(spec, runner=launcher.run)["launch_s"])
+    launch = sorted(times)[1]
     print(
-        f"100 node processes: launch to all alive {s['launch_s']:.2f} s "
-        f"(= {s['launch_s']:.2f} x the 1 s target); total PSS {s['pss_mb']:.0f} MB "
-        f"over {s['procs']} processes (= {s['pss_mb'] / 700:.2f} x the 0.7 GB target)"
+        f"100 node processes: launch to all alive {launch:.2f} s, median of 3 "
+        f"({', '.join(f'{t:.2f}' for t in times)}; = {launch:.2f} x the 1 s target); total PSS "
+        f"{s['pss_mb']:.0f} MB over {s['procs']} processes (= {s['pss_mb'] / 700:.2f} x the "
+        f"0.7 GB target)"
     )
 
 

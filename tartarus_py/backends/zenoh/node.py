@@ -5,9 +5,9 @@ The process joins the router as a client, fetches the run's spec from its contro
 spec names the experiment; `resolve` turns it back into one), builds its own node from the run
 seed (a node that joins from elsewhere first asks the controller for its id), declares its
 liveliness token (a hint for observers) and its signed readiness (the status it sends every
-STATUS_EVERY_S, its heartbeat), and waits for `go`. Frames wait in zenoh's channels until the
-node's one loop takes them (inbox.py), so node logic is never entered concurrently and a frame
-costs no Python callback. The node iterates once per `period` seconds (1 ± jitter); one that
+STATUS_EVERY_S, its heartbeat), and waits for `go`. Data frames wait in a zenoh channel until
+the node's one loop takes them (inbox.py: no Python callback per frame, except for the few it
+answers at once), so node logic is never entered concurrently. The node iterates once per `period` seconds (1 ± jitter); one that
 falls behind iterates back to back until it has caught up.
 
 Every node listens on its own inbox, and senders address the neighbours of the epoch they send
