@@ -52,7 +52,8 @@ from tartarus_py.config import ZenohSettings
 
 __all__ = ["HostAgent"]
 
-_PRELOAD = ["numpy", "zenoh", "tartarus_py.backends.zenoh.process"]
+# As the launcher's (launcher.py): the CLI too, since `tartarus` is each node's __mp_main__.
+_PRELOAD = ["numpy", "zenoh", "tartarus_py.backends.zenoh.process", "tartarus_py.cli"]
 _END_S = 5.0
 
 

@@ -59,6 +59,9 @@ _PRELOAD = [
     "networkx",
     "tartarus_py.backends.zenoh.process",
     "tartarus_py.backends.zenoh.launcher",
+    # The `tartarus` console script is every node process's __mp_main__, and it imports the
+    # CLI: 7 ms of CPU per node process (100 nodes: 0.3 s of launch) when not preloaded.
+    "tartarus_py.cli",
 ]
 _FREEZE = "tartarus_py.backends.zenoh.warm"  # last: warm up the control codec, gc.freeze()
 

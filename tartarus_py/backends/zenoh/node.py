@@ -7,8 +7,9 @@ seed (a node that joins from elsewhere first asks the controller for its id), de
 liveliness token (a hint for observers) and its signed readiness (the status it sends every
 STATUS_EVERY_S, its heartbeat), and waits for `go`. Data frames wait in a zenoh channel until
 the node's one loop takes them (inbox.py: no Python callback per frame, except for the few it
-answers at once), so node logic is never entered concurrently. The node iterates once per `period` seconds (1 ± jitter); one that
-falls behind iterates back to back until it has caught up.
+answers at once), so node logic is never entered concurrently. The node iterates once per
+`period` seconds (1 ± jitter); one that falls behind iterates back to back until it has caught
+up.
 
 Every node listens on its own inbox, and senders address the neighbours of the epoch they send
 in (links.py): delivery follows the edges at send time whatever the delay, and sends and
