@@ -128,18 +128,20 @@ def test_sixty_nodes_over_three_namespaced_hosts_agree_with_sim_and_survive_a_de
         victim.wait_for("started 20 nodes", timeout=60)  # of this one
         time.sleep(2.0)
         victim.proc.send_signal(signal.SIGKILL)
+        # Its nodes end with it, while the run goes on (80 iterations: 6 s more), not at the
+        # run's stop: nothing is left in its namespace but its router.
+        deadline = time.monotonic() + 4.0
+        while time.monotonic() < deadline:
+            pids = set(ip("netns", "pids", hosts[1]).stdout.split())
+            if pids <= {str(p) for p in router_pids(hosts[1])}:
+                break
+            time.sleep(0.1)
+        else:
+            raise AssertionError(f"processes left in {hosts[1]}: {pids}")
+        assert run.poll() is None, "the run ended before the host's nodes did"
         _, err = run.communicate(timeout=120)
         assert run.returncode == 0, err
         (row,) = _rows(tmp_path / "cut")
         dead = row["hosts"][hosts[1]]
         assert row["dead_nodes"] == dead and len(dead) == 20, row["dead_nodes"]
         assert not row["complete"] and any("20 dead nodes" in w for w in row["incomplete"])
-        # The killed agent's nodes went with it: nothing is left in its namespace but its router.
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline:
-            pids = set(ip("netns", "pids", hosts[1]).stdout.split())
-            if pids <= {str(p) for p in router_pids(hosts[1])}:
-                break
-            time.sleep(0.2)
-        else:
-            raise AssertionError(f"processes left in {hosts[1]}: {pids}")

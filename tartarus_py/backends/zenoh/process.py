@@ -8,6 +8,7 @@ The launcher starts `main(NodeArgs(...))` in a forkserver child for every node i
 from __future__ import annotations
 
 import ctypes
+import multiprocessing.forkserver
 import os
 import signal
 import sys
@@ -64,7 +65,20 @@ def _one_line(exc: BaseException) -> str:
 
 def _end_with_parent() -> None:
     """SIGTERM from the kernel when the process that started this one (the forkserver of a
-    launcher or host agent) ends: a killed launcher or host agent leaves no node behind."""
+    launcher or host agent) ends: a killed launcher or host agent leaves no node behind.
+
+    A forkserver ends when every holder of its "alive" pipe has, and each process it forks
+    is handed a copy (multiprocessing/forkserver.py), so that it can start processes of its
+    own. A node starts none: it closes its copy, and its forkserver then ends with the
+    launcher or host agent that started it."""
+    fs = getattr(multiprocessing.forkserver, "_forkserver", None)
+    fd = getattr(fs, "_forkserver_alive_fd", None)
+    if isinstance(fd, int):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+        fs._forkserver_alive_fd = None
     parent = os.getppid()
     try:
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
