@@ -16,7 +16,7 @@ import sys
 
 from tartarus_py._version import __version__
 from tartarus_py.analysis.store import ResultsError
-from tartarus_py.cli import emulate, host, learn, node, plot, study
+from tartarus_py.cli import emulate, learn, node, plot, study
 from tartarus_py.cli.common import Parser
 from tartarus_py.config import ConfigError
 
@@ -34,7 +34,6 @@ def build_parser() -> argparse.ArgumentParser:
     emulate.add_parser(sub)
     learn.add_parser(sub)
     node.add_parsers(sub)
-    host.add_parsers(sub)
     emu_nxt = sub.add_parser(
         "nxt-emulator",
         help="an emulated NXT brick on a pseudo-terminal, for nxt-python's devfile backend",

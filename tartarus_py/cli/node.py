@@ -1,11 +1,14 @@
 """`tartarus node` (one node process of a zenoh run: what the launcher starts, what a robot or
-another machine runs) and `tartarus router` (a router for swarms across machines)."""
+another machine runs), `tartarus router` (a router for swarms across machines; chained with
+--connect) and `tartarus host` (a machine's host agent, which starts the node processes a
+controller run with --hosts assigns to it: tartarus_py/backends/zenoh/hostagent.py)."""
 
 from __future__ import annotations
 
 import argparse
 import shutil
 import signal
+import socket
 import tempfile
 import threading
 from typing import Any
@@ -76,17 +79,42 @@ def add_parsers(sub: Any) -> None:
     )
     router.set_defaults(func=run_router)
 
+    host = sub.add_parser(
+        "host",
+        help="offer this machine's slots to a zenoh run started with --hosts",
+        description="Join the router at --connect (this machine's own, chained to the "
+        "controller's with `tartarus router --connect`) and offer --slots node processes "
+        "until a controller started with --hosts takes this host; then start the nodes it "
+        "assigns, run after run, until Ctrl-C or SIGTERM. Needs the swarm key "
+        "(--swarm-key-file or $TARTARUS_SWARM_KEY).",
+    )
+    host.add_argument("--slots", type=int, required=True, help="node processes it may run")
+    host.add_argument(
+        "--name", default="", help="this host's name in the results (default: the hostname)"
+    )
+    config_flag(host)
+    add_fields(host.add_argument_group("zenoh"), ZENOH_FIELDS)
+    host.set_defaults(func=run_host)
+
+
+def _swarm_key(z: Any, who: str) -> bytes:
+    """The swarm key `who` (a node, a host) cannot run without, or a one-line error."""
+    from tartarus_py.backends.zenoh.session import ZenohError, swarm_key
+
+    try:
+        key = swarm_key(z)
+    except ZenohError as exc:
+        raise ConfigError(str(exc)) from None
+    if key is None:
+        raise ConfigError(f"{who} needs the swarm key: --swarm-key-file or $TARTARUS_SWARM_KEY")
+    return key
+
 
 def run_node(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.keys import valid_run_id
     from tartarus_py.backends.zenoh.process import NodeArgs
     from tartarus_py.backends.zenoh.process import main as node_main
-    from tartarus_py.backends.zenoh.session import (
-        ZenohError,
-        node_account,
-        node_password,
-        swarm_key,
-    )
+    from tartarus_py.backends.zenoh.session import node_account, node_password
     from tartarus_py.experiments import resolve
 
     z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
@@ -103,12 +131,7 @@ def run_node(args: argparse.Namespace) -> int:
         raise ConfigError(f"--time-scale {args.time_scale} must be in (0, 1000]")
     if args.body != "nxt" and args.nxt_device:
         raise ConfigError("--nxt-device is for --body nxt")
-    try:
-        key = swarm_key(z)
-    except ZenohError as exc:
-        raise ConfigError(str(exc)) from None
-    if key is None:
-        raise ConfigError("a node needs the swarm key: --swarm-key-file or $TARTARUS_SWARM_KEY")
+    key = _swarm_key(z, "a node")
     local = {"body": args.body, "device": args.nxt_device, "time_scale": args.time_scale}
     user, password = z.user, z.password
     if not user and z.node_password and args.id >= 0:
@@ -165,3 +188,25 @@ def run_router(args: argparse.Namespace) -> int:
         session.close()
         shutil.rmtree(private, ignore_errors=True)
     return 0
+
+
+def run_host(args: argparse.Namespace) -> int:
+    from tartarus_py.backends.zenoh.hostagent import HostAgent
+    from tartarus_py.backends.zenoh.hosts import valid_host_name
+    from tartarus_py.backends.zenoh.session import ZenohError
+    from tartarus_py.experiments import resolve
+    from tartarus_py.experiments.sweep import PRELOAD
+
+    z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
+    if not z.connect:
+        raise ConfigError("tartarus host needs --connect ENDPOINT (this machine's router)")
+    if not 1 <= args.slots <= 100_000:
+        raise ConfigError(f"--slots {args.slots} must be in 1..100000")
+    name = args.name or socket.gethostname().split(".")[0]
+    if not valid_host_name(name):
+        raise ConfigError(f"--name {name!r}: 1-64 letters, digits, '.', '_' or '-'")
+    key = _swarm_key(z, "a host")
+    try:
+        return HostAgent(z, name, args.slots, key, resolve, PRELOAD).serve()
+    except ZenohError as exc:
+        raise ConfigError(str(exc)) from None
