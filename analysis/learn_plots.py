@@ -19,15 +19,17 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
-from tartarus_py.analysis.store import save_figure
+from tartarus_py.analysis.store import save_data, save_figure
 
 __all__ = ["evolution_figure", "repertoire_figure", "trajectory_figure"]
 
 
-def _save(fig: Any, stem: Path) -> list[Path]:
+def _save(fig: Any, stem: Path, data: list[dict[str, Any]]) -> list[Path]:
+    """stem.png and stem.svg, and what they draw in stem.csv."""
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
     save_figure(fig, paths[0], dpi=150)
     save_figure(fig, paths[1])
+    save_data(data, stem.with_suffix(".csv"))
     return paths
 
 
@@ -89,7 +91,8 @@ def evolution_figure(
         ax.legend(
             ncol=min(8, len(ids)), fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14)
         )
-    return _save(fig, Path(stem))
+    keys = ("iteration", "antibody", "event", "fitness", "champion", "light")
+    return _save(fig, Path(stem), [{k: e.get(k) for k in keys} for e in evs])
 
 
 def repertoire_figure(
@@ -117,7 +120,12 @@ def repertoire_figure(
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
     fig.suptitle(title or "Repertoire in epitope space (circles: active regions)")
-    return _save(fig, Path(stem))
+    data = [
+        {"id": ab["id"], "concentration": ab["concentration"], "epsilon": epsilon}
+        | {f"paratope_{k}": v for k, v in enumerate(ab["paratope"])}
+        for ab in repertoire
+    ]
+    return _save(fig, Path(stem), data)
 
 
 def trajectory_figure(
@@ -162,7 +170,13 @@ def trajectory_figure(
         ax.set_aspect("equal")
         ax.set_title(
             f"light {cond}: near the light {t['near_light']:.0%}, "
-            f"wall contacts {t['wall_contacts']}"
+            f"wall contacts {t['wall_contacts']:.3g}"
         )
     fig.suptitle(title or "Testing phase (start: black dot; pucks hollow before, filled after)")
-    return _save(fig, Path(stem))
+    data = [
+        {"light": cond, "what": what, "step": k, "x": x, "y": y}
+        for cond in conds
+        for what in ("path", "pucks_start", "pucks_end")
+        for k, (x, y) in enumerate(test[cond].get(what, []))
+    ]
+    return _save(fig, Path(stem), data)

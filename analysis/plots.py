@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from tartarus_py.analysis.stats import summarize
-from tartarus_py.analysis.store import save_figure
+from tartarus_py.analysis.store import save_data, save_figure
 
 __all__ = ["draw_figure"]
 
@@ -22,7 +22,8 @@ _ETA = "#e07b39"
 
 
 def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "") -> list[Path]:
-    """Draw the figure from runs.jsonl rows; write out_stem.png and out_stem.svg."""
+    """Draw the figure from runs.jsonl rows; write out_stem.png and out_stem.svg, and what
+    they draw in out_stem.csv (one line per bar pair)."""
     summary = summarize(rows)
     sizes = sorted({s["nodes"] for s in summary})
     fig = Figure(figsize=(max(6.0, 1.1 * len(summary) + 1.5), 4.8), layout="constrained")
@@ -107,4 +108,6 @@ def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "
     paths = [out_stem.with_suffix(".png"), out_stem.with_suffix(".svg")]
     save_figure(fig, paths[0], dpi=150)
     save_figure(fig, paths[1])
+    keys = ("nodes", "label", "runs", "gamma_mean", "gamma_sd", "eta_mean", "eta_sd", "censored")
+    save_data([{k: s.get(k) for k in keys} for s in summary], out_stem.with_suffix(".csv"))
     return paths

@@ -9,6 +9,7 @@ is a write that fails (a full disk): one line for the user, and nothing written 
 from __future__ import annotations
 
 import contextlib
+import csv
 import json
 import os
 from collections.abc import Iterator
@@ -21,6 +22,7 @@ __all__ = [
     "ResultsError",
     "RunWriter",
     "atomic",
+    "save_data",
     "save_figure",
     "complete_rows",
     "read_runs",
@@ -134,6 +136,23 @@ class RunWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def save_data(rows: list[dict[str, Any]], path: Path) -> Path:
+    """What a figure draws, as a CSV beside it (`<stem>.csv`), so that a reader can redraw it:
+    one column per key, in the order keys first appear; lists are written as JSON."""
+    fields = list(dict.fromkeys(k for r in rows for k in r))
+    with atomic(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow(
+                {
+                    k: json.dumps(v) if isinstance(v, list | tuple | dict) else v
+                    for k, v in r.items()
+                }
+            )
+    return path
 
 
 def save_figure(fig: Any, path: Path, dpi: int | None = None) -> Path:

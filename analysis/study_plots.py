@@ -10,14 +10,16 @@ from typing import Any
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
-from tartarus_py.analysis.store import save_figure
+from tartarus_py.analysis.store import save_data, save_figure
 
 __all__ = ["effects_figure", "sensitivity_figure", "sharing_figure"]
 
 VERDICTS = ("holds", "fails", "not reproduced")
 
 
-def _save(fig: Any, path: Path) -> Path:
+def _save(fig: Any, path: Path, data: list[dict[str, Any]]) -> Path:
+    """The figure at `path`, and what it draws beside it (`.csv`)."""
+    save_data(data, path.with_suffix(".csv"))
     return save_figure(fig, path, dpi=100)
 
 
@@ -49,7 +51,8 @@ def effects_figure(rows: list[dict[str, Any]], path: Path) -> Path | None:
             f"{r['claim']}\n{r['verdict']}", rotation=0, ha="right", va="center", fontsize=7
         )
     fig.suptitle("Effects with 95 % bootstrap CIs (dark: holds, grey: fails)", fontsize=9)
-    return _save(fig, path)
+    keys = ("claim", "verdict", "effect", "ci_low", "ci_high")
+    return _save(fig, path, [{k: r.get(k) for k in keys} for r in rows])
 
 
 def _code(verdict: str | None) -> int:
@@ -86,7 +89,12 @@ def sensitivity_figure(
     ax.set_title(
         "Sensitivity, one factor at a time (✓ holds, ✗ fails, – not reproduced)", fontsize=8
     )
-    return _save(fig, path)
+    cells = [
+        {"claim": c, "column": col, "verdict": grid.get((c, col))}
+        for c in claims
+        for col in columns
+    ]
+    return _save(fig, path, cells)
 
 
 def sharing_figure(groups: list[dict[str, Any]], path: Path) -> Path | None:
@@ -126,4 +134,5 @@ def sharing_figure(groups: list[dict[str, Any]], path: Path) -> Path | None:
             ax.set_xticks(range(len(sizes)), [f"{n} robot{'s' if n > 1 else ''}" for n in sizes])
             ax.set_title(f"{sc.upper()}: {label}", fontsize=9)
             ax.legend(fontsize=7)
-    return _save(fig, path)
+    keys = ("scenario", "robots", "sharing", "auc", "auc_ci", "energy_j")
+    return _save(fig, path, [{k: g.get(k) for k in keys} for g in groups])

@@ -12,3 +12,36 @@ def test_figure_with_censored_runs(tmp_path):
     assert png.read_bytes()[:4] == b"\x89PNG"
     text = svg.read_text()
     assert "censored" in text and "b-cast" in text and "iPkt-1" in text
+
+
+def test_every_figure_has_its_data_beside_it_and_rounded_titles(tmp_path):
+    import csv
+
+    from tartarus_py.analysis.learn_plots import trajectory_figure
+    from tartarus_py.analysis.stats import summarize
+
+    rows = [run_one(spec(nodes=10, scheme="bcast", run=r, iterations=200)) for r in range(2)]
+    draw_figure(rows, tmp_path / "fig")
+    (cell,) = summarize(rows)
+    with open(tmp_path / "fig.csv", newline="") as fh:
+        (drawn,) = list(csv.DictReader(fh))
+    # The bar's height and error bar, as drawn, redrawable from the CSV alone.
+    assert float(drawn["gamma_mean"]) == cell["gamma_mean"]
+    assert float(drawn["gamma_sd"]) == cell["gamma_sd"] and drawn["label"] == cell["label"]
+    test = {
+        "on": {
+            "near_light": 0.4,
+            "wall_contacts": 52 / 3,  # a mean over episodes: 17.333...
+            "path": [[0.1, 0.1], [0.2, 0.15], [0.3, 0.3]],
+            "pucks_start": [[0.5, 0.5]],
+            "pucks_end": [[0.6, 0.5]],
+        }
+    }
+    _, svg = trajectory_figure(test, 1.0, tmp_path / "trajectory")
+    text = svg.read_text()
+    assert "wall contacts 17.3" in text and "17.33" not in text
+    with open(tmp_path / "trajectory.csv", newline="") as fh:
+        points = list(csv.DictReader(fh))
+    assert [(p["what"], float(p["x"])) for p in points] == [
+        ("path", 0.1), ("path", 0.2), ("path", 0.3), ("pucks_start", 0.5), ("pucks_end", 0.6)
+    ]  # fmt: skip

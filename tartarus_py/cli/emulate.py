@@ -73,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
         print('\nClaims (docs/architecture.md, "Claims"), over the runs of each cell:')
         for c in claims:
             print("  " + c.line())
-    print(f"\nresults: {out}/  (config.toml, runs.jsonl, summary.csv, figure.png, figure.svg)")
+    files = "config.toml, runs.jsonl, summary.csv, figure.png, figure.svg, figure.csv"
+    print(f"\nresults: {out}/  ({files})")
     return 0
 
 

@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"tartarus: {warning}", file=sys.stderr)
     print(
         f"\nresults: {out}/  (config.toml, runs.jsonl, events.jsonl, summary.csv, "
-        "evolution.png, repertoire.png, trajectory.png)"
+        "evolution.png, repertoire.png, trajectory.png, each with its .svg and .csv)"
     )
     return 0
 
