@@ -12,7 +12,6 @@ killed, its forkserver exits and every node it started gets SIGTERM from the ker
 
 from __future__ import annotations
 
-import dataclasses
 import multiprocessing as mp
 import queue
 import secrets
@@ -39,7 +38,7 @@ from tartarus_py.backends.zenoh.hosts import (
     offer_key,
     to_agent_key,
 )
-from tartarus_py.backends.zenoh.process import NodeArgs, end_processes
+from tartarus_py.backends.zenoh.process import NodeArgs, end_processes, without_secrets
 from tartarus_py.backends.zenoh.process import main as node_main
 from tartarus_py.backends.zenoh.session import (
     client_config,
@@ -168,9 +167,7 @@ class HostAgent:
         if z.node_password:
             user = node_account(z, node)
             password = node_password(z.node_password, user)
-        node_z = dataclasses.replace(
-            z, password="", password_file="", node_password="", node_password_file=""
-        )
+        node_z = without_secrets(z)
         args = NodeArgs(z.connect, run, node, self.key, self.resolve, node_z, user, password)
         proc = self.ctx.Process(target=node_main, args=(args,), daemon=True, name=f"node-{node}")
         proc.start()

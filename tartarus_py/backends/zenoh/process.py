@@ -8,6 +8,7 @@ The launcher starts `main(NodeArgs(...))` in a forkserver child for every node i
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import multiprocessing.forkserver
 import os
 import signal
@@ -23,7 +24,7 @@ from tartarus_py.backends.zenoh.node import NodeDriver
 from tartarus_py.backends.zenoh.session import ZenohError
 from tartarus_py.config import ZenohSettings
 
-__all__ = ["NodeArgs", "check_rebuilds", "end_processes", "main"]
+__all__ = ["NodeArgs", "check_rebuilds", "end_processes", "main", "without_secrets"]
 
 # A node sends a few messages per iteration: one pool of two zenoh worker threads is plenty,
 # where zenoh's default of several pools costs ~17 threads (and their malloc arenas) per
@@ -54,6 +55,14 @@ class NodeArgs:
     launched: bool = True
     out: str = ""
     spec_timeout: float = 10.0
+
+
+def without_secrets(z: ZenohSettings) -> ZenohSettings:
+    """The settings a launched node process is given: its own password travels in NodeArgs,
+    no other (not the controller's, not the node master password)."""
+    return dataclasses.replace(
+        z, password="", password_file="", node_password="", node_password_file=""
+    )
 
 
 def _one_line(exc: BaseException) -> str:

@@ -14,7 +14,6 @@ killed within a bounded time and every declaration is undone.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import queue
 import secrets
@@ -48,7 +47,12 @@ from tartarus_py.backends.zenoh.control import (
 from tartarus_py.backends.zenoh.join import JoinSlots, serve_join
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.liveness import Heartbeats
-from tartarus_py.backends.zenoh.process import NodeArgs, check_rebuilds, end_processes
+from tartarus_py.backends.zenoh.process import (
+    NodeArgs,
+    check_rebuilds,
+    end_processes,
+    without_secrets,
+)
 from tartarus_py.backends.zenoh.process import main as node_main
 from tartarus_py.backends.zenoh.session import ZenohError, direct
 from tartarus_py.core.codec import run_key
@@ -203,13 +207,9 @@ class ZenohRun:
             self._cleanup()
 
     def _start_nodes(self) -> None:
-        z = self.l.z
         if self.n > self.l.nodes and getattr(self.l, "accounts", False):
             raise ZenohError(f"run of {self.n} nodes on a launcher made for {self.l.nodes}")
-        # A node process is given its own password and no other secret (not the master).
-        node_z = dataclasses.replace(
-            z, password="", password_file="", node_password="", node_password_file=""
-        )
+        z, node_z = self.l.z, without_secrets(self.l.z)
         self.placed = self.l.place(self.run_id, self.n - self.join)
         remote = {i for nodes in self.placed.values() for i in nodes}
         for i in (i for i in range(self.n - self.join) if i not in remote):
