@@ -36,6 +36,14 @@ def test_the_pool_takes_the_first_names_places_by_slots_and_refuses_the_rest():
     assert pool.place(40) == {"a": list(range(30)), "b": list(range(30, 40))}
     with pytest.raises(ValueError, match="do not fit"):
         pool.place(41)
+    # Never more nodes on a host than its slots, however the shares round.
+    odd = HostPool(key, 4)
+    for name, slots in zip("wxyz", (3, 3, 3, 1), strict=True):
+        odd.on_offer(Signer(key, f"agent-{name}").seal(Offer(name=name, slots=slots)), 0.0)
+    for nodes in range(11):
+        placed = odd.place(nodes)
+        assert sorted(i for ns in placed.values() for i in ns) == list(range(nodes))
+        assert all(len(placed[n]) <= s for n, s in zip("wxyz", (3, 3, 3, 1), strict=True))
     # Offers are heartbeats, each answered (the agent hears its controller); a replayed one
     # is refused and keeps nobody alive.
     frame = a.seal(Offer(name="a", slots=30, taken_by=pool.me))

@@ -170,19 +170,23 @@ class HostPool:
         return len(self.hosts) >= self.wanted
 
     def place(self, nodes: int) -> dict[str, list[int]]:
-        """Nodes 0..nodes-1 on the hosts, in proportion to their slots (a host's nodes are
-        consecutive ids: docs/zenoh.md). More nodes than slots is an error."""
+        """Nodes 0..nodes-1 on the hosts, in proportion to their slots and never beyond them
+        (largest remainders; a host's nodes are consecutive ids). More nodes than slots is
+        an error."""
         slots = sum(s for _, s in self.hosts.values())
         if nodes > slots:
             raise ValueError(f"{nodes} nodes do not fit the hosts' {slots} slots")
+        names = list(self.hosts)
+        share = [nodes * self.hosts[n][1] / slots for n in names]
+        count = [int(x) for x in share]  # floor(share) <= slots, as share <= slots
+        by_remainder = sorted(range(len(names)), key=lambda k: (count[k] - share[k], k))
+        for k in by_remainder[: nodes - sum(count)]:
+            count[k] += 1  # share < slots here, so floor + 1 <= slots
         out: dict[str, list[int]] = {}
         start = 0
-        items = list(self.hosts.items())
-        for k, (name, (_, s)) in enumerate(items):
-            left = nodes - start
-            count = left if k == len(items) - 1 else min(left, round(nodes * s / slots))
-            out[name] = list(range(start, start + count))
-            start += count
+        for name, c in zip(names, count, strict=True):
+            out[name] = list(range(start, start + c))
+            start += c
         return out
 
     def gone(self, now: float) -> list[str]:
