@@ -23,13 +23,15 @@ from tartarus_py.core.experiment import Experiment, build_topology
 from tartarus_py.core.interpreter import Interpreter, Trace
 from tartarus_py.core.record import RunRecord, node_report
 from tartarus_py.core.seeds import RunSeeds
+from tartarus_py.core.trace import Recorder, RunTrace
 
 __all__ = ["SimBackend"]
 
 
 class SimBackend:
     """Builds every node of `experiment` and drives them; `run()` returns the RunRecord.
-    `local(i)` gives node i's local settings (default {}); `trace` sees every transmission."""
+    `local(i)` gives node i's local settings (default {}); `trace` sees every transmission;
+    with `record` the run's trace (core/trace.py) is kept and returned in the record."""
 
     def __init__(
         self,
@@ -37,6 +39,7 @@ class SimBackend:
         *,
         local: Callable[[int], Mapping[str, Any]] | None = None,
         trace: Trace | None = None,
+        record: bool = False,
     ) -> None:
         t0 = time.perf_counter()
         self.experiment = experiment
@@ -51,6 +54,16 @@ class SimBackend:
             raise
         self.topology = build_topology(plan, seeds)
         wire = experiment.wire
+        self.recorder = rec = Recorder(wire.kinds) if record else None
+        if rec is not None:
+            if trace is not None:
+                raise ValueError("a sim run takes a trace callable or records, not both")
+            trace = rec.sent
+            rec.epoch(0.0, self.topology.adj)
+            for node in self.nodes:
+                # A robot's trainer reports each control step (experiments/robots/node.py).
+                if hasattr(node, "record_to"):
+                    node.record_to(rec)
         self.codec = wire.codec(seeds.swarm_key())
         self.acc = Accounting(plan.nodes, plan.counting, wire.kinds)
         self.timing = [np.random.default_rng(s) for s in seeds.timing]
@@ -63,6 +76,7 @@ class SimBackend:
             self,
             on_change=self._changed,
             trace=trace,
+            heard=None if rec is None else rec.received,
         )
         self.quiesced = False
         self.finished = 0
@@ -70,6 +84,10 @@ class SimBackend:
         self._solved = [n.solved for n in self.nodes]
         self.count = sum(self._solved)
         self.curve: list[list[float]] = [[0.0, self.count]]
+        if rec is not None:
+            for i, s in enumerate(self._solved):
+                if s:
+                    rec.solved(0.0, i, True)
         self.launch_s = time.perf_counter() - t0
 
     # --- Port: what the interpreter asks of a driver -------------------------------------------
@@ -152,6 +170,8 @@ class SimBackend:
             if self.quiesced:
                 return
             self.topology.advance()
+            if self.recorder is not None:
+                self.recorder.epoch(self.env.now, self.topology.adj)
 
     def _changed(self, i: int) -> None:
         s = self.nodes[i].solved
@@ -159,6 +179,8 @@ class SimBackend:
             self._solved[i] = s
             self.count += 1 if s else -1
             self.curve.append([round(self.env.now, 6), self.count])
+            if self.recorder is not None:
+                self.recorder.solved(self.env.now, i, s)
             stop = self.plan.stop_solved
             if stop is not None and self.count >= stop:
                 self.quiesce()
@@ -182,4 +204,7 @@ class SimBackend:
             launch_s=self.launch_s,
             wall_s=wall_s,
             cpu_s=cpu_s,
+            trace=None
+            if self.recorder is None
+            else RunTrace(self.recorder.part(), self.recorder.epochs),
         )

@@ -40,8 +40,19 @@ def _help(f: Any) -> str:
 
 
 def add_fields(group: Any, fields: tuple) -> None:
-    """One flag per config field, named after it; unset flags stay out of the namespace."""
+    """One flag per config field, named after it; unset flags stay out of the namespace. A
+    field whose default is False is a switch: the bare flag turns it on."""
     for f in fields:
+        if isinstance(f.default, bool):
+            group.add_argument(
+                "--" + f.name.replace("_", "-"),
+                dest=f.name,
+                action="store_const",
+                const=True,
+                default=argparse.SUPPRESS,
+                help=f.metadata["help"].replace("%", "%%").replace("%%%%", "%%"),
+            )
+            continue
         group.add_argument(
             "--" + f.name.replace("_", "-"),
             dest=f.name,

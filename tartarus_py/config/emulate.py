@@ -117,6 +117,9 @@ class SweepConfig:
     )
     jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
     out: str = param("", "results folder (default: a new timestamped folder under results/)")
+    trace: bool = param(
+        False, "write each run's trace to traces/ in the results folder (docs/traces.md)"
+    )
     params: RunParams = field(default_factory=RunParams, metadata={"help": ""})
     zenoh: ZenohSettings = field(default_factory=ZenohSettings, metadata={"help": ""})
 

@@ -126,6 +126,10 @@ def _check_value(f: dataclasses.Field, v: Any) -> None:
     m = f.metadata
     if v is None and m.get("type") is not None:
         return  # "use the scenario's default"
+    if isinstance(f.default, bool):
+        if not isinstance(v, bool):
+            raise ConfigError(f"{flag}: expected true or false, got {v!r}")
+        return
     if isinstance(v, bool):
         raise ConfigError(f"{flag}: expected a number, got {v!r}")
     if isinstance(v, float) and not math.isfinite(v):
@@ -168,6 +172,10 @@ def convert(name: str, raw: Any, table: dict[str, dataclasses.Field]) -> Any:
 
 
 def _one(flag: str, typ: type, raw: Any) -> Any:
+    if typ is bool:  # a switch: the bare flag, or true/false in a config file
+        if isinstance(raw, bool):
+            return raw
+        raise ConfigError(f"{flag}: expected true or false, got {raw!r}")
     if isinstance(raw, bool):
         raise ConfigError(f"{flag}: expected {typ.__name__}, got {raw!r}")
     try:

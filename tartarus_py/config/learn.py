@@ -224,6 +224,9 @@ class LearnConfig:
     )
     jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
     out: str = param("", "results folder (default: a new timestamped folder under results/)")
+    trace: bool = param(
+        False, "write each run's trace to traces/ in the results folder (docs/traces.md)"
+    )
     backend: str = param(
         "sim",
         "'sim': every robot a node of the embedded backend, in this process; 'zenoh': one "

@@ -19,10 +19,12 @@ from tartarus_py.core.actions import Broadcast, Schedule, Send
 from tartarus_py.core.codec import Codec, Rejected
 from tartarus_py.core.node import NodeLogic
 
-__all__ = ["Interpreter", "Port", "Trace"]
+__all__ = ["Heard", "Interpreter", "Port", "Trace"]
 
-# trace(now, src, dsts, msg, nbytes) is called at every transmission (tests use it).
+# trace(now, src, dsts, msg, nbytes) is called at every transmission (tests use it, and a
+# run's trace: core/trace.py); heard(now, dst, src, kind) at every frame handed to a receiver.
 Trace = Callable[[float, int, tuple[int, ...], Any, int], None]
+Heard = Callable[[float, int, int, str], None]
 
 
 class Port(Protocol):
@@ -68,6 +70,7 @@ class Interpreter:
         *,
         on_change: Callable[[int], None] | None = None,
         trace: Trace | None = None,
+        heard: Heard | None = None,
         prompt: Collection[type] = frozenset(),
     ) -> None:
         self.nodes = nodes
@@ -78,6 +81,7 @@ class Interpreter:
         self.now = port.now
         self.on_change = on_change
         self.trace = trace
+        self.heard = heard
         self.prompt = prompt
         self.active = True
         self.undeliverable: Counter[int] = Counter()  # per sender: sends to a non-neighbour
@@ -125,11 +129,14 @@ class Interpreter:
         kind = self.kind_of[type(msg)]
         size = len(frame)
         receive, nodes, on_change = self.acc.receive, self.nodes, self.on_change
+        heard = self.heard
         now = self.now()  # one arrival, one moment
         for d in dsts:  # the hot path of every run: names bound once
             if admit is not None and not admit(d, env):
                 continue
             receive(d, kind, size)
+            if heard is not None:
+                heard(now, d, sender, kind)
             if self.active:
                 actions = nodes[d].on_message(now, sender, msg)
                 if actions:

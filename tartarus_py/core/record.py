@@ -16,6 +16,7 @@ import msgspec
 
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.node import NodeLogic
+from tartarus_py.core.trace import RunTrace
 
 __all__ = ["NodeReport", "RunRecord", "node_report", "solved_curve"]
 
@@ -93,6 +94,7 @@ class RunRecord:
     launch_s: float = 0.0  # seconds to build (sim) or start (zenoh) every node
     wall_s: float = 0.0  # seconds, start to finish
     cpu_s: float = 0.0  # CPU seconds of every node together
+    trace: RunTrace | None = None  # with --trace: the run's events (core/trace.py)
 
 
 def solved_curve(events: list[tuple[float, int, bool]], nodes: int) -> list[list[float]]:

@@ -26,9 +26,11 @@ MEASURED = (
     "cpu_s_per_node",
     "cpu_us_per_iteration",
     "cpu_parts_us",
+    "trace",
 )
 """Fields that measure this execution (times, CPU), not the run: they vary between runs of the
-same seed; a zenoh run's `run_id` also holds a random part."""
+same seed; a zenoh run's `run_id` also holds a random part. `trace` (where --trace wrote the
+run's trace) is one of them: tracing a run changes nothing else in its row."""
 
 
 def comparable(row: dict[str, Any]) -> dict[str, Any]:

@@ -27,7 +27,7 @@ from tartarus_py.analysis.store import RunWriter, read_runs
 from tartarus_py.config import ConfigError, ZenohSettings
 from tartarus_py.experiments.workers import run_all
 
-__all__ = ["Results", "execute", "locked", "open_results", "zenoh_runs"]
+__all__ = ["Results", "execute", "locked", "open_results", "save_trace", "zenoh_runs"]
 
 # A run function: spec (and, on zenoh, the launcher's run) -> (row, event records).
 RunFn = Callable[..., tuple[dict[str, Any], list[dict[str, Any]]]]
@@ -35,6 +35,24 @@ Runs = Callable[[list[Any]], Iterator[tuple[int, tuple[dict, list]]]]
 
 # Imported by the zenoh launcher's forkserver before it forks node processes.
 PRELOAD = ("tartarus_py.experiments.preload",)
+
+
+def save_trace(path: Path, record: Any, row: dict[str, Any], meta: dict[str, Any]) -> str:
+    """Write a run's trace (--trace) beside its results; returns its path relative to the
+    results folder, for the row's `trace` field (docs/traces.md)."""
+    from tartarus_py._version import __version__
+    from tartarus_py.analysis.tracefile import write_trace
+
+    head = {
+        **meta,
+        "tartarus": __version__,
+        "backend": record.backend,
+        "nodes": record.nodes,
+        "end_time": record.end_time,
+        "row": {k: v for k, v in row.items() if k not in ("curve", "robots_detail")},
+    }
+    write_trace(path, record.trace, head)
+    return f"{path.parent.name}/{path.name}"
 
 
 def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]) -> None:

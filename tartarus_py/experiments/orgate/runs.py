@@ -21,7 +21,13 @@ from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.base import policy_programs
 from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
 from tartarus_py.experiments.rows import build_row
-from tartarus_py.experiments.sweep import Results, execute, open_results, zenoh_runs
+from tartarus_py.experiments.sweep import (
+    Results,
+    execute,
+    open_results,
+    save_trace,
+    zenoh_runs,
+)
 
 __all__ = ["LINEAGE_KEYS", "lineage_measures", "orgate_row", "plan", "run_one", "run_sweep"]
 
@@ -44,6 +50,7 @@ _SHAPE_ONLY = (
     "runs",
     "jobs",
     "out",
+    "trace",
     *(f.name.replace("_", "-") for f in ZENOH_FIELDS),
 )
 
@@ -77,18 +84,28 @@ def lineage_measures(record: RunRecord, share: float, t_first: float | None) -> 
 def run_one(
     spec: RunSpec,
     trace: Trace | None = None,
-    runner: Callable[[Any], RunRecord] | None = None,
+    runner: Callable[..., RunRecord] | None = None,
     experiment: type = OrGateSharing,
+    traces: Path | None = None,
 ) -> dict[str, Any]:
     """Run one emulation and return its results row: on the sim backend (with `trace` seeing
     every transmission), or on `runner` (a zenoh launcher's `run`). `experiment`: the class
-    of the OR-gate experiment or of one derived from it (docs/extending.md)."""
+    of the OR-gate experiment or of one derived from it (docs/extending.md). With `traces`
+    (a folder) the run's trace is written there and the row names it (docs/traces.md)."""
     experiment = experiment(spec)
+    record_it = traces is not None
     if runner is None:
-        record = SimBackend(experiment, trace=trace).run()
+        record = SimBackend(experiment, trace=trace, record=record_it).run()
+    elif record_it:
+        record = runner(experiment, record=True)
     else:
         record = runner(experiment)
-    return orgate_row(spec, record)
+    row = orgate_row(spec, record)
+    if traces is not None and record.trace is not None:
+        name = f"{spec.nodes}-{spec.scheme}-{spec.ipkts}-{spec.run}.npz"
+        meta = {"experiment": "orgate", "kinds": list(record.kinds)}
+        row["trace"] = save_trace(traces / name, record, row, meta)
+    return row
 
 
 def plan(cfg: SweepConfig) -> list[RunSpec]:
@@ -105,8 +122,16 @@ def plan(cfg: SweepConfig) -> list[RunSpec]:
     return specs
 
 
-def _run(spec: RunSpec, runner: Callable[[Any], RunRecord] | None = None) -> tuple[dict, list]:
-    return run_one(spec, runner=runner), []
+class _Run:
+    """A picklable run function for workers and the zenoh launcher; `traces`: --trace's folder."""
+
+    def __init__(self, traces: Path | None = None) -> None:
+        self.traces = traces
+
+    def __call__(
+        self, spec: RunSpec, runner: Callable[..., RunRecord] | None = None
+    ) -> tuple[dict, list]:
+        return run_one(spec, runner=runner, traces=self.traces), []
 
 
 def _key(row: dict[str, Any]) -> tuple:
@@ -119,8 +144,9 @@ def run_sweep(
     """Run what is missing from `out` and return every row of the sweep (old and new)."""
     open_results(out, to_toml_mapping(cfg), _SHAPE_ONLY)
     results = Results(out, REQUIRED, _key)
+    fn = _Run(out / "traces" if cfg.trace else None)
     if cfg.backend == "zenoh":
-        rows, _ = execute(results, plan(cfg), zenoh_runs(_run, cfg.zenoh), progress)
+        rows, _ = execute(results, plan(cfg), zenoh_runs(fn, cfg.zenoh), progress)
     else:
-        rows, _ = execute(results, plan(cfg), (_run, cfg.jobs), progress)
+        rows, _ = execute(results, plan(cfg), (fn, cfg.jobs), progress)
     return rows

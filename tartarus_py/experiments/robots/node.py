@@ -58,6 +58,7 @@ class Trainer:
         self.reading: Reading | None = None
         self.steps = 0
         self.light_log: list[bool] = []
+        self.track: Callable[[], None] | None = None  # after every control step (a trace)
 
     def _apply_light(self) -> None:
         arena = getattr(self.body, "arena", None)
@@ -84,6 +85,8 @@ class Trainer:
             left, right = lrn.act(reading)
             reading = body.step(left, right)
             self.steps += 1
+            if self.track is not None:
+                self.track()
             if lrn.feedback(reading, sc.reward(reading, thr)):
                 break
         self.reading = reading
@@ -135,6 +138,7 @@ class RobotNode(NodeBase):
         self.step_budget = step_budget
         self.test: dict[str, Any] | None = None
         self._drained = 0
+        self._now = 0.0  # the clock at the iteration being run (a trace's time)
 
     # --- what the backend reads ----------------------------------------------------------------
 
@@ -188,11 +192,37 @@ class RobotNode(NodeBase):
             "test": self.test,
         }
 
+    def record_to(self, rec: Any) -> None:
+        """Report every control step to a trace recorder (core/trace.py): the pose, the pucks
+        and the antibody in control. Only a simulated body (an arena's robot) has a pose: a
+        real robot's trace holds its messages, not its steps (docs/traces.md)."""
+        trainer, learner, me = self.trainer, self.learner, self.id
+        arena = getattr(trainer.body, "arena", None)
+        k = getattr(trainer.body, "index", 0)
+        if arena is None:
+            return
+
+        def track() -> None:
+            best = getattr(learner, "best", None)
+            ab = best.id if best is not None else -1
+            rec.pose(
+                self._now,
+                me,
+                (arena.x[k], arena.y[k], arena.th[k]),
+                ab,
+                arena.light_on,
+                arena.holding[k],
+                list(zip(arena.px, arena.py, strict=True)),
+            )
+
+        trainer.track = track
+
     # --- events --------------------------------------------------------------------------------
 
     def on_iteration(self, now: float) -> list[Action]:
         if self.step_budget and self.trainer.steps >= self.step_budget:
             return []  # its control-step budget is spent: no more training, no sharing
+        self._now = now
         record = self.trainer.iteration()
         record["t"] = round(now, 4)  # the backend's clock, in iterations
         record["received"] = self.learner.received  # foreign antibodies so far

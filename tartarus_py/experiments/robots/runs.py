@@ -35,11 +35,17 @@ from tartarus_py.experiments.robots.experiment import (
 )
 from tartarus_py.experiments.robots.testing import mean_measures
 from tartarus_py.experiments.rows import build_row
-from tartarus_py.experiments.sweep import Results, execute, open_results, zenoh_runs
+from tartarus_py.experiments.sweep import (
+    Results,
+    execute,
+    open_results,
+    save_trace,
+    zenoh_runs,
+)
 
 __all__ = ["Bodies", "learn_row", "plan_learn", "read_events", "run_learn", "run_learn_sweep"]
 
-_SHAPE_ONLY = ("runs", "jobs", "out", *(f.name.replace("_", "-") for f in ZENOH_FIELDS))
+_SHAPE_ONLY = ("runs", "jobs", "out", "trace", *(f.name.replace("_", "-") for f in ZENOH_FIELDS))
 
 
 @dataclass(frozen=True)
@@ -110,16 +116,28 @@ def run_learn(
     bodies: Bodies = Bodies(),  # noqa: B008 - frozen
     runner: Callable[..., RunRecord] | None = None,
     experiment: type = LearningRobots,
+    traces: Path | None = None,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """Train and test every robot of one run; return (runs.jsonl row, event records).
-    `experiment`: LearningRobots or a class derived from it (docs/extending.md)."""
+    `experiment`: LearningRobots or a class derived from it (docs/extending.md). With
+    `traces` (a folder) the run's trace is written there and the row names it."""
     exp = experiment(spec)
+    extra = {"record": True} if traces is not None else {}
     with _locals(exp, bodies) as local:
         if runner is None:
-            record = SimBackend(exp, local=local).run()  # it closes the robots' bodies
+            # it closes the robots' bodies
+            record = SimBackend(exp, local=local, **extra).run()
         else:
-            record = runner(exp, local=local)
-    return learn_row(spec, record, bodies), learn_events(spec, record)
+            record = runner(exp, local=local, **extra)
+    row = learn_row(spec, record, bodies)
+    if traces is not None and record.trace is not None:
+        meta = {
+            "experiment": "robots",
+            "kinds": list(record.kinds),
+            "arena_size": arena_config(spec.params).size,
+        }
+        row["trace"] = save_trace(traces / f"{spec.controller}-{spec.run}.npz", record, row, meta)
+    return row, learn_events(spec, record)
 
 
 # The CPU a zenoh robot process needs per iteration, router's share and room to spare
@@ -176,11 +194,12 @@ def read_events(path: Path) -> list[dict[str, Any]]:
 class _Run:
     """A picklable run function for workers and the zenoh launcher."""
 
-    def __init__(self, bodies: Bodies) -> None:
+    def __init__(self, bodies: Bodies, traces: Path | None = None) -> None:
         self.bodies = bodies
+        self.traces = traces
 
     def __call__(self, spec: LearnSpec, runner: Callable[..., RunRecord] | None = None) -> Any:
-        return run_learn(spec, self.bodies, runner)
+        return run_learn(spec, self.bodies, runner, traces=self.traces)
 
 
 def _key(row: dict[str, Any]) -> tuple:
@@ -196,7 +215,7 @@ def run_learn_sweep(
         check_bricks(cfg.devices()[: cfg.params.robots - cfg.zenoh.join])
     open_results(out, learn_to_toml_mapping(cfg), _SHAPE_ONLY)
     results = Results(out, LEARN_REQUIRED, _key, events=True)
-    fn = _Run(Bodies.of(cfg))
+    fn = _Run(Bodies.of(cfg), out / "traces" if cfg.trace else None)
     if cfg.backend == "zenoh":
         runs: Any = zenoh_runs(fn, cfg.zenoh)
     else:

@@ -1,0 +1,49 @@
+"""One look for every figure tartarus draws (docs/results.md, "Figures").
+
+Every figure is drawn inside `style()`: the same fonts, sizes and grid. Colours come from
+`PALETTE` (Okabe & Ito's, ordered so that neighbours differ in lightness as well as hue) and
+are always paired with a second cue — a marker, a hatch or a line style — so that a figure
+printed in grayscale still tells its series apart. Sequential data use `SEQUENTIAL`, whose
+lightness rises monotonically.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from typing import Any
+
+import matplotlib
+
+__all__ = ["HATCHES", "LINES", "MARKERS", "PACKETS", "PALETTE", "SEQUENTIAL", "SOLVED", "style"]
+
+PALETTE = ("#0072B2", "#E69F00", "#000000", "#56B4E9", "#D55E00", "#009E73", "#CC79A7", "#F0E442")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+LINES = ("-", "--", ":", "-.")
+HATCHES = ("", "//", "..", "xx", "\\\\", "++")
+SEQUENTIAL = "cividis"
+SOLVED = ("#e3e3e3", "#3a3a3a")  # a node: unsolved (light grey), solved (dark grey)
+PACKETS = PALETTE[:2] + PALETTE[3:]  # iPkts: every colour but black, which a solved node is
+
+_RC: dict[str, Any] = {
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "axes.labelsize": 9,
+    "legend.fontsize": 8,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.grid": True,
+    "grid.color": "0.88",
+    "grid.linewidth": 0.6,
+    "legend.frameon": False,
+    "image.cmap": SEQUENTIAL,
+    "savefig.bbox": "tight",
+    "axes.prop_cycle": matplotlib.cycler(color=PALETTE),
+}
+
+
+@contextlib.contextmanager
+def style() -> Iterator[None]:
+    """Draw inside this: every tartarus figure has the same look."""
+    with matplotlib.rc_context(_RC):
+        yield

@@ -1,0 +1,120 @@
+"""Trace files: one run's trace as a compressed NumPy archive (docs/traces.md).
+
+A trace file is an `.npz` holding one array per column of `core.trace.GROUPS`, the topology
+epochs as an edge list with offsets, and `meta`, a JSON object stored as bytes: the format
+name and version, the run's identity, parameters and node count. It holds numbers only, so it
+is read with `allow_pickle=False`; a file of another format, another version, or one that
+fails to parse is a `TraceError` with one line.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tartarus_py.analysis.store import atomic
+from tartarus_py.core.trace import FLOAT_COLUMNS, FORMAT, GROUPS, VERSION, RunTrace
+
+__all__ = ["TraceError", "TraceFile", "read_trace", "write_trace"]
+
+# Times and positions are stored as float32 (about 7 digits: 1e-4 of an iteration at t = 2000,
+# 0.1 mm in a 2 m arena); ids as int32; kinds, flags and fan-outs as the smallest that holds them.
+_SMALL = {"send_kind": np.int8, "recv_kind": np.int8, "solved_state": np.int8,
+          "pose_light": np.int8, "send_fanout": np.int32, "pose_hold": np.int16,
+          "puck_i": np.int16}  # fmt: skip
+
+
+class TraceError(ValueError):
+    """A trace file that cannot be read (one line for the user)."""
+
+
+@dataclass
+class TraceFile:
+    """A trace as read back: `meta` (format, version, run, nodes, kinds...), every column as a
+    NumPy array, the epochs' start times and edges."""
+
+    meta: dict[str, Any]
+    cols: dict[str, np.ndarray]
+    epoch_t: np.ndarray  # (E,) start of each epoch
+    epoch_edges: list[np.ndarray]  # epoch k's edges, an (M_k, 2) array of node ids (i < j)
+
+    @property
+    def nodes(self) -> int:
+        return int(self.meta["nodes"])
+
+    def epoch_at(self, t: float) -> int:
+        """The epoch in force at time t."""
+        return max(0, int(np.searchsorted(self.epoch_t, t, side="right")) - 1)
+
+
+def write_trace(path: Path, trace: RunTrace, meta: dict[str, Any]) -> Path:
+    """Write `trace` with `meta` (the run's identity and parameters, the writer's `tartarus`
+    version) to `path` atomically."""
+    arrays: dict[str, np.ndarray] = {}
+    part = trace.part
+    for cols in GROUPS.values():
+        for c in cols:
+            dtype = np.float32 if c in FLOAT_COLUMNS else _SMALL.get(c, np.int32)
+            arrays[c] = np.asarray(getattr(part, c), dtype=dtype)
+    starts, edges, at = [], [], [0]
+    for start, adj in trace.epochs:
+        starts.append(start)
+        for i, nbrs in enumerate(adj):
+            edges.extend((i, j) for j in nbrs if i < j)
+        at.append(len(edges))
+    arrays["epoch_t"] = np.asarray(starts, dtype=np.float64)
+    arrays["epoch_edges"] = np.asarray(edges, dtype=np.int32).reshape(-1, 2)
+    arrays["epoch_at"] = np.asarray(at, dtype=np.int64)
+    head = {"format": FORMAT, "version": VERSION, **meta}
+    head["lost"] = list(trace.lost)
+    arrays["meta"] = np.frombuffer(json.dumps(head, sort_keys=True).encode(), dtype=np.uint8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic(path) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **arrays)
+    return path
+
+
+def read_trace(path: str | Path) -> TraceFile:
+    """The trace in `path`; TraceError if it is missing, not a trace, or of another version."""
+    where = str(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise TraceError(f"{where!r}: no such trace file") from None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise TraceError(f"{where!r} is not a trace file ({exc})") from None
+    try:
+        meta = json.loads(data.pop("meta").tobytes())
+    except (KeyError, ValueError):
+        raise TraceError(f"{where!r} is not a trace file (it has no readable meta)") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise TraceError(f"{where!r} is not a {FORMAT} file")
+    if meta.get("version") != VERSION:
+        raise TraceError(
+            f"{where!r} is a trace of format version {meta.get('version')!r} (written by "
+            f"tartarus {meta.get('tartarus', '?')}); this tartarus reads version {VERSION}"
+        )
+    try:
+        cols = {c: data[c] for cols in GROUPS.values() for c in cols}
+        for group, names in GROUPS.items():
+            if len({len(cols[c]) for c in names}) > 1:
+                raise ValueError(f"its {group} columns differ in length")
+        at, edges = data["epoch_at"], data["epoch_edges"]
+        epoch_t = data["epoch_t"]
+        if (
+            len(at) != len(epoch_t) + 1
+            or edges.ndim != 2
+            or (at[-1] if len(at) else 0) != len(edges)
+        ):
+            raise ValueError("its epochs do not add up")
+        int(meta["nodes"])
+    except (KeyError, ValueError, TypeError) as exc:
+        raise TraceError(f"{where!r} is a damaged trace file ({exc})") from None
+    split = [edges[at[k] : at[k + 1]] for k in range(len(epoch_t))]
+    return TraceFile(meta, cols, epoch_t, split)

@@ -1,0 +1,245 @@
+"""What a run's trace holds, and the recorder that collects it (docs/traces.md).
+
+A `Recorder` is sans-I/O: the interpreter calls it at every transmission and every receive,
+a backend when a node's solved state changes, a robot's trainer after every control step. It
+keeps plain column lists; `part()` gives them as a `TracePart`. A zenoh node sends its part
+inside its final report (compressed, `pack`/`unpack`: msgpack against this schema, never a
+pickle); the controller adds the topology epochs and solved events it saw, and the trace file
+is written from the merged parts (analysis/tracefile.py).
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass, field
+from typing import Annotated, Any
+
+import msgspec
+
+__all__ = [
+    "FORMAT",
+    "PACKED_MAX",
+    "VERSION",
+    "Recorder",
+    "RunTrace",
+    "TracePart",
+    "merge",
+    "pack",
+    "unpack",
+]
+
+FORMAT = "tartarus-trace"
+VERSION = 1
+"""The trace format's version: a reader refuses another (docs/traces.md, "Versions")."""
+
+PACKED_MAX = 64 << 20
+"""The largest part a controller unpacks (64 MiB): a bigger one is refused, not inflated."""
+
+_Ids = list[Annotated[int, msgspec.Meta(ge=-1, le=2**31)]]
+_Floats = list[float]
+
+# Column groups: every column of a group has one entry per event of that group.
+GROUPS: dict[str, tuple[str, ...]] = {
+    # one transmission: when, who sent, the kind's index in `kinds`, receivers addressed
+    "send": ("send_t", "send_src", "send_kind", "send_fanout"),
+    # one frame handed to a receiver
+    "recv": ("recv_t", "recv_node", "recv_src", "recv_kind"),
+    # one iPkt migration: when it left, which iPkt, from, to
+    "hop": ("hop_t", "hop_ipkt", "hop_src", "hop_dst"),
+    # a node's solved state changed
+    "solved": ("solved_t", "solved_node", "solved_state"),
+    # a robot after one control step: pose (m, rad), antibody in control (-1: none), light,
+    # the puck it carries (-1: none)
+    "pose": (
+        "pose_t",
+        "pose_node",
+        "pose_x",
+        "pose_y",
+        "pose_th",
+        "pose_ab",
+        "pose_light",
+        "pose_hold",
+    ),  # fmt: skip
+    # a puck's position whenever it moved (and every puck at the first step), in its robot's
+    # arena; `puck_step` is the index of that robot's pose row of the same step
+    "puck": ("puck_step", "puck_node", "puck_i", "puck_x", "puck_y"),
+}
+FLOAT_COLUMNS = frozenset(
+    (
+        "send_t",
+        "recv_t",
+        "hop_t",
+        "solved_t",
+        "pose_t",
+        "pose_x",
+        "pose_y",
+        "pose_th",
+        "puck_x",
+        "puck_y",
+    )  # fmt: skip
+)
+
+
+class TracePart(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """One recorder's events, column by column (see GROUPS)."""
+
+    send_t: _Floats = []
+    send_src: _Ids = []
+    send_kind: _Ids = []
+    send_fanout: _Ids = []
+    recv_t: _Floats = []
+    recv_node: _Ids = []
+    recv_src: _Ids = []
+    recv_kind: _Ids = []
+    hop_t: _Floats = []
+    hop_ipkt: _Ids = []
+    hop_src: _Ids = []
+    hop_dst: _Ids = []
+    solved_t: _Floats = []
+    solved_node: _Ids = []
+    solved_state: _Ids = []
+    pose_t: _Floats = []
+    pose_node: _Ids = []
+    pose_x: _Floats = []
+    pose_y: _Floats = []
+    pose_th: _Floats = []
+    pose_ab: _Ids = []
+    pose_light: _Ids = []
+    pose_hold: _Ids = []
+    puck_step: _Ids = []
+    puck_node: _Ids = []
+    puck_i: _Ids = []
+    puck_x: _Floats = []
+    puck_y: _Floats = []
+
+    def check(self) -> None:
+        """Raise ValueError if the columns of a group differ in length (a forged part)."""
+        for group, cols in GROUPS.items():
+            lengths = {len(getattr(self, c)) for c in cols}
+            if len(lengths) > 1:
+                raise ValueError(f"trace part: the {group} columns differ in length")
+
+
+@dataclass
+class RunTrace:
+    """A run's whole trace as its backend gives it back: every node's events, and the
+    topology epochs (epoch k's adjacency lists at `epochs[k]`, from its start time)."""
+
+    part: TracePart
+    epochs: list[tuple[float, list[tuple[int, ...]]]] = field(default_factory=list)
+    lost: list[int] = field(default_factory=list)  # nodes whose part never came (zenoh)
+
+
+class Recorder:
+    """Collects trace events of the nodes it is given events of. `kinds`: the wire's
+    accounting kinds, in order (a kind is stored as its index)."""
+
+    def __init__(self, kinds: tuple[str, ...]) -> None:
+        self.kinds = kinds
+        self._kind = {k: i for i, k in enumerate(kinds)}
+        self.cols: dict[str, list] = {c: [] for cols in GROUPS.values() for c in cols}
+        self._pucks: dict[int, list[tuple[float, float]]] = {}  # node -> last puck positions
+        self._steps: dict[int, int] = {}  # node -> pose rows so far
+        self.epochs: list[tuple[float, list[tuple[int, ...]]]] = []
+
+    def epoch(self, start: float, adj: list[tuple[int, ...]]) -> None:
+        """A topology epoch begins at `start`: every node's neighbours."""
+        self.epochs.append((start, [tuple(a) for a in adj]))
+
+    # --- the interpreter's hooks (core/interpreter.py) ----------------------------------------
+
+    def sent(self, now: float, src: int, dsts: tuple[int, ...], msg: Any, nbytes: int) -> None:
+        c = self.cols
+        c["send_t"].append(now)
+        c["send_src"].append(src)
+        c["send_kind"].append(self._kind[msg.kind])
+        c["send_fanout"].append(len(dsts))
+        ipkt = getattr(msg, "ipkt", None)  # an iPkt migrating (ipm/messages.py, Migrate)
+        if ipkt is not None and dsts:
+            c["hop_t"].append(now)
+            c["hop_ipkt"].append(ipkt.id)
+            c["hop_src"].append(src)
+            c["hop_dst"].append(dsts[0])
+
+    def received(self, now: float, dst: int, src: int, kind: str) -> None:
+        c = self.cols
+        c["recv_t"].append(now)
+        c["recv_node"].append(dst)
+        c["recv_src"].append(src)
+        c["recv_kind"].append(self._kind[kind])
+
+    # --- a backend's and a trainer's --------------------------------------------------------
+
+    def solved(self, now: float, node: int, state: bool) -> None:
+        c = self.cols
+        c["solved_t"].append(now)
+        c["solved_node"].append(node)
+        c["solved_state"].append(int(state))
+
+    def pose(
+        self,
+        now: float,
+        node: int,
+        pose: tuple[float, float, float],
+        antibody: int,
+        light: bool,
+        holding: int,
+        pucks: list[tuple[float, float]] | None = None,
+    ) -> None:
+        """A robot after a control step; `pucks` (its arena's, in order): each one that moved
+        since the last step is recorded."""
+        c = self.cols
+        c["pose_t"].append(now)
+        c["pose_node"].append(node)
+        c["pose_x"].append(round(pose[0], 4))
+        c["pose_y"].append(round(pose[1], 4))
+        c["pose_th"].append(round(pose[2], 4))
+        c["pose_ab"].append(antibody)
+        c["pose_light"].append(int(light))
+        c["pose_hold"].append(holding)
+        step = self._steps[node] = self._steps.get(node, -1) + 1
+        if pucks is None:
+            return
+        last = self._pucks.get(node)
+        for i, (x, y) in enumerate(pucks):
+            if last is None or i >= len(last) or last[i] != (x, y):
+                c["puck_step"].append(step)
+                c["puck_node"].append(node)
+                c["puck_i"].append(i)
+                c["puck_x"].append(round(x, 4))
+                c["puck_y"].append(round(y, 4))
+        self._pucks[node] = list(pucks)
+
+    def part(self) -> TracePart:
+        return TracePart(**self.cols)
+
+
+def merge(parts: list[TracePart]) -> TracePart:
+    """One part holding every event of `parts` (each group sorted by time, stably)."""
+    cols: dict[str, list] = {}
+    for names in GROUPS.values():
+        rows = [r for p in parts for r in zip(*(getattr(p, c) for c in names), strict=True)]
+        rows.sort(key=lambda r: r[0])
+        for j, c in enumerate(names):
+            cols[c] = [r[j] for r in rows]
+    return TracePart(**cols)
+
+
+def pack(part: TracePart) -> bytes:
+    """A part as compressed msgpack, for a node's report."""
+    return zlib.compress(msgspec.msgpack.encode(part), 6)
+
+
+def unpack(blob: bytes) -> TracePart:
+    """The part `pack` made, checked against the schema; ValueError for anything else (too
+    big once inflated, not zlib, not a part)."""
+    try:
+        z = zlib.decompressobj()
+        raw = z.decompress(blob, PACKED_MAX)
+        if z.unconsumed_tail or not z.eof:
+            raise ValueError("trace part: larger than 64 MiB or truncated")
+        part = msgspec.msgpack.decode(raw, type=TracePart)
+    except (zlib.error, msgspec.DecodeError) as exc:
+        raise ValueError(f"trace part: {exc}") from None
+    part.check()
+    return part

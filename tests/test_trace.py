@@ -1,0 +1,133 @@
+"""Traces (core/trace.py, analysis/tracefile.py): what a run's trace holds agrees with its row."""
+
+import json
+from collections import Counter
+
+import numpy as np
+import pytest
+from conftest import spec
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tartarus_py.analysis.tracefile import TraceError, read_trace, write_trace
+from tartarus_py.core.record import solved_curve
+from tartarus_py.core.trace import GROUPS, RunTrace, TracePart, merge, pack, unpack
+from tartarus_py.experiments.orgate.runs import run_one
+
+
+def _traced(tmp_path, **kw):
+    row = run_one(spec(**kw), traces=tmp_path)
+    return row, read_trace(tmp_path / row["trace"].split("/", 1)[1])
+
+
+def test_a_trace_agrees_with_its_row_sends_receives_hops_and_solved(tmp_path):
+    row, t = _traced(tmp_path, nodes=30, scheme="ipkt", ipkts=3)
+    c, kinds = t.cols, t.meta["kinds"]
+    sends, receives = Counter(), Counter()
+    for k, fan in zip(c["send_kind"], c["send_fanout"], strict=True):
+        sends[kinds[k]] += int(fan)  # unicast counting: a send per receiver addressed
+    for k in c["recv_kind"]:
+        receives[kinds[k]] += 1
+    for kind, counts in row["by_kind"].items():
+        assert sends[kind] == counts["sends"], kind
+        assert receives[kind] == counts["receives"], kind
+    assert len(c["hop_t"]) == row["migrations"] > 0
+    assert set(np.unique(c["hop_ipkt"]).tolist()) == {0, 1, 2}
+    events = list(zip(c["solved_t"].tolist(), c["solved_node"].tolist(),
+                      c["solved_state"].astype(bool).tolist(), strict=True))  # fmt: skip
+    curve = solved_curve(events, 30)
+    assert [n for _, n in curve] == [n for _, n in row["curve"]]
+    assert np.allclose([x for x, _ in curve], [x for x, _ in row["curve"]], atol=1e-3)
+    # every epoch the run reached, each a graph of degree <= max_degree
+    assert len(t.epoch_t) == row["epochs"] + 1
+    for edges in t.epoch_edges:
+        assert np.bincount(edges.ravel(), minlength=30).max() <= 5
+    assert t.meta["row"]["run_seed"] == row["run_seed"] and t.meta["nodes"] == 30
+
+
+def test_an_ipkt_hops_only_along_an_edge_of_the_epoch_it_left_in(tmp_path):
+    _, t = _traced(tmp_path, nodes=25, scheme="ipkt", ipkts=4)
+    c = t.cols
+    for time, a, b in zip(c["hop_t"], c["hop_src"], c["hop_dst"], strict=True):
+        edges = {tuple(e) for e in t.epoch_edges[t.epoch_at(float(time))].tolist()}
+        assert (min(a, b), max(a, b)) in edges
+
+
+def test_the_same_seed_gives_the_same_trace_and_tracing_changes_no_result(tmp_path):
+    a, ta = _traced(tmp_path / "a", nodes=20, scheme="bcast")
+    b, tb = _traced(tmp_path / "b", nodes=20, scheme="bcast")
+    for name in ta.cols:
+        assert np.array_equal(ta.cols[name], tb.cols[name]), name
+    plain = run_one(spec(nodes=20, scheme="bcast"))
+    for key in ("gamma", "eta", "curve", "by_kind", "t90"):
+        assert a[key] == b[key] == plain[key]
+
+
+def test_a_trace_of_another_version_or_a_damaged_one_is_refused_in_one_line(tmp_path):
+    part = TracePart(send_t=[1.0], send_src=[0], send_kind=[0], send_fanout=[1])
+    good = write_trace(tmp_path / "t.npz", RunTrace(part, [(0.0, [(1,), (0,)])]), {"nodes": 2})
+    assert read_trace(good).epoch_edges[0].tolist() == [[0, 1]]
+    with np.load(good) as z:
+        arrays = dict(z)
+    meta = json.loads(arrays["meta"].tobytes())
+    meta["version"] = 99
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "v99.npz", **arrays)
+    with pytest.raises(TraceError, match="format version 99.*reads version 1"):
+        read_trace(tmp_path / "v99.npz")
+    arrays["meta"] = np.frombuffer(json.dumps({**meta, "version": 1}).encode(), dtype=np.uint8)
+    arrays["send_src"] = np.zeros(3, dtype=np.int32)  # its columns no longer agree
+    np.savez(tmp_path / "torn.npz", **arrays)
+    with pytest.raises(TraceError, match="damaged.*send columns"):
+        read_trace(tmp_path / "torn.npz")
+    (tmp_path / "junk.npz").write_bytes(b"PK\x03\x04 not a zip")
+    for bad in ("junk.npz", "missing.npz"):
+        with pytest.raises(TraceError) as info:
+            read_trace(tmp_path / bad)
+        assert "\n" not in str(info.value)
+
+
+_ids = st.lists(st.integers(0, 1000), max_size=20)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_a_packed_part_round_trips_and_a_corrupt_one_is_a_value_error(data):
+    cols = {}
+    for names in GROUPS.values():
+        n = data.draw(st.integers(0, 6))
+        for c in names:
+            floats = c.endswith("_t") or c[-2:] in ("_x", "_y") or c == "pose_th"
+            elem = st.floats(-1e3, 1e3, allow_nan=False) if floats else st.integers(-1, 1000)
+            cols[c] = data.draw(st.lists(elem, min_size=n, max_size=n))
+    part = TracePart(**cols)
+    blob = pack(part)
+    assert unpack(blob) == part
+    cut = data.draw(st.integers(0, len(blob) - 1))
+    flipped = bytearray(blob)
+    flipped[cut] ^= 0xFF
+    for bad in (blob[:cut], bytes(flipped)):
+        try:
+            got = unpack(bad)
+        except ValueError:
+            continue
+        assert isinstance(got, TracePart)  # a flip that still inflates to a valid part
+
+
+def test_a_part_whose_columns_disagree_is_refused():
+    import msgspec
+
+    forged = msgspec.msgpack.encode({"send_t": [1.0, 2.0], "send_src": [0]})
+    import zlib
+
+    with pytest.raises(ValueError, match="send columns differ"):
+        unpack(zlib.compress(forged))
+    with pytest.raises(ValueError, match="larger than 64 MiB"):
+        unpack(zlib.compress(b"\0" * (65 << 20)))
+
+
+def test_merge_keeps_every_event_in_time_order():
+    a = TracePart(hop_t=[3.0, 1.0], hop_ipkt=[0, 0], hop_src=[1, 2], hop_dst=[2, 1])
+    b = TracePart(hop_t=[2.0], hop_ipkt=[1], hop_src=[5], hop_dst=[6])
+    m = merge([a, b])
+    assert m.hop_t == [1.0, 2.0, 3.0] and m.hop_ipkt == [0, 1, 0] and m.hop_src == [2, 5, 1]
