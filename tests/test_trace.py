@@ -131,3 +131,63 @@ def test_merge_keeps_every_event_in_time_order():
     b = TracePart(hop_t=[2.0], hop_ipkt=[1], hop_src=[5], hop_dst=[6])
     m = merge([a, b])
     assert m.hop_t == [1.0, 2.0, 3.0] and m.hop_ipkt == [0, 1, 0] and m.hop_src == [2, 5, 1]
+
+
+# --- on zenoh: every node records its own events and sends them in its report ----------------
+
+
+def _check_against_row(row, t, n):
+    c, kinds = t.cols, t.meta["kinds"]
+    sends, receives = Counter(), Counter()
+    for k, fan in zip(c["send_kind"], c["send_fanout"], strict=True):
+        sends[kinds[k]] += int(fan)
+    for k in c["recv_kind"]:
+        receives[kinds[k]] += 1
+    for kind, counts in row["by_kind"].items():
+        assert (sends[kind], receives[kind]) == (counts["sends"], counts["receives"]), kind
+    assert len(c["hop_t"]) == row["migrations"]
+    events = list(zip(c["solved_t"].tolist(), c["solved_node"].tolist(),
+                      c["solved_state"].astype(bool).tolist(), strict=True))  # fmt: skip
+    assert [k for _, k in solved_curve(events, n)] == [k for _, k in row["curve"]]
+    assert len(t.epoch_t) == row["epochs"] + 1 and t.meta["lost"] == []
+
+
+def test_a_zenoh_run_is_traced_by_its_nodes_and_agrees_with_its_row(tmp_path, marker):
+    from conftest import cli
+
+    _, env = marker
+    out = tmp_path / "z"
+    args = ["--nodes", "10", "--runs", "1", "--schemes", "ipkt", "--ipkts", "3", "--until", "cap",
+            "--iterations", "30", "--period", "0.05", "--trace"]  # fmt: skip
+    proc = cli("emulate", "--backend", "zenoh", "--quiet", "--out", str(out), *args, env=env)
+    _, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err
+    row = json.loads((out / "runs.jsonl").read_text().splitlines()[0])
+    t = read_trace(out / row["trace"])
+    assert t.meta["backend"] == "zenoh" and row["migrations"] > 0
+    _check_against_row(row, t, 10)
+    assert set(np.unique(t.cols["send_src"]).tolist()) == set(range(10))
+
+
+def test_a_forged_or_missing_part_is_counted_and_its_node_listed_as_lost():
+    from collections import Counter as C
+
+    from tartarus_py.backends.zenoh.control import Epoch
+    from tartarus_py.backends.zenoh.record import run_trace
+    from tartarus_py.core.record import NodeReport
+
+    def report(i, trace):
+        return NodeReport(node=i, by_kind={}, evaluations=0, migrations=0, hello_rounds=0,
+                          undeliverable=0, rejected={}, trace=trace)  # fmt: skip
+
+    own = pack(TracePart(send_t=[1.0], send_src=[0], send_kind=[0], send_fanout=[1]))
+    other = pack(TracePart(send_t=[1.0], send_src=[2], send_kind=[0], send_fanout=[1]))
+    reports = {0: report(0, own), 1: report(1, other), 2: report(2, b"\x78garbage")}
+    rejected = C()
+    epochs = {e: Epoch(epoch=e, adj=[[1], [0], [], []]) for e in range(3)}
+    t = run_trace(4, ("broadcast",), reports, epochs, [(0.5, 1, True), (0.7, 1, True)], 5.0, 7.0,
+                  rejected)  # fmt: skip
+    assert t.lost == [1, 2, 3] and rejected["trace-part"] == 2
+    assert t.part.send_src == [0]  # node 0's own part is kept
+    assert t.part.solved_node == [1] and t.part.solved_t == [0.5]  # changes only
+    assert [s for s, _ in t.epochs] == [0.0, 5.0]  # the epochs the run reached (t = 7)

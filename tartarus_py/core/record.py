@@ -38,6 +38,8 @@ class NodeReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     lag: Annotated[float, msgspec.Meta(ge=0)] = 0.0  # most iterations behind its schedule
     # CPU seconds from go by part (zenoh: backends/zenoh/meter.py): 'run', 'zenoh-threads', ...
     cpu: dict[str, Annotated[float, msgspec.Meta(ge=0)]] = {}
+    # With --trace on zenoh: the node's trace part, packed (core/trace.py; b"": none)
+    trace: Annotated[bytes, msgspec.Meta(max_length=1 << 20)] = b""
 
 
 def node_report(
@@ -49,6 +51,7 @@ def node_report(
     cpu_s: float = 0.0,
     lag: float = 0.0,
     cpu: dict[str, float] | None = None,
+    trace: bytes = b"",
 ) -> NodeReport:
     """The report of `node` from its driver's accounting; `rejected` adds what the driver
     refused on its behalf (frames that failed to decode at it)."""
@@ -68,6 +71,7 @@ def node_report(
         result=node.result(),
         lag=lag,
         cpu=cpu or {},
+        trace=trace,
     )
 
 

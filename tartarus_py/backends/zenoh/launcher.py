@@ -238,6 +238,8 @@ class ZenohLauncher:
         self,
         experiment: Experiment,
         local: Callable[[int], Mapping[str, Any]] | None = None,
+        record: bool = False,
     ) -> RunRecord:
-        """Run `experiment`: node i started here gets `local(i)` (its body, say)."""
-        return ZenohRun(self, experiment, local).execute()
+        """Run `experiment`: node i started here gets `local(i)` (its body, say); with
+        `record` the record holds the run's trace (tracing.py)."""
+        return ZenohRun(self, experiment, local, record).execute()

@@ -54,6 +54,7 @@ from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter
 from tartarus_py.core.record import node_report
 from tartarus_py.core.seeds import RunSeeds
+from tartarus_py.core.trace import Recorder, pack
 
 if TYPE_CHECKING:
     from tartarus_py.backends.zenoh.process import NodeArgs
@@ -64,6 +65,7 @@ _CTL, _TOPO = "ctl", "topo"
 DATA_BUDGET = 1000  # frames handed to the node between two looks at its clock
 CONTROL_BUDGET = 100  # control frames handled between two looks at data and the clock
 STATUS_EVERY_S = 0.5  # a node's heartbeat: its status, sent this often even when unchanged
+TRACE_MAX = 900 << 10  # a packed trace part beyond this does not fit a report frame (1 MiB)
 CONTROLLER_GRACE_S = 10.0  # no valid controller frame this long (router in reach): node ends
 
 
@@ -145,6 +147,10 @@ class NodeDriver:
         self.acc = Accounting(plan.nodes, plan.counting, wire.kinds)
         self.meter = m = Meter(a.zenoh.cpu_parts == "on")
         codec = wire.codec(self.run_key)
+        # --trace: the signed spec asks for this node's events, sent in its report (record.py)
+        self.recorder = rec = Recorder(wire.kinds) if spec.trace else None
+        if rec is not None and hasattr(self.node, "record_to"):
+            self.node.record_to(rec)
         self.interp = Interpreter(
             {self.me: self.node},
             TimedCodec(codec, m) if m.split else codec,
@@ -152,6 +158,8 @@ class NodeDriver:
             wire.kind_of,
             self,
             prompt=wire.prompt,
+            trace=rec and rec.sent,
+            heard=rec and rec.received,
         )
         for entry in ("start", "iterate", "done", "timer", "deliver"):
             setattr(self.interp, entry, m.timed("interp", getattr(self.interp, entry)))
@@ -382,6 +390,10 @@ class NodeDriver:
     def _report(self) -> None:
         with self.inbox.lock:
             dropped = Counter(self.inbox.dropped)
+        trace = pack(self.recorder.part()) if self.recorder is not None else b""
+        if len(trace) > TRACE_MAX:  # the controller lists this node's part as lost
+            self.rejected["trace-oversize"] += 1
+            trace = b""
         report = node_report(
             self.node,
             self.acc,
@@ -390,6 +402,7 @@ class NodeDriver:
             cpu_s=time.process_time(),
             lag=self.lag,
             cpu=self.meter.parts(),
+            trace=trace,
         )
         self.session.put(
             self.keys.report(self.me),

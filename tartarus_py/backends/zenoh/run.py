@@ -14,7 +14,6 @@ killed within a bounded time and every declaration is undone.
 
 from __future__ import annotations
 
-import math
 import queue
 import secrets
 import threading
@@ -54,10 +53,11 @@ from tartarus_py.backends.zenoh.process import (
     without_secrets,
 )
 from tartarus_py.backends.zenoh.process import main as node_main
+from tartarus_py.backends.zenoh.record import run_record
 from tartarus_py.backends.zenoh.session import ZenohError, direct
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.experiment import Experiment, build_topology
-from tartarus_py.core.record import NodeReport, RunRecord, solved_curve
+from tartarus_py.core.record import NodeReport, RunRecord
 from tartarus_py.core.seeds import RunSeeds
 
 __all__ = ["ZenohRun"]
@@ -80,8 +80,9 @@ class ZenohRun:
         launcher: Any,
         experiment: Experiment,
         local: Callable[[int], Mapping[str, Any]] | None = None,
+        record: bool = False,
     ) -> None:
-        self.l = launcher
+        self.l, self.record = launcher, record
         self.s: zenoh.Session = launcher.session
         self.experiment = experiment
         self.plan = plan = experiment.plan
@@ -153,6 +154,7 @@ class ZenohRun:
             nodes=self.n,
             nonce=self.nonce,
             clock=time.time(),
+            trace=self.record,
         )
         # Repeating a spec is harmless (the same run, the same bytes): no number to check.
         query.reply(self.keys.spec, self.spec_codec.seal(ControlEnvelope(CONTROLLER, 1, spec)))
@@ -202,7 +204,7 @@ class ZenohRun:
             launch_s = time.perf_counter() - t_start
             end_t = self._drive()
             self._finish()
-            return self._record(end_t, launch_s, time.perf_counter() - t_start)
+            return run_record(self, end_t, launch_s, time.perf_counter() - t_start)
         finally:
             self._cleanup()
 
@@ -403,28 +405,3 @@ class ZenohRun:
                 d.undeclare()
             except Exception:  # noqa: BLE001 - undeclare what can be
                 pass
-
-    # --- the record ----------------------------------------------------------------------------
-
-    def _record(self, end_t: float, launch_s: float, wall_s: float) -> RunRecord:
-        return RunRecord(
-            backend="zenoh",
-            nodes=self.n,
-            kinds=self.experiment.wire.kinds,
-            reports=dict(sorted(self.reports.items())),
-            curve=solved_curve(self.events, self.n),
-            end_time=end_t,
-            # The epochs the run's clock reached (more were published ahead of it).
-            epochs=min(len(self.epochs) - 1, math.floor(end_t / self.plan.rewire_every)),
-            solved_final=sum(1 for st in self.state.values() if st.solved),
-            rejected=dict(self.rejected),
-            dead_nodes=sorted(self.dead),
-            hung_nodes=sorted(self.hung),
-            hosts=self.placed,
-            router_lost=self.beats.router_lost,
-            ipkts_lost=sum(self.state[i].residents for i in self.dead if i in self.state),
-            run_id=self.run_id,
-            started=self.t0 or 0.0,
-            launch_s=launch_s,
-            wall_s=wall_s,
-        )

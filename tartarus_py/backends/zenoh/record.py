@@ -1,0 +1,96 @@
+"""What a finished zenoh run gives back: its RunRecord, built from the controller's state,
+and with --trace the run's trace (docs/traces.md, "On zenoh").
+
+With --trace the signed spec asks every node to record its own sends, receives, iPkt hops and
+robot steps (core/trace.py); each sends them packed in its final report. The controller adds
+what it saw itself: the topology epochs it published and the solved changes of the nodes'
+statuses. A part that does not unpack, or never came (a dead node), is counted and its node
+listed as `lost` in the trace: the rest of the run's trace is kept.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Mapping
+from typing import Any
+
+from tartarus_py.core.record import NodeReport, RunRecord, solved_curve
+from tartarus_py.core.trace import Recorder, RunTrace, merge, unpack
+
+__all__ = ["run_record", "run_trace"]
+
+_OWN = ("send_src", "recv_node", "hop_src", "pose_node", "puck_node")
+
+
+def run_record(run: Any, end_t: float, launch_s: float, wall_s: float) -> RunRecord:
+    """The record of `run` (a ZenohRun that ended at iteration `end_t`)."""
+    kinds = run.experiment.wire.kinds
+    every = run.plan.rewire_every
+    trace = (
+        run_trace(run.n, kinds, run.reports, run.epochs, run.events, every, end_t, run.rejected)
+        if run.record
+        else None
+    )  # first: a part it refuses is counted in `rejected`
+    return RunRecord(
+        backend="zenoh",
+        nodes=run.n,
+        kinds=kinds,
+        reports=dict(sorted(run.reports.items())),
+        curve=solved_curve(run.events, run.n),
+        end_time=end_t,
+        # The epochs the run's clock reached (more were published ahead of it).
+        epochs=min(len(run.epochs) - 1, math.floor(end_t / every)),
+        solved_final=sum(1 for st in run.state.values() if st.solved),
+        rejected=dict(run.rejected),
+        dead_nodes=sorted(run.dead),
+        hung_nodes=sorted(run.hung),
+        hosts=run.placed,
+        router_lost=run.beats.router_lost,
+        ipkts_lost=sum(run.state[i].residents for i in run.dead if i in run.state),
+        run_id=run.run_id,
+        started=run.t0 or 0.0,
+        launch_s=launch_s,
+        wall_s=wall_s,
+        trace=trace,
+    )
+
+
+def run_trace(
+    n: int,
+    kinds: tuple[str, ...],
+    reports: Mapping[int, NodeReport],
+    epochs: Mapping[int, Any],
+    events: list[tuple[float, int, bool]],
+    rewire_every: float,
+    end_t: float,
+    rejected: Counter[str],
+) -> RunTrace:
+    """The trace of a finished run: `epochs` (number -> Epoch) up to the one `end_t` is in,
+    `events` the (t, node, solved) of every status; refusals counted in `rejected`."""
+    mine = Recorder(kinds)
+    solved = [False] * n
+    for t, node, s in sorted(events):  # every status: the changes are the solved events
+        if solved[node] != s:
+            solved[node] = s
+            mine.solved(t, node, s)
+    last = min(len(epochs) - 1, math.floor(end_t / rewire_every))
+    for e in range(last + 1):
+        mine.epoch(e * rewire_every, [tuple(a) for a in epochs[e].adj])
+    parts, lost = [mine.part()], []
+    for i in range(n):
+        rep = reports.get(i)
+        if rep is None or not rep.trace:
+            lost.append(i)
+            continue
+        try:
+            part = unpack(rep.trace)
+            # A node records only its own events: a part about another node is forged.
+            if any(v != i for c in _OWN for v in getattr(part, c)):
+                raise ValueError("a part holds another node's events")
+        except ValueError:
+            rejected["trace-part"] += 1
+            lost.append(i)
+            continue
+        parts.append(part)
+    return RunTrace(merge(parts), mine.epochs, lost)
