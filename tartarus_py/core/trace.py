@@ -132,12 +132,17 @@ class RunTrace:
 
 class Recorder:
     """Collects trace events of the nodes it is given events of. `kinds`: the wire's
-    accounting kinds, in order (a kind is stored as its index)."""
+    accounting kinds, in order (a kind is stored as its index). An event is one tuple
+    appended to its group's list (the hooks run at every send and receive of a run); `part()`
+    turns the rows into columns."""
 
     def __init__(self, kinds: tuple[str, ...]) -> None:
         self.kinds = kinds
         self._kind = {k: i for i, k in enumerate(kinds)}
-        self.cols: dict[str, list] = {c: [] for cols in GROUPS.values() for c in cols}
+        self.rows: dict[str, list[tuple]] = {g: [] for g in GROUPS}
+        self._send = self.rows["send"].append
+        self._recv = self.rows["recv"].append
+        self._hop = self.rows["hop"].append
         self._pucks: dict[int, list[tuple[float, float]]] = {}  # node -> last puck positions
         self._steps: dict[int, int] = {}  # node -> pose rows so far
         self.epochs: list[tuple[float, list[tuple[int, ...]]]] = []
@@ -149,32 +154,18 @@ class Recorder:
     # --- the interpreter's hooks (core/interpreter.py) ----------------------------------------
 
     def sent(self, now: float, src: int, dsts: tuple[int, ...], msg: Any, nbytes: int) -> None:
-        c = self.cols
-        c["send_t"].append(now)
-        c["send_src"].append(src)
-        c["send_kind"].append(self._kind[msg.kind])
-        c["send_fanout"].append(len(dsts))
+        self._send((now, src, self._kind[msg.kind], len(dsts)))
         ipkt = getattr(msg, "ipkt", None)  # an iPkt migrating (ipm/messages.py, Migrate)
         if ipkt is not None and dsts:
-            c["hop_t"].append(now)
-            c["hop_ipkt"].append(ipkt.id)
-            c["hop_src"].append(src)
-            c["hop_dst"].append(dsts[0])
+            self._hop((now, ipkt.id, src, dsts[0]))
 
     def received(self, now: float, dst: int, src: int, kind: str) -> None:
-        c = self.cols
-        c["recv_t"].append(now)
-        c["recv_node"].append(dst)
-        c["recv_src"].append(src)
-        c["recv_kind"].append(self._kind[kind])
+        self._recv((now, dst, src, self._kind[kind]))
 
     # --- a backend's and a trainer's --------------------------------------------------------
 
     def solved(self, now: float, node: int, state: bool) -> None:
-        c = self.cols
-        c["solved_t"].append(now)
-        c["solved_node"].append(node)
-        c["solved_state"].append(int(state))
+        self.rows["solved"].append((now, node, int(state)))
 
     def pose(
         self,
@@ -188,30 +179,27 @@ class Recorder:
     ) -> None:
         """A robot after a control step; `pucks` (its arena's, in order): each one that moved
         since the last step is recorded."""
-        c = self.cols
-        c["pose_t"].append(now)
-        c["pose_node"].append(node)
-        c["pose_x"].append(round(pose[0], 4))
-        c["pose_y"].append(round(pose[1], 4))
-        c["pose_th"].append(round(pose[2], 4))
-        c["pose_ab"].append(antibody)
-        c["pose_light"].append(int(light))
-        c["pose_hold"].append(holding)
+        x, y, th = pose
+        self.rows["pose"].append(
+            (now, node, round(x, 4), round(y, 4), round(th, 4), antibody, int(light), holding)
+        )
         step = self._steps[node] = self._steps.get(node, -1) + 1
         if pucks is None:
             return
         last = self._pucks.get(node)
-        for i, (x, y) in enumerate(pucks):
-            if last is None or i >= len(last) or last[i] != (x, y):
-                c["puck_step"].append(step)
-                c["puck_node"].append(node)
-                c["puck_i"].append(i)
-                c["puck_x"].append(round(x, 4))
-                c["puck_y"].append(round(y, 4))
+        add = self.rows["puck"].append
+        for i, (px, py) in enumerate(pucks):
+            if last is None or i >= len(last) or last[i] != (px, py):
+                add((step, node, i, round(px, 4), round(py, 4)))
         self._pucks[node] = list(pucks)
 
     def part(self) -> TracePart:
-        return TracePart(**self.cols)
+        cols: dict[str, list] = {}
+        for group, names in GROUPS.items():
+            rows = self.rows[group]
+            for j, c in enumerate(names):
+                cols[c] = [r[j] for r in rows]
+        return TracePart(**cols)
 
 
 def merge(parts: list[TracePart]) -> TracePart:
