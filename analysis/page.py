@@ -116,9 +116,10 @@ async function tick() {{
   const top = Math.max(1, ...st.rates.map(([t, r]) => r));
   drawCurve(rate, st.rates, Math.max(st.cap, 1), top, "iterations", "messages per second");
   const rows = [["iteration", `${{f.t.toFixed(1)}} of ${{st.cap}}`],
-    ["solved", `${{st.solved}} / ${{st.scene.nodes}}`], ["epoch", f.e],
+    ["solved", `${{st.solved}} / ${{st.scene.nodes}}`], ["epoch", f.epoch],
     ["messages / s", st.rate.toFixed(0)], ["iPkts", st.scene.ipkts.length],
-    ["dead", st.dead.join(", ") || "none"], ["hung", st.hung.join(", ") || "none"],
+    ["alive", st.alive], ["dead", st.dead.join(", ") || "none"],
+    ["hung", st.hung.join(", ") || "none"],
     ["state", st.phase]];
   facts.innerHTML = rows.map(([k, v]) => `<tr><td>${{k}}</td><td>${{v}}</td></tr>`).join("");
   status.textContent = `run ${{st.run}}: ${{(100 * st.progress).toFixed(0)}} % · ${{st.phase}}`;

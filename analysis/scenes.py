@@ -21,7 +21,15 @@ import numpy as np
 
 from tartarus_py.analysis.tracefile import TraceFile
 
-__all__ = ["FORMATS", "ReplayError", "arena_scene", "default_suffix", "render", "swarm_scene"]
+__all__ = [
+    "FORMATS",
+    "ReplayError",
+    "arena_scene",
+    "circle",
+    "default_suffix",
+    "render",
+    "swarm_scene",
+]
 
 FORMATS = (".mp4", ".gif", ".html")
 
@@ -47,6 +55,13 @@ def _title(meta: dict[str, Any]) -> str:
     return f"N={meta.get('nodes')} · {label} · run {row.get('run', '?')} · {meta.get('backend')}"
 
 
+def circle(n: int) -> list[list[float]]:
+    """Where node i is drawn: evenly round the unit circle (the edges change, the nodes
+    stay put, so a hop or a rewiring is seen as it happens)."""
+    angle = 2 * math.pi * np.arange(n) / max(n, 1)
+    return np.round(np.stack([np.cos(angle), np.sin(angle)], axis=1), 4).tolist()
+
+
 def _times(end: float, frames: int) -> np.ndarray:
     return np.linspace(0.0, max(end, 1e-9), max(2, frames))
 
@@ -58,8 +73,7 @@ def swarm_scene(trace: TraceFile, frames: int = 200) -> dict[str, Any]:
     end = float(trace.meta.get("end_time") or 0.0)
     last = max([end] + [float(c[k][-1]) for k in ("send_t", "solved_t", "hop_t") if len(c[k])])
     ts = _times(last, frames)
-    angle = 2 * math.pi * np.arange(n) / max(n, 1)
-    pos = np.round(np.stack([np.cos(angle), np.sin(angle)], axis=1), 4).tolist()
+    pos = circle(n)
     kinds = trace.meta.get("kinds", [])
     ipkt_ids = sorted({int(i) for i in c["hop_ipkt"]})
     # Before its first hop an iPkt was where that hop leaves from (iPkts move only by hops).

@@ -53,8 +53,12 @@ function drawSwarm(svg, sc, f) {
     if (node === undefined || node === null) continue;
     const k = (stacked[node] = (stacked[node] || 0) + 1) - 1;
     const [x, y] = P(node);
-    el("circle", {cx: x + 0.05 * k, cy: y - 0.05, r: 0.028, fill: colour[id], stroke: "white",
-                  "stroke-width": 0.008, class: "ipkt", "data-ipkt": id, "data-node": node}, svg);
+    // One that is between two hosts (the live dashboard: in no node's status) is hollow.
+    const moving = f.moving && f.moving.includes(id);
+    el("circle", {cx: x + 0.05 * k, cy: y - 0.05, r: 0.028, fill: moving ? "white" : colour[id],
+                  stroke: moving ? colour[id] : "white", "stroke-width": moving ? 0.012 : 0.008,
+                  class: "ipkt", "data-ipkt": id, "data-node": node,
+                  "data-moving": moving ? 1 : 0}, svg);
   }
 }
 

@@ -80,6 +80,11 @@ class IPktHost:
     def hosted(self) -> int:
         return len(self.residents)
 
+    @property
+    def hosted_ids(self) -> tuple[int, ...]:
+        """The ids of the iPkts it holds (an observer shows where each one is)."""
+        return tuple(r.ipkt.id for r in self.residents)
+
     # --- the events of a hosting node --------------------------------------------------------
 
     def on_message(self, src: int, msg: Any, rejected: Counter[str]) -> list[Action] | None:

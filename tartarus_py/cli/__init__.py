@@ -1,7 +1,8 @@
 """The `tartarus` command (docs/architecture.md, "Front door"), one module per topic:
 `emulate` (the sharing sweep), `learn` (learning runs), `node` and `router` (zenoh processes
 across machines), `plot` (redraw a results folder), `study` (a protocol's runs and claims),
-`nxt-emulator` (an emulated NXT brick), `replay` (animate a traced run).
+`nxt-emulator` (an emulated NXT brick), `replay` (animate a traced run), `watch` (a live
+dashboard of a zenoh run).
 
 Every flag comes from `tartarus_py.config` (one definition per parameter); `--config
 FILE.toml` uses the same names, and flags override it. User errors (bad values, unknown keys,
@@ -16,7 +17,7 @@ import sys
 
 from tartarus_py._version import __version__
 from tartarus_py.analysis.store import ResultsError
-from tartarus_py.cli import emulate, learn, node, plot, replay, study
+from tartarus_py.cli import emulate, learn, node, plot, replay, study, watch
 from tartarus_py.cli.common import Parser
 from tartarus_py.config import ConfigError
 
@@ -45,6 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     emu_nxt.set_defaults(func=None)
     plot.add_parser(sub)
     replay.add_parser(sub)
+    watch.add_parser(sub)
     study.add_parser(sub)
     return parser
 

@@ -94,8 +94,9 @@ class Epochs(msgspec.Struct, frozen=True, tag="epochs", forbid_unknown_fields=Tr
 
 class Status(msgspec.Struct, frozen=True, tag="status", forbid_unknown_fields=True):
     """A node's state: solved flag, iPkts hosted, iterations done, cap reached (and what its
-    last iteration starts run: `testing` while it runs), quiesced; t in iterations. Sent when
-    it changes, and every second."""
+    last iteration starts run: `testing` while it runs), quiesced; t in iterations; for
+    observers (watch.py) the ids of the iPkts it hosts and its transmissions so far. Sent
+    when it changes, and every half second."""
 
     node: _Id
     t: float
@@ -105,6 +106,8 @@ class Status(msgspec.Struct, frozen=True, tag="status", forbid_unknown_fields=Tr
     quiesced: bool = False
     iterations: _Count = 0
     testing: bool = False
+    ipkts: Annotated[list[_Id], msgspec.Meta(max_length=100_000)] = []
+    sends: _Count = 0
 
 
 class Report(msgspec.Struct, frozen=True, tag="report", forbid_unknown_fields=True):

@@ -11,6 +11,7 @@ tartarus/<run>/report/<id>         a node's final counters
 tartarus/<run>/alive/<id>          a node's liveliness token (a hint for observers: the
                                    controller believes signed statuses only)
 tartarus/<run>/spec                the run's parameters (controller's queryable)
+tartarus/<run>/watch               the controller's snapshots for observers (watch.py)
 tartarus/<run>/join                where a node that joins from elsewhere asks for its id
                                    (controller's queryable; tartarus/*/join finds waiting runs)
 
@@ -50,6 +51,7 @@ class Keys:
         self.alive_all = f"{self.root}/alive/*"
         self.spec = f"{self.root}/spec"
         self.join = f"{self.root}/join"
+        self.watch = f"{self.root}/watch"
 
     def rx(self, node: int, src: int) -> str:
         """Where node `src` puts a frame for node `node`."""

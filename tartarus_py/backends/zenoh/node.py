@@ -362,9 +362,11 @@ class NodeDriver:
     def _publish_status(self, testing: bool = False) -> None:
         """The node's status when it changes, and every STATUS_EVERY_S: before go it says the
         node is ready, after it is the heartbeat the controller judges hung nodes by."""
+        host = getattr(self.node, "host", None)  # an iPkt host (ipm/host.py), if it is one
         state = (
             self.node.solved,
             self.node.hosted,
+            host.hosted_ids if host is not None else (),
             self.iterations >= self.plan.iterations and not testing,
             self.quiesced,
             testing,
@@ -377,10 +379,12 @@ class NodeDriver:
                 t=round(max(0.0, self.now()), 6),
                 solved=state[0],
                 residents=state[1],
-                done=state[2],
-                quiesced=state[3],
+                done=state[3],
+                quiesced=state[4],
                 iterations=self.iterations,
                 testing=testing,
+                ipkts=list(state[2]),
+                sends=sum(s[self.me] for s in self.acc.sends.values()),
             )
             try:
                 self.status_pub.put(self.plane.seal("status", status))

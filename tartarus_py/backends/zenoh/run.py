@@ -55,6 +55,7 @@ from tartarus_py.backends.zenoh.process import (
 from tartarus_py.backends.zenoh.process import main as node_main
 from tartarus_py.backends.zenoh.record import run_record
 from tartarus_py.backends.zenoh.session import ZenohError, direct
+from tartarus_py.backends.zenoh.watch import WATCH_S, snapshot
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.experiment import Experiment, build_topology
 from tartarus_py.core.record import NodeReport, RunRecord
@@ -121,6 +122,7 @@ class ZenohRun:
         self.rejected: Counter[str] = Counter()
         self.stopping = False
         self.t0: float | None = None
+        self.watch_at, self.phase = 0.0, "starting"
 
     # --- control plane ---------------------------------------------------------------------
 
@@ -202,8 +204,11 @@ class ZenohRun:
             self._declare()
             self._start_nodes()
             launch_s = time.perf_counter() - t_start
+            self.phase = "running"
             end_t = self._drive()
+            self._watch("ending")
             self._finish()
+            self._watch("done")
             return run_record(self, end_t, launch_s, time.perf_counter() - t_start)
         finally:
             self._cleanup()
@@ -252,6 +257,15 @@ class ZenohRun:
                     f"only {len(self.alive)} of {self.n} nodes of run {self.run_id} came alive "
                     f"within {z.launch_timeout:g} s{waiting}"
                 )
+
+    def _watch(self, phase: str | None = None) -> None:
+        """A snapshot for observers (watch.py); lost, not retried, when there is no router."""
+        self.watch_at = time.monotonic()
+        self.phase = phase or self.phase
+        try:
+            self.s.put(self.keys.watch, snapshot(self, self._now(), self.phase))
+        except zenoh.ZError:
+            self.rejected["control-dropped"] += 1
 
     def _now(self) -> float:
         # On the monotonic clock (node.py does the same with go's wall-clock t0).
@@ -324,6 +338,8 @@ class ZenohRun:
         if at - self.beat_at >= BEAT_S and hasattr(self, "ctl_pub"):
             self.beat_at = at
             self._put(self.ctl_pub, Beat())
+        if at - self.watch_at >= WATCH_S:
+            self._watch()
         try:
             item = self.q.get(timeout=timeout)
         except queue.Empty:

@@ -129,15 +129,18 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
     anything. Node i (`<node_prefix>-<i>`) may put only on keys that name it as the sender
     (its frames in any inbox, its status, its report), listen only on its own inbox and on
     control and topology, declare only its own token, and ask the spec, topology and join
-    queryables. Any other user may only listen to control and topology and ask those
-    queryables (an observer, or a node that has not logged in as its own account). Nothing
+    queryables. Any other user may only listen to control, topology and the controller's
+    snapshots and ask those queryables (an observer, or a node that has not logged in as its
+    own account). Nothing
     else, and not the admin space, is open to anyone but the controller.
     """
     t = "tartarus/*"
     shared = [
         _rule("ask", "ingress", ["query"], [f"{t}/spec", f"{t}/topo", f"{t}/join"]),
-        _rule("listen", "ingress", ["declare_subscriber"], [f"{t}/ctl", f"{t}/topo"]),
-        _rule("hear", "egress", ["put"], [f"{t}/ctl", f"{t}/topo"]),
+        # Anyone may listen to the controller's snapshots (an observer: watch.py); nobody but
+        # the controller may put there, as on ctl and topo.
+        _rule("listen", "ingress", ["declare_subscriber"], [f"{t}/ctl", f"{t}/topo", f"{t}/watch"]),
+        _rule("hear", "egress", ["put"], [f"{t}/ctl", f"{t}/topo", f"{t}/watch"]),
         _rule("answers", "egress", ["reply"], [f"{t}/spec", f"{t}/topo", f"{t}/join"]),
         # What exists (subscribers, queryables): a publisher's matching needs to know.
         _rule(

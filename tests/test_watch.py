@@ -1,0 +1,197 @@
+"""`tartarus watch`: a live dashboard of a real zenoh run, read in headless Chromium.
+
+The run, its router and the dashboard are real processes on loopback (ports chosen by the
+system); the page is rendered by Debian's Chromium (.ci/run installs it), and the test reads
+the rendered DOM and screenshots. The snapshots' schema and the dashboard's state are tested
+without a network too.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import socket
+import subprocess
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import pytest
+from conftest import cli
+from PIL import Image
+from test_zenoh import router
+
+from tartarus_py.analysis.dashboard import Dashboard
+from tartarus_py.backends.zenoh.session import client_config, open_session
+from tartarus_py.backends.zenoh.watch import Snapshot, decode
+from tartarus_py.config import ZenohSettings
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _snap(**kw) -> dict:
+    base = dict(run="r1", label="n4-ipkt1-r0", nodes=4, cap=100, t=0.0, phase="running",
+                epoch=0, adj=[[1], [0], [], []], solved=[], ipkts=[(0, 1)], sends=0,
+                alive=[0, 1, 2, 3], dead=[], hung=[])  # fmt: skip
+    return {**base, **kw}
+
+
+def test_the_dashboard_keeps_the_curve_the_rate_and_the_moves_of_each_ipkt():
+    d = Dashboard()
+    assert d.state()["run"] == "" and "waiting" in d.state()["note"]
+    d.feed(_snap(t=1.0, sends=10), at=100.0)
+    d.feed(_snap(t=6.0, sends=60, solved=[0, 2], ipkts=[(0, 0)]), at=100.5)
+    s = d.state()
+    assert s["curve"] == [[1.0, 0.0], [6.0, 0.5]]
+    assert s["rates"] == [[6.0, 100.0]]  # 50 messages in half a second
+    assert s["frame"]["fly"] == [[0, 1, 0]] and s["frame"]["at"] == {"0": 0}
+    assert s["frame"]["solved"] == "1010" and s["scene"]["epochs"] == [[[0, 1]]]
+    assert s["progress"] == pytest.approx(0.06)
+    # between two hosts an iPkt is in no status: shown where it was, hollow; gone with its host
+    d.feed(_snap(t=7.0, sends=70, ipkts=[]), at=101.0)
+    assert d.state()["frame"]["at"] == {"0": 0} and d.state()["frame"]["moving"] == [0]
+    d.feed(_snap(t=8.0, sends=80, ipkts=[], dead=[0]), at=101.5)
+    assert d.state()["frame"]["at"] == {} and d.state()["scene"]["ipkts"] == []
+    only = Dashboard(run="other")
+    only.feed(_snap(), at=1.0)
+    assert only.state()["run"] == "" and "other" in only.state()["note"]
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"phase": "exploding"},
+        {"solved": [9]},
+        {"ipkts": [(0, 4)]},
+        {"adj": [[1]]},
+        {"nodes": 0},
+        {"evil": 1},
+    ],
+)
+def test_a_malformed_snapshot_is_refused(change):
+    good = msgspec.json.encode(_snap())
+    assert decode(good) == msgspec.json.decode(good, type=Snapshot)
+    with pytest.raises(ValueError):
+        decode(json.dumps(_snap(**change)).encode())
+    with pytest.raises(ValueError):
+        decode(b"\x80\x04pickle")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_an_unreachable_router_is_one_line_and_status_2(marker):
+    _, env = marker
+    proc = cli("watch", "--connect", f"tcp/127.0.0.1:{_free_port()}", "--http-port", "0", env=env)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and err.count("\n") == 1 and "tartarus: error:" in err, err
+    assert out == ""
+
+
+def _browser(url: str, *what: str, budget_ms: int = 1500) -> str:
+    with tempfile.TemporaryDirectory() as profile:
+        done = subprocess.run(
+            [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+             "--no-first-run", "--disable-background-networking", "--disable-component-update",
+             "--disable-sync", f"--user-data-dir={profile}", "--window-size=1100,760",
+             f"--virtual-time-budget={budget_ms}", *what, url],
+            capture_output=True, text=True, timeout=90,
+        )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout
+
+
+def _state(url: str) -> dict:
+    with urllib.request.urlopen(url + "state", timeout=5) as r:
+        return json.load(r)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (.ci/run installs it)")
+def test_a_live_run_is_shown_in_the_browser_and_its_ipkts_move(tmp_path, marker):
+    _, env = marker
+    users = tmp_path / "users"
+    users.write_text("controller:cpw\nwatcher:wpw\n")
+    users.chmod(0o600)
+    master = tmp_path / "master"
+    master.write_text("node-master-password\n")
+    master.chmod(0o600)
+    secure = ["--user", "controller", "--node-password-file", str(master), "--acl", "on"]
+    with router(env, "tcp/127.0.0.1:0", "--users-file", str(users), "--node-accounts", "24",
+                *secure) as loc:  # fmt: skip
+        run = cli("emulate", "--backend", "zenoh", "--quiet", "--out", str(tmp_path / "o"),
+                  "--connect", loc, "--password", "cpw", *secure, "--nodes", "24", "--runs",
+                  "1", "--schemes", "ipkt", "--ipkts", "4", "--until", "cap", "--iterations",
+                  "2000", "--period", "0.05", env=env)  # fmt: skip (ended by the test)
+        watch = cli("watch", "--connect", loc, "--user", "watcher", "--password", "wpw",
+                    "--http-port", "0", env=env)  # fmt: skip
+        try:
+            line = watch.stdout.readline()
+            m = re.match(r"tartarus watch: (http://127\.0\.0\.1:\d+/) ", line)
+            assert m, line + watch.stderr.read()
+            url = m.group(1)
+            deadline = time.monotonic() + 60
+            while _state(url).get("phase") != "running":
+                assert time.monotonic() < deadline and run.poll() is None, "no run seen"
+                time.sleep(0.2)
+            # The observer account may listen, never publish: a forged snapshot put with it
+            # does not reach the dashboard (the router drops it).
+            z = ZenohSettings()
+            conf = client_config(z, loc, user="watcher", password="wpw")
+            with open_session(conf, joining=loc) as observer:
+                run_id = _state(url)["run"]
+                fake = _snap(run=run_id, label="FORGED", nodes=24, adj=[])
+                forged = msgspec.json.encode(Snapshot(**fake))
+                for _ in range(5):
+                    observer.put(f"tartarus/{run_id}/watch", forged)
+                    time.sleep(0.05)
+            doms, shots, phases = [], [], []
+            for k in range(2):
+                phases.append(_state(url)["phase"])
+                doms.append(_browser(url, "--dump-dom"))
+                shot = tmp_path / f"shot{k}.png"
+                _browser(url, f"--screenshot={shot}")
+                shots.append(np.asarray(Image.open(shot).convert("L")))
+                time.sleep(1.5)
+            final = _state(url)
+            assert "FORGED" not in final["title"] and final["rejected"] == 0
+            assert phases == ["running", "running"] and final["phase"] == "running"
+        finally:
+            watch.terminate()
+            out, err = watch.communicate(timeout=20)
+            run.terminate()
+            run.communicate(timeout=60)
+        assert watch.returncode == 0, err
+    nodes = [re.findall(r'class="node" data-node="(\d+)"', d) for d in doms]
+    assert [sorted(map(int, n)) for n in nodes] == [list(range(24))] * 2  # every node shown
+    found = [re.findall(r'class="ipkt" data-ipkt="(\d+)" data-node="(\d+)"', d) for d in doms]
+    ipkts = [dict(f) for f in found]
+    assert [sorted(p) for p in ipkts] == [["0", "1", "2", "3"]] * 2, found  # each iPkt shown
+    assert ipkts[0] != ipkts[1], ipkts  # ... and they moved between the two looks
+    ts = [float(re.search(r'data-t="([\d.]+)"', d).group(1)) for d in doms]
+    assert ts[1] > ts[0]  # the run's clock moves on the page
+    for s in shots:
+        assert s.std() > 10  # a drawn page, not a blank one
+    assert (shots[0] != shots[1]).mean() > 0.001  # the picture changes as the run goes
+
+
+def test_the_replay_page_renders_in_the_browser(tmp_path):
+    if CHROMIUM is None:
+        pytest.skip("Chromium is not installed (.ci/run installs it)")
+    from tartarus_py.cli import main
+
+    out = tmp_path / "o"
+    assert main(["emulate", "--out", str(out), "--nodes", "12", "--runs", "1", "--ipkts", "2",
+                 "--quiet", "--jobs", "1", "--trace"]) == 0  # fmt: skip
+    page = tmp_path / "r.html"
+    assert main(["replay", str(out), "--run", "1", "--out", str(page)]) == 0
+    dom = _browser(Path(page).as_uri(), "--dump-dom")
+    assert len(re.findall(r'class="node"', dom)) == 12
+    assert len(re.findall(r'class="ipkt"', dom)) == 2
+    assert 'data-frame="0"' in dom
