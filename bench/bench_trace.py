@@ -125,7 +125,7 @@ def main() -> None:
         traces = overhead(args.reps, tmp)
         replay_times(traces["ipkt"], tmp, args.baseline)
     if args.dashboard:
-        from bench_watch import dashboard  # noqa: PLC0415 - a zenoh run: only when asked
+        from bench_watch import dashboard  # a zenoh run of 100 processes: only when asked
 
         dashboard()
 
