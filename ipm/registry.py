@@ -20,6 +20,7 @@ from importlib import resources
 from types import SimpleNamespace
 from typing import Any
 
+from tartarus_py.core import plugins
 from tartarus_py.ipm.ipkt import Program
 
 __all__ = [
@@ -80,13 +81,34 @@ def register_policy(name: str, source: str) -> None:
 
 
 def policies() -> tuple[str, ...]:
-    """Every policy a run may use here: the built-in ones, then the registered ones."""
-    return (*PROGRAM_PARTS, *_USER)
+    """Every policy a run may use here: the built-in ones, the registered ones, then the
+    plugins installed (entry points `tartarus.policies`, core/plugins.py)."""
+    return (*PROGRAM_PARTS, *_USER, *(p for p in plugins.names("policies") if p not in _USER))
 
 
 def policy_source(name: str) -> str | None:
-    """The source of a registered (non-built-in) policy, None for a built-in one."""
-    return _USER.get(name)
+    """The source of a registered or plugin (non-built-in) policy, None for a built-in one.
+    A plugin's program that does not compile, or whose source does not match the digest its
+    plugin pinned, is a PluginError naming it."""
+    if name in PROGRAM_PARTS:
+        return None
+    if name in _USER:
+        return _USER[name]
+    obj = plugins.load("policies", name)
+    source = obj if isinstance(obj, str) else getattr(obj, "source", None)
+    if not isinstance(source, str):
+        raise plugins.PluginError(f"policy plugin {name!r} gives no program source")
+    pinned = None if isinstance(obj, str) else getattr(obj, "sha256", None)
+    if pinned is not None and pinned != digest(source):
+        raise plugins.PluginError(
+            f"iPkt program {name!r}: its source does not match the digest its plugin pinned "
+            f"(sha256 {digest(source)[:12]}..., pinned {str(pinned)[:12]}...)"
+        )
+    try:
+        register_policy(name, source)  # compiled now, and trusted in this process
+    except Exception as exc:  # noqa: BLE001 - a program that does not load: one line
+        raise plugins.PluginError(f"iPkt program {name!r} does not load: {exc}") from None
+    return source
 
 
 @dataclass

@@ -20,6 +20,7 @@ from tartarus_py.analysis.store import ResultsError
 from tartarus_py.cli import emulate, learn, node, plot, replay, study, watch
 from tartarus_py.cli.common import Parser
 from tartarus_py.config import ConfigError
+from tartarus_py.core.plugins import PluginError
 
 __all__ = ["build_parser", "main"]
 
@@ -61,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         return args.func(args)
-    except (ConfigError, ResultsError) as exc:
+    except (ConfigError, ResultsError, PluginError) as exc:
         print(f"tartarus: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

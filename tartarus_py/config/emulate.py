@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings
+from tartarus_py.core import plugins
 
 __all__ = ["SCHEMES", "RunParams", "SweepConfig", "parse_ipkts", "resolve_ipkts"]
 
@@ -37,6 +38,16 @@ class RunParams:
     max_degree: int = SHARED["max_degree"]()
     counting: str = SHARED["counting"]()
     policy: str = SHARED["policy"]()
+    task: str = param(
+        "or-gate",
+        "what nodes learn: 'or-gate', or a task plugin's name (docs/extending.md)",
+        choices=lambda: ("or-gate", *plugins.names("tasks")),
+    )
+    learner: str = param(
+        "es",
+        "each node's learner: 'es', the (1+1)-online ES, or a learner plugin's name",
+        choices=lambda: ("es", *plugins.names("learners")),
+    )
     tolerance: float = param(
         0.1, "OR gate solved when every |output - target| < tolerance", lo=0, hi=1, lo_open=True
     )

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings
+from tartarus_py.core import plugins
 
 __all__ = ["BODIES", "SCENARIO_NAMES", "SHARINGS", "LearnConfig", "LearnParams"]
 
@@ -236,8 +237,9 @@ class LearnConfig:
     body: str = param(
         "sim",
         "'sim': each robot in an arena of its own; 'emulated-nxt': each drives its own "
-        "emulated NXT brick through nxt-python; 'nxt': real NXT bricks (--nxt-device)",
-        choices=BODIES,
+        "emulated NXT brick through nxt-python; 'nxt': real NXT bricks (--nxt-device); or "
+        "a body plugin's name (docs/extending.md)",
+        choices=lambda: (*BODIES, *plugins.names("bodies")),
     )
     nxt_device: str = param(
         "",

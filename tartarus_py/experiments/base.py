@@ -2,9 +2,10 @@
 
 An experiment's parameters travel in the zenoh spec as msgpack of its spec dataclass (a
 `RunSpec` or a `LearnSpec`); decoding validates every field, as the command line does. A spec
-carries the source of every migration policy that is not built in, signed by the controller
-(docs/extending.md): a node process trusts exactly those, so they are registered before the
-parameters that name them are checked.
+carries the source and SHA-256 of every migration policy that is not built in (registered
+in the controller's process or a plugin installed there), signed by the controller
+(docs/extending.md): a node process trusts exactly those, whatever is installed where it
+runs, so they are registered before the parameters that name them are checked.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any, ClassVar
 import msgspec
 
 from tartarus_py.core.experiment import Plan
-from tartarus_py.ipm.registry import ProgramRegistry, policy_source, register_policy
+from tartarus_py.ipm.registry import ProgramRegistry, digest, policy_source, register_policy
 
 __all__ = ["SpecExperiment", "make_plan", "policy_programs"]
 
@@ -23,13 +24,13 @@ __all__ = ["SpecExperiment", "make_plan", "policy_programs"]
 class _Programs(msgspec.Struct):
     """The one field of a spec read before the others (unknown fields ignored)."""
 
-    programs: list[tuple[str, str]] = []
+    programs: list[tuple[str, str, str]] = []
 
 
-def policy_programs(policy: str) -> tuple[tuple[str, str], ...]:
-    """What a run's spec must carry of `policy`: its source, if it is not built in."""
+def policy_programs(policy: str) -> tuple[tuple[str, str, str], ...]:
+    """What a run's spec must carry of `policy`: (name, source, sha256), if not built in."""
     source = policy_source(policy)
-    return ((policy, source),) if source is not None else ()
+    return ((policy, source, digest(source)),) if source is not None else ()
 
 
 def make_plan(p: Any, *, nodes: int, run_seed: int, label: str, stop_solved: int | None) -> Plan:
@@ -65,7 +66,9 @@ class SpecExperiment:
     @classmethod
     def decode(cls, data: bytes) -> Any:
         try:
-            for name, source in msgspec.msgpack.decode(data, type=_Programs).programs:
+            for name, source, sha in msgspec.msgpack.decode(data, type=_Programs).programs:
+                if digest(source) != sha:
+                    raise ValueError(f"program {name!r} does not match its digest")
                 register_policy(name, source)  # signed by the controller: trusted here
             return cls(msgspec.msgpack.decode(data, type=cls.spec_type))
         except (msgspec.DecodeError, msgspec.ValidationError, ValueError) as exc:
@@ -74,4 +77,4 @@ class SpecExperiment:
     @cached_property
     def registry(self) -> ProgramRegistry:
         """The iPkt programs a node of this run trusts: built-in, and the spec's."""
-        return ProgramRegistry.builtin(dict(self.run_spec.programs))
+        return ProgramRegistry.builtin({name: src for name, src, _ in self.run_spec.programs})

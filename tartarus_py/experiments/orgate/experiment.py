@@ -19,6 +19,7 @@ from tartarus_py.agents.es import OnlineES
 from tartarus_py.agents.social import Learner
 from tartarus_py.analysis.metrics import needed
 from tartarus_py.config import SCHEMES, RunParams
+from tartarus_py.core import plugins
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.wire import Wire
 from tartarus_py.experiments.base import SpecExperiment, make_plan
@@ -33,7 +34,7 @@ __all__ = ["OrGateSharing", "RunSpec", "ipkt_hosts"]
 @dataclass(frozen=True)
 class RunSpec:
     """One run of the sweep. `run_seed` alone fixes every random draw of the run;
-    `programs` carries the source of a registered (non-built-in) migration policy."""
+    `programs` carries (name, source, sha256) of a non-built-in migration policy."""
 
     nodes: int
     scheme: str
@@ -42,7 +43,7 @@ class RunSpec:
     seed: int
     run_seed: int
     params: RunParams
-    programs: tuple[tuple[str, str], ...] = field(default=())
+    programs: tuple[tuple[str, str, str], ...] = field(default=())
 
     def __post_init__(self) -> None:
         if not 1 <= self.nodes <= 1_000_000 or self.scheme not in SCHEMES:
@@ -86,13 +87,20 @@ class OrGateSharing(SpecExperiment):
 
     def task(self) -> Any:
         """What nodes learn: `evaluate(weights) -> (fitness, solved)`, `n_weights` and
-        `max_fitness` (docs/extending.md, "A task in place of the OR gate")."""
-        return OrGate(self.run_spec.params.tolerance)
+        `max_fitness` (docs/extending.md, "A task in place of the OR gate"); --task names
+        the OR gate or a task plugin (core/plugins.py)."""
+        p = self.run_spec.params
+        if p.task == "or-gate":
+            return OrGate(p.tolerance)
+        return plugins.load("tasks", p.task)(p)
 
     def learner(self, rng: np.random.Generator, task: Any, *, social: bool) -> Any:
         """Node learner: `step()` (one evaluation), `es` (champion, fitness, solved),
-        `receive(weights)`, `offer(weights, fitness)`, `evaluations` (docs/extending.md)."""
+        `receive(weights)`, `offer(weights, fitness)`, `evaluations` (docs/extending.md);
+        --learner names the (1+1)-online ES or a learner plugin."""
         p = self.run_spec.params
+        if p.learner != "es":
+            return plugins.load("learners", p.learner)(rng, task, social=social, params=p)
         w = rng.uniform(-p.init_range, p.init_range, task.n_weights)
         fitness, solved = task.evaluate(w)
         es = OnlineES(

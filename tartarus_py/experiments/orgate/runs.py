@@ -15,6 +15,7 @@ from tartarus_py.analysis.metrics import convergence, lineage
 from tartarus_py.analysis.store import REQUIRED
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.config import ZENOH_FIELDS, SweepConfig, resolve_ipkts, to_toml_mapping
+from tartarus_py.core import plugins
 from tartarus_py.core.interpreter import Trace
 from tartarus_py.core.record import RunRecord
 from tartarus_py.core.seeds import run_seed
@@ -108,9 +109,19 @@ def run_one(
     return row
 
 
+def check_plugins(p: Any) -> None:
+    """Import the task and learner plugins `p` names (a PluginError names one that fails)."""
+    if p.task != "or-gate":
+        plugins.load("tasks", p.task)
+    if p.learner != "es":
+        plugins.load("learners", p.learner)
+
+
 def plan(cfg: SweepConfig) -> list[RunSpec]:
-    """Every run of the sweep, in the order rows are written."""
+    """Every run of the sweep, in the order rows are written. Plugins it names are imported
+    here first, so one that fails stops the sweep before any run (core/plugins.py)."""
     programs = policy_programs(cfg.params.policy)
+    check_plugins(cfg.params)
     specs = []
     for n in cfg.nodes:
         for scheme in cfg.schemes:
@@ -142,11 +153,12 @@ def run_sweep(
     cfg: SweepConfig, out: Path, progress: Callable[[int, int], Any] | None = None
 ) -> list[dict[str, Any]]:
     """Run what is missing from `out` and return every row of the sweep (old and new)."""
+    specs = plan(cfg)  # its plugins first: one that fails leaves no results folder
     open_results(out, to_toml_mapping(cfg), _SHAPE_ONLY)
     results = Results(out, REQUIRED, _key)
     fn = _Run(out / "traces" if cfg.trace else None)
     if cfg.backend == "zenoh":
-        rows, _ = execute(results, plan(cfg), zenoh_runs(fn, cfg.zenoh), progress)
+        rows, _ = execute(results, specs, zenoh_runs(fn, cfg.zenoh), progress)
     else:
-        rows, _ = execute(results, plan(cfg), (fn, cfg.jobs), progress)
+        rows, _ = execute(results, specs, (fn, cfg.jobs), progress)
     return rows

@@ -13,6 +13,7 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
+from tartarus_py.core import plugins
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
 from tartarus_py.scenarios.body import Reading
 from tartarus_py.scenarios.sim_body import SimBody
@@ -39,8 +40,8 @@ def make_body(local: Mapping[str, Any], arena: ArenaConfig) -> tuple[Any, str]:
         period = arena.dt / (scale or 1.0)
         body = NxtBody.connect(local.get("device") or None, period=period, time_scale=scale or 1.0)
         return body, "nxt"
-    if kind != "sim":
-        raise ValueError(f"unknown body {kind!r}")
+    if kind != "sim":  # a body plugin (core/plugins.py): named after its plugin
+        return plugins.load("bodies", kind)(local, arena), kind
     body = SimBody(Arena(arena))
     if scale:
         return Paced(body, arena.dt / scale), "sim"

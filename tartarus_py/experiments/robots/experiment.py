@@ -70,14 +70,14 @@ LEARNER_KEYS = (
 @dataclass(frozen=True)
 class LearnSpec:
     """One learning run. `params` are resolved (ε, iterations and light filled in);
-    `programs` carries the source of a registered (non-built-in) migration policy."""
+    `programs` carries (name, source, sha256) of a non-built-in migration policy."""
 
     params: LearnParams
     controller: str
     run: int
     seed: int
     run_seed: int
-    programs: tuple[tuple[str, str], ...] = ()
+    programs: tuple[tuple[str, str, str], ...] = ()
 
     def __post_init__(self) -> None:
         if self.controller not in ("immune", "single") or self.params.iterations is None:
@@ -132,7 +132,7 @@ def check_start(p: LearnParams) -> None:
         )
 
 
-def robot_programs(p: LearnParams) -> tuple[tuple[str, str], ...]:
+def robot_programs(p: LearnParams) -> tuple[tuple[str, str, str], ...]:
     """What a learning run's spec carries of its policy (robots host iPkts only with ipkt)."""
     return policy_programs(p.policy) if p.sharing == "ipkt" else ()
 

@@ -21,7 +21,8 @@ import numpy as np
 
 from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
 from tartarus_py.backends.sim import SimBackend
-from tartarus_py.config import ZENOH_FIELDS, LearnConfig, learn_to_toml_mapping
+from tartarus_py.config import BODIES, ZENOH_FIELDS, LearnConfig, learn_to_toml_mapping
+from tartarus_py.core import plugins
 from tartarus_py.core.record import RunRecord
 from tartarus_py.core.seeds import RunSeeds, run_seed
 from tartarus_py.experiments.robots.bodies import check_bricks
@@ -71,6 +72,8 @@ def _locals(exp: LearningRobots, bodies: Bodies) -> Iterator[Callable[[int], dic
         yield lambda i: {"body": "sim", "time_scale": bodies.time_scale}
     elif bodies.kind == "nxt":
         yield lambda i: {"body": "nxt", "device": bodies.devices[i]}
+    elif bodies.kind != "emulated-nxt":  # a body plugin (core/plugins.py)
+        yield lambda i: {"body": bodies.kind, "time_scale": bodies.time_scale}
     else:  # emulated-nxt: each robot's brick is backed by the arena it would have in sim
         seeds = RunSeeds(exp.plan.run_seed, exp.plan.nodes)
         scale = bodies.time_scale or 1.0
@@ -211,6 +214,8 @@ def run_learn_sweep(
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Run what is missing from `out`; return every row and event record of the set."""
     specs = plan_learn(cfg)  # resolves (and so checks) the parameters first
+    if cfg.body not in BODIES:
+        plugins.load("bodies", cfg.body)  # a body plugin that fails stops the set here
     if cfg.body == "nxt":
         check_bricks(cfg.devices()[: cfg.params.robots - cfg.zenoh.join])
     open_results(out, learn_to_toml_mapping(cfg), _SHAPE_ONLY)
