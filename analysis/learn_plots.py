@@ -1,8 +1,8 @@
 """Figures of the immune learner, drawn from runs.jsonl rows and events.jsonl records.
 
 - `evolution_figure`: the paper's Fig. 5, the evolution-selection curve: fitness per
-  iteration, a colour per antibody, red arrows for switches between antibodies, green for
-  re-selection of the same one, the best antibodies' markers filled black, the light's ON
+  iteration, a colour and marker per antibody, solid arrows for switches between antibodies,
+  dashed for re-selection of the same one, the best antibodies' markers filled black, the light's ON
   iterations shaded.
 - `repertoire_figure`: the repertoire in epitope space (paratopes, size by concentration).
 - `trajectory_figure`: the testing phase in the arena (path, light, pucks before and after).
@@ -15,11 +15,11 @@ from typing import Any
 
 # matplotlib's object API (Figure, not pyplot): drawing here never selects or switches the
 # backend of the program that imports us (a notebook keeps its own).
-from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
 from tartarus_py.analysis.store import save_data, save_figure
+from tartarus_py.analysis.style import PALETTE, SEQUENTIAL, series, styled
 
 __all__ = ["evolution_figure", "repertoire_figure", "trajectory_figure"]
 
@@ -33,6 +33,7 @@ def _save(fig: Any, stem: Path, data: list[dict[str, Any]]) -> list[Path]:
     return paths
 
 
+@styled
 def evolution_figure(
     events: list[dict[str, Any]], stem: str | Path, *, best: int = 2, title: str = ""
 ) -> list[Path]:
@@ -41,8 +42,7 @@ def evolution_figure(
     fig = Figure(figsize=(11, 4.6), layout="constrained")
     ax = fig.subplots()
     ids = sorted({e["antibody"] for e in evs})
-    cmap = colormaps["tab20"]
-    colour = {a: cmap(i % 20) for i, a in enumerate(ids)}
+    look = {a: series(i) for i, a in enumerate(ids)}  # colour and marker: grayscale-safe
     # The best antibodies: highest fitness of their champion at the end.
     last: dict[int, float] = {}
     for e in evs:
@@ -64,11 +64,13 @@ def evolution_figure(
             "",
             xy=(b["iteration"], b["fitness"]),
             xytext=(a["iteration"], a["fitness"]),
+            # a switch solid and dark, a re-selection dashed and light: told apart in grayscale
             arrowprops={
                 "arrowstyle": "->",
-                "color": "#2a9d3a" if same else "#d62828",
+                "color": PALETTE[5] if same else PALETTE[4],
+                "linestyle": "--" if same else "-",
                 "lw": 0.6,
-                "alpha": 0.55,
+                "alpha": 0.6,
             },
             zorder=1,
         )
@@ -78,8 +80,9 @@ def evolution_figure(
             [e["iteration"] for e in pts],
             [e["fitness"] for e in pts],
             s=22,
-            color="black" if a in top else colour[a],
-            edgecolors=colour[a],
+            marker=look[a][1],
+            color="black" if a in top else look[a][0],
+            edgecolors=look[a][0],
             linewidths=1.2,
             label=f"Ab{a}" + (" (best)" if a in top else ""),
             zorder=2,
@@ -95,6 +98,7 @@ def evolution_figure(
     return _save(fig, Path(stem), [{k: e.get(k) for k in keys} for e in evs])
 
 
+@styled
 def repertoire_figure(
     repertoire: list[dict[str, Any]], epsilon: float, stem: str | Path, title: str = ""
 ) -> list[Path]:
@@ -128,6 +132,7 @@ def repertoire_figure(
     return _save(fig, Path(stem), data)
 
 
+@styled
 def trajectory_figure(
     test: dict[str, Any], size: float, stem: str | Path, title: str = ""
 ) -> list[Path]:
@@ -159,7 +164,7 @@ def trajectory_figure(
         path = t.get("path", [])
         if path:
             xs, ys = zip(*path, strict=True)
-            ax.scatter(xs, ys, c=range(len(xs)), cmap="viridis", s=3, zorder=2)
+            ax.scatter(xs, ys, c=range(len(xs)), cmap=SEQUENTIAL, s=3, zorder=2)
             ax.plot(xs[:1], ys[:1], "o", color="black", ms=6, zorder=4)
         for x, y in t.get("pucks_start", []):
             ax.add_patch(Circle((x, y), 0.03, fill=False, color="#e09f3e"))

@@ -14,13 +14,14 @@ from matplotlib.patches import Patch
 
 from tartarus_py.analysis.stats import summarize
 from tartarus_py.analysis.store import save_data, save_figure
+from tartarus_py.analysis.style import PALETTE, styled
 
 __all__ = ["draw_figure"]
 
-_GAMMA = "#3b6ea5"
-_ETA = "#e07b39"
+_GAMMA, _ETA = PALETTE[0], PALETTE[1]  # η's bars are hatched too: grayscale tells them apart
 
 
+@styled
 def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "") -> list[Path]:
     """Draw the figure from runs.jsonl rows; write out_stem.png and out_stem.svg, and what
     they draw in out_stem.csv (one line per bar pair)."""

@@ -11,6 +11,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
 from tartarus_py.analysis.store import save_data, save_figure
+from tartarus_py.analysis.style import styled
 
 __all__ = ["effects_figure", "sensitivity_figure", "sharing_figure"]
 
@@ -23,6 +24,7 @@ def _save(fig: Any, path: Path, data: list[dict[str, Any]]) -> Path:
     return save_figure(fig, path, dpi=100)
 
 
+@styled
 def effects_figure(rows: list[dict[str, Any]], path: Path) -> Path | None:
     """One small panel per claim row: the effect and its CI against 0, on the metric's own
     scale (claims are on different scales, so they do not share an axis)."""
@@ -59,6 +61,7 @@ def _code(verdict: str | None) -> int:
     return VERDICTS.index(verdict) if verdict in VERDICTS else 3
 
 
+@styled
 def sensitivity_figure(
     grid: dict[tuple[str, str], str], claims: list[str], columns: list[str], path: Path
 ) -> Path | None:
@@ -97,6 +100,7 @@ def sensitivity_figure(
     return _save(fig, path, cells)
 
 
+@styled
 def sharing_figure(groups: list[dict[str, Any]], path: Path) -> Path | None:
     """Learning speed (AUC) and radio energy per robot by swarm size and sharing, per
     scenario; `groups`: {scenario, robots, sharing, auc, auc_ci, energy_j}."""

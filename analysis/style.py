@@ -10,12 +10,26 @@ lightness rises monotonically.
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator
-from typing import Any
+import functools
+from collections.abc import Callable, Iterator
+from typing import Any, TypeVar
 
 import matplotlib
 
-__all__ = ["HATCHES", "LINES", "MARKERS", "PACKETS", "PALETTE", "SEQUENTIAL", "SOLVED", "style"]
+__all__ = [
+    "HATCHES",
+    "LINES",
+    "MARKERS",
+    "PACKETS",
+    "PALETTE",
+    "SEQUENTIAL",
+    "SOLVED",
+    "series",
+    "style",
+    "styled",
+]
+
+F = TypeVar("F", bound=Callable[..., Any])
 
 PALETTE = ("#0072B2", "#E69F00", "#000000", "#56B4E9", "#D55E00", "#009E73", "#CC79A7", "#F0E442")
 MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
@@ -42,8 +56,24 @@ _RC: dict[str, Any] = {
 }
 
 
+def series(i: int) -> tuple[str, str]:
+    """(colour, marker) of the i-th series of a figure: in grayscale the marker tells it."""
+    return PALETTE[i % len(PALETTE)], MARKERS[i % len(MARKERS)]
+
+
 @contextlib.contextmanager
 def style() -> Iterator[None]:
     """Draw inside this: every tartarus figure has the same look."""
     with matplotlib.rc_context(_RC):
         yield
+
+
+def styled(draw: F) -> F:
+    """A figure function that draws inside `style()` (every command's figures use it)."""
+
+    @functools.wraps(draw)
+    def inner(*args: Any, **kwargs: Any) -> Any:
+        with style():
+            return draw(*args, **kwargs)
+
+    return inner  # type: ignore[return-value]

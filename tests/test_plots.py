@@ -45,3 +45,24 @@ def test_every_figure_has_its_data_beside_it_and_rounded_titles(tmp_path):
     assert [(p["what"], float(p["x"])) for p in points] == [
         ("path", 0.1), ("path", 0.2), ("path", 0.3), ("pucks_start", 0.5), ("pucks_end", 0.6)
     ]  # fmt: skip
+
+
+def test_every_figure_is_drawn_in_one_style_and_tells_its_series_apart_in_grayscale():
+    from matplotlib.colors import to_rgb
+
+    from tartarus_py.analysis import learn_plots, plots, study_plots
+    from tartarus_py.analysis.style import PALETTE, series
+
+    figures = [plots.draw_figure, study_plots.effects_figure, study_plots.sensitivity_figure,
+               study_plots.sharing_figure, learn_plots.evolution_figure,
+               learn_plots.repertoire_figure, learn_plots.trajectory_figure]  # fmt: skip
+    assert all(hasattr(f, "__wrapped__") for f in figures)  # each drawn inside style()
+    looks = [series(i) for i in range(len(PALETTE))]
+    assert len({m for _, m in looks}) == len(looks)  # a marker each: no colour needed
+
+    def grey(c):
+        r, g, b = to_rgb(c)
+        return 0.299 * r + 0.587 * g + 0.114 * b
+
+    # the sharing figure's two bars, γ and η: far apart in grayscale (and η is hatched)
+    assert abs(grey(plots._GAMMA) - grey(plots._ETA)) > 0.2
