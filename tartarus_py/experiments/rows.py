@@ -105,6 +105,7 @@ def build_row(
         "wall_s": round(record.wall_s, 4),
         "cpu_s_per_node": round(cpu / max(1, len(record.reports)), 6),
         **cpu_per_iteration(record, evaluations),
+        "trace": None,  # with --trace, where the run's trace was written (docs/traces.md)
     }
 
 
