@@ -10,19 +10,21 @@ import contextlib
 import itertools
 import shutil
 import subprocess
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
+# matplotlib's object API with its Agg canvas: rendering a replay never selects or switches
+# the backend of the program that imports us (a notebook keeps its own).
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
 
-from tartarus_py.analysis.style import MARKERS, PACKETS, PALETTE, SOLVED, style  # noqa: E402
+from tartarus_py.analysis.style import MARKERS, PACKETS, PALETTE, SOLVED, style
 
 __all__ = ["animate"]
 
@@ -42,7 +44,6 @@ def animate(scene: dict[str, Any], out: Path, fps: int = 12) -> Path:
                 _gif(frames, tmp, fps)
             tmp.replace(out)
         finally:
-            plt.close(fig)
             tmp.unlink(missing_ok=True)
     return out
 
@@ -54,7 +55,7 @@ def _frames(fig: Any, update: Any, moving: list[Any], count: int) -> Iterator[np
     for a in moving:
         a.set_animated(True)
     fig.set_dpi(_DPI)
-    canvas = fig.canvas
+    canvas = FigureCanvasAgg(fig)
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
     for k in range(count):
@@ -90,32 +91,40 @@ def _mp4(frames: Iterator[np.ndarray], path: Path, fps: int) -> None:
         "-pix_fmt", "rgb24", "-s", f"{w2}x{h2}", "-r", str(fps), "-i", "-", "-an",
         "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-f", "mp4", str(path),
     ]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=subprocess.PIPE)
-    err = b""
-    try:
-        pipe, proc.stdin = proc.stdin, None  # written here; communicate() only collects
-        assert pipe is not None
-        with contextlib.suppress(BrokenPipeError):  # ffmpeg gave up: its error says why
-            with pipe:
-                for rgb in itertools.chain([first], frames):
-                    pipe.write(np.ascontiguousarray(rgb[:h2, :w2]).tobytes())
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(5)
-    if proc.returncode:
-        line = (err or b"").decode(errors="replace").strip().splitlines()[-1:] or ["failed"]
-        raise OSError(f"ffmpeg: {line[0]}")
+    # ffmpeg's messages go to a file: a pipe nobody reads while frames are written would
+    # fill up and stall both sides.
+    with tempfile.TemporaryFile() as log:
+        proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stderr=log)
+        try:
+            assert proc.stdin is not None
+            with contextlib.suppress(BrokenPipeError):  # ffmpeg gave up: its log says why
+                with proc.stdin:
+                    for rgb in itertools.chain([first], frames):
+                        proc.stdin.write(np.ascontiguousarray(rgb[:h2, :w2]).tobytes())
+            code = proc.wait(timeout=120)
+        except subprocess.TimeoutExpired:
+            code = None
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(5)
+        log.seek(0)
+        text = log.read().decode(errors="replace").strip().splitlines()
+    if code is None:
+        raise OSError("ffmpeg did not finish within 120 s")
+    if code:
+        raise OSError(f"ffmpeg: {text[-1] if text else f'exit status {code}'}")
 
 
 def _swarm(sc: dict[str, Any]):
     frames, pos = sc["frames"], np.asarray(sc["pos"])
     n = sc["nodes"]
-    fig, (ax, cur) = plt.subplots(1, 2, figsize=(10, 5), gridspec_kw={"width_ratios": [1.3, 1]})
+    fig = Figure(figsize=(10, 5))
+    ax, cur = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.3, 1]})
     fig.suptitle(sc["title"])
     ax.set_aspect("equal")
     ax.set_axis_off()
+    ax.grid(False)
     ax.set_xlim(-1.15, 1.15)
     ax.set_ylim(-1.15, 1.15)
     edges = LineCollection([], colors="0.75", linewidths=0.7, zorder=1)
@@ -172,7 +181,7 @@ def _swarm(sc: dict[str, Any]):
         solved = f["solved"].count("1")
         label.set_text(
             f"t = {f['t']:.1f} iterations · epoch {e} · {solved}/{n} solved · "
-            f"{f['sends']} sends since the last frame"
+            f"{f['sends']} transmissions since the last frame"
         )
 
     return fig, update, [edges, flying, rings, dots, *packets.values(), line, label]
@@ -180,7 +189,8 @@ def _swarm(sc: dict[str, Any]):
 
 def _arena(sc: dict[str, Any]):
     frames, size = sc["frames"], sc["size"]
-    fig, (ax, abx) = plt.subplots(1, 2, figsize=(10, 5), gridspec_kw={"width_ratios": [1, 1]})
+    fig = Figure(figsize=(10, 5))
+    ax, abx = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1]})
     fig.suptitle(sc["title"])
     fig.subplots_adjust(bottom=0.14)
     ax.set_aspect("equal")

@@ -15,6 +15,8 @@ from tartarus_py.analysis.scenes import circle
 __all__ = ["Dashboard"]
 
 _KEEP = 4000  # points of each curve kept (at 4 snapshots a second, over 16 minutes)
+_RUNS = 8  # runs remembered (the oldest heard is forgotten first)
+_SILENT_S = 5.0  # the run shown is left for another once it is done or this long silent
 
 
 class _Run:
@@ -39,13 +41,19 @@ class Dashboard:
         self.updates = 0  # snapshots taken in
         self.rejected = 0  # snapshots refused (malformed: counted by the caller too)
 
-    def feed(self, snap: dict[str, Any], at: float) -> None:
+    def feed(self, snap: dict[str, Any], at: float) -> bool:
+        """Take in a snapshot; False (and nothing changes) if it does not fit its run (its
+        node count changed: not the run's controller speaking)."""
         run_id = snap["run"]
         if self.only and run_id != self.only:
-            return
+            return True
         r = self.runs.get(run_id)
         if r is None:
             r = self.runs[run_id] = _Run(snap)
+            while len(self.runs) > _RUNS:
+                del self.runs[next(iter(self.runs))]
+        elif snap["nodes"] != r.last["nodes"]:
+            return False
         prev, prev_at = r.last, r.last_at
         t, n = snap["t"], snap["nodes"]
         r.curve.append([t, len(snap["solved"]) / n])
@@ -62,8 +70,18 @@ class Dashboard:
         r.moving = {p for p, host in r.hops.items() if p not in seen and host not in dead}
         r.hops = {**{p: r.hops[p] for p in r.moving}, **seen}
         r.last, r.last_at = snap, at
-        self.current = run_id
+        # Two runs on one router: the page stays on the one it shows until it is done or
+        # falls silent, then takes the one heard now.
+        shown = self.runs.get(self.current)
+        if (
+            shown is None
+            or shown is r
+            or shown.last["phase"] == "done"
+            or (shown.last_at is not None and at - shown.last_at > _SILENT_S)
+        ):
+            self.current = run_id
         self.updates += 1
+        return True
 
     def state(self) -> dict[str, Any]:
         """What the page shows now (`run` empty: nothing heard yet)."""
@@ -77,6 +95,7 @@ class Dashboard:
         solved = set(s["solved"])
         return {
             "run": s["run"],
+            "runs": list(self.runs),
             "title": f"{s['label']} · {n} nodes",
             "phase": s["phase"],
             "cap": s["cap"],
@@ -103,6 +122,6 @@ class Dashboard:
                 "fly": r.fly,
                 "bcast": [],
             },
-            "curve": r.curve,
-            "rates": r.rates,
+            "curve": list(r.curve),
+            "rates": list(r.rates),
         }

@@ -1,8 +1,8 @@
 """Figures of the immune learner, drawn from runs.jsonl rows and events.jsonl records.
 
 - `evolution_figure`: the paper's Fig. 5, the evolution-selection curve: fitness per
-  iteration, a colour and marker per antibody, solid arrows for switches between antibodies,
-  dashed for re-selection of the same one, the best antibodies' markers filled black, the light's ON
+  iteration, a colour and a marker per antibody, solid vermilion arrows for switches between
+  antibodies, dashed green ones for re-selection of the same one, the best antibodies' markers filled black, the light's ON
   iterations shaded.
 - `repertoire_figure`: the repertoire in epitope space (paratopes, size by concentration).
 - `trajectory_figure`: the testing phase in the arena (path, light, pucks before and after).
@@ -64,7 +64,7 @@ def evolution_figure(
             "",
             xy=(b["iteration"], b["fitness"]),
             xytext=(a["iteration"], a["fitness"]),
-            # a switch solid and dark, a re-selection dashed and light: told apart in grayscale
+            # a switch solid, a re-selection dashed: told apart in grayscale by the line
             arrowprops={
                 "arrowstyle": "->",
                 "color": PALETTE[5] if same else PALETTE[4],

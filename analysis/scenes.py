@@ -74,14 +74,13 @@ def swarm_scene(trace: TraceFile, frames: int = 200) -> dict[str, Any]:
     last = max([end] + [float(c[k][-1]) for k in ("send_t", "solved_t", "hop_t") if len(c[k])])
     ts = _times(last, frames)
     pos = circle(n)
-    kinds = trace.meta.get("kinds", [])
-    ipkt_ids = sorted({int(i) for i in c["hop_ipkt"]})
-    # Before its first hop an iPkt was where that hop leaves from (iPkts move only by hops).
-    at: dict[int, int] = {}
-    for i in ipkt_ids:
+    # Where each iPkt started (the run's placement; an older trace: where its first hop
+    # leaves from, since iPkts move only by hops).
+    at = {int(i): int(h) for i, h in trace.meta.get("ipkts_start", {}).items()}
+    for i in sorted({int(i) for i in c["hop_ipkt"]} - set(at)):
         at[i] = int(c["hop_src"][np.flatnonzero(c["hop_ipkt"] == i)[0]])
+    ipkt_ids = sorted(at)
     solved = np.zeros(n, dtype=bool)
-    bcast = kinds.index("broadcast") if "broadcast" in kinds else -1
     s_order = np.argsort(c["solved_t"], kind="stable")
     h, s, prev = 0, 0, -1.0
     out = []
@@ -98,7 +97,7 @@ def swarm_scene(trace: TraceFile, frames: int = 200) -> dict[str, Any]:
             solved[int(c["solved_node"][k])] = bool(c["solved_state"][k])
             s += 1
         window = (c["send_t"] > prev) & (c["send_t"] <= t)
-        senders = c["send_src"][window & (c["send_kind"] == bcast)] if bcast >= 0 else []
+        senders = c["send_src"][window & (c["send_bcast"] == 1)]  # b-cast, hellos
         out.append(
             {
                 "t": round(float(t), 3),

@@ -73,6 +73,7 @@ def sensitivity_figure(
     fig = Figure(figsize=(1.0 + 0.55 * len(columns), 1.0 + 0.4 * len(claims)), layout="constrained")
     ax = fig.subplots()
     ax.imshow(data, cmap=cmap, vmin=0, vmax=3, aspect="auto")
+    ax.grid(False)  # the cells are the grid
     ax.set_xticks(range(len(columns)), columns, rotation=60, ha="right", fontsize=7)
     ax.set_yticks(range(len(claims)), claims, fontsize=7)
     for i, c in enumerate(claims):

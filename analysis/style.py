@@ -57,8 +57,9 @@ _RC: dict[str, Any] = {
 
 
 def series(i: int) -> tuple[str, str]:
-    """(colour, marker) of the i-th series of a figure: in grayscale the marker tells it."""
-    return PALETTE[i % len(PALETTE)], MARKERS[i % len(MARKERS)]
+    """(colour, marker) of the i-th series of a figure: in grayscale the marker tells it.
+    Never black: a figure may mark its chosen ones black (the evolution figure's best)."""
+    return PACKETS[i % len(PACKETS)], MARKERS[i % len(MARKERS)]
 
 
 @contextlib.contextmanager

@@ -18,13 +18,21 @@ from typing import Any
 import numpy as np
 
 from tartarus_py.analysis.store import atomic
-from tartarus_py.core.trace import FLOAT_COLUMNS, FORMAT, GROUPS, VERSION, RunTrace
+from tartarus_py.core.trace import (
+    FLOAT_COLUMNS,
+    FORMAT,
+    GROUPS,
+    VERSION,
+    RunTrace,
+    out_of_range,
+)
 
 __all__ = ["TraceError", "TraceFile", "read_trace", "write_trace"]
 
 # Times and positions are stored as float32 (about 7 digits: 1e-4 of an iteration at t = 2000,
 # 0.1 mm in a 2 m arena); ids as int32; kinds, flags and fan-outs as the smallest that holds them.
 _SMALL = {"send_kind": np.int8, "recv_kind": np.int8, "solved_state": np.int8,
+          "send_bcast": np.int8,
           "pose_light": np.int8, "send_fanout": np.int32, "pose_hold": np.int16,
           "puck_i": np.int16}  # fmt: skip
 
@@ -113,7 +121,12 @@ def read_trace(path: str | Path) -> TraceFile:
             or (at[-1] if len(at) else 0) != len(edges)
         ):
             raise ValueError("its epochs do not add up")
-        int(meta["nodes"])
+        nodes = int(meta["nodes"])
+        bad = out_of_range(cols, nodes, len(meta.get("kinds", [])))
+        if bad is None and len(edges) and (edges.min() < 0 or edges.max() >= nodes):
+            bad = "epoch_edges"
+        if bad is not None:
+            raise ValueError(f"its {bad} column holds a value out of range")
     except (KeyError, ValueError, TypeError) as exc:
         raise TraceError(f"{where!r} is a damaged trace file ({exc})") from None
     split = [edges[at[k] : at[k + 1]] for k in range(len(epoch_t))]

@@ -102,16 +102,16 @@ def replay_times(trace_path: Path, tmp: Path, baseline: bool) -> None:
 
 def _full_redraw_gif(scene: dict, out: Path) -> None:
     """The first design, kept here only to be measured against."""
-    import matplotlib.pyplot as plt
     from matplotlib import animation
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     from tartarus_py.analysis import animate as a
 
     with a.style():
         fig, update, _ = a._swarm(scene)
+        FigureCanvasAgg(fig)
         anim = animation.FuncAnimation(fig, update, frames=len(scene["frames"]), blit=False)
         anim.save(str(out), writer=animation.PillowWriter(fps=12), dpi=80)
-        plt.close(fig)
 
 
 def main() -> None:

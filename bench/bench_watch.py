@@ -49,18 +49,17 @@ def _state(url: str) -> dict:
 
 
 def dashboard(nodes: int = 100, seconds: float = 15.0) -> None:
-    router = _cli("router", "--listen", "tcp/127.0.0.1:0")
-    procs = [router]
-    try:
-        loc = router.stdout.readline().split()[-1]
-        with tempfile.TemporaryDirectory() as d:
+    with tempfile.TemporaryDirectory() as d:  # outlives every process below
+        procs = [_cli("router", "--listen", "tcp/127.0.0.1:0")]
+        try:
+            loc = procs[0].stdout.readline().split()[-1]
             out = str(Path(d) / "o")
-            run = _cli("emulate", "--backend", "zenoh", "--quiet", "--out", out, "--connect",
-                       loc, "--nodes", str(nodes), "--runs", "1", "--schemes", "ipkt",
-                       "--ipkts", "10", "--until", "cap", "--iterations", "100000")  # fmt: skip
-            watch = _cli("watch", "--connect", loc, "--http-port", "0")
-            procs += [run, watch]
-            url = watch.stdout.readline().split()[2]
+            procs.append(_cli("emulate", "--backend", "zenoh", "--quiet", "--out", out,
+                              "--connect", loc, "--nodes", str(nodes), "--runs", "1",
+                              "--schemes", "ipkt", "--ipkts", "10", "--until", "cap",
+                              "--iterations", "100000"))  # fmt: skip
+            procs.append(_cli("watch", "--connect", loc, "--http-port", "0"))
+            url = procs[-1].stdout.readline().split()[2]
             deadline = time.monotonic() + 120
             while _state(url).get("phase") != "running":
                 if time.monotonic() > deadline:
@@ -83,9 +82,9 @@ def dashboard(nodes: int = 100, seconds: float = 15.0) -> None:
                 f"({len(json.dumps(st)) / 1e3:.1f} kB; the page asks 4 times/s); "
                 f"iPkts shown {len(st['scene']['ipkts'])}, solved {st['solved']}/{nodes}"
             )
-    finally:
-        for p in reversed(procs):
-            _end(p)
+        finally:
+            for p in reversed(procs):
+                _end(p)
 
 
 def main() -> None:

@@ -59,6 +59,7 @@ def test_every_figure_is_drawn_in_one_style_and_tells_its_series_apart_in_graysc
     assert all(hasattr(f, "__wrapped__") for f in figures)  # each drawn inside style()
     looks = [series(i) for i in range(len(PALETTE))]
     assert len({m for _, m in looks}) == len(looks)  # a marker each: no colour needed
+    assert "#000000" not in {c for c, _ in looks}  # black marks the evolution figure's best
 
     def grey(c):
         r, g, b = to_rgb(c)

@@ -102,11 +102,12 @@ def test_a_plugin_that_fails_to_import_or_whose_digest_does_not_match_is_one_lin
     site = _fake(
         tmp_path,
         "broken",
-        "[tartarus.tasks]\nbroken = nowhere_at_all.tasks:Thing\n\n"
+        "[tartarus.tasks]\nbroken = nowhere_at_all.tasks:Thing\nboom = boom_task:Boom\n\n"
         "[tartarus.policies]\nrepinned = repinned_policy\nnosource = nosource_policy\n",
         {
             "repinned_policy": "source = 'def exchange(a, b): return None'\nsha256 = '0' * 64\n",
             "nosource_policy": "answer = 42\n",
+            "boom_task": "class Boom:\n    def __init__(self, params):\n        1 / 0\n",
         },
     )
     e = _env(env, installed, site)
@@ -116,7 +117,8 @@ def test_a_plugin_that_fails_to_import_or_whose_digest_does_not_match_is_one_lin
         (["--policy", "repinned"], "iPkt program 'repinned': its source does not match the "
          "digest its plugin pinned"),
         (["--policy", "nosource"], "policy plugin 'nosource' gives no program source"),
-        (["--task", "xorr"], "--task: unknown value 'xorr' (choose from or-gate, broken, xor)"),
+        (["--task", "boom"], "the task 'boom' plugin fails: ZeroDivisionError: division by zero"),
+        (["--task", "xorr"], "unknown value 'xorr' (choose from or-gate, boom, broken, xor)"),
     ):  # fmt: skip
         proc = cli("emulate", "--out", str(tmp_path / "o"), *RUN, *args, env=e)
         out, err = proc.communicate(timeout=120)

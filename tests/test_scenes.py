@@ -50,6 +50,7 @@ def test_the_html_replay_shows_ipkts_moving_and_the_solved_share_growing(traced,
     hosts = {json.dumps(f["at"], sort_keys=True) for f in frames}
     assert len(hosts) > 5  # iPkts are seen on many hosts over the run
     assert any(f["fly"] for f in frames)
+    assert any(f["bcast"] for f in frames)  # the hosts' hellos are broadcasts
     solved = [f["solved"].count("1") for f in frames]
     assert solved[0] < solved[-1]
     assert len({f["e"] for f in frames}) > 2  # the edges change with the epochs

@@ -13,6 +13,7 @@ from tartarus_py.analysis.tracefile import TraceError, read_trace, write_trace
 from tartarus_py.core.record import solved_curve
 from tartarus_py.core.trace import GROUPS, RunTrace, TracePart, merge, pack, unpack
 from tartarus_py.experiments.orgate.runs import run_one
+from tartarus_py.experiments.rows import comparable
 
 
 def _traced(tmp_path, **kw):
@@ -22,34 +23,32 @@ def _traced(tmp_path, **kw):
 
 def test_a_trace_agrees_with_its_row_sends_receives_hops_and_solved(tmp_path):
     row, t = _traced(tmp_path, nodes=30, scheme="ipkt", ipkts=3)
+    _check_against_row(row, t, 30)
+    assert row["migrations"] > 0
+    assert set(np.unique(t.cols["hop_ipkt"]).tolist()) == {0, 1, 2}
     c, kinds = t.cols, t.meta["kinds"]
-    sends, receives = Counter(), Counter()
-    for k, fan in zip(c["send_kind"], c["send_fanout"], strict=True):
-        sends[kinds[k]] += int(fan)  # unicast counting: a send per receiver addressed
-    for k in c["recv_kind"]:
-        receives[kinds[k]] += 1
-    for kind, counts in row["by_kind"].items():
-        assert sends[kind] == counts["sends"], kind
-        assert receives[kind] == counts["receives"], kind
-    assert len(c["hop_t"]) == row["migrations"] > 0
-    assert set(np.unique(c["hop_ipkt"]).tolist()) == {0, 1, 2}
-    events = list(zip(c["solved_t"].tolist(), c["solved_node"].tolist(),
-                      c["solved_state"].astype(bool).tolist(), strict=True))  # fmt: skip
-    curve = solved_curve(events, 30)
-    assert [n for _, n in curve] == [n for _, n in row["curve"]]
-    assert np.allclose([x for x, _ in curve], [x for x, _ in row["curve"]], atol=1e-3)
-    # every epoch the run reached, each a graph of degree <= max_degree
-    assert len(t.epoch_t) == row["epochs"] + 1
-    for edges in t.epoch_edges:
+    # hellos are broadcasts, migrations and replies unicasts
+    for k, b in zip(c["send_kind"], c["send_bcast"], strict=True):
+        assert b == (kinds[k] == "hello"), kinds[k]
+    for edges in t.epoch_edges:  # every epoch the run reached: degree <= max_degree
         assert np.bincount(edges.ravel(), minlength=30).max() <= 5
     assert t.meta["row"]["run_seed"] == row["run_seed"] and t.meta["nodes"] == 30
+    assert t.meta["ipkts_start"] == {str(i): h for i, h in enumerate(ipkt_hosts_of(row))}
+
+
+def ipkt_hosts_of(row):
+    from tartarus_py.core.seeds import RunSeeds
+    from tartarus_py.experiments.orgate.experiment import ipkt_hosts
+
+    s = spec(nodes=row["nodes"], scheme=row["scheme"], ipkts=row["ipkts"])
+    return ipkt_hosts(s, RunSeeds(s.run_seed, s.nodes))
 
 
 def test_an_ipkt_hops_only_along_an_edge_of_the_epoch_it_left_in(tmp_path):
     _, t = _traced(tmp_path, nodes=25, scheme="ipkt", ipkts=4)
     c = t.cols
-    for time, a, b in zip(c["hop_t"], c["hop_src"], c["hop_dst"], strict=True):
-        edges = {tuple(e) for e in t.epoch_edges[t.epoch_at(float(time))].tolist()}
+    for e, a, b in zip(c["hop_epoch"], c["hop_src"], c["hop_dst"], strict=True):
+        edges = {tuple(x) for x in t.epoch_edges[e].tolist()}
         assert (min(a, b), max(a, b)) in edges
 
 
@@ -59,13 +58,15 @@ def test_the_same_seed_gives_the_same_trace_and_tracing_changes_no_result(tmp_pa
     for name in ta.cols:
         assert np.array_equal(ta.cols[name], tb.cols[name]), name
     plain = run_one(spec(nodes=20, scheme="bcast"))
-    for key in ("gamma", "eta", "curve", "by_kind", "t90"):
-        assert a[key] == b[key] == plain[key]
+    assert comparable(a) == comparable(b) == comparable(plain)
+    assert a["trace"] == "a/20-bcast-0-0.npz" and plain["trace"] is None  # parent/name
+    assert ta.cols["send_bcast"].all()  # a b-cast run sends broadcasts only
 
 
 def test_a_trace_of_another_version_or_a_damaged_one_is_refused_in_one_line(tmp_path):
-    part = TracePart(send_t=[1.0], send_src=[0], send_kind=[0], send_fanout=[1])
-    good = write_trace(tmp_path / "t.npz", RunTrace(part, [(0.0, [(1,), (0,)])]), {"nodes": 2})
+    part = TracePart(send_t=[1.0], send_src=[0], send_kind=[0], send_fanout=[1], send_bcast=[1])
+    meta = {"nodes": 2, "kinds": ["controller"]}
+    good = write_trace(tmp_path / "t.npz", RunTrace(part, [(0.0, [(1,), (0,)])]), meta)
     assert read_trace(good).epoch_edges[0].tolist() == [[0, 1]]
     with np.load(good) as z:
         arrays = dict(z)
@@ -80,6 +81,14 @@ def test_a_trace_of_another_version_or_a_damaged_one_is_refused_in_one_line(tmp_
     np.savez(tmp_path / "torn.npz", **arrays)
     with pytest.raises(TraceError, match="damaged.*send columns"):
         read_trace(tmp_path / "torn.npz")
+    for column, value in (("send_src", 2), ("send_kind", 1), ("send_t", np.nan)):
+        bad = dict(arrays)
+        bad["meta"] = arrays["meta"]
+        bad["send_src"] = np.zeros(1, dtype=np.int32)
+        bad[column] = np.asarray([value], dtype=arrays[column].dtype)
+        np.savez(tmp_path / "range.npz", **bad)
+        with pytest.raises(TraceError, match=f"its {column} column holds a value out of range"):
+            read_trace(tmp_path / "range.npz")
     (tmp_path / "junk.npz").write_bytes(b"PK\x03\x04 not a zip")
     for bad in ("junk.npz", "missing.npz"):
         with pytest.raises(TraceError) as info:
@@ -127,8 +136,9 @@ def test_a_part_whose_columns_disagree_is_refused():
 
 
 def test_merge_keeps_every_event_in_time_order():
-    a = TracePart(hop_t=[3.0, 1.0], hop_ipkt=[0, 0], hop_src=[1, 2], hop_dst=[2, 1])
-    b = TracePart(hop_t=[2.0], hop_ipkt=[1], hop_src=[5], hop_dst=[6])
+    a = TracePart(hop_t=[3.0, 1.0], hop_ipkt=[0, 0], hop_src=[1, 2], hop_dst=[2, 1],
+                  hop_epoch=[0, 0])  # fmt: skip
+    b = TracePart(hop_t=[2.0], hop_ipkt=[1], hop_src=[5], hop_dst=[6], hop_epoch=[0])
     m = merge([a, b])
     assert m.hop_t == [1.0, 2.0, 3.0] and m.hop_ipkt == [0, 1, 0] and m.hop_src == [2, 5, 1]
 
@@ -180,14 +190,23 @@ def test_a_forged_or_missing_part_is_counted_and_its_node_listed_as_lost():
         return NodeReport(node=i, by_kind={}, evaluations=0, migrations=0, hello_rounds=0,
                           undeliverable=0, rejected={}, trace=trace)  # fmt: skip
 
-    own = pack(TracePart(send_t=[1.0], send_src=[0], send_kind=[0], send_fanout=[1]))
-    other = pack(TracePart(send_t=[1.0], send_src=[2], send_kind=[0], send_fanout=[1]))
-    reports = {0: report(0, own), 1: report(1, other), 2: report(2, b"\x78garbage")}
+    def sends(src, kind=0):
+        return TracePart(send_t=[1.0], send_src=[src], send_kind=[kind], send_fanout=[1],
+                         send_bcast=[1])  # fmt: skip
+
+    solved = TracePart(solved_t=[1.0], solved_node=[4], solved_state=[1])
+    reports = {
+        0: report(0, pack(sends(0))),
+        1: report(1, pack(sends(2))),  # another node's events
+        2: report(2, b"\x78garbage"),
+        4: report(4, pack(solved)),  # solved events are the controller's
+        5: report(5, pack(sends(5, kind=3))),  # a kind the wire does not have
+    }
     rejected = C()
-    epochs = {e: Epoch(epoch=e, adj=[[1], [0], [], []]) for e in range(3)}
-    t = run_trace(4, ("broadcast",), reports, epochs, [(0.5, 1, True), (0.7, 1, True)], 5.0, 7.0,
-                  rejected)  # fmt: skip
-    assert t.lost == [1, 2, 3] and rejected["trace-part"] == 2
+    epochs = {e: Epoch(epoch=e, adj=[[1], [0], [], [], [], []]) for e in range(3)}
+    t = run_trace(6, ("controller",), reports, epochs, [(0.5, 1, True), (0.7, 1, True)], 5.0,
+                  7.0, rejected)  # fmt: skip
+    assert t.lost == [1, 2, 3, 4, 5] and rejected["trace-part"] == 4
     assert t.part.send_src == [0]  # node 0's own part is kept
     assert t.part.solved_node == [1] and t.part.solved_t == [0.5]  # changes only
     assert [s for s, _ in t.epochs] == [0.0, 5.0]  # the epochs the run reached (t = 7)

@@ -8,9 +8,12 @@ without a network too.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import tempfile
@@ -95,17 +98,36 @@ def test_an_unreachable_router_is_one_line_and_status_2(marker):
     assert out == ""
 
 
-def _browser(url: str, *what: str, budget_ms: int = 1500) -> str:
+def _browser(url: str, *what: str, env: dict | None = None, budget_ms: int = 1500) -> str:
+    """Headless Chromium on `url`: its stdout (--dump-dom). Chromium and its helpers (zygote,
+    renderer, crashpad) run in a session of their own, killed as a group when it ends."""
     with tempfile.TemporaryDirectory() as profile:
-        done = subprocess.run(
+        proc = subprocess.Popen(
             [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
              "--no-first-run", "--disable-background-networking", "--disable-component-update",
-             "--disable-sync", f"--user-data-dir={profile}", "--window-size=1100,760",
-             f"--virtual-time-budget={budget_ms}", *what, url],
-            capture_output=True, text=True, timeout=90,
+             "--disable-sync", "--disable-crash-reporter", f"--user-data-dir={profile}",
+             "--window-size=1100,760", f"--virtual-time-budget={budget_ms}", *what, url],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+            start_new_session=True,
         )  # fmt: skip
-    assert done.returncode == 0, done.stderr[-2000:]
-    return done.stdout
+        try:
+            out, err = proc.communicate(timeout=90)
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+    assert proc.returncode == 0, err[-2000:]
+    return out
+
+
+def _end(proc: subprocess.Popen, timeout: float) -> str:
+    """SIGTERM, then SIGKILL if it does not end in time; its stderr."""
+    proc.terminate()
+    try:
+        return proc.communicate(timeout=timeout)[1]
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.communicate(timeout=10)[1]
 
 
 def _state(url: str) -> dict:
@@ -140,33 +162,34 @@ def test_a_live_run_is_shown_in_the_browser_and_its_ipkts_move(tmp_path, marker)
             while _state(url).get("phase") != "running":
                 assert time.monotonic() < deadline and run.poll() is None, "no run seen"
                 time.sleep(0.2)
-            # The observer account may listen, never publish: a forged snapshot put with it
-            # does not reach the dashboard (the router drops it).
+            # The observer account may listen, never publish: a snapshot of a made-up run put
+            # with it never reaches the dashboard (the router drops it); put with the
+            # controller's account, the same snapshot does.
             z = ZenohSettings()
-            conf = client_config(z, loc, user="watcher", password="wpw")
-            with open_session(conf, joining=loc) as observer:
-                run_id = _state(url)["run"]
-                fake = _snap(run=run_id, label="FORGED", nodes=24, adj=[])
-                forged = msgspec.json.encode(Snapshot(**fake))
-                for _ in range(5):
-                    observer.put(f"tartarus/{run_id}/watch", forged)
-                    time.sleep(0.05)
+            for user, password, run_id in (("watcher", "wpw", "forged-run"),
+                                           ("controller", "cpw", "controller-run")):  # fmt: skip
+                conf = client_config(z, loc, user=user, password=password)
+                with open_session(conf, joining=loc) as session:
+                    snap = msgspec.json.encode(Snapshot(**_snap(run=run_id, nodes=24, adj=[])))
+                    for _ in range(5):
+                        session.put(f"tartarus/{run_id}/watch", snap)
+                        time.sleep(0.05)
             doms, shots, phases = [], [], []
             for k in range(2):
                 phases.append(_state(url)["phase"])
-                doms.append(_browser(url, "--dump-dom"))
+                doms.append(_browser(url, "--dump-dom", env=env))
                 shot = tmp_path / f"shot{k}.png"
-                _browser(url, f"--screenshot={shot}")
+                _browser(url, f"--screenshot={shot}", env=env)
                 shots.append(np.asarray(Image.open(shot).convert("L")))
                 time.sleep(1.5)
             final = _state(url)
-            assert "FORGED" not in final["title"] and final["rejected"] == 0
+            assert "controller-run" in final["runs"] and "forged-run" not in final["runs"]
+            assert final["run"] not in ("controller-run", "forged-run")  # it stays on the run
             assert phases == ["running", "running"] and final["phase"] == "running"
+            assert final["rejected"] == 0
         finally:
-            watch.terminate()
-            out, err = watch.communicate(timeout=20)
-            run.terminate()
-            run.communicate(timeout=60)
+            err = _end(watch, 20)
+            _end(run, 60)
         assert watch.returncode == 0, err
     nodes = [re.findall(r'class="node" data-node="(\d+)"', d) for d in doms]
     assert [sorted(map(int, n)) for n in nodes] == [list(range(24))] * 2  # every node shown
@@ -192,6 +215,7 @@ def test_the_replay_page_renders_in_the_browser(tmp_path):
     page = tmp_path / "r.html"
     assert main(["replay", str(out), "--run", "1", "--out", str(page)]) == 0
     dom = _browser(Path(page).as_uri(), "--dump-dom")
+    assert "data-frame=\"0\"" in dom
     assert len(re.findall(r'class="node"', dom)) == 12
     assert len(re.findall(r'class="ipkt"', dom)) == 2
     assert 'data-frame="0"' in dom

@@ -56,9 +56,6 @@ class SimBackend:
         wire = experiment.wire
         self.recorder = rec = Recorder(wire.kinds) if record else None
         if rec is not None:
-            if trace is not None:
-                raise ValueError("a sim run takes a trace callable or records, not both")
-            trace = rec.sent
             rec.epoch(0.0, self.topology.adj)
             for node in self.nodes:
                 # A robot's trainer reports each control step (experiments/robots/node.py).
@@ -76,7 +73,7 @@ class SimBackend:
             self,
             on_change=self._changed,
             trace=trace,
-            heard=None if rec is None else rec.received,
+            recorder=rec,
         )
         self.quiesced = False
         self.finished = 0

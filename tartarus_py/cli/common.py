@@ -34,7 +34,7 @@ def _help(f: Any) -> str:
     if isinstance(default, tuple):
         default = ",".join(map(str, default))
     text = f.metadata["help"]
-    if default not in ("", None):
+    if default not in ("", None, False):
         text += f" (default: {default})"
     return text.replace("%", "%%").replace("%%%%", "%%")
 
@@ -43,22 +43,13 @@ def add_fields(group: Any, fields: tuple) -> None:
     """One flag per config field, named after it; unset flags stay out of the namespace. A
     field whose default is False is a switch: the bare flag turns it on."""
     for f in fields:
-        if isinstance(f.default, bool):
-            group.add_argument(
-                "--" + f.name.replace("_", "-"),
-                dest=f.name,
-                action="store_const",
-                const=True,
-                default=argparse.SUPPRESS,
-                help=f.metadata["help"].replace("%", "%%").replace("%%%%", "%%"),
-            )
-            continue
+        switch = f.default is False
         group.add_argument(
             "--" + f.name.replace("_", "-"),
             dest=f.name,
             default=argparse.SUPPRESS,
-            metavar=f.name.upper(),
             help=_help(f),
+            **({"action": "store_const", "const": True} if switch else {"metavar": f.name.upper()}),
         )
 
 

@@ -58,7 +58,7 @@ class _Handler(BaseHTTPRequestHandler):
         if path == "/":
             body, kind = self.server.page, "text/html; charset=utf-8"
         elif path == "/state":
-            body, kind = json.dumps(self.server.state()).encode(), "application/json"
+            body, kind = self.server.state(), "application/json"
         else:
             self.send_error(404)
             return
@@ -101,11 +101,12 @@ def run(args: argparse.Namespace) -> int:
                 board.rejected += 1
             return
         with lock:
-            board.feed(snap, time.monotonic())
+            if not board.feed(snap, time.monotonic()):
+                board.rejected += 1
 
-    def state() -> dict[str, Any]:
-        with lock:
-            return {**board.state(), "rejected": board.rejected}
+    def state() -> bytes:
+        with lock:  # encoded under the lock: the curves are not appended to meanwhile
+            return json.dumps({**board.state(), "rejected": board.rejected}).encode()
 
     try:
         server = _Server((args.http_host, args.http_port), state, dashboard_page().encode())

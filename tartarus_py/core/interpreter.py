@@ -19,12 +19,21 @@ from tartarus_py.core.actions import Broadcast, Schedule, Send
 from tartarus_py.core.codec import Codec, Rejected
 from tartarus_py.core.node import NodeLogic
 
-__all__ = ["Heard", "Interpreter", "Port", "Trace"]
+__all__ = ["Interpreter", "Port", "Recording", "Trace"]
 
-# trace(now, src, dsts, msg, nbytes) is called at every transmission (tests use it, and a
-# run's trace: core/trace.py); heard(now, dst, src, kind) at every frame handed to a receiver.
+# trace(now, src, dsts, msg, nbytes) is called at every transmission (tests use it).
 Trace = Callable[[float, int, tuple[int, ...], Any, int], None]
-Heard = Callable[[float, int, int, str], None]
+
+
+class Recording(Protocol):
+    """What records a run's trace (core/trace.py's Recorder): told every transmission, with
+    its epoch and whether it was a broadcast, and every frame handed to a receiver."""
+
+    def sent(
+        self, now: float, src: int, dsts: tuple[int, ...], msg: Any, epoch: int, broadcast: bool
+    ) -> None: ...
+
+    def received(self, now: float, dst: int, src: int, kind: str) -> None: ...
 
 
 class Port(Protocol):
@@ -70,7 +79,7 @@ class Interpreter:
         *,
         on_change: Callable[[int], None] | None = None,
         trace: Trace | None = None,
-        heard: Heard | None = None,
+        recorder: Recording | None = None,
         prompt: Collection[type] = frozenset(),
     ) -> None:
         self.nodes = nodes
@@ -81,7 +90,7 @@ class Interpreter:
         self.now = port.now
         self.on_change = on_change
         self.trace = trace
-        self.heard = heard
+        self.recorder = recorder
         self.prompt = prompt
         self.active = True
         self.undeliverable: Counter[int] = Counter()  # per sender: sends to a non-neighbour
@@ -129,14 +138,14 @@ class Interpreter:
         kind = self.kind_of[type(msg)]
         size = len(frame)
         receive, nodes, on_change = self.acc.receive, self.nodes, self.on_change
-        heard = self.heard
+        rec = self.recorder
         now = self.now()  # one arrival, one moment
         for d in dsts:  # the hot path of every run: names bound once
             if admit is not None and not admit(d, env):
                 continue
             receive(d, kind, size)
-            if heard is not None:
-                heard(now, d, sender, kind)
+            if rec is not None:
+                rec.received(now, d, sender, kind)
             if self.active:
                 actions = nodes[d].on_message(now, sender, msg)
                 if actions:
@@ -176,5 +185,7 @@ class Interpreter:
         self.acc.transmit(src, self.kind_of[type(msg)], len(frame), len(dsts), broadcast)
         if self.trace is not None:
             self.trace(self.now(), src, dsts, msg, len(frame))
+        if self.recorder is not None:
+            self.recorder.sent(self.now(), src, dsts, msg, epoch, broadcast)
         if dsts:
             self.port.send(src, dsts, frame, broadcast, type(msg) in self.prompt)

@@ -52,7 +52,7 @@ def load(kind: str, name: str) -> Any:
         raise PluginError(f"no {_ONE[kind]} plugin {name!r} is installed here")
     try:
         return ep.load()
-    except Exception as exc:  # noqa: BLE001 - whatever its import raised, told in one line
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - whatever its import raised
         detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise PluginError(
             f"plugin {name!r} ({GROUPS[kind]}: {ep.value}) failed to import: "

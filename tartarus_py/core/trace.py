@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Annotated, Any
 
 import msgspec
+import numpy as np
 
 __all__ = [
     "FORMAT",
@@ -35,17 +36,18 @@ VERSION = 1
 PACKED_MAX = 64 << 20
 """The largest part a controller unpacks (64 MiB): a bigger one is refused, not inflated."""
 
-_Ids = list[Annotated[int, msgspec.Meta(ge=-1, le=2**31)]]
+_Ids = list[Annotated[int, msgspec.Meta(ge=-1, le=2**31 - 1)]]  # an int32 each
 _Floats = list[float]
 
 # Column groups: every column of a group has one entry per event of that group.
 GROUPS: dict[str, tuple[str, ...]] = {
-    # one transmission: when, who sent, the kind's index in `kinds`, receivers addressed
-    "send": ("send_t", "send_src", "send_kind", "send_fanout"),
+    # one transmission: when, who sent, the kind's index in `kinds`, receivers addressed,
+    # whether it was a broadcast (1) or a unicast (0)
+    "send": ("send_t", "send_src", "send_kind", "send_fanout", "send_bcast"),
     # one frame handed to a receiver
     "recv": ("recv_t", "recv_node", "recv_src", "recv_kind"),
-    # one iPkt migration: when it left, which iPkt, from, to
-    "hop": ("hop_t", "hop_ipkt", "hop_src", "hop_dst"),
+    # one iPkt migration: when it left, which iPkt, from, to, the topology epoch it was sent in
+    "hop": ("hop_t", "hop_ipkt", "hop_src", "hop_dst", "hop_epoch"),
     # a node's solved state changed
     "solved": ("solved_t", "solved_node", "solved_state"),
     # a robot after one control step: pose (m, rad), antibody in control (-1: none), light,
@@ -64,6 +66,16 @@ GROUPS: dict[str, tuple[str, ...]] = {
     # arena; `puck_step` is the index of that robot's pose row of the same step
     "puck": ("puck_step", "puck_node", "puck_i", "puck_x", "puck_y"),
 }
+# The range of each integer column: a number, or "node" (0..n-1), "kind" (0..kinds-1).
+RANGES: dict[str, tuple[int, int | str]] = {
+    "send_src": (0, "node"), "send_kind": (0, "kind"), "send_fanout": (0, 2**31 - 1),
+    "send_bcast": (0, 1), "recv_node": (0, "node"), "recv_src": (0, "node"),
+    "recv_kind": (0, "kind"), "hop_ipkt": (0, 2**31 - 1), "hop_src": (0, "node"),
+    "hop_dst": (0, "node"), "hop_epoch": (0, 2**31 - 1), "solved_node": (0, "node"),
+    "solved_state": (0, 1), "pose_node": (0, "node"), "pose_ab": (-1, 2**31 - 1),
+    "pose_light": (0, 1), "pose_hold": (-1, 2**15 - 1), "puck_step": (0, 2**31 - 1),
+    "puck_node": (0, "node"), "puck_i": (0, 2**15 - 1),
+}  # fmt: skip
 FLOAT_COLUMNS = frozenset(
     (
         "send_t",
@@ -80,6 +92,22 @@ FLOAT_COLUMNS = frozenset(
 )
 
 
+def out_of_range(cols: Any, nodes: int, kinds: int) -> str | None:
+    """The first column of `cols` (name -> sequence) holding a value outside its range (a
+    float that is not finite, an id that is no node of `nodes`, a kind not among `kinds`),
+    or None: a trace from a network or a file is checked before anything draws it."""
+    for name, (lo, hi) in RANGES.items():
+        values = np.asarray(cols[name], dtype=np.int64)
+        top = nodes - 1 if hi == "node" else kinds - 1 if hi == "kind" else hi
+        if len(values) and (values.min() < lo or values.max() > top):
+            return name
+    for name in FLOAT_COLUMNS:
+        values = np.asarray(cols[name], dtype=np.float64)
+        if len(values) and not np.isfinite(values).all():
+            return name
+    return None
+
+
 class TracePart(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """One recorder's events, column by column (see GROUPS)."""
 
@@ -87,6 +115,7 @@ class TracePart(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     send_src: _Ids = []
     send_kind: _Ids = []
     send_fanout: _Ids = []
+    send_bcast: _Ids = []
     recv_t: _Floats = []
     recv_node: _Ids = []
     recv_src: _Ids = []
@@ -95,6 +124,7 @@ class TracePart(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     hop_ipkt: _Ids = []
     hop_src: _Ids = []
     hop_dst: _Ids = []
+    hop_epoch: _Ids = []
     solved_t: _Floats = []
     solved_node: _Ids = []
     solved_state: _Ids = []
@@ -153,11 +183,13 @@ class Recorder:
 
     # --- the interpreter's hooks (core/interpreter.py) ----------------------------------------
 
-    def sent(self, now: float, src: int, dsts: tuple[int, ...], msg: Any, nbytes: int) -> None:
-        self._send((now, src, self._kind[msg.kind], len(dsts)))
+    def sent(
+        self, now: float, src: int, dsts: tuple[int, ...], msg: Any, epoch: int, broadcast: bool
+    ) -> None:
+        self._send((now, src, self._kind[msg.kind], len(dsts), int(broadcast)))
         ipkt = getattr(msg, "ipkt", None)  # an iPkt migrating (ipm/messages.py, Migrate)
         if ipkt is not None and dsts:
-            self._hop((now, ipkt.id, src, dsts[0]))
+            self._hop((now, ipkt.id, src, dsts[0], epoch))
 
     def received(self, now: float, dst: int, src: int, kind: str) -> None:
         self._recv((now, dst, src, self._kind[kind]))
@@ -203,7 +235,8 @@ class Recorder:
 
 
 def merge(parts: list[TracePart]) -> TracePart:
-    """One part holding every event of `parts` (each group sorted by time, stably)."""
+    """One part holding every event of `parts`, each group sorted (stably) by its first
+    column: the time, or for pucks the robot's step."""
     cols: dict[str, list] = {}
     for names in GROUPS.values():
         rows = [r for p in parts for r in zip(*(getattr(p, c) for c in names), strict=True)]

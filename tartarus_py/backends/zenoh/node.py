@@ -30,6 +30,7 @@ from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import msgspec
 import numpy as np
 import zenoh
 
@@ -50,7 +51,7 @@ from tartarus_py.backends.zenoh.links import Links
 from tartarus_py.backends.zenoh.meter import Meter, TimedCodec
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.core.accounting import Accounting
-from tartarus_py.core.codec import run_key
+from tartarus_py.core.codec import MAX_FRAME, run_key
 from tartarus_py.core.interpreter import Interpreter
 from tartarus_py.core.record import node_report
 from tartarus_py.core.seeds import RunSeeds
@@ -65,7 +66,6 @@ _CTL, _TOPO = "ctl", "topo"
 DATA_BUDGET = 1000  # frames handed to the node between two looks at its clock
 CONTROL_BUDGET = 100  # control frames handled between two looks at data and the clock
 STATUS_EVERY_S = 0.5  # a node's heartbeat: its status, sent this often even when unchanged
-TRACE_MAX = 900 << 10  # a packed trace part beyond this does not fit a report frame (1 MiB)
 CONTROLLER_GRACE_S = 10.0  # no valid controller frame this long (router in reach): node ends
 
 
@@ -158,8 +158,7 @@ class NodeDriver:
             wire.kind_of,
             self,
             prompt=wire.prompt,
-            trace=rec and rec.sent,
-            heard=rec and rec.received,
+            recorder=rec,
         )
         for entry in ("start", "iterate", "done", "timer", "deliver"):
             setattr(self.interp, entry, m.timed("interp", getattr(self.interp, entry)))
@@ -394,10 +393,6 @@ class NodeDriver:
     def _report(self) -> None:
         with self.inbox.lock:
             dropped = Counter(self.inbox.dropped)
-        trace = pack(self.recorder.part()) if self.recorder is not None else b""
-        if len(trace) > TRACE_MAX:  # the controller lists this node's part as lost
-            self.rejected["trace-oversize"] += 1
-            trace = b""
         report = node_report(
             self.node,
             self.acc,
@@ -406,8 +401,18 @@ class NodeDriver:
             cpu_s=time.process_time(),
             lag=self.lag,
             cpu=self.meter.parts(),
-            trace=trace,
         )
+        if self.recorder is not None:
+            # The trace part fits in what the report leaves of a control frame; a bigger one
+            # is left out (the controller lists the node as lost) and the report still goes.
+            trace = pack(self.recorder.part())
+            room = MAX_FRAME - len(self.plane.seal("report", Report(report=report))) - 64
+            if len(trace) <= room:
+                report = msgspec.structs.replace(report, trace=trace)
+            else:
+                report = msgspec.structs.replace(
+                    report, rejected={**report.rejected, "trace-oversize": 1}
+                )
         self.session.put(
             self.keys.report(self.me),
             self.plane.seal("report", Report(report=report)),

@@ -15,8 +15,10 @@ from collections import Counter
 from collections.abc import Mapping
 from typing import Any
 
+import msgspec
+
 from tartarus_py.core.record import NodeReport, RunRecord, solved_curve
-from tartarus_py.core.trace import Recorder, RunTrace, merge, unpack
+from tartarus_py.core.trace import Recorder, RunTrace, merge, out_of_range, unpack
 
 __all__ = ["run_record", "run_trace"]
 
@@ -85,9 +87,12 @@ def run_trace(
             continue
         try:
             part = unpack(rep.trace)
-            # A node records only its own events: a part about another node is forged.
-            if any(v != i for c in _OWN for v in getattr(part, c)):
+            # A node records only its own events (never solved ones: those are the
+            # controller's), each in range: anything else is a forged part.
+            if any(v != i for c in _OWN for v in getattr(part, c)) or part.solved_t:
                 raise ValueError("a part holds another node's events")
+            if out_of_range(msgspec.structs.asdict(part), n, len(kinds)):
+                raise ValueError("a part holds a value out of range")
         except ValueError:
             rejected["trace-part"] += 1
             lost.append(i)

@@ -77,8 +77,11 @@ def decode(payload: bytes) -> Snapshot:
         snap = _decoder.decode(payload)
     except msgspec.DecodeError as exc:
         raise ValueError(str(exc)) from None
-    if len(snap.adj) not in (0, snap.nodes) or any(
-        i >= snap.nodes for i in (*snap.solved, *(n for _, n in snap.ipkts))
+    ids = (*snap.solved, *(n for _, n in snap.ipkts), *snap.alive, *snap.dead, *snap.hung)
+    if (
+        len(snap.adj) not in (0, snap.nodes)
+        or any(i >= snap.nodes for i in ids)
+        or any(j >= snap.nodes for a in snap.adj for j in a)
     ):
         raise ValueError("snapshot names nodes outside its run")
     return snap

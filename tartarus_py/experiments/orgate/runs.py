@@ -11,6 +11,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from tartarus_py.analysis.metrics import convergence, lineage
 from tartarus_py.analysis.store import REQUIRED
 from tartarus_py.backends.sim import SimBackend
@@ -18,9 +20,9 @@ from tartarus_py.config import ZENOH_FIELDS, SweepConfig, resolve_ipkts, to_toml
 from tartarus_py.core import plugins
 from tartarus_py.core.interpreter import Trace
 from tartarus_py.core.record import RunRecord
-from tartarus_py.core.seeds import run_seed
+from tartarus_py.core.seeds import RunSeeds, run_seed
 from tartarus_py.experiments.base import policy_programs
-from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
+from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec, ipkt_hosts
 from tartarus_py.experiments.rows import build_row
 from tartarus_py.experiments.sweep import (
     Results,
@@ -104,17 +106,32 @@ def run_one(
     row = orgate_row(spec, record)
     if traces is not None and record.trace is not None:
         name = f"{spec.nodes}-{spec.scheme}-{spec.ipkts}-{spec.run}.npz"
-        meta = {"experiment": "orgate", "kinds": list(record.kinds)}
+        hosts = ipkt_hosts(spec, RunSeeds(spec.run_seed, spec.nodes))
+        meta = {
+            "experiment": "orgate",
+            "kinds": list(record.kinds),
+            "ipkts_start": {str(i): h for i, h in enumerate(hosts)},  # iPkt -> its first host
+        }
         row["trace"] = save_trace(traces / name, record, row, meta)
     return row
 
 
 def check_plugins(p: Any) -> None:
-    """Import the task and learner plugins `p` names (a PluginError names one that fails)."""
-    if p.task != "or-gate":
-        plugins.load("tasks", p.task)
-    if p.learner != "es":
-        plugins.load("learners", p.learner)
+    """Import the task and learner plugins `p` names and make one of each, here, before any
+    run: a PluginError names one that fails (not a traceback from a worker)."""
+    if p.task == "or-gate" and p.learner == "es":
+        return
+    spec = RunSpec(1, "bcast", 0, 0, 0, 0, p)
+    try:
+        exp = OrGateSharing(spec)
+        exp.learner(np.random.default_rng(0), exp.task(), social=True)
+    except plugins.PluginError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a plugin's own error, in one line
+        which = f"task {p.task!r}" if p.task != "or-gate" else f"learner {p.learner!r}"
+        raise plugins.PluginError(
+            f"the {which} plugin fails: {type(exc).__name__}: {exc}".splitlines()[0]
+        ) from None
 
 
 def plan(cfg: SweepConfig) -> list[RunSpec]:

@@ -134,10 +134,12 @@ def run_learn(
             record = runner(exp, local=local, **extra)
     row = learn_row(spec, record, bodies)
     if traces is not None and record.trace is not None:
+        hosts = exp.ipkt_hosts(RunSeeds(spec.run_seed, spec.params.robots))
         meta = {
             "experiment": "robots",
             "kinds": list(record.kinds),
             "arena_size": arena_config(spec.params).size,
+            "ipkts_start": {str(i): h for i, h in enumerate(hosts)},  # launched there
         }
         row["trace"] = save_trace(traces / f"{spec.controller}-{spec.run}.npz", record, row, meta)
     return row, learn_events(spec, record)
