@@ -7,9 +7,12 @@ Prints, for an 80-node run of each scheme on the sim backend:
 - the replay time of the iPkt run: GIF, MP4 (where ffmpeg is) and HTML, and, with
   `--baseline`, the same GIF drawn by matplotlib's FuncAnimation redrawing the whole figure
   at each frame (the first design), as a ratio.
+With `--zenoh` it also measures tracing on the zenoh backend, where a run's wall time is set by
+its period: CPU per node-iteration (`cpu_us_per_iteration`) of a 40-node b-cast run to a cap
+of 100 iterations with and without --trace, alternated, medians of --zenoh-reps pairs.
 With `--dashboard` it also measures `tartarus watch` against a live 100-node zenoh run: state
 updates per second the dashboard's server publishes, and its /state answers per second.
-Run: .venv/bin/python bench/bench_trace.py [--reps 5] [--baseline] [--dashboard]
+Run: .venv/bin/python bench/bench_trace.py [--reps 12] [--baseline] [--zenoh] [--dashboard]
 """
 
 from __future__ import annotations
@@ -114,16 +117,50 @@ def _full_redraw_gif(scene: dict, out: Path) -> None:
         anim.save(str(out), writer=animation.PillowWriter(fps=12), dpi=80)
 
 
+def zenoh_cost(reps: int, tmp: Path) -> None:
+    import json
+    import subprocess
+    import sys
+
+    def cpu(traced: bool, k: int) -> float:
+        out = tmp / f"z{k}{'t' if traced else ''}"
+        args = ["--nodes", "40", "--runs", "1", "--schemes", "bcast", "--until", "cap",
+                "--iterations", "100", "--seed", str(k)]  # fmt: skip
+        args += ["--trace"] if traced else []
+        subprocess.run(
+            [sys.executable, "-m", "tartarus_py", "emulate", "--backend", "zenoh", "--quiet",
+             "--out", str(out), *args],
+            check=True, stdout=subprocess.DEVNULL, timeout=300,
+        )  # fmt: skip
+        return json.loads((out / "runs.jsonl").read_text())["cpu_us_per_iteration"]
+
+    plain, traced = [], []
+    for k in range(reps):
+        order = (False, True) if k % 2 == 0 else (True, False)
+        got = {t: cpu(t, k) for t in order}
+        plain.append(got[False])
+        traced.append(got[True])
+    a, b = statistics.median(plain), statistics.median(traced)
+    print(
+        f"zenoh N=40 b-cast, 100 iterations at the default period: CPU per node-iteration "
+        f"{a:.0f} us, with --trace {b:.0f} us: ratio {b / a:.3f} ({reps} pairs)"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=12)
     ap.add_argument("--baseline", action="store_true")
     ap.add_argument("--dashboard", action="store_true")
+    ap.add_argument("--zenoh", action="store_true")
+    ap.add_argument("--zenoh-reps", type=int, default=4)
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         traces = overhead(args.reps, tmp)
         replay_times(traces["ipkt"], tmp, args.baseline)
+        if args.zenoh:
+            zenoh_cost(args.zenoh_reps, tmp)
     if args.dashboard:
         from bench_watch import dashboard  # a zenoh run of 100 processes: only when asked
 

@@ -210,3 +210,20 @@ def test_a_forged_or_missing_part_is_counted_and_its_node_listed_as_lost():
     assert t.part.send_src == [0]  # node 0's own part is kept
     assert t.part.solved_node == [1] and t.part.solved_t == [0.5]  # changes only
     assert [s for s, _ in t.epochs] == [0.0, 5.0]  # the epochs the run reached (t = 7)
+
+
+def test_zenoh_robots_send_their_steps_in_their_reports(tmp_path, marker):
+    from conftest import cli
+
+    _, env = marker
+    out = tmp_path / "l"
+    proc = cli("learn", "--backend", "zenoh", "--scenario", "s2", "--robots", "2", "--iterations",
+               "6", "--test-steps", "20", "--runs", "1", "--trace", "--quiet", "--out", str(out),
+               env=env)  # fmt: skip
+    _, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err
+    row = json.loads((out / "runs.jsonl").read_text().splitlines()[0])
+    t = read_trace(out / row["trace"])
+    steps = {d["robot"]: d["steps"] for d in row["robots_detail"]}
+    assert np.bincount(t.cols["pose_node"]).tolist() == [steps[0], steps[1]]
+    assert t.meta["backend"] == "zenoh" and t.meta["lost"] == []

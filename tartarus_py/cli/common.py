@@ -15,6 +15,7 @@ from tartarus_py.config import ConfigError, load_toml
 __all__ = [
     "complete_only",
     "resumable",
+    "trace_hint",
     "Parser",
     "add_fields",
     "config_flag",
@@ -122,6 +123,17 @@ def resumable(
     except fatal as exc:
         print(f"tartarus: error: {exc}", file=sys.stderr)
         return 2, None
+
+
+def trace_hint(rows: list[dict[str, Any]], out: Path) -> str:
+    """The line that tells where a set's traces went and how to replay them ('' if none)."""
+    traced = [k for k, r in enumerate(rows) if r.get("trace")]
+    if not traced:
+        return ""
+    return (
+        f"traces: {out}/traces/ ({len(traced)} runs); replay one with "
+        f"`tartarus replay {out} --run {traced[-1]}` (without --run: the list)"
+    )
 
 
 def complete_only(rows: list[dict[str, Any]], out: Path) -> list[dict[str, Any]]:

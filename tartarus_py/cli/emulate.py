@@ -16,6 +16,7 @@ from tartarus_py.cli.common import (
     default_out,
     progress,
     resumable,
+    trace_hint,
 )
 from tartarus_py.config import (
     EMULATE_TABLE,
@@ -60,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     if code:
         return code
     warning = lag_warning(rows)
+    hint = trace_hint(rows, out)
     rows = complete_only(rows, out)
     if not rows:
         print(f"results: {out}/runs.jsonl")
@@ -75,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
             print("  " + c.line())
     files = "config.toml, runs.jsonl, summary.csv, figure.png, figure.svg, figure.csv"
     print(f"\nresults: {out}/  ({files})")
+    if hint:
+        print(hint)
     return 0
 
 

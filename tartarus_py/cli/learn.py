@@ -17,6 +17,7 @@ from tartarus_py.cli.common import (
     default_out,
     progress,
     resumable,
+    trace_hint,
 )
 from tartarus_py.config import (
     LEARN_CONFIG_FIELDS,
@@ -69,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         return code
     rows, events = result
     warning = lag_warning(rows)
+    hint = trace_hint(rows, out)
     rows = complete_only(rows, out)
     if not rows:
         print(f"results: {out}/runs.jsonl, events.jsonl")
@@ -80,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
         f"\nresults: {out}/  (config.toml, runs.jsonl, events.jsonl, summary.csv, "
         "evolution.png, repertoire.png, trajectory.png, each with its .svg and .csv)"
     )
+    if hint:
+        print(hint)
     return 0
 
 

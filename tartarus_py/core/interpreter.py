@@ -27,13 +27,13 @@ Trace = Callable[[float, int, tuple[int, ...], Any, int], None]
 
 class Recording(Protocol):
     """What records a run's trace (core/trace.py's Recorder): told every transmission, with
-    its epoch and whether it was a broadcast, and every frame handed to a receiver."""
+    its epoch and whether it was a broadcast, and every frame handed to receivers."""
 
     def sent(
         self, now: float, src: int, dsts: tuple[int, ...], msg: Any, epoch: int, broadcast: bool
     ) -> None: ...
 
-    def received(self, now: float, dst: int, src: int, kind: str) -> None: ...
+    def received(self, now: float, dsts: tuple[int, ...], src: int, kind: str) -> None: ...
 
 
 class Port(Protocol):
@@ -138,14 +138,17 @@ class Interpreter:
         kind = self.kind_of[type(msg)]
         size = len(frame)
         receive, nodes, on_change = self.acc.receive, self.nodes, self.on_change
-        rec = self.recorder
         now = self.now()  # one arrival, one moment
+        rec = self.recorder
+        if rec is not None and admit is None:
+            rec.received(now, dsts, sender, kind)  # every receiver gets it: one call for all
+            rec = None
         for d in dsts:  # the hot path of every run: names bound once
             if admit is not None and not admit(d, env):
                 continue
             receive(d, kind, size)
             if rec is not None:
-                rec.received(now, d, sender, kind)
+                rec.received(now, (d,), sender, kind)
             if self.active:
                 actions = nodes[d].on_message(now, sender, msg)
                 if actions:

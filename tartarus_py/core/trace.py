@@ -171,7 +171,7 @@ class Recorder:
         self._kind = {k: i for i, k in enumerate(kinds)}
         self.rows: dict[str, list[tuple]] = {g: [] for g in GROUPS}
         self._send = self.rows["send"].append
-        self._recv = self.rows["recv"].append
+        self._recvs = self.rows["recv"].extend
         self._hop = self.rows["hop"].append
         self._pucks: dict[int, list[tuple[float, float]]] = {}  # node -> last puck positions
         self._steps: dict[int, int] = {}  # node -> pose rows so far
@@ -191,8 +191,9 @@ class Recorder:
         if ipkt is not None and dsts:
             self._hop((now, ipkt.id, src, dsts[0], epoch))
 
-    def received(self, now: float, dst: int, src: int, kind: str) -> None:
-        self._recv((now, dst, src, self._kind[kind]))
+    def received(self, now: float, dsts: tuple[int, ...], src: int, kind: str) -> None:
+        k = self._kind[kind]
+        self._recvs([(now, d, src, k) for d in dsts])
 
     # --- a backend's and a trainer's --------------------------------------------------------
 
