@@ -2,8 +2,8 @@
 
 - `evolution_figure`: the paper's Fig. 5, the evolution-selection curve: fitness per
   iteration, a colour and a marker per antibody, solid vermilion arrows for switches between
-  antibodies, dashed green ones for re-selection of the same one, the best antibodies' markers filled black, the light's ON
-  iterations shaded.
+  antibodies, dashed green ones for re-selection of the same one, the best antibodies'
+  markers filled black, the light's ON iterations shaded.
 - `repertoire_figure`: the repertoire in epitope space (paratopes, size by concentration).
 - `trajectory_figure`: the testing phase in the arena (path, light, pucks before and after).
 """

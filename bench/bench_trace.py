@@ -1,18 +1,25 @@
 """Benchmark of traces and replays (issue 13's performance figures).
 
 Prints, for an 80-node run of each scheme on the sim backend:
-- the trace overhead: wall time of the run with --trace (trace written to a file) over the
-  same run without, alternated, medians of --reps pairs (the issue's bound: 1.10);
+- the trace overhead: the run's time with --trace (trace written to a file) over the same
+  run's without, back to back, alternating which goes first: the median of --reps pairs'
+  ratios (the issue's bound: 1.10). The run is one CPU-bound process, so its time is its CPU
+  time (process_time), which other processes of the machine do not inflate;
 - the trace's size: bytes per node-iteration, and the file's size (the issue's bound: 5 MB);
 - the replay time of the iPkt run: GIF, MP4 (where ffmpeg is) and HTML, and, with
   `--baseline`, the same GIF drawn by matplotlib's FuncAnimation redrawing the whole figure
   at each frame (the first design), as a ratio.
+With `--valgrind` the overhead is also counted in instructions (valgrind's callgrind, which
+counts the same for the same run whatever the machine is doing): the program with the run,
+with the traced run, and with neither, each after a small warm-up of both kinds (imports
+done), so (traced - neither) / (plain - neither) is the run's own ratio.
 With `--zenoh` it also measures tracing on the zenoh backend, where a run's wall time is set by
 its period: CPU per node-iteration (`cpu_us_per_iteration`) of a 40-node b-cast run to a cap
 of 100 iterations with and without --trace, alternated, medians of --zenoh-reps pairs.
 With `--dashboard` it also measures `tartarus watch` against a live 100-node zenoh run: state
 updates per second the dashboard's server publishes, and its /state answers per second.
-Run: .venv/bin/python bench/bench_trace.py [--reps 12] [--baseline] [--zenoh] [--dashboard]
+Run: .venv/bin/python bench/bench_trace.py [--reps 16] [--baseline] [--valgrind] [--zenoh]
+     [--dashboard]
 """
 
 from __future__ import annotations
@@ -38,9 +45,9 @@ def _spec(scheme: str, ipkts: int, r: int, **params) -> RunSpec:
 
 
 def _timed(spec: RunSpec, tmp: Path | None) -> tuple[float, dict]:
-    t = time.perf_counter()
+    t = time.process_time()  # the run is one CPU-bound process: its CPU time is its wall time
     row = run_one(spec, traces=tmp)
-    return time.perf_counter() - t, row
+    return time.process_time() - t, row
 
 
 def overhead(reps: int, tmp: Path) -> dict[str, Path]:
@@ -70,11 +77,15 @@ def overhead(reps: int, tmp: Path) -> dict[str, Path]:
                 # every node iterates about once per unit of time until the run ends
                 per = size / (b["end_time"] * N)
                 events = sum(len(v) for v in read_trace(path).cols.values())
-        ratio = statistics.median(traced) / statistics.median(plain)
+        # Each pair ran back to back: the median of the pairs' ratios is the steadiest figure
+        # on a noisy machine (a slow spell hits both of a pair); the fastest of each beside it.
+        ratio = statistics.median(b / a for a, b in zip(plain, traced, strict=True))
+        fastest = min(traced) / min(plain)
         until = "to the cap of 300" if params else "until converged"
         print(
-            f"{scheme:5s} N={N} {until}: run {statistics.median(plain):.3f} s, with --trace "
-            f"{statistics.median(traced):.3f} s: overhead ratio {ratio:.3f} (bound 1.10); "
+            f"{scheme:5s} N={N} {until}: run {statistics.median(plain):.3f} s CPU, with --trace "
+            f"{statistics.median(traced):.3f} s: overhead ratio {ratio:.3f} (median of {reps} "
+            f"pairs; bound 1.10; fastest/fastest {fastest:.3f}); "
             f"trace {size / 1e3:.1f} kB = {per:.1f} bytes per node-iteration "
             f"({events} column values; bound 5 MB)"
         )
@@ -147,18 +158,61 @@ def zenoh_cost(reps: int, tmp: Path) -> None:
     )
 
 
+def _one(mode: str, scheme: str, ipkts: int, until: str, tmp: Path) -> None:
+    """One program for valgrind: warm-ups of both kinds, then the run asked for (or none)."""
+    params = {"until": until, "iterations": 300} if until == "cap" else {}
+    warm = RunSpec(6, scheme, min(ipkts, 1), 0, 0, run_seed(0, 6, 0), RunParams(**params))
+    run_one(warm)
+    run_one(warm, traces=tmp / "warm")
+    if mode != "none":
+        run_one(_spec(scheme, ipkts, 0, **params), traces=tmp if mode == "traced" else None)
+
+
+def instructions(tmp: Path) -> None:
+    import subprocess
+    import sys
+
+    for scheme, ipkts, until in (("bcast", 0, "converged"), ("ipkt", 8, "converged"),
+                                 ("bcast", 0, "cap")):  # fmt: skip
+        counts = {}
+        for mode in ("none", "plain", "traced"):
+            out = tmp / f"cg.{mode}"
+            subprocess.run(
+                ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable,
+                 __file__, "--one", mode, scheme, str(ipkts), until, str(tmp)],
+                check=True, capture_output=True, timeout=1800,
+            )  # fmt: skip
+            head = out.read_text(errors="replace").split("summary:", 1)[1].split()[0]
+            counts[mode] = int(head)
+        run = counts["plain"] - counts["none"]
+        traced = counts["traced"] - counts["none"]
+        what = "to the cap of 300" if until == "cap" else "until converged"
+        print(
+            f"{scheme:5s} N={N} {what}, instructions (callgrind): run {run / 1e6:.0f} M, with "
+            f"--trace {traced / 1e6:.0f} M: overhead ratio {traced / run:.3f} (bound 1.10)"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=12)
     ap.add_argument("--baseline", action="store_true")
     ap.add_argument("--dashboard", action="store_true")
     ap.add_argument("--zenoh", action="store_true")
+    ap.add_argument("--valgrind", action="store_true")
+    ap.add_argument("--one", nargs=5, help=argparse.SUPPRESS)
     ap.add_argument("--zenoh-reps", type=int, default=4)
     args = ap.parse_args()
+    if args.one:
+        mode, scheme, ipkts, until, tmp = args.one
+        _one(mode, scheme, int(ipkts), until, Path(tmp))
+        return
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         traces = overhead(args.reps, tmp)
         replay_times(traces["ipkt"], tmp, args.baseline)
+        if args.valgrind:
+            instructions(tmp)
         if args.zenoh:
             zenoh_cost(args.zenoh_reps, tmp)
     if args.dashboard:

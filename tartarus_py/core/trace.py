@@ -169,6 +169,8 @@ class Recorder:
     def __init__(self, kinds: tuple[str, ...]) -> None:
         self.kinds = kinds
         self._kind = {k: i for i, k in enumerate(kinds)}
+        self._type_kind: dict[type, int] = {}
+        self._carriers: set[type] = set()
         self.rows: dict[str, list[tuple]] = {g: [] for g in GROUPS}
         self._send = self.rows["send"].append
         self._recvs = self.rows["recv"].extend
@@ -186,10 +188,21 @@ class Recorder:
     def sent(
         self, now: float, src: int, dsts: tuple[int, ...], msg: Any, epoch: int, broadcast: bool
     ) -> None:
-        self._send((now, src, self._kind[msg.kind], len(dsts), int(broadcast)))
-        ipkt = getattr(msg, "ipkt", None)  # an iPkt migrating (ipm/messages.py, Migrate)
-        if ipkt is not None and dsts:
-            self._hop((now, ipkt.id, src, dsts[0], epoch))
+        t = type(msg)
+        k = self._type_kind.get(t)
+        if k is None:
+            k = self._learn(t)
+        self._send((now, src, k, len(dsts), 1 if broadcast else 0))
+        if t in self._carriers and dsts:
+            self._hop((now, msg.ipkt.id, src, dsts[0], epoch))
+
+    def _learn(self, t: type) -> int:
+        """A message type's kind index, and whether it carries an iPkt (a migration,
+        ipm/messages.py): looked up once per type (a getattr that fails costs a raise)."""
+        k = self._type_kind[t] = self._kind[t.kind]
+        if "ipkt" in getattr(t, "__struct_fields__", ()):
+            self._carriers.add(t)
+        return k
 
     def received(self, now: float, dsts: tuple[int, ...], src: int, kind: str) -> None:
         k = self._kind[kind]
@@ -227,11 +240,10 @@ class Recorder:
         self._pucks[node] = list(pucks)
 
     def part(self) -> TracePart:
-        cols: dict[str, list] = {}
+        cols: dict[str, Any] = {}
         for group, names in GROUPS.items():
-            rows = self.rows[group]
-            for j, c in enumerate(names):
-                cols[c] = [r[j] for r in rows]
+            columns = list(zip(*self.rows[group], strict=True)) or [()] * len(names)
+            cols.update(zip(names, columns, strict=True))  # rows to columns, at C speed
         return TracePart(**cols)
 
 
