@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 from conftest import cli
 from PIL import Image
-from test_zenoh import router
+from test_zenoh import router, secure_files
 
 from tartarus_py.analysis.dashboard import Dashboard
 from tartarus_py.backends.zenoh.session import client_config, open_session
@@ -138,12 +138,7 @@ def _state(url: str) -> dict:
 @pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (.ci/run installs it)")
 def test_a_live_run_is_shown_in_the_browser_and_its_ipkts_move(tmp_path, marker):
     _, env = marker
-    users = tmp_path / "users"
-    users.write_text("controller:cpw\nwatcher:wpw\n")
-    users.chmod(0o600)
-    master = tmp_path / "master"
-    master.write_text("node-master-password\n")
-    master.chmod(0o600)
+    users, master = secure_files(tmp_path)
     secure = ["--user", "controller", "--node-password-file", str(master), "--acl", "on"]
     with router(env, "tcp/127.0.0.1:0", "--users-file", str(users), "--node-accounts", "24",
                 *secure) as loc:  # fmt: skip

@@ -319,14 +319,21 @@ def test_wrong_password_cannot_join_and_says_so(tmp_path, marker):
         assert "cpw" not in (tmp_path / "ok" / "config.toml").read_text()  # no secrets written
 
 
-def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path, marker):
-    _, env = marker
+def secure_files(tmp_path):
+    """A users file (the controller and an observer, `watcher`) and a node master password
+    file, both private: what a router with node accounts and an ACL is given."""
     users = tmp_path / "users"
     users.write_text("controller:cpw\nwatcher:wpw\n")
     users.chmod(0o600)
     master = tmp_path / "master"
     master.write_text("node-master-password\n")
     master.chmod(0o600)
+    return users, master
+
+
+def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path, marker):
+    _, env = marker
+    users, master = secure_files(tmp_path)
     with router(
         env,
         "tcp/127.0.0.1:0",

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -40,22 +39,12 @@ def add_parser(sub: Any) -> None:
 
 def traced_runs(out: Path) -> list[dict[str, Any]]:
     """Every row of a results folder's runs.jsonl, in order (whatever its experiment)."""
+    from tartarus_py.analysis.store import read_runs
+
     runs = out / "runs.jsonl"
     if not runs.is_file():
         raise ConfigError(f"{str(runs)!r} does not exist: DIR must be a results folder")
-    rows = []
-    with open(runs, "rb") as fh:
-        for number, line in enumerate(fh, 1):
-            if not line.endswith(b"\n"):
-                break
-            try:
-                row = json.loads(line)
-            except ValueError:
-                row = None
-            if not isinstance(row, dict):
-                raise ConfigError(f"{str(runs)!r} line {number} is not a results row")
-            rows.append(row)
-    return rows
+    return read_runs(runs, required=())
 
 
 def _label(k: int, row: dict[str, Any]) -> str:
