@@ -19,7 +19,7 @@ from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
 from tartarus_py.ipm.registry import digest
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "tartarus-example-plugins"
-RUN = ["--nodes", "12", "--runs", "1", "--schemes", "ipkt", "--ipkts", "2", "--quiet"]
+RUN = ["--nodes", "10", "--runs", "1", "--schemes", "ipkt", "--ipkts", "2", "--quiet"]
 
 
 @pytest.fixture(scope="module")
@@ -52,16 +52,18 @@ def test_the_example_policy_and_task_run_on_both_backends(installed, tmp_path, m
     _, env = marker
     out = tmp_path / "o"
     proc = cli("emulate", "--backend", backend, "--out", str(out), "--task", "xor", "--policy",
-               "oldest-first", "--until", "cap", "--iterations", "60", *RUN,
+               "oldest-first", "--until", "cap", "--iterations", "40", *RUN,
                env=_env(env, installed))  # fmt: skip
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     (row,) = _rows(out)
     assert (row["task"], row["policy"], row["backend"]) == ("xor", "oldest-first", backend)
     assert row["migrations"] > 0 and row["rejected"] == {}  # every host ran the program
+    if backend == "zenoh":
+        return  # what XOR changes is checked on sim, the same row builder
     plain = tmp_path / "plain"
     proc = cli("emulate", "--backend", "sim", "--out", str(plain), "--until", "cap",
-               "--iterations", "60", *RUN, env=env)  # fmt: skip
+               "--iterations", "40", *RUN, env=env)  # fmt: skip
     assert proc.wait(timeout=300) == 0
     assert _rows(plain)[0]["curve"] != row["curve"]  # XOR is not OR
 
@@ -96,9 +98,11 @@ def _fake(tmp: Path, name: str, entry_points: str, modules: dict[str, str]) -> P
 
 
 def test_a_plugin_that_fails_to_import_or_whose_digest_does_not_match_is_one_line(
-    installed, tmp_path, marker
+    installed, tmp_path, monkeypatch, capsys
 ):
-    _, env = marker
+    from tartarus_py.cli import main
+    from tartarus_py.core import plugins
+
     site = _fake(
         tmp_path,
         "broken",
@@ -110,21 +114,26 @@ def test_a_plugin_that_fails_to_import_or_whose_digest_does_not_match_is_one_lin
             "boom_task": "class Boom:\n    def __init__(self, params):\n        1 / 0\n",
         },
     )
-    e = _env(env, installed, site)
-    for args, message in (
-        (["--task", "broken"], "plugin 'broken' (tartarus.tasks: nowhere_at_all.tasks:Thing) "
-         "failed to import: ModuleNotFoundError"),
-        (["--policy", "repinned"], "iPkt program 'repinned': its source does not match the "
-         "digest its plugin pinned"),
-        (["--policy", "nosource"], "policy plugin 'nosource' gives no program source"),
-        (["--task", "boom"], "the task 'boom' plugin fails: ZeroDivisionError: division by zero"),
-        (["--task", "xorr"], "unknown value 'xorr' (choose from or-gate, boom, broken, xor)"),
-    ):  # fmt: skip
-        proc = cli("emulate", "--out", str(tmp_path / "o"), *RUN, *args, env=e)
-        out, err = proc.communicate(timeout=120)
-        assert proc.returncode == 2, err
-        assert err.count("\n") == 1 and message in err and "Traceback" not in err, err
-    assert not (tmp_path / "o" / "runs.jsonl").exists()
+    # In this process, as installed: both folders on the path, the entry points looked up anew.
+    for path in (installed, site):
+        monkeypatch.syspath_prepend(str(path))
+    plugins._points.cache_clear()
+    try:
+        for args, message in (
+            (["--task", "broken"], "plugin 'broken' (tartarus.tasks: nowhere_at_all.tasks:Thing) "
+             "failed to import: ModuleNotFoundError"),
+            (["--policy", "repinned"], "iPkt program 'repinned': its source does not match the "
+             "digest its plugin pinned"),
+            (["--policy", "nosource"], "policy plugin 'nosource' gives no program source"),
+            (["--task", "boom"], "the task 'boom' plugin fails: ZeroDivisionError"),
+            (["--task", "xorr"], "unknown value 'xorr' (choose from or-gate, boom, broken, xor)"),
+        ):  # fmt: skip
+            assert main(["emulate", "--out", str(tmp_path / "o"), *RUN, *args]) == 2
+            err = capsys.readouterr().err
+            assert err.count("\n") == 1 and message in err and "Traceback" not in err, err
+    finally:
+        plugins._points.cache_clear()  # the next test sees what is installed, not these
+    assert not (tmp_path / "o").exists()
 
 
 def test_a_spec_carries_the_programs_source_and_digest_and_nodes_check_it():

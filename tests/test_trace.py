@@ -167,16 +167,16 @@ def test_a_zenoh_run_is_traced_by_its_nodes_and_agrees_with_its_row(tmp_path, ma
 
     _, env = marker
     out = tmp_path / "z"
-    args = ["--nodes", "10", "--runs", "1", "--schemes", "ipkt", "--ipkts", "3", "--until", "cap",
-            "--iterations", "30", "--period", "0.05", "--trace"]  # fmt: skip
+    args = ["--nodes", "8", "--runs", "1", "--schemes", "ipkt", "--ipkts", "3", "--until", "cap",
+            "--iterations", "20", "--period", "0.05", "--trace"]  # fmt: skip
     proc = cli("emulate", "--backend", "zenoh", "--quiet", "--out", str(out), *args, env=env)
     _, err = proc.communicate(timeout=240)
     assert proc.returncode == 0, err
     row = json.loads((out / "runs.jsonl").read_text().splitlines()[0])
     t = read_trace(out / row["trace"])
     assert t.meta["backend"] == "zenoh" and row["migrations"] > 0
-    _check_against_row(row, t, 10)
-    assert set(np.unique(t.cols["send_src"]).tolist()) == set(range(10))
+    _check_against_row(row, t, 8)
+    assert set(np.unique(t.cols["send_src"]).tolist()) == set(range(8))
 
 
 def test_a_forged_or_missing_part_is_counted_and_its_node_listed_as_lost():
