@@ -640,17 +640,21 @@ def test_a_spec_naming_an_unknown_experiment_is_one_line_and_exit_2(tmp_path, ma
     assert "unknown experiment 'weather'" in err
 
 
-OLDEST_FIRST = """
-def exchange(carried_fitness, host_fitness):
-    return "offer" if carried_fitness > host_fitness else "pickup"
+def _example_program() -> str:
+    """The oldest-first program of the example plugin package (examples/), as its source."""
+    import importlib.util
+    from pathlib import Path
 
-def ready(dwell, carried_fitness, params):
-    return dwell >= params["dwell"]
+    path = Path(__file__).resolve().parents[1] / "examples" / "tartarus-example-plugins"
+    spec = importlib.util.spec_from_file_location(
+        "oldest_first", path / "tartarus_example" / "oldest_first.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.source
 
-def choose(visited, candidates, rng):
-    last = {node: i for i, node in enumerate(visited)}
-    return min(sorted(candidates), key=lambda c: last.get(c, -1))
-"""
+
+OLDEST_FIRST = _example_program()
 
 
 def test_a_policy_registered_in_python_runs_in_node_processes(marker):
