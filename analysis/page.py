@@ -2,7 +2,7 @@
 
 Both draw with the same script (analysis/swarm.js), inlined, so a page needs no server, no
 network and nothing installed: the replay page carries its scene as JSON; the dashboard's
-page asks its server for the swarm's state (analysis/../cli watch, docs/traces.md).
+page asks its server for the swarm's state (tartarus_py/cli/watch.py, docs/traces.md).
 """
 
 from __future__ import annotations
