@@ -33,13 +33,12 @@ class LightSchedule:
     def __post_init__(self) -> None:
         if self.kind == "random":
             rng = np.random.default_rng(self.seed)
-            flips, t, on = [], 0, bool(rng.integers(2))
-            while t < 1_000_000:
-                t += int(rng.integers(self.min_len, self.max_len + 1))
-                flips.append(t)
-                if len(flips) > 20_000:
-                    break
-            object.__setattr__(self, "_flips", np.array(flips))
+            on = bool(rng.integers(2))
+            # Condition lengths drawn in one call (the same draws as one call each): flips
+            # up to iteration 10^6, at most 20,001 of them.
+            ends = np.cumsum(rng.integers(self.min_len, self.max_len + 1, size=20_001))
+            n = min(int(np.searchsorted(ends, 1_000_000, side="left")) + 1, len(ends))
+            object.__setattr__(self, "_flips", ends[:n])
             object.__setattr__(self, "_start_on", on)
 
     def on(self, iteration: int) -> bool:

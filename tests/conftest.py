@@ -11,10 +11,57 @@ import uuid
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from tartarus_py.config import RunParams
 from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
+
+# --- test tiers -----------------------------------------------------------------------------
+# `pytest` runs the fast tier: in-process tests, about a minute on 2 cores, for the edit-test
+# loop. Tests marked `slow` start processes (CLI subprocesses, zenoh routers and nodes, emulated
+# bricks, network namespaces, a browser) or run sweeps for seconds; `pytest --full` (the
+# README's test command, which CI runs) adds them. docs/architecture.md, "Tests".
+
+# CI's machines are loaded and vary: no example may fail for taking long. The edit-test loop
+# keeps hypothesis' deadline, which catches a property that suddenly got slow.
+settings.register_profile("ci", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile("dev")
+
+
+def pytest_addoption(parser):
+    parser.addoption(
+        "--full",
+        action="store_true",
+        help="run every tier: the fast tests and those marked slow (processes, zenoh, "
+        "namespaces, a browser, long sweeps), with hypothesis' CI profile",
+    )
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers",
+        "slow: starts processes, routers, namespaces or a browser, or runs for seconds; "
+        "run with --full",
+    )
+    settings.load_profile("ci" if config.getoption("--full") else "dev")
+
+
+def pytest_collection_modifyitems(config, items):
+    # An explicit -m or --full chooses for itself; otherwise the slow tier is left out.
+    if config.getoption("--full") or config.getoption("-m"):
+        return
+    keep = [i for i in items if i.get_closest_marker("slow") is None]
+    dropped = [i for i in items if i.get_closest_marker("slow") is not None]
+    if dropped:
+        config.hook.pytest_deselected(items=dropped)
+        items[:] = keep
+
+
+def pytest_report_header(config):
+    if not (config.getoption("--full") or config.getoption("-m")):
+        return "tier: fast (in-process tests); --full runs every tier, as CI does"
+    return None
 
 
 def live_children(pid: int | None = None) -> list[int]:

@@ -17,12 +17,16 @@ import queue
 import signal
 import time
 
+import pytest
 import zenoh
 from conftest import cli, marked_processes
 from test_zenoh import _ppid, _rows, _wait_alive, node_pids, router
 
 from tartarus_py.backends.zenoh.session import client_config, open_session
 from tartarus_py.config import ZenohSettings
+
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
 
 SWARM = {"TARTARUS_SWARM_KEY": "5a" * 32}
 RUN = ["--runs", "1", "--until", "cap", "--quiet"]

@@ -40,6 +40,7 @@ def test_bad_parameters_raise_the_clis_one_line_error():
         tartarus_py.learn(controller="both")
 
 
+@pytest.mark.slow
 def test_importing_and_drawing_leave_matplotlibs_backend_alone():
     script = """
 import sys, matplotlib

@@ -58,6 +58,7 @@ def test_a_bad_config_file_key_exits_2(tmp_path, capsys):
     assert "unknown key 'nodes'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_outputs_figures_and_resume(tmp_path, capsys):
     out = tmp_path / "o"
     cfg = tmp_path / "c.toml"

@@ -19,6 +19,9 @@ from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
 
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
+
 KEY = "5a" * 32
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import time
 
+import pytest
+
 from tartarus_py.backends.zenoh.inbox import Inbox
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.session import (
@@ -17,6 +19,9 @@ from tartarus_py.core.wire import Wire
 from tartarus_py.experiments.orgate.experiment import OrGateSharing
 from tartarus_py.experiments.orgate.nodes import Controller
 from tartarus_py.ipm.messages import Hello, HelloReply, Migrate
+
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
 
 
 def test_only_types_a_receiver_answers_at_once_are_prompt():

@@ -9,6 +9,9 @@ from tartarus_py.backends.zenoh.control import Join, Refused, Slot
 from tartarus_py.backends.zenoh.join import JoinSlots
 from tartarus_py.backends.zenoh.session import ZenohError
 
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
+
 
 def test_a_joiner_gets_a_free_kept_id_and_a_second_cannot_take_it():
     book = JoinSlots("r1", nodes=5, join=2)  # ids 3 and 4 wait for nodes from elsewhere

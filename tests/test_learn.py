@@ -47,18 +47,21 @@ def results(tmp_path_factory):
     }
 
 
+@pytest.mark.slow
 def test_s1_grows_open_space_and_obstacle_antibodies_and_switches_between_them(results):
     rows, events = results["s1"]
     claims = s1_claim(rows, events)
     assert all(c.holds for c in claims), [c.line() for c in claims]
 
 
+@pytest.mark.slow
 def test_s2_grows_more_antibodies_than_s1_with_one_for_a_puck_in_the_gripper(results):
     rows = results["s1"][0] + results["s2"][0]
     claims = s2_claim(rows, results["s2"][1])
     assert len(claims) == 2 and all(c.holds for c in claims), [c.line() for c in claims]
 
 
+@pytest.mark.slow
 def test_s3_grows_a_new_set_under_the_light_and_reselects_the_off_set(results):
     rows, events = results["s3"]
     new_set, reselect = s3_claim([r for r in rows if r["controller"] == "immune"], events)
@@ -71,6 +74,7 @@ def test_s3_grows_a_new_set_under_the_light_and_reselects_the_off_set(results):
     assert new_set.holds == (ok >= 18)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["s2", "s3"])
 def test_the_immune_learner_beats_the_single_controller_in_the_test_phase(results, scenario):
     claims = beats_baseline(results[scenario][0], scenario)

@@ -18,6 +18,9 @@ from tartarus_py.config import RunParams
 from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
 from tartarus_py.ipm.registry import digest
 
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "tartarus-example-plugins"
 RUN = ["--nodes", "10", "--runs", "1", "--schemes", "ipkt", "--ipkts", "2", "--quiet"]
 

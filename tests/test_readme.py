@@ -3,6 +3,11 @@
 import re
 from pathlib import Path
 
+import pytest
+
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parent.parent
 
 

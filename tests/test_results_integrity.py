@@ -15,6 +15,9 @@ from tartarus_py.core.record import NodeReport, RunRecord
 from tartarus_py.experiments.rows import REFUSED_BOUND, comparable, completeness
 from tartarus_py.experiments.sweep import locked
 
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
+
 ARGS = ["--nodes", "10", "--schemes", "ipkt", "--ipkts", "2", "--runs", "3", "--quiet"]
 
 

@@ -9,8 +9,12 @@ import subprocess
 import time
 from statistics import fmean
 
+import pytest
 from conftest import cli, marked_processes
 from test_nxt_body import Emulator
+
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
 
 # Quick robots: short evaluations, a short testing phase, bricks ten times faster than life.
 FAST = ["--test-steps", "20", "--test-episodes", "1", "--runs", "1", "--quiet"]

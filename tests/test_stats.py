@@ -16,6 +16,7 @@ def small_sweep():
     return [run_one(s) for s in plan(cfg)]
 
 
+@pytest.mark.slow
 def test_ipm_costs_less_than_broadcast_and_more_ipkts_converge_faster(small_sweep):
     claims = check_claims(small_sweep)
     assert {c.nodes for c in claims} == {20, 40}
@@ -24,6 +25,7 @@ def test_ipm_costs_less_than_broadcast_and_more_ipkts_converge_faster(small_swee
         assert c.holds, c.line()
 
 
+@pytest.mark.slow
 def test_claims_fail_when_the_data_say_otherwise(small_sweep):
     # Swap the schemes' γ: the same tests must now reject claim 1.
     flipped = [dict(r, gamma=-r["gamma"]) for r in small_sweep]

@@ -107,6 +107,7 @@ def test_the_parser_refuses_an_unknown_key_metric_test_or_value(tmp_path, change
         load_protocol(_toml(text, tmp_path))
 
 
+@pytest.mark.slow
 def test_a_bad_protocol_is_one_line_and_exit_status_2(tmp_path):
     bad = _toml(SMALL.replace('test = "paired"', 'test = "t-test"'), tmp_path)
     for args in ([str(bad)], [str(tmp_path / "missing.toml")], ["--preset", "nope"], []):
@@ -214,6 +215,7 @@ def _claims_csv(out):
         return list(csv.reader(fh))
 
 
+@pytest.mark.slow
 def test_a_study_interrupted_and_resumed_gives_the_same_claims(tmp_path, marker):
     _, env = marker
     protocol = _toml(SMALL, tmp_path)
@@ -249,6 +251,7 @@ def test_a_study_interrupted_and_resumed_gives_the_same_claims(tmp_path, marker)
     assert _claims_csv(cut) == rows
 
 
+@pytest.mark.slow
 def test_a_folder_holding_another_protocols_runs_is_refused_and_kept(tmp_path):
     text = (
         SMALL.split("[conditions.s1]")[0]

@@ -162,6 +162,7 @@ def _check_against_row(row, t, n):
     assert len(t.epoch_t) == row["epochs"] + 1 and t.meta["lost"] == []
 
 
+@pytest.mark.slow
 def test_a_zenoh_run_is_traced_by_its_nodes_and_agrees_with_its_row(tmp_path, marker):
     from conftest import cli
 
@@ -212,6 +213,7 @@ def test_a_forged_or_missing_part_is_counted_and_its_node_listed_as_lost():
     assert [s for s, _ in t.epochs] == [0.0, 5.0]  # the epochs the run reached (t = 7)
 
 
+@pytest.mark.slow
 def test_zenoh_robots_send_their_steps_in_their_reports(tmp_path, marker):
     from conftest import cli
 

@@ -33,6 +33,9 @@ from tartarus_py.backends.zenoh.session import client_config, open_session
 from tartarus_py.backends.zenoh.watch import Snapshot, decode
 from tartarus_py.config import ZenohSettings
 
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 

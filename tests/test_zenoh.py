@@ -39,6 +39,9 @@ from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
 from tartarus_py.ipm.messages import Hello
 
+# Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
+pytestmark = pytest.mark.slow
+
 USERS = "controller:cpw\nnode:npw\n"
 # A short broadcast run, for tests that only need a whole run to work end to end.
 TINY_BCAST = [
