@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from tartarus_py.agents.es import OnlineES
+from tartarus_py.agents.portable import tanh
 
 __all__ = ["N_WEIGHTS", "SIZES", "Controller", "Evaluation", "new_es"]
 
@@ -21,20 +22,33 @@ N_WEIGHTS = sum((a + 1) * b for a, b in zip(SIZES[:-1], SIZES[1:], strict=False)
 
 
 class Controller:
-    """A 4-5-2 tanh network with its weights unpacked once (it runs every control step)."""
+    """A 4-5-2 tanh network with its weights unpacked once (it runs every control step).
 
-    __slots__ = ("weights", "w1", "b1", "w2", "b2")
+    Plain floats in a fixed order with agents/portable.py's tanh: a BLAS kernel or numpy's
+    SIMD tanh would give other last bits on other machines (docs/interpretations.md, "Seeds
+    and reproducibility"), and at this size Python arithmetic is faster than numpy's calls.
+    """
+
+    __slots__ = ("weights", "_w")
 
     def __init__(self, weights: np.ndarray) -> None:
         self.weights = weights
-        self.w1 = weights[0:20].reshape(4, 5)
-        self.b1 = weights[20:25]
-        self.w2 = weights[25:35].reshape(5, 2)
-        self.b2 = weights[35:37]
+        self._w = [float(v) for v in weights]
 
-    def __call__(self, x: np.ndarray) -> tuple[float, float]:
-        out = np.tanh(np.tanh(x @ self.w1 + self.b1) @ self.w2 + self.b2)
-        return float(out[0]), float(out[1])
+    def __call__(self, x: tuple[float, float, float, float]) -> tuple[float, float]:
+        x0, x1, x2, x3 = x
+        w = self._w
+        # layer 1: W is 4 x 5 row-major (weights[0:20]), then the biases (weights[20:25])
+        h0 = tanh(x0 * w[0] + x1 * w[5] + x2 * w[10] + x3 * w[15] + w[20])
+        h1 = tanh(x0 * w[1] + x1 * w[6] + x2 * w[11] + x3 * w[16] + w[21])
+        h2 = tanh(x0 * w[2] + x1 * w[7] + x2 * w[12] + x3 * w[17] + w[22])
+        h3 = tanh(x0 * w[3] + x1 * w[8] + x2 * w[13] + x3 * w[18] + w[23])
+        h4 = tanh(x0 * w[4] + x1 * w[9] + x2 * w[14] + x3 * w[19] + w[24])
+        # layer 2: W is 5 x 2 (weights[25:35]), then the biases (weights[35:37])
+        return (
+            tanh(h0 * w[25] + h1 * w[27] + h2 * w[29] + h3 * w[31] + h4 * w[33] + w[35]),
+            tanh(h0 * w[26] + h1 * w[28] + h2 * w[30] + h3 * w[32] + h4 * w[34] + w[36]),
+        )
 
 
 def new_es(weights: np.ndarray, p: dict[str, Any]) -> OnlineES:

@@ -39,15 +39,14 @@ EPITOPE_SCALE = (100.0, 100.0, 200.0, 9.0)
 EPITOPE_SIZE = len(EPITOPE_SCALE)
 
 
-def epitope(reading: Any) -> np.ndarray:
-    """Ep = (LS_left/100, LS_right/100, US/200, CS/9) of a body's reading."""
-    return np.array(
-        (
-            reading.ls_left / EPITOPE_SCALE[0],
-            reading.ls_right / EPITOPE_SCALE[1],
-            reading.us / EPITOPE_SCALE[2],
-            reading.cs / EPITOPE_SCALE[3],
-        )
+def epitope(reading: Any) -> tuple[float, float, float, float]:
+    """Ep = (LS_left/100, LS_right/100, US/200, CS/9) of a body's reading, as Python floats
+    (a body may read numpy numbers, which go on no wire)."""
+    return (
+        float(reading.ls_left) / EPITOPE_SCALE[0],
+        float(reading.ls_right) / EPITOPE_SCALE[1],
+        float(reading.us) / EPITOPE_SCALE[2],
+        float(reading.cs) / EPITOPE_SCALE[3],
     )
 
 
@@ -192,8 +191,7 @@ class ImmuneLearner(Evaluation):
         self.irep.append(ab)
         return ab
 
-    def _select(self, x: np.ndarray) -> None:
-        ep = tuple(float(v) for v in x)
+    def _select(self, ep: tuple[float, ...]) -> None:
         self.ep = ep
         cands = self._affinity_candidates(ep)
         event = None
@@ -282,8 +280,7 @@ class TestPolicy:
     _ctl: dict[int, Controller] = field(default_factory=dict)
 
     def __call__(self, reading: Any) -> tuple[float, float]:
-        x = epitope(reading)
-        ep = tuple(float(v) for v in x)
+        x = ep = epitope(reading)
         cur = self.current
         if cur is None or math.dist(ep, cur.paratope) > self.epsilon:
             cands = [ab for ab in self.antibodies if math.dist(ep, ab.paratope) <= self.epsilon]

@@ -10,6 +10,13 @@ Prints, each measured in this process:
   testing phase included, against the 5 s and 15 s budgets.
 IR-SIM is a bench-only dependency: `pip install -e '.[bench]'`.
 Run: .venv/bin/python bench/bench_learn.py [--seconds 3]
+
+`--vs PYTHON` times one S1, S2 and S3 run (and each one's testing phase) in this checkout
+against the tartarus-py that another interpreter imports (a venv of an earlier commit), each
+in a fresh process, alternately, and prints the ratios pair by pair (these machines drift):
+    git worktree add /tmp/base HEAD~3
+    python3 -m venv /tmp/bv && /tmp/bv/bin/pip install -e /tmp/base
+    .venv/bin/python bench/bench_learn.py --vs /tmp/bv/bin/python
 """
 
 from __future__ import annotations
@@ -17,7 +24,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import json
 import os
+import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -126,10 +137,68 @@ def one_run(scenario: str) -> float:
     return time.perf_counter() - t0
 
 
+def timed_run(scenario: str, run: int) -> dict[str, float]:
+    """Seconds of one immune run of `scenario` (seed 0, run `run`), and of its testing phase."""
+    from tartarus_py.experiments.robots import experiment
+
+    spent = [0.0]
+    phase = experiment.test_phase
+
+    def test_phase(*a, **kw):
+        t = time.perf_counter()
+        try:
+            return phase(*a, **kw)
+        finally:
+            spent[0] += time.perf_counter() - t
+
+    experiment.test_phase = test_phase
+    p = resolve(LearnParams(scenario=scenario), "immune")
+    t0 = time.perf_counter()
+    run_learn(LearnSpec(p, "immune", run, 0, run_seed(0, 1, run)))
+    return {"run": time.perf_counter() - t0, "test": spent[0]}
+
+
+def versus(other: str, pairs: int) -> None:
+    """One run per scenario in a fresh process of each interpreter, alternately: ratios."""
+    me = Path(__file__).resolve()
+    for scenario in ("s1", "s2", "s3"):
+        got: dict[str, list[dict[str, float]]] = {"this": [], "base": []}
+        for k in range(pairs):
+            for name, python in (("this", sys.executable), ("base", other)):
+                out = subprocess.run(
+                    [python, str(me), "--one-run", scenario, "--run", str(k)],
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                )
+                got[name].append(json.loads(out.stdout))
+        for part in ("run", "test"):
+            ratios = [a[part] / b[part] for a, b in zip(got["this"], got["base"], strict=True)]
+            mine = statistics.median(r[part] for r in got["this"])
+            base = statistics.median(r[part] for r in got["base"])
+            print(
+                f"one {scenario.upper()} {'run' if part == 'run' else 'testing phase'}: "
+                f"{mine:.3f} s against {base:.3f} s; ratio this/base median "
+                f"{statistics.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f},"
+                f" {pairs} pairs)",
+                flush=True,
+            )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0, help="seconds per measurement")
+    ap.add_argument("--vs", metavar="PYTHON", help="time runs against another interpreter's")
+    ap.add_argument("--pairs", type=int, default=5, help="--vs: runs of each, alternately")
+    ap.add_argument("--one-run", metavar="SCENARIO", help=argparse.SUPPRESS)
+    ap.add_argument("--run", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.one_run:
+        json.dump(timed_run(args.one_run, args.run), sys.stdout)
+        return
+    if args.vs:
+        versus(args.vs, args.pairs)
+        return
     for robots, size, pucks, label in ((1, 2.0, 10, "1 robot"), (100, 20.0, 100, "100 robots")):
         mine = ours(robots, size, pucks, args.seconds)
         theirs = irsim(robots, size, pucks, args.seconds)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tartarus_py.agents.portable import sincos
 from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
 
 __all__ = ["Arena", "ArenaConfig"]
@@ -61,8 +62,7 @@ class Arena:
             raise ValueError("an arena needs at least one robot")
         self.k = robots
         self.light_on = True
-        self._ls_cos = math.cos(math.radians(self.cfg.ls_angle))
-        self._ls_sin = math.sin(math.radians(self.cfg.ls_angle))
+        self._ls_sin, self._ls_cos = sincos(math.radians(self.cfg.ls_angle))
         self.reset(0)
 
     # --- set-up ------------------------------------------------------------------------------
@@ -112,6 +112,7 @@ class Arena:
         self._w = [0.0] * self.k  # commanded turn rate of the last step
         # Backing up or turning sharply in the last step: the gripper takes nothing.
         self._rev = [False] * self.k
+        self._trig = [(math.nan, 0.0, 1.0)] * self.k  # (heading, sin, cos) last computed
         self.steps = 0
         self._grid = self.k > 8 or n > 40
         self._cells_at = -1
@@ -142,9 +143,10 @@ class Arena:
             vl, vr = left * vmax, right * vmax
             v = 0.5 * (vl + vr)
             w = self._w[i] = (vr - vl) / c.wheel_base
-            th = self.th[i] + 0.5 * w * dt  # midpoint heading: exact enough for 0.1 s
-            self.x[i] += v * dt * math.cos(th)
-            self.y[i] += v * dt * math.sin(th)
+            # midpoint heading: exact enough for 0.1 s
+            sm, cm = sincos(self.th[i] + 0.5 * w * dt)
+            self.x[i] += v * dt * cm
+            self.y[i] += v * dt * sm
             self.th[i] = math.remainder(self.th[i] + w * dt, math.tau)
             # A passive gripper keeps its puck going forward and in gentle turns; backing
             # away or turning sharply (v_rot above grip_turn) leaves it behind (the paper's
@@ -162,10 +164,8 @@ class Arena:
             self._walls(i)
             # Measured wheel speeds: what the robot really moved, walls and robots included
             # (a circular robot still turns in place against a wall).
-            v = (
-                (self.x[i] - x0[i]) * math.cos(self.th[i])
-                + (self.y[i] - y0[i]) * math.sin(self.th[i])
-            ) / (dt * vmax)
+            sh, ch = self.heading(i)
+            v = ((self.x[i] - x0[i]) * ch + (self.y[i] - y0[i]) * sh) / (dt * vmax)
             turn = self._w[i] * c.wheel_base * 0.5 / vmax
             self.v[i] = (min(max(v - turn, -1.0), 1.0), min(max(v + turn, -1.0), 1.0))
         self.steps += 1
@@ -236,7 +236,7 @@ class Arena:
         c = self.cfg
         r, rp = c.robot_radius, c.puck_radius
         x, y = self.x[i], self.y[i]
-        ch, sh = math.cos(self.th[i]), math.sin(self.th[i])
+        sh, ch = self.heading(i)
         held = self.holding[i]
         if held >= 0:
             self.px[held] = x + (r + rp) * ch
@@ -304,6 +304,15 @@ class Arena:
 
     # --- sensing -----------------------------------------------------------------------------
 
+    def heading(self, i: int) -> tuple[float, float]:
+        """(sin, cos) of robot i's heading, from agents/portable.py (the C library's sin and
+        cos differ between machines in the last bit), computed once per heading."""
+        th = self.th[i]
+        cached = self._trig[i]
+        if cached[0] != th:
+            cached = self._trig[i] = (th, *sincos(th))
+        return cached[1], cached[2]
+
     def _gauss(self) -> float:
         """A standard normal draw; drawn from numpy in blocks (random.gauss costs more than
         the rest of a reading)."""
@@ -315,8 +324,8 @@ class Arena:
         """Robot i's sensors on the paper's scales, with Gaussian noise from the arena's seed."""
         c = self.cfg
         g = self._gauss
-        x, y, th = self.x[i], self.y[i], self.th[i]
-        ch, sh = math.cos(th), math.sin(th)
+        x, y = self.x[i], self.y[i]
+        sh, ch = self.heading(i)
         us = min(self._range(i, x, y, ch, sh) * 100.0, US_MAX)
         us = min(max(us + c.us_noise * g(), 0.0), US_MAX)
         dx, dy = c.size / 2 - x, c.size / 2 - y

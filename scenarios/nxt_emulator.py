@@ -268,8 +268,8 @@ class Brick:
     # The ultrasonic sensor's I2C registers (LEGO's "V1.0", "LEGO", "Sonar" identity).
     def _registers(self) -> dict[int, bytes]:
         a = self.arena
-        x, y, th = a.x[0], a.y[0], a.th[0]
-        metres = a._range(0, x, y, math.cos(th), math.sin(th))
+        sh, ch = a.heading(0)
+        metres = a._range(0, a.x[0], a.y[0], ch, sh)
         cm = US_NO_ECHO if metres * 100 >= US_NO_ECHO else max(0, round(metres * 100))
         regs = {0x00: b"V1.0\0\0\0\0", 0x08: b"LEGO\0\0\0\0", 0x10: b"Sonar\0\0\0"}
         regs[0x14] = b"10E-2m\0"

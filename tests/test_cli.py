@@ -90,6 +90,26 @@ def test_config_file_and_flags_override_it(tmp_path, capsys):
     assert "runs = 2" in written and 'policy = "random"' in written
 
 
+def test_config_toml_says_which_machine_wrote_it_and_another_machine_resumes(tmp_path):
+    import numpy as np
+    import tomllib
+
+    out = tmp_path / "o"
+    assert main(["emulate", *SMALL, "--out", str(out)]) == 0
+    env = tomllib.loads((out / "config.toml").read_text())["environment"]
+    assert env["numpy"] == np.__version__ and env["blas"] and env["python"] and env["libc"]
+    # Another machine's versions: rows do not depend on them, so the folder resumes.
+    text = (out / "config.toml").read_text().replace(f'numpy = "{np.__version__}"', 'numpy = "0"')
+    (out / "config.toml").write_text(text)
+    assert main(["emulate", *SMALL, "--out", str(out)]) == 0
+    # and a results folder's config.toml is a config file like any other
+    again = tmp_path / "again"
+    assert main(["emulate", "--config", str(out / "config.toml"), "--out", str(again)]) == 0
+    assert (again / "runs.jsonl").read_text() and "[environment]" in (
+        again / "config.toml"
+    ).read_text()
+
+
 def test_outputs_and_summary(tmp_path, capsys):
     out = tmp_path / "o"
     assert main(["emulate", *SMALL, "--out", str(out)]) == 0
@@ -145,6 +165,7 @@ def test_resume_refuses_a_different_sweep_and_keeps_the_results(tmp_path, capsys
     assert (out / "runs.jsonl").read_bytes() == before
 
 
+@pytest.mark.slow
 def test_same_command_same_results_for_any_jobs(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert main(["emulate", *SMALL, "--out", str(a)]) == 0
@@ -162,6 +183,7 @@ def test_same_command_same_results_for_any_jobs(tmp_path):
 LONG = ["emulate", "--nodes", "60", "--runs", "40", "--ipkts", "10%", "--jobs", "2", "--quiet"]
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
     out = tmp_path / "o"
     marker, env = marked_env()
@@ -204,6 +226,7 @@ def _ppid(pid: int) -> int:
         return int(fh.read().rsplit(")", 1)[1].split()[1])
 
 
+@pytest.mark.slow
 def test_a_killed_worker_is_reported_in_one_line_and_finished_runs_are_kept(tmp_path):
     out = tmp_path / "o"
     marker, env = marked_env()

@@ -136,5 +136,5 @@ def test_the_epitope_normalises_by_the_body_contracts_scales():
     body contract's, so that every epitope of any body lies in [0, 1]^4."""
     assert EPITOPE_SCALE == (LS_MAX, LS_MAX, US_MAX, float(CS_MAX))
     full = Reading(us=US_MAX, ls_left=LS_MAX, ls_right=LS_MAX, cs=CS_MAX)
-    assert epitope(full).tolist() == [1.0, 1.0, 1.0, 1.0]
-    assert epitope(Reading(0.0, 0.0, 0.0, 0)).tolist() == [0.0, 0.0, 0.0, 0.0]
+    assert epitope(full) == (1.0, 1.0, 1.0, 1.0)
+    assert epitope(Reading(0.0, 0.0, 0.0, 0)) == (0.0, 0.0, 0.0, 0.0)

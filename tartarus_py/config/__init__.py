@@ -6,6 +6,7 @@ from tartarus_py.config.emulate import SCHEMES, RunParams, SweepConfig, parse_ip
 from tartarus_py.config.fields import ConfigError, convert
 from tartarus_py.config.files import (
     EMULATE_TABLE,
+    ENVIRONMENT,
     LEARN_CONFIG_FIELDS,
     LEARN_FIELDS,
     LEARN_TABLE,
@@ -25,6 +26,7 @@ from tartarus_py.config.zenoh import ZenohSettings
 __all__ = [
     "BODIES",
     "EMULATE_TABLE",
+    "ENVIRONMENT",
     "LEARN_CONFIG_FIELDS",
     "LEARN_FIELDS",
     "LEARN_TABLE",

@@ -19,6 +19,7 @@ from tartarus_py.config.zenoh import ZenohSettings
 
 __all__ = [
     "EMULATE_TABLE",
+    "ENVIRONMENT",
     "LEARN_CONFIG_FIELDS",
     "LEARN_FIELDS",
     "LEARN_TABLE",
@@ -37,6 +38,10 @@ __all__ = [
 def _top(cls: type) -> tuple[dataclasses.Field, ...]:
     return tuple(f for f in dataclasses.fields(cls) if f.name not in ("params", "zenoh"))
 
+
+# config.toml's table of the machine that wrote a results folder (experiments/sweep.py's
+# `environment`): not a parameter, so a config file may hold it and it is ignored.
+ENVIRONMENT = "environment"
 
 RUN_FIELDS = tuple(dataclasses.fields(RunParams))
 ZENOH_FIELDS = tuple(dataclasses.fields(ZenohSettings))
@@ -113,6 +118,8 @@ def load_toml(path: str | Path, known: set[str] | None = None) -> dict[str, Any]
         raise ConfigError(f"cannot read config file {str(path)!r}: {exc.strerror}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
+    if isinstance(data.get(ENVIRONMENT), dict):
+        del data[ENVIRONMENT]
     for key, value in data.items():
         if isinstance(value, dict):
             raise ConfigError(f"config file {str(path)!r}: unknown table [{key}]")

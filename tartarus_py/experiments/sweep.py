@@ -24,7 +24,7 @@ from typing import Any
 import tomli_w
 
 from tartarus_py.analysis.store import RunWriter, read_runs
-from tartarus_py.config import ConfigError, ZenohSettings
+from tartarus_py.config import ENVIRONMENT, ConfigError, ZenohSettings
 from tartarus_py.experiments.workers import run_all
 
 __all__ = ["Results", "execute", "locked", "open_results", "save_trace", "zenoh_runs"]
@@ -77,8 +77,10 @@ def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]
             old = tomllib.loads(cfg_path.read_text())
         except (OSError, ValueError):
             old = None
-        mine = {k: v for k, v in mapping.items() if k not in shape_only}
-        theirs = {k: v for k, v in (old or {}).items() if k not in shape_only}
+        # [environment] says which machine wrote it; another machine makes the same rows
+        skip = (*shape_only, ENVIRONMENT)
+        mine = {k: v for k, v in mapping.items() if k not in skip}
+        theirs = {k: v for k, v in (old or {}).items() if k not in skip}
         if old is None or mine != theirs:
             diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
             raise ConfigError(
@@ -86,8 +88,37 @@ def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]
                 f"{', '.join(diff) or 'config.toml'}); choose another --out"
             )
     tmp = out / "config.toml.tmp"
-    tmp.write_text(tomli_w.dumps(mapping))
+    tmp.write_text(tomli_w.dumps({**mapping, ENVIRONMENT: environment()}))
     os.replace(tmp, cfg_path)
+
+
+def environment() -> dict[str, Any]:
+    """What machine wrote a results folder (config.toml's [environment] table): versions of
+    Python, numpy, its BLAS and SIMD, the C library. Rows do not depend on any of them
+    (docs/interpretations.md, "Seeds and reproducibility"), so a folder resumes on another
+    machine; the table says where its rows were made."""
+    import platform
+
+    import numpy as np
+    import scipy
+
+    from tartarus_py._version import __version__
+
+    info = np.show_config(mode="dicts")
+    blas = info.get("Build Dependencies", {}).get("blas", {})
+    simd = info.get("SIMD Extensions", {})
+    return {
+        "tartarus_py": __version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "blas": f"{blas.get('name', '?')} {blas.get('version', '?')}",
+        "blas_config": str(blas.get("openblas configuration", "")),
+        "simd": " ".join(simd.get("found", [])),
+        "libc": " ".join(platform.libc_ver()),
+        "machine": platform.machine(),
+        "system": platform.system(),
+    }
 
 
 class Results:

@@ -6,7 +6,7 @@ A task is made from the run's parameters (`params`: tartarus' RunParams) and has
 
 import numpy as np
 
-from tartarus_py.agents.ann import forward
+from tartarus_py.agents.ann import forward, squared_error
 
 
 class XorGate:
@@ -19,5 +19,8 @@ class XorGate:
         self.tolerance = params.tolerance
 
     def evaluate(self, weights):
-        err = (forward(weights, self.inputs, (2, 3, 1))[:, 0] + 1.0) / 2.0 - self.targets
-        return self.max_fitness - float(err @ err), bool(np.abs(err).max() < self.tolerance)
+        # forward() and squared_error() sum in a fixed order: the same bits on every machine
+        y = (forward(weights, self.inputs, (2, 3, 1))[:, 0] + 1.0) / 2.0
+        err = y - self.targets
+        sq = squared_error(y, self.targets)
+        return self.max_fitness - sq, bool(np.abs(err).max() < self.tolerance)

@@ -15,9 +15,8 @@ import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from statistics import fmean
 from typing import Any
-
-import numpy as np
 
 from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
 from tartarus_py.backends.sim import SimBackend
@@ -97,7 +96,7 @@ def learn_row(spec: LearnSpec, record: RunRecord, bodies: Bodies) -> dict[str, A
         "time_scale": bodies.time_scale,
     }
     measures = {
-        "antibodies": float(np.mean([d["antibodies"] for d in details])) if details else None,
+        "antibodies": fmean(d["antibodies"] for d in details) if details else None,
         "test": mean_measures([d["test"] for d in tested]) if tested else {},
         "robots_detail": details,
     }

@@ -11,9 +11,8 @@ episode's.
 
 from __future__ import annotations
 
+from statistics import fmean
 from typing import Any
-
-import numpy as np
 
 from tartarus_py.config import LearnParams
 from tartarus_py.scenarios.arena import Arena
@@ -48,7 +47,7 @@ def test_phase(trainer: Any, seed: int, p: LearnParams, sc: Scenario) -> dict[st
                 continue
             # None: not measured in that episode (no puck ever held, no arena)
             known = [ep[k] for ep in eps if ep.get(k) is not None]
-            merged[k] = float(np.mean(known)) if known else None
+            merged[k] = fmean(known) if known else None
         out[name] = merged
     return out
 
@@ -62,7 +61,7 @@ def mean_measures(tests: list[dict[str, Any]]) -> dict[str, Any]:
             if isinstance(v, list) or isinstance(v, bool):
                 continue
             vals = [t[cond][m] for t in tests if cond in t and t[cond].get(m) is not None]
-            out[cond][m] = float(np.mean(vals)) if vals else None
+            out[cond][m] = fmean(vals) if vals else None
     return out
 
 
@@ -113,10 +112,8 @@ def _test_once(trainer: Any, seed: int, p: LearnParams, sc: Scenario, on: bool) 
         "pucks_near_start": sum(d < near for d in d0),
         "pucks_near_end": sum(d < near for d in d1),
         "pucks_delivered": sum(d < near for d in d1) - sum(d < near for d in d0),
-        "puck_push_away": float(np.mean([b - a for a, b in zip(d0, d1, strict=True)]))
-        if d0
-        else 0.0,
-        "puck_light_end": float(np.mean(d1)) if d1 else None,
+        "puck_push_away": fmean([b - a for a, b in zip(d0, d1, strict=True)]) if d0 else 0.0,
+        "puck_light_end": fmean(d1) if d1 else None,
         **{f"term_{k}": v / n for k, v in terms.items()},
         "path": path,
         "pucks_start": pucks_start,
