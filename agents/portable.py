@@ -73,6 +73,7 @@ _K3, _K5, _K7, _K9 = -1 / 3, 2 / 15, -17 / 315, 62 / 2835
 
 
 def tanh(x: float) -> float:
+    """tanh x, within 4 units in the last place (tests/test_portable.py)."""
     a = x if x >= 0.0 else -x
     if a >= 19.5:
         return 1.0 if x > 0.0 else -1.0
@@ -82,7 +83,7 @@ def tanh(x: float) -> float:
     t = r + r * (z * (_K3 + z * (_K5 + z * (_K7 + z * _K9))))
     tj = _T[j]
     y = (tj + t) / (1.0 + tj * t)
-    return y if x >= 0.0 else -y
+    return y if x > 0.0 else -y if x < 0.0 else x  # tanh(±0) = ±0
 
 
 # sin and cos of |r| <= π/4: Taylor polynomials to degree 17 and 16 (remainders below 2e-18)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tartarus_py.agents.portable import sincos
+from tartarus_py.scenarios import light
 from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
 
 __all__ = ["Arena", "ArenaConfig"]
@@ -41,8 +42,16 @@ class ArenaConfig:
     dt: float = 0.1  # control step
     gripper_half_width: float = 0.06  # a 12 cm opening, two-thirds of the robot's width
     grip_turn: float = 0.5  # v_rot above which a carried puck slips out
-    light_d0: float = 0.8  # brightness 1 / (1 + (d / d0)^2)
-    ambient: float = 5.0  # light sensor reading with the light off, far from everything
+    # The light (docs/interpretations.md, "The light"): 'bulb', a lamp at `lamp_height` above
+    # the light sensors over the centre, irradiance falling with the squared 3-D distance,
+    # each sensor's response following its angle to the lamp (`ls_response`), readings
+    # normalised to the range the lit arena gives (0 at its darkest, 100 at its brightest);
+    # or 'flat', the model before issue 20: 1 / (1 + (d / light_d0)^2) over an ambient.
+    light_model: str = "bulb"
+    lamp_height: float = 0.15  # m above the light sensors
+    ls_response: str = "cosine"  # 'cosine': max(0, cos θ) (a flat detector); 'cardioid'
+    light_d0: float = 0.8  # 'flat': brightness 1 / (1 + (d / d0)^2)
+    ambient: float = 5.0  # 'flat': the reading with the light off, far from everything
     us_noise: float = 1.0  # cm, sd
     ls_noise: float = 1.0  # sd
     near_light: float = 0.5  # "near the light" for task measures
@@ -51,6 +60,10 @@ class ArenaConfig:
     def __post_init__(self) -> None:
         if not (self.size > 2 * self.robot_radius and 0 <= self.pucks_min <= self.pucks_max):
             raise ValueError("arena too small for a robot, or pucks_min > pucks_max")
+        if self.light_model not in light.MODELS or self.ls_response not in light.RESPONSES:
+            raise ValueError(f"unknown light model {self.light_model!r} or {self.ls_response!r}")
+        if not 0 < self.lamp_height <= 10 or not 0 <= self.ls_angle <= 180:
+            raise ValueError("lamp height must be in (0, 10] m, the sensor angle in 0..180°")
 
 
 class Arena:
@@ -328,27 +341,19 @@ class Arena:
         sh, ch = self.heading(i)
         us = min(self._range(i, x, y, ch, sh) * 100.0, US_MAX)
         us = min(max(us + c.us_noise * g(), 0.0), US_MAX)
-        dx, dy = c.size / 2 - x, c.size / 2 - y
-        d2 = dx * dx + dy * dy
-        if self.light_on:
-            b = (LS_MAX - c.ambient) / (1.0 + d2 / (c.light_d0 * c.light_d0))
-            # Each sensor looks ls_angle to its side of the heading; its gain is
-            # (1 + cos(angle to the light))/2.
-            if d2 > 1e-12:
-                dist = math.sqrt(d2)
-                fwd = (dx * ch + dy * sh) / dist  # cos of the light's bearing
-                side = (dy * ch - dx * sh) / dist  # sin of it (left positive)
-                ca, sa = self._ls_cos, self._ls_sin
-                left = c.ambient + b * 0.5 * (1 + fwd * ca + side * sa)
-                right = c.ambient + b * 0.5 * (1 + fwd * ca - side * sa)
-            else:
-                left = right = c.ambient + b
+        if not self.light_on:
+            left = right = light.off_level(c)
         else:
-            left = right = c.ambient
+            left, right = self.light_readings(x, y, sh, ch)
         left = min(max(left + c.ls_noise * g(), 0.0), LS_MAX)
         right = min(max(right + c.ls_noise * g(), 0.0), LS_MAX)
         sl, sr = self.v[i]
         return Reading(us, left, right, CS_PUCK if self.holding[i] >= 0 else CS_DEFAULT, sl, sr)
+
+    def light_readings(self, x: float, y: float, sh: float, ch: float) -> tuple[float, float]:
+        """(left, right) light readings with the light on, before noise, of a robot at (x, y)
+        whose heading has sine `sh` and cosine `ch` (scenarios/light.py)."""
+        return light.readings(self.cfg, x, y, sh, ch, self._ls_sin, self._ls_cos)
 
     def _range(self, i: int, x: float, y: float, ch: float, sh: float) -> float:
         """Metres from the robot's front to the nearest wall or robot straight ahead."""
@@ -404,14 +409,5 @@ class Arena:
         return [math.hypot(a - h, b - h) for a, b in zip(self.px, self.py, strict=True)]
 
     def light_threshold(self, mode: str = "halfway") -> float:
-        """b_light's threshold: halfway between the light-off level and the mean light-on level
-        of max(LS) over the arena (docs/interpretations.md: the literal mean would call half the
-        lit arena dark); `mode="mean"` gives that mean, the paper's literal wording."""
-        c = self.cfg
-        g = np.linspace(c.robot_radius, c.size - c.robot_radius, 15)
-        xs, ys = np.meshgrid(g, g)
-        d2 = (xs - c.size / 2) ** 2 + (ys - c.size / 2) ** 2
-        b = (LS_MAX - c.ambient) / (1.0 + d2 / c.light_d0**2)
-        # Averaged over headings, max of the two sideways sensors' gains is 0.5 + 1/pi.
-        mean_on = float(np.mean(c.ambient + b * (0.5 + 1 / math.pi)))
-        return mean_on if mode == "mean" else 0.5 * (c.ambient + mean_on)
+        """b_light's threshold (scenarios/light.py, `threshold`)."""
+        return light.threshold(self.cfg, mode)

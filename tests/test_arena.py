@@ -42,15 +42,58 @@ def test_ultrasonic_reads_the_distance_to_the_wall_ahead_in_cm():
     assert far.us == 200.0  # 2.3 m of diagonal is beyond the sensor's 200
 
 
-def test_light_sensors_see_the_side_the_light_is_on_and_only_ambient_when_off():
-    body = _body(1.0, 0.4, 0.0)  # facing +x; the light (1, 1) is on the robot's left
+def test_light_sensors_see_the_side_the_light_is_on_and_read_nothing_when_it_is_off():
+    body = _body(1.0, 0.4, 0.0)  # facing +x; the lamp over (1, 1) is on the robot's left
     r = body.reset(0)
-    assert r.ls_left > r.ls_right > NO_NOISE.ambient
-    near = _body(1.0, 0.9, 90.0).reset(0)
+    assert r.ls_left > 0 and r.ls_right == 0.0  # the right sensor faces away from the lamp
+    near = _body(1.0, 0.8, 90.0).reset(0)  # 0.2 m from below the lamp, facing it
     assert min(near.ls_left, near.ls_right) > max(r.ls_left, r.ls_right)
     body.arena.light_on = False
     off = body.step(0.0, 0.0)
-    assert off.ls_left == off.ls_right == NO_NOISE.ambient
+    assert off.ls_left == off.ls_right == 0.0
+
+
+def test_a_bulb_reads_100_at_the_brightest_spot_of_the_arena_and_falls_off_with_distance():
+    """The lamp at height h: a level sensor turned to it reads most at d = h/√2 (cos θ / r²
+    peaks there), 100 by the normalisation, and less farther out, as 1/r² and cos θ say."""
+    c = NO_NOISE
+    arena = Arena(c)
+    h = c.lamp_height
+    # the left sensor looks 45° left of the heading: a heading of -45° points it along +x
+    s, co = math.sin(math.radians(-45)), math.cos(math.radians(-45))
+
+    def facing(d):  # the robot at distance d west of the lamp, its left sensor turned to it
+        return arena.light_readings(1.0 - d, 1.0, s, co)[0]
+
+    assert facing(h / math.sqrt(2)) == pytest.approx(100.0, rel=1e-12)
+    ds = [0.3, 0.5, 0.8, 1.2]
+    values = [facing(d) for d in ds]
+    assert values == sorted(values, reverse=True) and values[0] < 100.0
+    for d, v in zip(ds, values, strict=True):  # cos θ / r², normalised
+        r2 = d * d + h * h
+        assert v == pytest.approx(
+            100 * (d / math.sqrt(r2) / r2) / (1 / (1.5 * h * h) ** 1.5 * h / math.sqrt(2))
+        )
+    # nowhere in the lit arena does a reading exceed 100
+    for x in (0.2, 0.6, 1.0, 1.4, 1.8):
+        for y in (0.2, 0.9, 1.6):
+            for k in range(12):
+                th = math.tau * k / 12
+                left, right = arena.light_readings(x, y, math.sin(th), math.cos(th))
+                assert 0.0 <= left <= 100.0 + 1e-9 and 0.0 <= right <= 100.0 + 1e-9
+
+
+def test_the_flat_model_is_the_light_before_issue_20():
+    cfg = ArenaConfig(us_noise=0.0, ls_noise=0.0, light_model="flat")
+    body = _body(1.0, 0.4, 0.0, cfg)
+    r = body.reset(0)
+    assert r.ls_left > r.ls_right > cfg.ambient
+    d2 = 0.6**2
+    b = 95.0 / (1 + d2 / 0.64)  # the lamp 0.6 m away, 90° to the left
+    assert r.ls_left == pytest.approx(5.0 + b * 0.5 * (1 + math.cos(math.radians(45))))
+    body.arena.light_on = False
+    off = body.step(0.0, 0.0)
+    assert off.ls_left == off.ls_right == cfg.ambient
 
 
 @settings(max_examples=40, deadline=None)

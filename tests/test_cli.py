@@ -91,8 +91,9 @@ def test_config_file_and_flags_override_it(tmp_path, capsys):
 
 
 def test_config_toml_says_which_machine_wrote_it_and_another_machine_resumes(tmp_path):
-    import numpy as np
     import tomllib
+
+    import numpy as np
 
     out = tmp_path / "o"
     assert main(["emulate", *SMALL, "--out", str(out)]) == 0

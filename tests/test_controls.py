@@ -68,8 +68,11 @@ def test_the_gripper_slip_and_pucks_in_s1_reach_the_arena():
 def test_the_literal_light_threshold_is_the_lit_arenas_mean_reading():
     arena = Arena(arena_config(LearnParams(scenario="s3")))
     halfway, mean = arena.light_threshold(), arena.light_threshold("mean")
-    assert mean > halfway > arena.cfg.ambient
-    assert halfway == pytest.approx(0.5 * (arena.cfg.ambient + mean))
+    assert mean > halfway > 0.0  # the bulb's readings are 0 with the light off
+    assert halfway == pytest.approx(0.5 * mean)
+    flat = Arena(arena_config(LearnParams(scenario="s3", light_model="flat")))
+    halfway, mean = flat.light_threshold(), flat.light_threshold("mean")
+    assert halfway == pytest.approx(0.5 * (flat.cfg.ambient + mean)) and halfway > flat.cfg.ambient
 
 
 def test_literal_scoring_scores_a_cut_short_evaluation_on_its_scored_steps_only():
@@ -96,4 +99,5 @@ def test_leave_steps_lets_an_evaluation_run_on_through_a_brief_excursion():
     _, strict = _run(iterations=60)
     _, lenient = _run(iterations=60, leave_steps=20)
     mean = lambda evs: sum(e["steps"] for e in evs) / len(evs)  # noqa: E731
-    assert mean(lenient) > 1.5 * mean(strict)
+    cut = lambda evs: sum(e["aborted"] for e in evs) / len(evs)  # noqa: E731
+    assert mean(lenient) > 1.2 * mean(strict) and cut(lenient) < cut(strict)

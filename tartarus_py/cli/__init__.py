@@ -2,7 +2,7 @@
 `emulate` (the sharing sweep), `learn` (learning runs), `node` and `router` (zenoh processes
 across machines), `plot` (redraw a results folder), `study` (a protocol's runs and claims),
 `nxt-emulator` (an emulated NXT brick), `replay` (animate a traced run), `watch` (a live
-dashboard of a zenoh run).
+dashboard of a zenoh run), `audit` (does a scenario's reward pay for its task?).
 
 Every flag comes from `tartarus_py.config` (one definition per parameter); `--config
 FILE.toml` uses the same names, and flags override it. User errors (bad values, unknown keys,
@@ -17,7 +17,7 @@ import sys
 
 from tartarus_py._version import __version__
 from tartarus_py.analysis.store import ResultsError
-from tartarus_py.cli import emulate, learn, node, plot, replay, study, watch
+from tartarus_py.cli import audit, emulate, learn, node, plot, replay, study, watch
 from tartarus_py.cli.common import Parser
 from tartarus_py.config import ConfigError
 from tartarus_py.core.plugins import PluginError
@@ -49,6 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_parser(sub)
     watch.add_parser(sub)
     study.add_parser(sub)
+    audit.add_parser(sub)
     return parser
 
 

@@ -124,6 +124,28 @@ class LearnParams:
         "reading; 'mean': that mean (the paper's literal wording)",
         choices=("halfway", "mean"),
     )
+    light_model: str = param(
+        "bulb",
+        "'bulb': a lamp above the centre, light falling with the squared 3-D distance, each "
+        "sensor's response following its angle to the lamp, readings normalised to the lit "
+        "arena's range; 'flat': the model before issue 20 (docs/interpretations.md, 'The light')",
+        choices=("bulb", "flat"),
+    )
+    lamp_height: float = param(
+        0.15, "'bulb': the lamp's height above the light sensors, metres", lo=0.01, hi=10
+    )
+    ls_response: str = param(
+        "cosine",
+        "'bulb': a light sensor's response to light at angle θ to its axis: 'cosine' "
+        "(max(0, cos θ), a flat detector) or 'cardioid' ((1 + cos θ)/2)",
+        choices=("cosine", "cardioid"),
+    )
+    ls_angle: float = param(
+        45.0,
+        "degrees between the heading and each light sensor's axis (left and right)",
+        lo=0,
+        hi=180,
+    )
     s1_pucks: str = param(
         "off", "'on': S1's arena has 8-12 pucks too (they earn nothing)", choices=("on", "off")
     )

@@ -115,6 +115,10 @@ def arena_config(p: LearnParams) -> ArenaConfig:
     return ArenaConfig(
         gripper_half_width=p.gripper_width / 2,
         grip_turn=0.5 if p.slip == "on" else math.inf,
+        light_model=p.light_model,
+        lamp_height=p.lamp_height,
+        ls_response=p.ls_response,
+        ls_angle=p.ls_angle,
         **pucks,
     )
 
