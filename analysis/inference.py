@@ -1,10 +1,14 @@
-"""The statistics of a study (docs/study.md, "Statistics"): one-sided tests, effect sizes and
-95 % bootstrap confidence intervals, pure functions over per-run values.
+"""The statistics of a study (docs/study.md, "Statistics"): one-sided tests, effect sizes,
+Hodges–Lehmann estimates with the intervals their rank tests give, 95 % bootstrap intervals,
+multiplicity corrections, pure functions over per-run values.
 
 Every test returns an `Outcome`: the effect (a difference of means, a rate, Kendall's τ), its
-bootstrap CI, the p-value (None for a rate, which is compared with a threshold fixed in the
-protocol), and the number of runs. Bootstrap draws come from the seed given, so the same values
-give the same interval.
+bootstrap CI (`scipy.stats.bootstrap`, percentile, from the seed given), the p-value in the
+claim's direction and `p_other` in the other, and for the rank tests the Hodges–Lehmann shift
+with an interval got by inverting the same test: its lower end is the smallest shift the
+one-sided test at α no longer rejects, so the interval excludes 0 on the claimed side exactly
+when the test holds (and on the other side exactly when the other direction's test does). A
+rate has no p-value: it is compared with a threshold fixed in the protocol.
 """
 
 from __future__ import annotations
@@ -17,9 +21,21 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-__all__ = ["Outcome", "one_sample", "paired", "rate", "trend", "unpaired", "versus_control"]
+__all__ = [
+    "Outcome",
+    "bh",
+    "holm",
+    "one_sample",
+    "paired",
+    "power",
+    "rate",
+    "trend",
+    "unpaired",
+    "versus_control",
+]
 
 ALTERNATIVES = ("greater", "less")
+OTHER = {"greater": "less", "less": "greater"}
 
 
 @dataclass(frozen=True)
@@ -30,6 +46,10 @@ class Outcome:
     p: float | None
     runs: int
     test: str
+    p_other: float | None = None  # the same test in the other direction
+    hl: float | None = None  # Hodges–Lehmann shift (rank tests)
+    hl_low: float | None = None  # the shifts the one-sided tests at α do not reject
+    hl_high: float | None = None
 
 
 def _p(value: float) -> float:
@@ -38,47 +58,173 @@ def _p(value: float) -> float:
 
 
 def _ci(
-    stat: Callable[[np.random.Generator], float], boot: int, seed: int
+    data: tuple[np.ndarray, ...],
+    stat: Callable[..., np.ndarray],
+    boot: int,
+    seed: int,
+    paired: bool = False,
 ) -> tuple[float | None, float | None]:
-    rng = np.random.default_rng(seed)
-    draws = np.array([stat(rng) for _ in range(boot)])
-    draws = draws[np.isfinite(draws)]
-    if not len(draws):
+    """A 95 % percentile bootstrap interval of `stat` (vectorised over resamples)."""
+    if any(len(d) < 2 for d in data) or all(np.ptp(d) == 0 for d in data):
+        # one value, or none varies: every resample gives the same statistic
+        if all(len(d) for d in data):
+            v = float(stat(*[d[None, :] for d in data], axis=-1)[0])
+            return v, v
         return None, None
-    lo, hi = np.percentile(draws, [2.5, 97.5])
-    return float(lo), float(hi)
+    res = stats.bootstrap(
+        data,
+        stat,
+        n_resamples=boot,
+        method="percentile",
+        paired=paired,
+        vectorized=True,
+        random_state=np.random.default_rng(seed),
+    )
+    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return (lo, hi) if math.isfinite(lo) and math.isfinite(hi) else (None, None)
+
+
+def _mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.mean(x, axis=axis)
+
+
+def _mean_diff(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.mean(x, axis=axis) - np.mean(y, axis=axis)
+
+
+def _wilcoxon(d: np.ndarray, alternative: str) -> float:
+    """Wilcoxon's signed-rank p: exact without ties or zeros (n <= 50), else the normal
+    approximation with scipy's tie correction, as R's wilcox.test does (scipy's own 'auto'
+    then runs a permutation test, seconds a call for 13 runs)."""
+    if not np.any(d):
+        return 1.0
+    a = np.abs(d[d != 0])
+    exact = len(a) <= 50 and len(a) == len(d) and len(np.unique(a)) == len(a)
+    method = "exact" if exact else "approx"
+    return _p(stats.wilcoxon(d, alternative=alternative, method=method).pvalue)
+
+
+def _invert(
+    shifts: np.ndarray, p_of: Callable[[float], float], alpha: float, side: str
+) -> float | None:
+    """The end of the interval on `side` ('low' or 'high'): with the sorted candidate shifts
+    (Walsh averages or pairwise differences) the p-value is constant between neighbours, so
+    test at their midpoints and return the neighbour where the test stops rejecting."""
+    s = np.unique(shifts)
+    if not len(s):
+        return None
+    mids = np.concatenate(([s[0] - 1.0], (s[:-1] + s[1:]) / 2, [s[-1] + 1.0]))
+    # 'low': the one-sided 'greater' test of x - δ rejects for δ below the bound, not above:
+    # find the first midpoint (going up) where p >= α; its left neighbour is the bound.
+    if side == "low":
+        lo, hi = 0, len(mids) - 1
+        if p_of(mids[hi]) < alpha:
+            return float(s[-1])
+        while lo < hi:
+            m = (lo + hi) // 2
+            if p_of(mids[m]) >= alpha:
+                hi = m
+            else:
+                lo = m + 1
+        return float(s[lo - 1]) if lo > 0 else float("-inf")
+    lo, hi = 0, len(mids) - 1
+    if p_of(mids[lo]) < alpha:
+        return float(s[0])
+    while lo < hi:
+        m = (lo + hi + 1) // 2
+        if p_of(mids[m]) >= alpha:
+            lo = m
+        else:
+            hi = m - 1
+    return float(s[lo]) if lo < len(s) else float("inf")
+
+
+def _finite(v: float | None) -> float | None:
+    return v if v is not None and math.isfinite(v) else None
 
 
 def paired(
-    a: Sequence[float], b: Sequence[float], alternative: str, boot: int = 2000, seed: int = 0
+    a: Sequence[float],
+    b: Sequence[float],
+    alternative: str,
+    boot: int = 2000,
+    seed: int = 0,
+    alpha: float = 0.05,
 ) -> Outcome:
-    """Runs paired by seed: Wilcoxon signed-rank on a - b; effect = mean of a - b."""
+    """Runs paired by seed: Wilcoxon signed-rank on a - b; effect = mean of a - b; the
+    Hodges–Lehmann shift is the median of the Walsh averages of a - b."""
     d = np.asarray(a, float) - np.asarray(b, float)
+    test = "Wilcoxon signed-rank, paired"
     if not len(d):
-        return Outcome(None, None, None, None, 0, "Wilcoxon signed-rank, paired")
-    p = 1.0 if not np.any(d) else _p(stats.wilcoxon(d, alternative=alternative).pvalue)
-    lo, hi = _ci(lambda r: float(np.mean(r.choice(d, len(d)))), boot, seed)
-    return Outcome(float(np.mean(d)), lo, hi, p, len(d), "Wilcoxon signed-rank, paired")
+        return Outcome(None, None, None, None, 0, test)
+    p = _wilcoxon(d, alternative)
+    p_other = _wilcoxon(d, OTHER[alternative])
+    lo, hi = _ci((d,), _mean, boot, seed)
+    i, j = np.triu_indices(len(d))
+    walsh = (d[i] + d[j]) / 2
+    low = _invert(walsh, lambda s: _wilcoxon(d - s, "greater"), alpha, "low")
+    high = _invert(walsh, lambda s: _wilcoxon(d - s, "less"), alpha, "high")
+    return Outcome(
+        float(np.mean(d)),
+        lo,
+        hi,
+        p,
+        len(d),
+        test,
+        p_other,
+        float(np.median(walsh)),
+        _finite(low),
+        _finite(high),
+    )
+
+
+def _mwu(x: np.ndarray, y: np.ndarray, alternative: str) -> float:
+    return _p(stats.mannwhitneyu(x, y, alternative=alternative).pvalue)
 
 
 def unpaired(
-    a: Sequence[float], b: Sequence[float], alternative: str, boot: int = 2000, seed: int = 0
+    a: Sequence[float],
+    b: Sequence[float],
+    alternative: str,
+    boot: int = 2000,
+    seed: int = 0,
+    alpha: float = 0.05,
 ) -> Outcome:
-    """Independent runs: Mann-Whitney U; effect = mean(a) - mean(b)."""
+    """Independent runs: Mann-Whitney U; effect = mean(a) - mean(b); the Hodges–Lehmann shift
+    is the median of all differences a_i - b_j."""
     x, y = np.asarray(a, float), np.asarray(b, float)
+    test = "Mann-Whitney U"
     if not len(x) or not len(y):
-        return Outcome(None, None, None, None, min(len(x), len(y)), "Mann-Whitney U")
-    p = _p(stats.mannwhitneyu(x, y, alternative=alternative).pvalue)
-    stat = lambda r: float(np.mean(r.choice(x, len(x))) - np.mean(r.choice(y, len(y))))  # noqa: E731
-    lo, hi = _ci(stat, boot, seed)
-    return Outcome(float(np.mean(x) - np.mean(y)), lo, hi, p, len(x) + len(y), "Mann-Whitney U")
+        return Outcome(None, None, None, None, min(len(x), len(y)), test)
+    p, p_other = _mwu(x, y, alternative), _mwu(x, y, OTHER[alternative])
+    lo, hi = _ci((x, y), _mean_diff, boot, seed)
+    diffs = (x[:, None] - y[None, :]).ravel()
+    low = _invert(diffs, lambda s: _mwu(x - s, y, "greater"), alpha, "low")
+    high = _invert(diffs, lambda s: _mwu(x - s, y, "less"), alpha, "high")
+    return Outcome(
+        float(np.mean(x) - np.mean(y)),
+        lo,
+        hi,
+        p,
+        len(x) + len(y),
+        test,
+        p_other,
+        float(np.median(diffs)),
+        _finite(low),
+        _finite(high),
+    )
 
 
 def one_sample(
-    a: Sequence[float], mu: float, alternative: str, boot: int = 2000, seed: int = 0
+    a: Sequence[float],
+    mu: float,
+    alternative: str,
+    boot: int = 2000,
+    seed: int = 0,
+    alpha: float = 0.05,
 ) -> Outcome:
     """Runs against a fixed value (chance): Wilcoxon signed-rank on a - mu; effect = mean - mu."""
-    out = paired(a, [mu] * len(a), alternative, boot, seed)
+    out = paired(a, [mu] * len(a), alternative, boot, seed, alpha)
     return dataclasses.replace(out, test="Wilcoxon signed-rank vs a constant")
 
 
@@ -97,20 +243,31 @@ def versus_control(
 ) -> Outcome:
     """An existence claim against its negative control: one-sided Fisher exact test that it
     holds in more runs; effect = rate - control's rate."""
-    x, y = np.asarray(a, bool), np.asarray(control, bool)
+    x, y = np.asarray(a, float), np.asarray(control, float)
     if not len(x) or not len(y):
         return Outcome(None, None, None, None, 0, "Fisher exact vs control")
     table = [[int(x.sum()), int(len(x) - x.sum())], [int(y.sum()), int(len(y) - y.sum())]]
     p = _p(stats.fisher_exact(table, alternative="greater").pvalue)
-    stat = lambda r: float(np.mean(r.choice(x, len(x))) - np.mean(r.choice(y, len(y))))  # noqa: E731
-    lo, hi = _ci(stat, boot, seed)
+    p_other = _p(stats.fisher_exact(table, alternative="less").pvalue)
+    lo, hi = _ci((x, y), _mean_diff, boot, seed)
     return Outcome(
-        float(x.mean() - y.mean()), lo, hi, p, len(x) + len(y), "Fisher exact vs control"
+        float(x.mean() - y.mean()), lo, hi, p, len(x) + len(y), "Fisher exact vs control", p_other
     )
 
 
+def _tau(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Kendall's τ of each resample (rows of x and y)."""
+    x2, y2 = np.atleast_2d(x), np.atleast_2d(y)
+    return np.array([stats.kendalltau(u, v).statistic for u, v in zip(x2, y2, strict=True)])
+
+
 def trend(
-    xs: Sequence[float], ys: Sequence[float], alternative: str, boot: int = 2000, seed: int = 0
+    xs: Sequence[float],
+    ys: Sequence[float],
+    alternative: str,
+    boot: int = 2000,
+    seed: int = 0,
+    alpha: float = 0.05,
 ) -> Outcome:
     """A monotone trend of ys over xs: Kendall's τ (one-sided); effect = τ, CI over runs
     resampled with their x."""
@@ -118,11 +275,55 @@ def trend(
     if len(x) < 3 or len(set(x)) < 2:
         return Outcome(None, None, None, None, len(x), "Kendall tau trend")
     res = stats.kendalltau(x, y, alternative=alternative)
+    other = stats.kendalltau(x, y, alternative=OTHER[alternative])
     tau = float(res.statistic) if not math.isnan(res.statistic) else 0.0
+    lo, hi = _ci((x, y), _tau, boot, seed, paired=True)
+    return Outcome(tau, lo, hi, _p(res.pvalue), len(x), "Kendall tau trend", _p(other.pvalue))
 
-    def stat(r: np.random.Generator) -> float:
-        i = r.integers(0, len(x), len(x))
-        return float(stats.kendalltau(x[i], y[i]).statistic)
 
-    lo, hi = _ci(stat, boot, seed)
-    return Outcome(tau, lo, hi, _p(res.pvalue), len(x), "Kendall tau trend")
+# --- a family of tests ------------------------------------------------------------------------
+
+
+def holm(ps: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (family-wise error at α)."""
+    m = len(ps)
+    order = sorted(range(m), key=lambda i: ps[i])
+    out = [1.0] * m
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * ps[i]))
+        out[i] = running
+    return out
+
+
+def bh(ps: Sequence[float]) -> list[float]:
+    """Benjamini–Hochberg adjusted p-values (q-values: false discovery rate at q)."""
+    m = len(ps)
+    order = sorted(range(m), key=lambda i: ps[i], reverse=True)
+    out = [1.0] * m
+    running = 1.0
+    for k, i in enumerate(order):
+        rank = m - k
+        running = min(running, m * ps[i] / rank)
+        out[i] = min(1.0, running)
+    return out
+
+
+def power(
+    test: Callable[[np.ndarray], float],
+    pool: np.ndarray,
+    n: int,
+    alpha: float,
+    sims: int = 400,
+    seed: int = 0,
+) -> float:
+    """The share of `sims` simulated studies of n runs, drawn with replacement from `pool`
+    (development runs' values, one per row: a difference, or an (a, b) pair), in which
+    `test(sample) < alpha`: the power a confirmation of n runs has, if the development runs
+    are what it will meet."""
+    rng = np.random.default_rng(seed)
+    hits = 0
+    for _ in range(sims):
+        sample = pool[rng.integers(0, len(pool), n)]
+        hits += test(sample) < alpha
+    return hits / sims

@@ -13,9 +13,15 @@ from matplotlib.figure import Figure
 from tartarus_py.analysis.store import save_data, save_figure
 from tartarus_py.analysis.style import styled
 
-__all__ = ["effects_figure", "sensitivity_figure", "sharing_figure"]
+__all__ = [
+    "effects_figure",
+    "epsilon_figure",
+    "sensitivity_figure",
+    "sharing_figure",
+    "steps_figure",
+]
 
-VERDICTS = ("holds", "fails", "not reproduced")
+VERDICTS = ("holds", "fails", "reversed", "not reproduced")
 
 
 def _save(fig: Any, path: Path, data: list[dict[str, Any]]) -> Path:
@@ -34,7 +40,7 @@ def effects_figure(rows: list[dict[str, Any]], path: Path) -> Path | None:
     fig = Figure(figsize=(8.5, 0.55 * len(rows) + 0.8), layout="constrained")
     axes = fig.subplots(len(rows), 1, squeeze=False)[:, 0]
     for ax, r in zip(axes, rows, strict=True):
-        colour = {"holds": "0.1", "fails": "0.55"}.get(r["verdict"], "0.8")
+        colour = {"holds": "0.1", "fails": "0.55", "reversed": "#D55E00"}.get(r["verdict"], "0.8")
         ax.errorbar(
             [r["effect"]],
             [0],
@@ -52,7 +58,9 @@ def effects_figure(rows: list[dict[str, Any]], path: Path) -> Path | None:
         ax.set_ylabel(
             f"{r['claim']}\n{r['verdict']}", rotation=0, ha="right", va="center", fontsize=7
         )
-    fig.suptitle("Effects with 95 % bootstrap CIs (dark: holds, grey: fails)", fontsize=9)
+    fig.suptitle(
+        "Effects with 95 % bootstrap CIs (dark: holds, grey: fails, orange: reversed)", fontsize=9
+    )
     keys = ("claim", "verdict", "effect", "ci_low", "ci_high")
     return _save(fig, path, [{k: r.get(k) for k in keys} for r in rows])
 
@@ -141,3 +149,83 @@ def sharing_figure(groups: list[dict[str, Any]], path: Path) -> Path | None:
             ax.legend(fontsize=7)
     keys = ("scenario", "robots", "sharing", "auc", "auc_ci", "energy_j")
     return _save(fig, path, [{k: g.get(k) for k in keys} for g in groups])
+
+
+PAPER_ANTIBODIES = {"s1": (0.45, 2), "s2": (0.40, 4)}  # the paper's ε and Fig. 5's count
+
+
+@styled
+def epsilon_figure(points: list[dict[str, Any]], path: Path) -> Path | None:
+    """The paper's "single parameter tuning": antibodies, test reward and each scenario's
+    sub-task against ε, one line per scenario, with the paper's ε and antibody counts."""
+    from tartarus_py.analysis.style import series
+
+    if not points:
+        return None
+    fig = Figure(figsize=(10, 3.4), layout="constrained")
+    axes = fig.subplots(1, 3)
+    panels = (
+        ("antibodies", "antibodies per robot"),
+        ("test_reward", "test reward per step"),
+        ("subtask", "sub-task (see legend)"),
+    )
+    scenarios = sorted({p["scenario"] for p in points})
+    for ax, (key, label) in zip(axes, panels, strict=True):
+        for i, sc in enumerate(scenarios):
+            mine = sorted((p for p in points if p["scenario"] == sc), key=lambda p: p["epsilon"])
+            xs = [p["epsilon"] for p in mine if p[key] is not None]
+            ys = [p[key] for p in mine if p[key] is not None]
+            colour, marker = series(i)
+            name = sc.upper() + (f": {mine[0]['subtask_name']}" if key == "subtask" else "")
+            ax.plot(xs, ys, marker=marker, color=colour, label=name)
+            if key == "antibodies" and sc in PAPER_ANTIBODIES:
+                e, n = PAPER_ANTIBODIES[sc]
+                ax.plot(
+                    [e],
+                    [n],
+                    marker="*",
+                    ms=12,
+                    ls="",
+                    color=colour,
+                    label=f"{sc.upper()}, the paper (ε {e:g})",
+                )
+        ax.axvline(0.444, color="0.6", lw=0.8, ls=":")  # the colour input's step at a capture
+        ax.set_xlabel("ε (cross-reactivity threshold)")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=7)
+    fig.suptitle("Tuning ε (dotted: a capture's step in the colour input, 4/9)", fontsize=9)
+    return _save(fig, path, points)
+
+
+@styled
+def steps_figure(points: list[dict[str, Any]], path: Path) -> Path | None:
+    """Test behaviour against training control steps, both learners with the same budgets."""
+    from tartarus_py.analysis.style import series
+
+    if not points:
+        return None
+    fig = Figure(figsize=(8, 3.2), layout="constrained")
+    axes = fig.subplots(1, 2)
+    for ax, (key, label) in zip(
+        axes,
+        (("test_reward", "test reward per step"), ("holding", "share of the test holding a puck")),
+        strict=True,
+    ):
+        for i, learner in enumerate(("immune", "single")):
+            mine = sorted(
+                (p for p in points if p["controller"] == learner), key=lambda p: p["steps"]
+            )
+            colour, marker = series(i)
+            ax.plot(
+                [p["steps"] for p in mine],
+                [p[key] for p in mine],
+                marker=marker,
+                color=colour,
+                label=learner,
+            )
+        ax.set_xscale("log")
+        ax.set_xlabel("training control steps (mean per run)")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=7)
+    fig.suptitle("S2: the two learners with equal control-step budgets", fontsize=9)
+    return _save(fig, path, points)

@@ -154,8 +154,10 @@ def timed_run(scenario: str, run: int) -> dict[str, float]:
     experiment.test_phase = test_phase
     p = resolve(LearnParams(scenario=scenario), "immune")
     t0 = time.perf_counter()
-    run_learn(LearnSpec(p, "immune", run, 0, run_seed(0, 1, run)))
-    return {"run": time.perf_counter() - t0, "test": spent[0]}
+    row, _ = run_learn(LearnSpec(p, "immune", run, 0, run_seed(0, 1, run)))
+    wall = time.perf_counter() - t0
+    steps = row["robots_detail"][0]["steps"] + p.test_steps * p.test_episodes * len(row["test"])
+    return {"run": wall, "test": spent[0], "steps": steps, "per_step": wall / steps}
 
 
 def versus(other: str, pairs: int) -> None:
@@ -172,13 +174,23 @@ def versus(other: str, pairs: int) -> None:
                     check=True,
                 )
                 got[name].append(json.loads(out.stdout))
-        for part in ("run", "test"):
+        for part in ("run", "test", "per_step"):
             ratios = [a[part] / b[part] for a, b in zip(got["this"], got["base"], strict=True)]
             mine = statistics.median(r[part] for r in got["this"])
             base = statistics.median(r[part] for r in got["base"])
+            what = {"run": "run", "test": "testing phase", "per_step": "run per control step"}
+            steps = statistics.median(r["steps"] for r in got[name]) if part == "run" else None
+            unit = (1e6, "us") if part == "per_step" else (1, "s")
             print(
-                f"one {scenario.upper()} {'run' if part == 'run' else 'testing phase'}: "
-                f"{mine:.3f} s against {base:.3f} s; ratio this/base median "
+                f"one {scenario.upper()} {what[part]}: {mine * unit[0]:.3f} {unit[1]} against "
+                f"{base * unit[0]:.3f} {unit[1]}"
+                + (
+                    f" ({statistics.median(r['steps'] for r in got['this']):.0f} against "
+                    f"{statistics.median(r['steps'] for r in got['base']):.0f} control steps)"
+                    if steps is not None
+                    else ""
+                )
+                + "; ratio this/base median "
                 f"{statistics.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f},"
                 f" {pairs} pairs)",
                 flush=True,

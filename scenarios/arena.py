@@ -76,6 +76,7 @@ class Arena:
         self.k = robots
         self.light_on = True
         self._ls_sin, self._ls_cos = sincos(math.radians(self.cfg.ls_angle))
+        self._span = light.light_range(self.cfg) if self.cfg.light_model == "bulb" else None
         self.reset(0)
 
     # --- set-up ------------------------------------------------------------------------------
@@ -180,7 +181,11 @@ class Arena:
             sh, ch = self.heading(i)
             v = ((self.x[i] - x0[i]) * ch + (self.y[i] - y0[i]) * sh) / (dt * vmax)
             turn = self._w[i] * c.wheel_base * 0.5 / vmax
-            self.v[i] = (min(max(v - turn, -1.0), 1.0), min(max(v + turn, -1.0), 1.0))
+            a, b = v - turn, v + turn
+            self.v[i] = (
+                -1.0 if a < -1.0 else 1.0 if a > 1.0 else a,
+                -1.0 if b < -1.0 else 1.0 if b > 1.0 else b,
+            )
         self.steps += 1
 
     def _separate_robots(self) -> None:
@@ -255,12 +260,15 @@ class Arena:
             self.px[held] = x + (r + rp) * ch
             self.py[held] = y + (r + rp) * sh
         reach = r + 2 * rp + 0.01
+        far2 = (reach + rp) ** 2
         moved = [held] if held >= 0 else []
+        px, py = self.px, self.py
         for p in self._near_pucks(i, grid):
-            if p == held:
-                continue
-            dx, dy = self.px[p] - x, self.py[p] - y
-            if dx * dx + dy * dy >= (reach + rp) ** 2:
+            dx = px[p] - x
+            if dx >= reach + rp or dx <= -(reach + rp) or p == held:
+                continue  # too far along x alone: most pucks, most steps
+            dy = py[p] - y
+            if dx * dx + dy * dy >= far2:
                 continue
             fx, fy = dx * ch + dy * sh, -dx * sh + dy * ch  # in the robot's frame
             if (
@@ -339,21 +347,25 @@ class Arena:
         g = self._gauss
         x, y = self.x[i], self.y[i]
         sh, ch = self.heading(i)
-        us = min(self._range(i, x, y, ch, sh) * 100.0, US_MAX)
-        us = min(max(us + c.us_noise * g(), 0.0), US_MAX)
+        us = self._range(i, x, y, ch, sh) * 100.0
+        us = (us if us < US_MAX else US_MAX) + c.us_noise * g()
+        us = 0.0 if us < 0.0 else US_MAX if us > US_MAX else us
         if not self.light_on:
             left = right = light.off_level(c)
         else:
             left, right = self.light_readings(x, y, sh, ch)
-        left = min(max(left + c.ls_noise * g(), 0.0), LS_MAX)
-        right = min(max(right + c.ls_noise * g(), 0.0), LS_MAX)
+        # clamped to the scale (conditional expressions: min/max cost a call each)
+        left += c.ls_noise * g()
+        right += c.ls_noise * g()
+        left = 0.0 if left < 0.0 else LS_MAX if left > LS_MAX else left
+        right = 0.0 if right < 0.0 else LS_MAX if right > LS_MAX else right
         sl, sr = self.v[i]
         return Reading(us, left, right, CS_PUCK if self.holding[i] >= 0 else CS_DEFAULT, sl, sr)
 
     def light_readings(self, x: float, y: float, sh: float, ch: float) -> tuple[float, float]:
         """(left, right) light readings with the light on, before noise, of a robot at (x, y)
         whose heading has sine `sh` and cosine `ch` (scenarios/light.py)."""
-        return light.readings(self.cfg, x, y, sh, ch, self._ls_sin, self._ls_cos)
+        return light.readings(self.cfg, x, y, sh, ch, self._ls_sin, self._ls_cos, self._span)
 
     def _range(self, i: int, x: float, y: float, ch: float, sh: float) -> float:
         """Metres from the robot's front to the nearest wall or robot straight ahead."""

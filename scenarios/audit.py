@@ -35,6 +35,7 @@ __all__ = [
     "tasks",
 ]
 
+
 @dataclass(frozen=True)
 class Condition:
     """A scenario's reward under one light: S1, S2, S3 with the light on, S3 with it off."""
@@ -52,12 +53,13 @@ CONDITIONS = {
 }
 # The paper's behaviour in each condition, in the forms tried (the first named): the best of
 # them must score highest, ahead of every rival. S3 with the light off asks for moving on
-# without keeping pucks: a cruiser that loses a puck at each wall does that too.
+# without keeping pucks: a cruiser that loses a puck at each wall does that too, and so does
+# a shuttle (backing up releases a puck).
 TARGETS = {
     "s1": ("phototaxis", "phototaxis-stop", "braitenberg"),
     "s2": ("carry",),
     "s3-on": ("carry",),
-    "s3-off": ("repel", "cruise"),
+    "s3-off": ("repel", "cruise", "shuttle"),
 }
 # Parts of the paper's behaviour that are not all of it: not rivals, but the target must score
 # at least as much. S2: "if no pucks are encountered, the robot should continue moving towards
@@ -70,7 +72,7 @@ ALLIES = {
 }
 # The policies each condition runs (without pucks, fetching and repelling mean nothing).
 RUNS = {
-    "s1": ("still", "spin", "cruise", "phototaxis", "phototaxis-stop", "braitenberg"),
+    "s1": ("still", "spin", "cruise", "shuttle", "phototaxis", "phototaxis-stop", "braitenberg"),
     **{c: tuple(POLICIES) for c in ("s2", "s3-on", "s3-off")},
 }
 

@@ -46,10 +46,18 @@ def off_level(c: ArenaConfig) -> float:
 
 
 def readings(
-    c: ArenaConfig, x: float, y: float, sh: float, ch: float, sa: float, ca: float
+    c: ArenaConfig,
+    x: float,
+    y: float,
+    sh: float,
+    ch: float,
+    sa: float,
+    ca: float,
+    span: tuple[float, float] | None = None,
 ) -> tuple[float, float]:
     """(left, right) with the light on, before noise, of a robot at (x, y) whose heading has
-    sine `sh` and cosine `ch`; `sa`, `ca`: the sine and cosine of ls_angle."""
+    sine `sh` and cosine `ch`; `sa`, `ca`: the sine and cosine of ls_angle; `span`: the
+    config's `light_range`, if the caller keeps it (every control step reads the light)."""
     dx, dy = c.size / 2 - x, c.size / 2 - y
     d2 = dx * dx + dy * dy
     # each sensor's axis: the heading turned by ls_angle to its side
@@ -64,7 +72,7 @@ def readings(
         left = c.ambient + b * 0.5 * (1 + (dx * lx + dy * ly) / dist)
         right = c.ambient + b * 0.5 * (1 + (dx * rx + dy * ry) / dist)
         return left, right
-    lo, hi = light_range(c)
+    lo, hi = span if span is not None else light_range(c)
     r2 = d2 + c.lamp_height * c.lamp_height
     r = math.sqrt(r2)
     # the sensors' axes are level and the lamp is above them: cos θ = (d · axis) / r

@@ -13,6 +13,7 @@ colour sensor on S4.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import select
@@ -363,6 +364,12 @@ def main(argv: list[str] | None = None) -> int:
         "--battery-drain", type=float, default=0.0, help="battery discharge, mV per arena second"
     )
     ap.add_argument("--start", default="", help="robot pose 'x,y[,heading degrees]'")
+    ap.add_argument(
+        "--arena",
+        default="{}",
+        help="the world as JSON of the arena's settings, e.g. '{\"lamp_height\": 0.3}' "
+        "(tartarus learn --body emulated-nxt passes its run's)",
+    )
     args = ap.parse_args(argv)
     if not (args.time_scale > 0 and math.isfinite(args.time_scale)) or args.pucks < 0:
         print(
@@ -370,7 +377,15 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    arena = Arena(ArenaConfig(pucks_min=args.pucks, pucks_max=args.pucks))
+    try:
+        world = json.loads(args.arena)
+        if not isinstance(world, dict):
+            raise ValueError("expected a JSON object")
+        cfg = ArenaConfig(**{**world, "pucks_min": args.pucks, "pucks_max": args.pucks})
+    except (ValueError, TypeError) as exc:
+        print(f"tartarus nxt-emulator: error: --arena: {exc}", file=sys.stderr)
+        return 2
+    arena = Arena(cfg)
     poses = None
     if args.start:
         try:

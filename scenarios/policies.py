@@ -126,6 +126,38 @@ class Cruise(Policy):
         return 1.0, 1.0
 
 
+class Shuttle(Policy):
+    """Back and forth along a line at full speed, never turning: forward until the wall ahead
+    is `near` cm away, backward until it is `far` (v_trans pays for speed either way); with
+    `through`, the line first turned to cross the light."""
+
+    name = "shuttle"
+    variants = (
+        {"near": 40, "far": 180, "through": 0},
+        {"near": 40, "far": 180, "through": 1},
+        {"near": 20, "far": 150, "through": 1},
+    )
+
+    def reset(self, arena):
+        self.back = False
+        self.aligned = not self.params["through"]
+
+    def act(self, arena, reading):
+        if not self.aligned:
+            h = arena.cfg.size / 2
+            sh, ch = arena.heading(0)
+            dx, dy = h - arena.x[0], h - arena.y[0]
+            if ch * dx + sh * dy > 0.995 * math.sqrt(dx * dx + dy * dy):
+                self.aligned = True
+            else:
+                return -1.0, 1.0
+        if self.back and reading.us >= self.params["far"]:
+            self.back = False
+        elif not self.back and reading.us <= self.params["near"]:
+            self.back = True
+        return (-1.0, -1.0) if self.back else (1.0, 1.0)
+
+
 class Phototaxis(Policy):
     """Head for the light at full speed, then circle it at `orbit` metres, moving."""
 
@@ -240,6 +272,7 @@ POLICIES: dict[str, type[Policy]] = {
         Still,
         Spin,
         Cruise,
+        Shuttle,
         Phototaxis,
         PhototaxisStop,
         Braitenberg,

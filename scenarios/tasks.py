@@ -62,15 +62,29 @@ class Scenario:
     """A task: its reward per control step and the paper's defaults for it."""
 
     name: str
-    epsilon: float  # cross-reactivity threshold ε (paper, §4)
+    # cross-reactivity threshold ε: the paper's tuning rule from half the normalised range,
+    # 0.5, on development seeds (docs/study.md, "Changes made after seeing results")
+    epsilon: float
     iterations: int  # immune learner's training iterations
     baseline_iterations: int  # single controller's
     pucks: bool  # reward terms for pucks
     switching: bool  # S3: the light goes on and off
     max_reward: float  # upper bound of the per-step reward
+    paper_epsilon: float = 0.0  # the value the paper's robots used (0.45, 0.40, 0.25)
 
     def reward(self, r: Reading, light_threshold: float) -> float:
-        return sum(self.terms(r, light_threshold).values())
+        """The sum of `terms`, in their order (the same bits), without building the dict:
+        training asks for it every control step."""
+        v_trans = abs(r.speed_left + r.speed_right) * 0.5
+        v_rot = abs(r.speed_left - r.speed_right) * 0.5
+        light = r.ls_left if r.ls_left > r.ls_right else r.ls_right
+        total = 0 + v_trans * (1.0 - v_rot) * (r.us / US_MAX) + light / LS_MAX
+        if not self.pucks:
+            return total
+        b_puck = 1.0 if r.cs == CS_PUCK else 0.0
+        if self.switching and light <= light_threshold:
+            b_puck = 1.0 - b_puck
+        return total + b_puck + v_trans
 
     def terms(self, r: Reading, light_threshold: float) -> dict[str, float]:
         """The reward's terms, by name (the testing phase reports each; docs/immune.md)."""
@@ -95,7 +109,7 @@ class Scenario:
 
 
 SCENARIOS = {
-    "s1": Scenario("s1", 0.45, 200, 200, pucks=False, switching=False, max_reward=2.0),
-    "s2": Scenario("s2", 0.40, 500, 400, pucks=True, switching=False, max_reward=4.0),
-    "s3": Scenario("s3", 0.25, 500, 400, pucks=True, switching=True, max_reward=4.0),
+    "s1": Scenario("s1", 0.5, 200, 200, False, False, max_reward=2.0, paper_epsilon=0.45),
+    "s2": Scenario("s2", 0.5, 500, 400, True, False, max_reward=4.0, paper_epsilon=0.40),
+    "s3": Scenario("s3", 0.5, 500, 400, True, True, max_reward=4.0, paper_epsilon=0.25),
 }

@@ -98,6 +98,15 @@ def test_the_shipped_protocol_parses_and_confirms_on_seeds_development_never_use
             ),
             "sets no number for the trend's factor",
         ),
+        (("runs = 3", "runs = 3\nbootstrap = 100000000000"), "bootstrap"),
+        (("runs = 3", "runs = 3\n[verdict]\nseeds_agree = 2"), "seeds_agree"),
+        (("runs = 3", "runs = 3\n[power]\ntarget = 1.5"), "power.target"),
+        (("runs = 3", "runs = 3\n[power]\nmax_runs = 0"), "power.max_runs"),
+        (
+            ('controls = ["s1-off"]', 'controls = ["s1-off"]\nstructural_controls = ["b"]'),
+            "not one of its controls",
+        ),
+        (('alternative = "less"', 'alternative = "less"\nstructural = "yes"'), "true or false"),
     ],
 )
 def test_the_parser_refuses_an_unknown_key_metric_test_or_value(tmp_path, change, message):
@@ -131,7 +140,8 @@ def test_an_invalid_toml_file_is_one_line(tmp_path):
 
 
 def _values(claim, supports, rng):
-    """{condition: {(seed, run): value}} that support the claim, or do not."""
+    """{condition: {(seed, run): value}} that support the claim (True), go against it
+    (False), or show nothing either way (None: no shift)."""
     keys = [(7919, r) for r in range(20)]
     noise = lambda: {k: float(rng.normal(0, 0.05)) for k in keys}  # noqa: E731
     sign = 1.0 if claim.alternative == "greater" else -1.0
@@ -144,15 +154,29 @@ def _values(claim, supports, rng):
         return vals
     if claim.test == "trend":
         out = {}
+        same = noise()
         for j, name in enumerate(claim.conditions):
+            if supports is None:  # the same runs at every level: no trend at all
+                out[name] = dict(same)
+                continue
             level = sign * j if supports else -sign * j
             out[name] = {k: level + v for k, v in noise().items()}
         return out
     base = noise()
-    shift = (1.0 if supports else -1.0) * sign
+    shift = (1.0 if supports else 0.0 if supports is None else -1.0) * sign
     if claim.test == "one-sample":
+        if supports is None:
+            return {
+                claim.a: {
+                    k: claim.mu + (0.1 if r % 2 else -0.1) * (1 + r // 2)
+                    for r, k in enumerate(keys)
+                }
+            }
         return {claim.a: {k: claim.mu + shift + v for k, v in base.items()}}
     b = {k: 5.0 + v for k, v in base.items()}
+    if supports is None:  # differences of ±0.1 in equal numbers: no shift either way
+        a = {k: b[k] + (0.1 if r % 2 else -0.1) * (1 + r // 2) for r, k in enumerate(keys)}
+        return {claim.a: a, claim.b: b}
     a = {k: 5.0 + shift + v for k, v in noise().items()}
     return {claim.a: a, claim.b: b}
 
@@ -166,13 +190,19 @@ def _factor(claim):
 @pytest.mark.parametrize("claim", PAPER.claims, ids=lambda c: c.id)
 def test_each_shipped_claim_holds_on_supporting_data_and_fails_on_data_against_it(claim):
     rng = np.random.default_rng(0)
-    for supports, verdict in ((True, "holds"), (False, "fails")):
+    cases = [(True, "holds"), (False, "reversed" if claim.test != "rate" else "fails")]
+    if claim.test != "rate":
+        cases.append((None, "fails"))  # no effect either way
+    for supports, verdict in cases:
         vals = _values(claim, supports, rng)
         rows = evaluate(claim, lambda n, v=vals: v[n], PAPER, factor=_factor(claim))
         assert rows[0].verdict == verdict, (supports, rows[0])
-        assert rows[0].role == "evidence"
+        assert rows[0].role == ("structural" if claim.structural else "evidence")
         if supports and claim.controls:  # it beats every control: evidence, not mechanism
-            assert all(r.role == "control" and r.verdict == "holds" for r in rows[1:])
+            assert all(
+                r.role in ("control", "structural control") and r.verdict == "holds"
+                for r in rows[1:]
+            )
 
 
 def test_an_existence_check_that_passes_under_its_control_is_a_mechanism_check():
@@ -268,3 +298,97 @@ def test_a_folder_holding_another_protocols_runs_is_refused_and_kept(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "holds a different sweep" in err and err.count("\n") == 1
     assert {p: p.read_bytes() for p in out.rglob("runs.jsonl")} == before
+
+
+# --- verdicts: reversed, structural, dropped pairs, Holm, seeds that agree, power -------------
+
+
+def _paired_claim(**kw):
+    base = dict(
+        id="c", paper="4", hypothesis="a beats b", metric="test_reward", test="paired", a="a", b="b"
+    )
+    base |= {"alternative": "greater", "structural": False}
+    return dataclasses.replace(PAPER.claims[0], **{**base, **kw})
+
+
+def test_a_paired_claim_counts_the_pairs_it_drops_and_tests_the_rest():
+    a = {(1, r): 1.0 + r for r in range(12)}
+    b = {(1, r): 0.5 + r for r in range(10)}  # runs 10 and 11 of b have no value
+    (row,) = evaluate(_paired_claim(), lambda n: a if n == "a" else b, PAPER)
+    assert row.runs == 10 and row.dropped == 2 and row.verdict == "holds"
+    assert row.hl == 0.5 and row.hl_low <= 0.5 <= row.hl_high
+
+
+def test_a_structural_claim_is_never_evidence():
+    claim = next(c for c in PAPER.claims if c.structural)
+    vals = {
+        claim.a: {(1, r): 10.0 + r for r in range(20)},
+        claim.b: {(1, r): float(r) for r in range(20)},
+    }
+    (row,) = evaluate(claim, lambda n: vals[n], PAPER)
+    assert row.verdict == "holds" and row.role == "structural"
+    reselect = next(c for c in PAPER.claims if c.structural_controls)
+    hits = {k: 1.0 for k in range(20)}
+    vals = {
+        reselect.a: {(1, r): 1.0 for r in hits},
+        **{c: {(1, r): 0.0 for r in hits} for c in reselect.controls},
+    }
+    rows = evaluate(reselect, lambda n: vals[n], PAPER)
+    roles = {r.condition.split(" vs ")[-1]: r.role for r in rows[1:]}
+    assert roles == {"s3-immune-evo-off": "control", "s3-immune-reset": "structural control"}
+
+
+def test_holm_decides_a_confirmatory_verdict_and_reversed_needs_the_same_strength():
+    from tartarus_py.study.claims import adjust
+
+    rng = np.random.default_rng(3)
+    rows = []
+    for k, shift in enumerate([0.0, 0.0, 0.0, 0.0, 0.55]):  # one modest effect among nulls
+        b = rng.normal(0, 1, 30)
+        a = b + shift + rng.normal(0, 1, 30)
+        vals = {
+            "a": {(1, r): float(v) for r, v in enumerate(a)},
+            "b": {(1, r): float(v) for r, v in enumerate(b)},
+        }
+        (row,) = evaluate(_paired_claim(id=f"c{k}"), lambda n, v=vals: v[n], PAPER)
+        rows.append(row)
+    raw = rows[-1]
+    assert raw.verdict == "holds" and raw.p < 0.05
+    adjusted = adjust(rows, 0.05)
+    assert all(r.p_holm is not None and r.p_holm >= r.p for r in adjusted)
+    assert adjusted[-1].p_holm == pytest.approx(min(1.0, 5 * raw.p)) or adjusted[-1].p_holm > raw.p
+    exploratory = [dataclasses.replace(r, status="exploratory") for r in rows]
+    assert adjust(exploratory, 0.05) == exploratory  # no family: every row keeps its own
+
+
+def test_a_pooled_verdict_needs_the_seeds_to_agree():
+    from tartarus_py.study.run import _seed_rule, points_claimed_way
+
+    claim = _paired_claim()
+    (row,) = evaluate(claim, lambda n: {(1, r): float(r + (n == "a")) for r in range(20)}, PAPER)
+    assert row.verdict == "holds" and points_claimed_way(row, claim)
+    one = dataclasses.replace(row, seeds_agree="1/3")
+    assert _seed_rule(one, 2).verdict == "fails" and _seed_rule(one, 1).verdict == "holds"
+
+
+def test_runs_are_planned_for_the_power_target_and_a_cap_too_low_is_refused():
+    from tartarus_py.study.power import check_plan, plan_runs
+
+    rng = np.random.default_rng(0)
+    claim = _paired_claim(status="confirmatory")
+    protocol = dataclasses.replace(PAPER, claims=(claim,), power_sims=200)
+    big = {
+        "a": {(0, r): float(v) for r, v in enumerate(rng.normal(1.0, 1.0, 40))},
+        "b": {(0, r): 0.0 for r in range(40)},
+    }
+    (row,) = plan_runs(protocol, lambda m: lambda n: big[n], seeds=3)
+    assert row.runs_per_seed is not None and row.runs_per_seed <= 10 and row.power >= 0.8
+    tiny = {
+        "a": {(0, r): float(v) for r, v in enumerate(rng.normal(0.02, 1.0, 40))},
+        "b": {(0, r): 0.0 for r in range(40)},
+    }
+    capped = dataclasses.replace(protocol, max_runs=20)
+    rows = plan_runs(capped, lambda m: lambda n: tiny[n], seeds=3)
+    assert rows[0].runs_per_seed is None
+    with pytest.raises(ConfigError, match="cannot reach power 0.8"):
+        check_plan(capped, rows)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 from typing import Any
@@ -10,6 +11,18 @@ from typing import Any
 from tartarus_py.cli.common import default_out, progress, resumable
 
 __all__ = ["add_parser"]
+
+
+def _plan(protocol: Any, res: Any, out: Path) -> int:
+    """--plan-runs: each confirmatory claim's runs per seed for the power target."""
+    from tartarus_py.study.power import check_plan, plan_runs
+    from tartarus_py.study.report import write_power
+
+    rows = plan_runs(protocol, res.lookup, len(protocol.confirmation))
+    print(write_power(protocol, rows, out / "power.csv"))
+    check_plan(protocol, rows)  # one line and status 2 if a claim cannot reach the target
+    print(f"\nresults: {out}/power.csv")
+    return 0
 
 
 def add_parser(sub: Any) -> None:
@@ -36,6 +49,13 @@ def add_parser(sub: Any) -> None:
         help="the protocol's confirmation seeds (default) or its development seeds (every "
         "result is then exploratory: for tuning, never for confirming)",
     )
+    study.add_argument(
+        "--plan-runs",
+        action="store_true",
+        help="run the protocol on its development seeds and work out, for each confirmatory "
+        "claim, the runs per confirmation seed that reach the protocol's power target after "
+        "correction (writes power.csv; docs/study.md, 'Power')",
+    )
     study.add_argument("--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=run)
 
@@ -56,11 +76,20 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else default_out("study-")
     t0 = time.monotonic()
     bar = progress(f"study {protocol.name}", args.quiet)
-    code, res = resumable(
-        lambda: run_study(protocol, out, args.jobs, bar, args.seeds), out / "runs", out
-    )
+    seeds = "development" if args.plan_runs else args.seeds
+    todo = protocol
+    if args.plan_runs:  # only what sizing needs: the confirmatory family and its conditions
+        from tartarus_py.study.power import family
+
+        fam = family(protocol)
+        used = {n for c in fam for n in c.uses()}
+        conds = {k: v for k, v in protocol.conditions.items() if k in used}
+        todo = dataclasses.replace(protocol, claims=tuple(fam), conditions=conds, sensitivity=())
+    code, res = resumable(lambda: run_study(todo, out, args.jobs, bar, seeds), out / "runs", out)
     if code:
         return code
+    if args.plan_runs:
+        return _plan(protocol, res, out)
     print(write_report(res, out, time.monotonic() - t0))
     print(f"\nresults: {out}/  (report.md, claims.csv, conditions.csv, sharing.csv, figures)")
     return 0

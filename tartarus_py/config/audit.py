@@ -21,6 +21,7 @@ AUDIT_POLICIES = (
     "still",
     "spin",
     "cruise",
+    "shuttle",
     "phototaxis",
     "phototaxis-stop",
     "braitenberg",

@@ -24,7 +24,7 @@ BODIES = ("sim", "emulated-nxt", "nxt")
 class LearnParams:
     """Parameters of one learning run (docs/immune.md); every runs.jsonl row carries them.
 
-    None means the scenario's value from the paper (ε 0.45/0.40/0.25; 200 iterations in S1,
+    None means the scenario's value (ε 0.5, tuned by the paper's rule; 200 iterations in S1,
     500 in S2/S3 for the immune learner, 400 for the single controller); rows hold the value
     used.
     """
@@ -38,7 +38,8 @@ class LearnParams:
     )
     epsilon: float | None = param(
         None,
-        "cross-reactivity threshold ε (default: the scenario's, 0.45/0.40/0.25)",
+        "cross-reactivity threshold ε (default 0.5 in every scenario, by the paper's tuning "
+        "rule; the paper's robots used 0.45/0.40/0.25)",
         lo=0,
         lo_open=True,
         hi=2,

@@ -1,11 +1,14 @@
 """Testing a study's claims on its runs (docs/study.md, "Verdicts"): one `ClaimRow` per claim
 and condition, the rows of claims.csv.
 
-Verdicts: `holds` (the protocol's test passes at α, or an existence rate reaches its fixed
-threshold), `fails` (the test ran and does not pass), `not reproduced` (the behaviour the
-claim is about never occurred in any run, or no run could measure it: nothing to test). An
-existence claim whose negative control also reaches the threshold is a `mechanism check`, not
-evidence; its rows say so in `role`.
+Verdicts: `holds` (the protocol's test passes at α, after Holm's correction across the
+confirmatory family for a confirmatory claim, or an existence rate reaches its fixed
+threshold), `reversed` (the same test is significant the other way), `fails` (the test ran
+and neither), `not reproduced` (the behaviour the claim is about never occurred in any run,
+or no run could measure it: nothing to test). An existence claim whose negative control also
+reaches the threshold is a `mechanism check`, not evidence; a claim the protocol marks
+structural (true by how the learner is built, such as S2 growing more antibodies than S1) is
+`structural`, never evidence, and so is a row against a control marked structural.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from typing import Any
 from tartarus_py.analysis import inference
 from tartarus_py.study.protocol import Claim, Protocol, Sensitivity
 
-__all__ = ["COLUMNS", "ClaimRow", "evaluate", "sensitivity_claims"]
+__all__ = ["COLUMNS", "ClaimRow", "adjust", "evaluate", "sensitivity_claims"]
 
 Values = dict[tuple[int, int], float]  # (base seed, run) -> value
 Lookup = Callable[[str], Values]  # condition name -> its runs' values of the claim's metric
@@ -45,6 +48,16 @@ class ClaimRow:
     mean_a: float | None
     mean_b: float | None
     hypothesis: str
+    seed: str = "pooled"  # the base seed the row tests, or every seed pooled
+    hl: float | None = None  # Hodges–Lehmann shift, and the interval its test gives
+    hl_low: float | None = None
+    hl_high: float | None = None
+    p_other: float | None = None  # the test in the other direction
+    p_holm: float | None = None  # Holm-adjusted across the confirmatory family
+    q_fdr: float | None = None  # Benjamini–Hochberg q across the same family
+    dropped: int = 0  # pairs left out because one of the two runs had no value
+    power: float | None = None  # the development runs' estimate at this run count
+    seeds_agree: str = ""  # seeds whose own effect points the claimed way, of all
 
 
 COLUMNS = tuple(f.name for f in dataclasses.fields(ClaimRow))
@@ -88,7 +101,9 @@ def evaluate(
     }
     label = condition or (f"{claim.a} vs {claim.b}" if claim.b else claim.a)
 
-    def row(o: inference.Outcome, verdict: str, cond: str, rl: str, ma: Any, mb: Any) -> ClaimRow:
+    def row(
+        o: inference.Outcome, verdict: str, cond: str, rl: str, ma: Any, mb: Any, dropped: int = 0
+    ) -> ClaimRow:
         return ClaimRow(
             **base,
             condition=cond,
@@ -102,9 +117,16 @@ def evaluate(
             test=o.test,
             mean_a=ma,
             mean_b=mb,
+            hl=o.hl,
+            hl_low=o.hl_low,
+            hl_high=o.hl_high,
+            p_other=o.p_other,
+            dropped=dropped,
+            power=claim.power,
         )
 
     alpha, boot = protocol.alpha, protocol.bootstrap
+    own = "structural" if claim.structural else "evidence"
 
     def absent(*vals: list[float]) -> bool:
         every = [v for vs in vals for v in vs]
@@ -112,23 +134,28 @@ def evaluate(
 
     if claim.test in ("paired", "unpaired", "one-sample"):
         av = [v for v in a.values()]
+        dropped = 0
         if claim.test == "one-sample":
-            o = inference.one_sample(av, claim.mu, claim.alternative, boot, _seed(claim, label))
+            o = inference.one_sample(
+                av, claim.mu, claim.alternative, boot, _seed(claim, label), alpha
+            )
             bv: list[float] = []
         elif claim.test == "paired":
             b = values(claim.b)
             keys = sorted(set(a) & set(b))
+            # a run with no value on one side leaves its pair out; counted, never hidden
+            dropped = len(set(a) ^ set(b))
             av, bv = [a[k] for k in keys], [b[k] for k in keys]
-            o = inference.paired(av, bv, claim.alternative, boot, _seed(claim, label))
+            o = inference.paired(av, bv, claim.alternative, boot, _seed(claim, label), alpha)
         else:
             bv = list(values(claim.b).values())
-            o = inference.unpaired(av, bv, claim.alternative, boot, _seed(claim, label))
+            o = inference.unpaired(av, bv, claim.alternative, boot, _seed(claim, label), alpha)
         if absent(av, bv) or o.p is None:
             verdict = "not reproduced"
         else:
-            verdict = "holds" if o.p < alpha else "fails"
+            verdict = _verdict(o.p, o.p_other, alpha)
         mb = claim.mu if claim.test == "one-sample" else _mean(bv)
-        return [row(o, verdict, label, _role(role, "evidence"), _mean(av), mb)]
+        return [row(o, verdict, label, _role(role, own), _mean(av), mb, dropped)]
 
     if claim.test == "trend":
         xs, ys = [], []
@@ -137,13 +164,13 @@ def evaluate(
             for v in values(name).values():
                 xs.append(_x(value_of(name)))
                 ys.append(v)
-        o = inference.trend(xs, ys, claim.alternative, boot, _seed(claim, label))
+        o = inference.trend(xs, ys, claim.alternative, boot, _seed(claim, label), alpha)
         label = condition or " < ".join(claim.conditions)
         if o.p is None or absent(ys) or len(set(ys)) < 2:
             verdict = "not reproduced"  # no values, or all alike: nothing varies to trend
         else:
-            verdict = "holds" if o.p < alpha else "fails"
-        return [row(o, verdict, label, _role(role, "evidence"), None, None)]
+            verdict = _verdict(o.p, o.p_other, alpha)
+        return [row(o, verdict, label, _role(role, own), None, None)]
 
     # rate: an existence claim, then one row per negative control
     def hits(vals: Values) -> list[bool]:
@@ -160,15 +187,55 @@ def evaluate(
             verdict = "not reproduced"  # nothing measured, or it never happens in either
         else:
             verdict = "holds" if oc.p < alpha else "fails"
-        beaten &= verdict == "holds" and rc.effect is not None and rc.effect < claim.min_rate
+        structural = c in claim.structural_controls
+        if not structural:  # beating a control that cannot have it by construction is no test
+            beaten &= verdict == "holds" and rc.effect is not None and rc.effect < claim.min_rate
         cond = f"{label} vs {c}"
-        controls.append(row(oc, verdict, cond, _role(role, "control"), o.effect, rc.effect))
+        kind = "structural control" if structural else "control"
+        controls.append(row(oc, verdict, cond, _role(role, kind), o.effect, rc.effect))
     if o.effect is None or o.effect == 0:
         verdict = "not reproduced"
     else:
         verdict = "holds" if o.effect >= claim.min_rate else "fails"
     kind = "evidence" if beaten or verdict != "holds" else "mechanism check"
+    if claim.structural:
+        kind = "structural"
     return [row(o, verdict, label, _role(role, kind), o.effect, None), *controls]
+
+
+def _verdict(p: float, p_other: float | None, alpha: float) -> str:
+    if p < alpha:
+        return "holds"
+    return "reversed" if p_other is not None and p_other < alpha else "fails"
+
+
+def adjust(rows: list[ClaimRow], alpha: float) -> list[ClaimRow]:
+    """Holm's correction (and Benjamini–Hochberg's q, for reference) across the confirmatory
+    family: the pooled evidence rows of confirmatory claims that have a p-value. Their verdict
+    is then decided on the adjusted p (and `reversed` on the other direction's, adjusted the
+    same way); every other row keeps its own."""
+    family = [
+        i
+        for i, r in enumerate(rows)
+        if r.status == "confirmatory"
+        and r.role == "evidence"
+        and r.seed == "pooled"
+        and r.p is not None
+        and r.verdict != "not reproduced"
+    ]
+    if not family:
+        return rows
+    ps = [rows[i].p for i in family]
+    holm, q = inference.holm(ps), inference.bh(ps)
+    other = inference.holm(
+        [rows[i].p_other if rows[i].p_other is not None else 1.0 for i in family]
+    )
+    out = list(rows)
+    for k, i in enumerate(family):
+        out[i] = dataclasses.replace(
+            rows[i], p_holm=holm[k], q_fdr=q[k], verdict=_verdict(holm[k], other[k], alpha)
+        )
+    return out
 
 
 def _role(given: str, kind: str) -> str:

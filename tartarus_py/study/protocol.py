@@ -27,11 +27,14 @@ EXPERIMENTS = ("learn", "emulate")
 OWNED = ("runs", "seed", "jobs", "out", "backend", "nodes-list", "schemes")
 
 _TOP = {"name", "description", "alpha", "bootstrap", "runs", "seeds", "conditions", "claims"}
-_TOP |= {"sensitivity"}
+_TOP |= {"sensitivity", "verdict", "power"}
+_VERDICT = {"seeds_agree"}
+_POWER = {"target", "max_runs", "sims"}
 _SEEDS = {"development", "confirmation"}
 _CONDITION = {"experiment", "params", "runs", "note"}
 _CLAIM = {"id", "paper", "hypothesis", "metric", "test", "a", "b", "alternative", "status"}
 _CLAIM |= {"controls", "min_rate", "mu", "conditions", "factor", "absent", "note"}
+_CLAIM |= {"structural", "structural_controls", "power", "unpowered"}
 _SENSITIVITY = {"param", "values", "claims", "runs"}
 
 
@@ -69,6 +72,10 @@ class Claim:
     conditions: tuple[str, ...] = ()  # trend: the conditions ordered by `factor`
     factor: str = ""
     absent: float | None = None  # the value that means the behaviour never occurred
+    structural: bool = False  # true by how the learner is built: reported, never evidence
+    structural_controls: tuple[str, ...] = ()  # controls that cannot have it by construction
+    power: float | None = None  # development estimate of its power at the protocol's runs
+    unpowered: bool = False  # its development effect is absent or reversed: not sized by it
 
     def uses(self) -> tuple[str, ...]:
         """Every condition the claim reads."""
@@ -98,6 +105,10 @@ class Protocol:
     conditions: dict[str, Condition]
     claims: tuple[Claim, ...]
     sensitivity: tuple[Sensitivity, ...]
+    seeds_agree: int = 1  # a pooled verdict holds only if this many seeds' effects agree
+    power_target: float = 0.8  # `--plan-runs`: the power each confirmatory claim must reach
+    max_runs: int = 200  # `--plan-runs`: more runs per seed than this is refused
+    power_sims: int = 400  # `--plan-runs`: simulated studies per run count
 
     def with_runs(self, runs: int) -> Protocol:
         """`--runs N`: every condition (and sensitivity) with N runs, for a quick look."""
@@ -129,6 +140,13 @@ def _int(where: str, v: Any, lo: int = 1) -> int:
     if not isinstance(v, int) or isinstance(v, bool) or v < lo:
         raise ConfigError(f"{where}: expected an integer >= {lo}, got {v!r}")
     return v
+
+
+def _bootstrap(v: Any) -> int:
+    n = _int("bootstrap", v, 100)
+    if n > 100_000:  # each CI resamples this often: more would only take long
+        raise ConfigError(f"bootstrap: {n} resamples is above the 100000 a CI needs at most")
+    return n
 
 
 def _seeds(where: str, v: Any) -> tuple[int, ...]:
@@ -183,7 +201,16 @@ def _claim(i: int, raw: Any, conditions: dict[str, Condition]) -> Claim:
     for k in ("paper", "a", "b", "alternative", "status", "factor"):
         if k in fields and not isinstance(fields[k], str):
             raise ConfigError(f"{where}: {k} must be a string")
-    for k in ("controls", "conditions"):
+    for k in ("structural", "unpowered"):
+        if k in fields and not isinstance(fields[k], bool):
+            raise ConfigError(f"{where}: {k} must be true or false")
+    if "power" in fields and not (
+        isinstance(fields["power"], (int, float))
+        and not isinstance(fields["power"], bool)
+        and 0 <= fields["power"] <= 1
+    ):
+        raise ConfigError(f"{where}: power must be a number in [0, 1]")
+    for k in ("controls", "conditions", "structural_controls"):
         if k in fields:
             if not isinstance(fields[k], list) or not all(isinstance(n, str) for n in fields[k]):
                 raise ConfigError(f"{where}: {k} must be a list of condition names")
@@ -194,6 +221,7 @@ def _claim(i: int, raw: Any, conditions: dict[str, Condition]) -> Claim:
         if k in fields:
             fields[k] = float(fields[k])
     only = {"controls": "rate", "min_rate": "rate", "mu": "one-sample"}
+    only |= {"structural_controls": "rate"}
     only |= {"conditions": "trend", "factor": "trend"}
     for k, test in only.items():
         if k in fields and fields["test"] != test:
@@ -215,6 +243,9 @@ def _claim(i: int, raw: Any, conditions: dict[str, Condition]) -> Claim:
             raise ConfigError(f"{where}: a {claim.test} test needs {k!r}")
     if claim.test == "trend" and (len(claim.conditions) < 2 or not claim.factor):
         raise ConfigError(f"{where}: a trend test needs 'conditions' (two or more) and 'factor'")
+    for name in claim.structural_controls:
+        if name not in claim.controls:
+            raise ConfigError(f"{where}: structural control {name!r} is not one of its controls")
     for name in claim.uses():
         if name not in conditions:
             raise ConfigError(f"{where}: unknown condition {name!r}")
@@ -281,17 +312,32 @@ def parse_protocol(data: dict[str, Any], where: str = "protocol") -> Protocol:
     if len(by_id) < len(claims):
         raise ConfigError("claims: two claims share an id")
     sens = tuple(_sensitivity(i, s, by_id, runs) for i, s in enumerate(t.get("sensitivity", [])))
+    verdict = _keys("verdict", t.get("verdict", {}), _VERDICT)
+    agree = _int("verdict.seeds_agree", verdict.get("seeds_agree", 1))
+    if agree > len(conf):
+        raise ConfigError(
+            f"verdict.seeds_agree: {agree} seeds must agree, but there are {len(conf)} "
+            "confirmation seeds"
+        )
+    pw = _keys("power", t.get("power", {}), _POWER)
+    target = pw.get("target", 0.8)
+    if isinstance(target, bool) or not isinstance(target, (int, float)) or not 0 < target < 1:
+        raise ConfigError(f"power.target: expected a number in (0, 1), got {target!r}")
     protocol = Protocol(
         name=str(t.get("name", where)),
         description=str(t.get("description", "")),
         alpha=alpha,
-        bootstrap=_int("bootstrap", t.get("bootstrap", 2000), 100),
+        bootstrap=_bootstrap(t.get("bootstrap", 2000)),
         runs=runs,
         development=dev,
         confirmation=conf,
         conditions=conditions,
         claims=claims,
         sensitivity=sens,
+        seeds_agree=agree,
+        power_target=float(target),
+        max_runs=_int("power.max_runs", pw.get("max_runs", 200)),
+        power_sims=_int("power.sims", pw.get("sims", 400), 50),
     )
     for s in sens:  # every varied condition must still be a valid one
         for claim in (by_id[n] for n in s.claims):

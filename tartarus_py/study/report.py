@@ -7,7 +7,6 @@ same files as an uninterrupted one.
 from __future__ import annotations
 
 import csv
-import dataclasses
 from collections import Counter
 from pathlib import Path
 from statistics import fmean
@@ -15,9 +14,11 @@ from typing import Any
 
 from tartarus_py.analysis.store import atomic
 from tartarus_py.study.claims import COLUMNS, ClaimRow
+from tartarus_py.study.figures import write_figures
+from tartarus_py.study.paper import side_by_side
 from tartarus_py.study.run import StudyResult
 
-__all__ = ["write_report"]
+__all__ = ["write_power", "write_report"]
 
 SUMMARY = {
     "learn": ("test_reward", "auc", "success", "antibodies", "energy_j"),
@@ -52,9 +53,31 @@ def _table(header: list[str], rows: list[list[Any]]) -> list[str]:
     return out
 
 
+def _interval(lo: Any, hi: Any) -> str:
+    if lo is None and hi is None:
+        return "—"
+    return f"[{_g(lo) if lo is not None else '−∞'}, {_g(hi) if hi is not None else '∞'}]"
+
+
 def _claim_cells(r: ClaimRow) -> list[Any]:
-    ci = "—" if r.ci_low is None else f"[{_g(r.ci_low)}, {_g(r.ci_high)}]"
-    return [r.claim, r.condition, r.verdict, r.role, r.mean_a, r.mean_b, r.effect, ci, r.p, r.runs]
+    runs = f"{r.runs}" + (f" ({r.dropped} dropped)" if r.dropped else "")
+    return [
+        r.claim,
+        r.condition,
+        r.verdict,
+        r.role,
+        r.mean_a,
+        r.mean_b,
+        r.effect,
+        _interval(r.ci_low, r.ci_high),
+        r.hl,
+        _interval(r.hl_low, r.hl_high) if r.hl is not None else "—",
+        r.p,
+        r.p_holm,
+        runs,
+        r.seeds_agree or "—",
+        r.power,
+    ]
 
 
 def _conditions(res: StudyResult) -> list[dict[str, Any]]:
@@ -139,7 +162,6 @@ def _subtasks(res: StudyResult) -> list[str]:
 
 def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> str:
     """Write the study's files into `out`; return the lines to print (the verdicts)."""
-    from tartarus_py.analysis.study_plots import effects_figure, sensitivity_figure, sharing_figure
 
     pr = res.protocol
     sens_rows = [r for _, _, _, r in res.sensitivity]
@@ -165,26 +187,11 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         list(SHARING_COLUMNS),
         [[g[k] for k in SHARING_COLUMNS] for g in groups],
     )
-    figures = []
-    f = effects_figure(
-        [dataclasses.asdict(r) for r in res.rows if r.role != "control"], out / "effects.png"
-    )
-    figures.append(f)
-    grid = {}
-    columns: list[str] = []
-    claims_seen: list[str] = []
-    for param, cid, value, r in res.sensitivity:
-        col = f"{param}={value}"
-        if col not in columns:
-            columns.append(col)
-        if cid not in claims_seen:
-            claims_seen.append(cid)
-        if "control" not in r.role:
-            grid[(cid, col)] = r.verdict
-    figures.append(sensitivity_figure(grid, claims_seen, columns, out / "sensitivity.png"))
-    figures.append(sharing_figure(groups, out / "sharing.png"))
+    figures = write_figures(res, groups, out)
 
-    verdicts = Counter(r.verdict for r in res.rows if r.role != "control")
+    verdicts = Counter(
+        r.verdict for r in res.rows if "control" not in r.role and r.seed == "pooled"
+    )
     lines = [
         f"# Study: {pr.name}",
         "",
@@ -221,9 +228,12 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
     total = sum(c["wall_s"] for c in table)
     made = f"this command: {wall_s:.0f} s, {res.ran} runs made; " if wall_s is not None else ""
     lines.append(f"- Time: {made}the study's runs took {total:.0f} s of their own, summed.")
-    header = ["claim", "condition", "verdict", "role", "a", "b", "effect", "95 % CI", "p", "runs"]
+    header = ["claim", "condition", "verdict", "role", "a", "b", "effect", "95 % CI", "HL"]
+    header += [f"HL {100 * (1 - 2 * pr.alpha):.0f} % interval", "p", "p Holm", "runs"]
+    header += ["seeds agree", "power"]
+    pooled = [r for r in res.rows if r.seed == "pooled"]
     for status in ("confirmatory", "exploratory"):
-        rows = [r for r in res.rows if r.status == status]
+        rows = [r for r in pooled if r.status == status]
         if not rows:
             continue
         lines += ["", f"## {status.capitalize()} claims", ""]
@@ -236,7 +246,13 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         lines.append(
             "a, b: the mean of the metric in the first and second condition (an existence "
             "claim: the share of runs in which it holds; against a control, the control's); "
-            "effect: a - b (a trend: Kendall's τ; against a constant: a - constant)."
+            "effect: a - b (a trend: Kendall's τ; against a constant: a - constant), with its "
+            "95 % bootstrap CI; HL: the Hodges–Lehmann shift of the rank test, and the shifts "
+            "its one-sided tests at α do not reject (so the interval excludes 0 on the claimed "
+            "side exactly when the test holds); p Holm: adjusted across the confirmatory "
+            "family, which decides a confirmatory verdict; seeds agree: base seeds whose own "
+            "runs point the claimed way; power: the development runs' estimate at this run "
+            "count (docs/study.md, 'Power')."
         )
         lines.append("")
         lines += _table(header, [_claim_cells(r) for r in rows])
@@ -244,7 +260,38 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         for r in rows:
             if r.role != "control":
                 lines.append(f"- **{r.claim}** ({r.metric}, {r.test}): {r.hypothesis}")
-    mech = [r for r in res.rows if r.role == "mechanism check"]
+    per_seed = [r for r in res.rows if r.seed != "pooled"]
+    if per_seed:
+        lines += ["", "## Each seed on its own", ""]
+        lines.append(
+            f"A pooled verdict holds only if at least {pr.seeds_agree} of the "
+            f"{len(res.seeds)} seeds' own runs point the claimed way (the protocol's "
+            "`verdict.seeds_agree`, fixed before the runs); each seed's own test is shown, "
+            "unadjusted."
+        )
+        lines.append("")
+        claims_order = list(dict.fromkeys(r.claim for r in per_seed))
+        seeds = list(dict.fromkeys(r.seed for r in per_seed))
+        by = {(r.claim, r.seed): r for r in per_seed}
+
+        def cell(r: ClaimRow | None) -> str:
+            if r is None:
+                return "—"
+            shift = r.hl if r.hl is not None else r.effect
+            return f"{r.verdict} ({_g(shift)}, p {_g(r.p)})"
+
+        cells = [[c] + [cell(by.get((c, sd))) for sd in seeds] for c in claims_order]
+        lines += _table(["claim", *(f"seed {sd}" for sd in seeds)], cells)
+    structural = [r for r in pooled if "structural" in r.role]
+    if structural:
+        lines += ["", "## Structural checks", ""]
+        lines.append(
+            "True by how the learner is built (a reset repertoire cannot re-select what it "
+            "forgot; a task with more sensory states grows more antibodies): reported, never "
+            "evidence."
+        )
+        lines += [""] + [f"- {r.claim}: {r.condition} ({r.verdict})" for r in structural]
+    mech = [r for r in pooled if r.role == "mechanism check"]
     if mech:
         lines += ["", "## Mechanism checks", ""]
         lines.append(
@@ -253,7 +300,7 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         )
         lines += [""] + [f"- {r.claim}: {r.condition}" for r in mech]
     if res.sensitivity:
-        base = {r.claim: r.verdict for r in res.rows if r.role != "control"}
+        base = {r.claim: r.verdict for r in res.rows if r.role != "control" and r.seed == "pooled"}
         lines += ["", "## Sensitivity, one factor at a time (exploratory)", ""]
         lines.append("⚑ marks a verdict that differs from the claim's verdict above.")
         lines.append("")
@@ -264,6 +311,7 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
             srows.append([cid, f"{param}={value}", r.verdict + flip, r.role, r.effect, r.p, r.runs])
         lines += _table(["claim", "factor", "verdict", "role", "effect", "p", "runs"], srows)
     lines += _subtasks(res)
+    lines += side_by_side(res)
     lines += ["", "## Conditions", ""]
     lines.append(
         "Means over each condition's runs (censored η and t90 count as the cap + 1; "
@@ -284,4 +332,30 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
     return "\n".join(
         f"[{r.verdict}] {r.claim} {r.condition}" + (f" ({r.role})" if r.role != "evidence" else "")
         for r in res.rows
+        if r.seed == "pooled"
     )
+
+
+POWER_COLUMNS = ("claim", "test", "dev_runs", "dev_effect", "alpha", "runs_per_seed", "power")
+POWER_COLUMNS += ("power_at_protocol",)
+
+
+def write_power(protocol: Any, rows: list[Any], path: Path) -> str:
+    """power.csv (`tartarus study --plan-runs`) and the lines to print."""
+    _write_csv(path, list(POWER_COLUMNS), [[getattr(r, c) for c in POWER_COLUMNS] for r in rows])
+    seeds = len(protocol.confirmation)
+    lines = [
+        f"runs per confirmation seed ({seeds} seeds) for power {protocol.power_target:g} at "
+        f"α/m = {rows[0].alpha:.3g} (m = {len(rows)} confirmatory claims), from the "
+        "development runs:"
+        if rows
+        else "no confirmatory claim to plan"
+    ]
+    for r in rows:
+        need = "beyond the cap" if r.runs_per_seed is None else str(r.runs_per_seed)
+        lines.append(
+            f"  {r.claim:<28} {need:>14} runs/seed  power {_g(r.power)}  (at the protocol's "
+            f"runs: {_g(r.power_at_protocol)}; development shift {_g(r.dev_effect)}, "
+            f"{r.dev_runs} runs)"
+        )
+    return "\n".join(lines)

@@ -16,7 +16,7 @@ from typing import Any
 
 from tartarus_py.analysis.measures import measure
 from tartarus_py.config import ConfigError, learn_to_toml_mapping, to_toml_mapping
-from tartarus_py.study.claims import ClaimRow, evaluate, sensitivity_claims
+from tartarus_py.study.claims import ClaimRow, adjust, evaluate, sensitivity_claims
 from tartarus_py.study.execute import Unit, prepare, run_units
 from tartarus_py.study.protocol import Condition, Protocol, check_condition
 
@@ -33,6 +33,8 @@ class StudyResult:
     units: dict[str, list[Unit]]  # condition name -> its units, one per seed
     ran: int = 0
     conditions: dict[str, Condition] = field(default_factory=dict)
+    # metric -> (condition -> {(base seed, run): value}): what the claims were tested on
+    lookup: Callable[[str], Callable[[str], dict[tuple[int, int], float]]] | None = None
 
 
 def _all_conditions(protocol: Protocol) -> dict[str, Condition]:
@@ -54,6 +56,26 @@ def _config_key(c: Condition) -> tuple:
     mapping = learn_to_toml_mapping(cfg) if c.experiment == "learn" else to_toml_mapping(cfg)
     kept = {k: repr(v) for k, v in mapping.items() if k not in ("runs", "seed", "jobs", "out")}
     return (c.experiment, tuple(sorted(kept.items())))
+
+
+def points_claimed_way(r: ClaimRow, claim: Any) -> bool:
+    """A seed's own row agrees with its claim: the Hodges–Lehmann shift (else the effect, τ
+    for a trend) on the claimed side, or an existence rate at its threshold."""
+    if claim.test == "rate":
+        return r.effect is not None and r.effect >= claim.min_rate
+    v = r.hl if r.hl is not None else r.effect
+    if v is None:
+        return False
+    return v > 0 if claim.alternative == "greater" else v < 0
+
+
+def _seed_rule(r: ClaimRow, need: int) -> ClaimRow:
+    """A pooled verdict that holds stands only if enough seeds agree (the protocol's
+    `verdict.seeds_agree`); otherwise it fails, its seeds_agree column saying why."""
+    if r.seed != "pooled" or r.verdict != "holds" or not r.seeds_agree:
+        return r
+    agree = int(r.seeds_agree.split("/")[0])
+    return r if agree >= need else dataclasses.replace(r, verdict="fails")
 
 
 def run_study(
@@ -109,13 +131,21 @@ def run_study(
     status = None if seeds == "confirmation" else "exploratory"
     rows: list[ClaimRow] = []
     for claim in protocol.claims:
-        rows += evaluate(
-            claim,
-            lookup(claim.metric),
-            protocol,
-            status=status,
-            factor=lambda n, cl=claim: factor_of(n, cl),
-        )
+        look = lookup(claim.metric)
+        factor = lambda n, cl=claim: factor_of(n, cl)  # noqa: E731
+        pooled = evaluate(claim, look, protocol, status=status, factor=factor)
+        per = []
+        if len(base_seeds) > 1:  # the claim's own row on each seed's runs alone
+            for sd in base_seeds:
+                only = lambda n, sd=sd, look=look: {k: v for k, v in look(n).items() if k[0] == sd}  # noqa: E731
+                r = evaluate(claim, only, protocol, status=status, factor=factor)[0]
+                per.append(dataclasses.replace(r, seed=str(sd)))
+            agree = sum(points_claimed_way(r, claim) for r in per)
+            pooled[0] = dataclasses.replace(pooled[0], seeds_agree=f"{agree}/{len(per)}")
+        rows += pooled + per
+    rows = adjust(rows, protocol.alpha)
+    if len(base_seeds) > 1:
+        rows = [_seed_rule(r, protocol.seeds_agree) for r in rows]
     sens: list[tuple[str, str, Any, ClaimRow]] = []
     for s in protocol.sensitivity:
         for value, claim, names in sensitivity_claims(protocol, s):
@@ -140,4 +170,5 @@ def run_study(
         by_name,
         ran,
         conds,
+        lookup,
     )

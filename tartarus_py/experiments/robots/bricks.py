@@ -10,6 +10,7 @@ goes to a file, which nobody has to keep reading for them to go on.
 
 from __future__ import annotations
 
+import json
 import select
 import signal
 import subprocess
@@ -60,9 +61,10 @@ def _end(procs: list[subprocess.Popen]) -> None:
 
 @contextmanager
 def emulated_bricks(
-    seeds: list[int], *, pucks: int | None, time_scale: float
+    seeds: list[int], *, pucks: int | None, time_scale: float, world: dict | None = None
 ) -> Iterator[list[str]]:
-    """Start one emulated brick per arena seed; yield their device paths."""
+    """Start one emulated brick per arena seed, in the world `world` (the arena's settings
+    that differ from its defaults: the run's lamp, sensors and gripper); yield their paths."""
     procs: list[subprocess.Popen] = []
     with tempfile.TemporaryFile("w+") as errors:
         try:
@@ -71,6 +73,8 @@ def emulated_bricks(
                 args = ["nxt-emulator", "--seed", str(seed), "--time-scale", str(time_scale)]
                 if pucks is not None:
                     args += ["--pucks", str(pucks)]
+                if world:
+                    args += ["--arena", json.dumps(world)]
                 proc = subprocess.Popen(
                     [sys.executable, "-m", "tartarus_py", *args],
                     stdout=subprocess.PIPE,

@@ -163,8 +163,11 @@ class LearningRobots(SpecExperiment):
 
     @cached_property
     def light_threshold(self) -> float:
-        """b_light's threshold of the paper's 2 m arena (a real arena's is the same by design)."""
+        """b_light's threshold of the paper's 2 m arena (a real arena's is the same by design);
+        only S3's reward reads it."""
         p = self.run_spec.params
+        if not self.scenario.switching:
+            return 0.0
         return Arena(arena_config(p)).light_threshold(p.light_threshold)
 
     def learner(self, rng: np.random.Generator, robot: int) -> Any:

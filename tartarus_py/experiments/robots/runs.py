@@ -42,6 +42,7 @@ from tartarus_py.experiments.sweep import (
     save_trace,
     zenoh_runs,
 )
+from tartarus_py.scenarios.arena import ArenaConfig
 
 __all__ = ["Bodies", "learn_row", "plan_learn", "read_events", "run_learn", "run_learn_sweep"]
 
@@ -77,8 +78,16 @@ def _locals(exp: LearningRobots, bodies: Bodies) -> Iterator[Callable[[int], dic
         seeds = RunSeeds(exp.plan.run_seed, exp.plan.nodes)
         scale = bodies.time_scale or 1.0
         arenas = [exp.arena_seed(seeds, i) for i in range(started)]
-        pucks = None if arena_config(exp.run_spec.params).pucks_max else 0
-        with emulated_bricks(arenas, pucks=pucks, time_scale=scale) as paths:
+        cfg = arena_config(exp.run_spec.params)
+        pucks = None if cfg.pucks_max else 0
+        default = ArenaConfig()
+        world = {  # what the run's arena changes of the defaults (pucks are their own flag)
+            f.name: getattr(cfg, f.name)
+            for f in dataclasses.fields(cfg)
+            if f.name not in ("pucks_min", "pucks_max")
+            and getattr(cfg, f.name) != getattr(default, f.name)
+        }
+        with emulated_bricks(arenas, pucks=pucks, time_scale=scale, world=world) as paths:
             yield lambda i: {"body": "nxt", "device": paths[i], "time_scale": scale}
 
 
