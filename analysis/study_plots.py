@@ -66,7 +66,7 @@ def effects_figure(rows: list[dict[str, Any]], path: Path) -> Path | None:
 
 
 def _code(verdict: str | None) -> int:
-    return VERDICTS.index(verdict) if verdict in VERDICTS else 3
+    return VERDICTS.index(verdict) if verdict in VERDICTS else len(VERDICTS)
 
 
 @styled
@@ -76,11 +76,12 @@ def sensitivity_figure(
     """Verdict of each claim (rows) at each factor value (columns); `grid[(claim, column)]`."""
     if not grid:
         return None
-    cmap = ListedColormap(["0.15", "0.65", "0.85", "1.0"])  # the last: not tested there
+    # holds, fails, reversed, not reproduced, and not tested there
+    cmap = ListedColormap(["0.15", "0.65", "#E69F00", "0.85", "1.0"])
     data = [[_code(grid.get((c, col))) for col in columns] for c in claims]
     fig = Figure(figsize=(1.0 + 0.55 * len(columns), 1.0 + 0.4 * len(claims)), layout="constrained")
     ax = fig.subplots()
-    ax.imshow(data, cmap=cmap, vmin=0, vmax=3, aspect="auto")
+    ax.imshow(data, cmap=cmap, vmin=0, vmax=len(VERDICTS), aspect="auto")
     ax.grid(False)  # the cells are the grid
     ax.set_xticks(range(len(columns)), columns, rotation=60, ha="right", fontsize=7)
     ax.set_yticks(range(len(claims)), claims, fontsize=7)
@@ -88,7 +89,7 @@ def sensitivity_figure(
         for j, col in enumerate(columns):
             v = grid.get((c, col))
             if v:
-                mark = {"holds": "✓", "fails": "✗"}.get(v, "–")
+                mark = {"holds": "✓", "fails": "✗", "reversed": "↺"}.get(v, "–")
                 ax.text(
                     j,
                     i,
@@ -99,7 +100,9 @@ def sensitivity_figure(
                     color="w" if v == "holds" else "k",
                 )
     ax.set_title(
-        "Sensitivity, one factor at a time (✓ holds, ✗ fails, – not reproduced)", fontsize=8
+        "Sensitivity, one factor at a time (✓ holds, ✗ fails, ↺ reversed: significant the "
+        "other way, – not reproduced)",
+        fontsize=8,
     )
     cells = [
         {"claim": c, "column": col, "verdict": grid.get((c, col))}
@@ -166,7 +169,7 @@ def epsilon_figure(points: list[dict[str, Any]], path: Path) -> Path | None:
     axes = fig.subplots(1, 3)
     panels = (
         ("antibodies", "antibodies per robot"),
-        ("test_reward", "test reward per step"),
+        ("test_reward", "test reward per step (light on)"),
         ("subtask", "sub-task (see legend)"),
     )
     scenarios = sorted({p["scenario"] for p in points})
@@ -224,6 +227,9 @@ def steps_figure(points: list[dict[str, Any]], path: Path) -> Path | None:
                 label=learner,
             )
         ax.set_xscale("log")
+        ticks = [t for t in (2500, 5000, 10000, 20000, 40000, 80000)]
+        ax.set_xticks(ticks, [f"{t // 1000:g}k" if t >= 1000 else str(t) for t in ticks])
+        ax.minorticks_off()
         ax.set_xlabel("training control steps (mean per run)")
         ax.set_ylabel(label)
         ax.legend(fontsize=7)

@@ -109,4 +109,4 @@ def test_the_command_prints_the_table_and_writes_its_csv(tmp_path):
     assert proc.returncode == 0, err
     assert "phototaxis" in out and "s1 " in out and "leads" in out
     lines = (tmp_path / "audit.csv").read_text().splitlines()
-    assert lines[0].startswith("condition,policy,variant,reward") and len(lines) == 1 + 6
+    assert lines[0].startswith("condition,policy,variant,reward") and len(lines) == 1 + 7

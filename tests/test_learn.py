@@ -1,7 +1,7 @@
 """Learning runs (tartarus_py/experiments/robots/): the paper's claims 3 and 4 as `tartarus
-learn` checks them, over 20 runs of the development seed (docs/immune.md; their confirmation
-on other seeds, with controls, is `tartarus study`, docs/study.md), sharing between robots,
-reproducibility."""
+learn` checks them, over 20 runs of the development seed (docs/immune.md gives these figures;
+their confirmation on other seeds, with controls, is `tartarus study`, docs/study.md), sharing
+between robots, reproducibility."""
 
 import pytest
 from conftest import cli
@@ -50,8 +50,14 @@ def results(tmp_path_factory):
 @pytest.mark.slow
 def test_s1_grows_open_space_and_obstacle_antibodies_and_switches_between_them(results):
     rows, events = results["s1"]
-    claims = s1_claim(rows, events)
-    assert all(c.holds for c in claims), [c.line() for c in claims]
+    kinds, phototaxis = s1_claim(rows, events)
+    assert kinds.holds, kinds.line()
+    # On this development seed the test-phase phototaxis check fails (docs/immune.md): near
+    # the light 0.36 of the test against 0.20 by chance, p = 0.08, and half the runs spend
+    # over 30 % of the test against a wall. This pins what the docs say; a change that moves
+    # it shows here.
+    near = [r["test"]["on"]["near_light"] for r in rows if r["controller"] == "immune"]
+    assert not phototaxis.holds and 0.25 < sum(near) / len(near) < 0.5, phototaxis.line()
 
 
 @pytest.mark.slow
@@ -62,16 +68,15 @@ def test_s2_grows_more_antibodies_than_s1_with_one_for_a_puck_in_the_gripper(res
 
 
 @pytest.mark.slow
-def test_s3_grows_a_new_set_under_the_light_and_reselects_the_off_set(results):
+def test_s3_reselects_the_off_set_but_grows_no_new_set_under_this_lamp(results):
     rows, events = results["s3"]
     new_set, reselect = s3_claim([r for r in rows if r["controller"] == "immune"], events)
     assert reselect.holds, reselect.line()
-    # A new set under the light in most runs, but short of the 90 % rule on this seed: 17/20
-    # since the check asks that the antibodies *selected* under the light be new ones
-    # (docs/study.md, "Changes made after seeing results"); `tartarus learn` says FAILS.
+    # With the bulb of docs/interpretations.md ("The light") a robot away from it reads the
+    # light as off, so the ON phase brings no new set (0/20 on this seed; 2 % of the
+    # confirmation's runs): the check can hold (tests/test_measures.py) but does not here.
     ok, n = map(int, new_set.detail.split(" runs")[0].split("/"))
-    assert n == 20 and ok >= 15, new_set.line()
-    assert new_set.holds == (ok >= 18)
+    assert n == 20 and ok <= 4 and not new_set.holds, new_set.line()
 
 
 @pytest.mark.slow

@@ -5,6 +5,7 @@ tacho limits as the firmware does."""
 import math
 import struct
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -91,3 +92,24 @@ def test_a_motor_without_a_limit_runs_on():
     clock.t += 5.0
     brick.advance()
     assert brick.outputs[1].power == 50 and brick.outputs[1].run > 100
+
+
+@pytest.mark.slow
+def test_the_emulators_world_is_the_runs_and_a_bad_one_is_one_line():
+    """`--arena` carries a learning run's world (lamp, sensors, gripper) to its bricks."""
+    import subprocess
+    import sys
+
+    for bad, said in (
+        ('{"lamp_hight": 1}', "lamp_hight"),
+        ('{"lamp_height": -1}', "lamp"),
+        ("[1, 2]", "JSON object"),
+        ("{", "--arena"),
+    ):
+        out = subprocess.run(
+            [sys.executable, "-m", "tartarus_py", "nxt-emulator", "--arena", bad],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+        assert out.returncode == 2 and out.stderr.count("\n") == 1 and said in out.stderr

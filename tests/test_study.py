@@ -313,9 +313,13 @@ def _paired_claim(**kw):
 
 def test_a_paired_claim_counts_the_pairs_it_drops_and_tests_the_rest():
     a = {(1, r): 1.0 + r for r in range(12)}
-    b = {(1, r): 0.5 + r for r in range(10)}  # runs 10 and 11 of b have no value
+    b = {(1, r): 0.5 + r for r in range(12) if r not in (3, 7)}  # runs 3 and 7: no value
     (row,) = evaluate(_paired_claim(), lambda n: a if n == "a" else b, PAPER)
     assert row.runs == 10 and row.dropped == 2 and row.verdict == "holds"
+    # a condition with fewer runs planned drops nothing: its missing runs are no pairs
+    short = {k: v for k, v in a.items() if k[1] < 6}
+    (row,) = evaluate(_paired_claim(), lambda n: short if n == "a" else b, PAPER)
+    assert row.runs == 5 and row.dropped == 1  # run 3 of b, within both counts
     assert row.hl == 0.5 and row.hl_low <= 0.5 <= row.hl_high
 
 
@@ -392,3 +396,30 @@ def test_runs_are_planned_for_the_power_target_and_a_cap_too_low_is_refused():
     assert rows[0].runs_per_seed is None
     with pytest.raises(ConfigError, match="cannot reach power 0.8"):
         check_plan(capped, rows)
+
+
+@pytest.mark.slow
+def test_a_power_the_run_cap_cannot_reach_is_one_line_and_status_2(tmp_path):
+    """--plan-runs on a claim that compares two identical conditions: no run count can power
+    it, so the protocol is refused (after its development runs, which are kept)."""
+    text = SMALL.replace("runs = 3\n", "runs = 3\n[power]\nmax_runs = 10\nsims = 50\n", 1)
+    text = (
+        text.replace('a = "i"\nb = "b"', 'a = "s1"\nb = "s1-same"', 1)
+        .replace('metric = "gamma"', 'metric = "test_reward"', 1)
+        .replace('alternative = "less"', 'alternative = "greater"', 1)
+    )
+    text += (
+        '\n[conditions.s1-same]\nexperiment = "learn"\n'
+        'params = { scenario = "s1", iterations = 12, test_steps = 30, test_episodes = 1, '
+        "tau = 100 }\n"
+    )
+    text = text.replace(
+        '[[sensitivity]]\nparam = "tolerance"\nvalues = [0.3]\nclaims = ["gamma"]\nruns = 2\n', ""
+    )
+    proc = cli(
+        "study", str(_toml(text, tmp_path)), "--plan-runs", "--quiet", "--out", str(tmp_path / "o")
+    )
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 2, (out, err)
+    assert err.count("\n") == 1 and "cannot reach power" in err and "'gamma'" in err, err
+    assert (tmp_path / "o" / "power.csv").exists()  # what it found is written first

@@ -40,7 +40,11 @@ def add_parser(sub: Any) -> None:
     study.add_argument("--out", default="", help="results folder (default: a new one)")
     study.add_argument("--jobs", type=int, default=0, help="worker processes (0: one per core)")
     study.add_argument(
-        "--runs", type=int, default=0, help="runs per condition instead of the protocol's"
+        "--runs",
+        type=int,
+        default=0,
+        help="a quick look: this many runs per condition on the first confirmation seed, "
+        "without the sensitivity grid (the full study then runs nothing twice)",
     )
     study.add_argument(
         "--seeds",
@@ -72,7 +76,14 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--runs and --jobs must be >= 0")
     protocol = load_protocol(args.protocol or preset(args.preset))
     if args.runs:
-        protocol = protocol.with_runs(args.runs)
+        # A quick look: N runs per condition on the first confirmation seed, without the
+        # sensitivity grid; it reads effects, not verdicts (its folders are the full study's)
+        protocol = dataclasses.replace(
+            protocol.with_runs(args.runs),
+            confirmation=protocol.confirmation[:1],
+            sensitivity=(),
+            seeds_agree=1,
+        )
     out = Path(args.out) if args.out else default_out("study-")
     t0 = time.monotonic()
     bar = progress(f"study {protocol.name}", args.quiet)

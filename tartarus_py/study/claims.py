@@ -143,8 +143,7 @@ def evaluate(
         elif claim.test == "paired":
             b = values(claim.b)
             keys = sorted(set(a) & set(b))
-            # a run with no value on one side leaves its pair out; counted, never hidden
-            dropped = len(set(a) ^ set(b))
+            dropped = _dropped(a, b)
             av, bv = [a[k] for k in keys], [b[k] for k in keys]
             o = inference.paired(av, bv, claim.alternative, boot, _seed(claim, label), alpha)
         else:
@@ -201,6 +200,23 @@ def evaluate(
     if claim.structural:
         kind = "structural"
     return [row(o, verdict, label, _role(role, kind), o.effect, None), *controls]
+
+
+def _dropped(a: Values, b: Values) -> int:
+    """Pairs left out because one of their two runs had no value (a run that never held a
+    puck has no retention): counted, never hidden. Runs past the other condition's last one
+    are no pair at all (conditions may have different run counts), so per seed only runs up
+    to the shorter condition's last count."""
+    out = 0
+    for seed in {s for s, _ in a} | {s for s, _ in b}:
+        ra = {r for s, r in a if s == seed}
+        rb = {r for s, r in b if s == seed}
+        if not ra or not rb:
+            out += len(ra | rb)
+            continue
+        last = min(max(ra), max(rb))
+        out += sum(1 for r in ra ^ rb if r <= last)
+    return out
 
 
 def _verdict(p: float, p_other: float | None, alpha: float) -> str:

@@ -106,6 +106,29 @@ def _conditions(res: StudyResult) -> list[dict[str, Any]]:
     return out
 
 
+def _slim(row: dict[str, Any]) -> dict[str, Any]:
+    """A row for runs.jsonl.gz: all but each robot's repertoire, fitness curve and test path
+    (their events.jsonl in runs/ holds those)."""
+    keep = ("robot", "antibodies", "steps", "received", "adopted", "purged", "resets", "sources")
+    if "robots_detail" in row:
+        row = {**row, "robots_detail": [{k: d.get(k) for k in keep} for d in row["robots_detail"]]}
+    return row
+
+
+def _write_runs(res: StudyResult, path: Path) -> None:
+    """Every run the claims read, a line each, labelled with its condition and base seed."""
+    import gzip
+    import json
+
+    with atomic(path) as tmp, gzip.open(tmp, "wt") as fh:
+        for name, cond in sorted(res.conditions.items()):
+            for u in res.units[name]:
+                for r in u.rows():
+                    if r["run"] < cond.runs:
+                        line = {"condition": name, "base_seed": u.seed, **_slim(r)}
+                        fh.write(json.dumps(line, sort_keys=True) + "\n")
+
+
 def _sharing_groups(table: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Base learning conditions by (scenario, robots, sharing): the value-of-sharing figure."""
     groups = []
@@ -181,6 +204,7 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
             for m, v in c["means"].items()
         ],
     )
+    _write_runs(res, out / "runs.jsonl.gz")
     groups = _sharing_groups(table)
     _write_csv(
         out / "sharing.csv",
@@ -202,7 +226,8 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         f"{', '.join(map(str, pr.development))}; confirmation seeds: "
         f"{', '.join(map(str, pr.confirmation))}).",
         f"- α = {pr.alpha}, one-sided tests as the protocol states; 95 % bootstrap CIs over "
-        f"{pr.bootstrap} resamples; {pr.runs} runs per condition unless stated.",
+        f"{pr.bootstrap} resamples; each condition's runs per seed as the protocol states "
+        "(conditions.csv counts them).",
         "- Runs are paired by seed: run r of every condition uses the same derived seed where "
         "the swarm size is the same, and paired tests pair them.",
         f"- Verdicts: {', '.join(f'{k} {v}' for k, v in sorted(verdicts.items()))}.",
@@ -214,10 +239,12 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
             f"- **{broken} runs did not complete as planned** (docs/results.md, `complete`) "
             "and no claim uses them; the same command makes them again."
         )
-    floor = 0.5 ** min(c.runs for c in res.conditions.values())
+    # the fewest pairs a claim of the protocol's own conditions tests (pooled over seeds)
+    fewest = min(c.runs for c in pr.conditions.values()) * len(res.seeds)
+    floor = 0.5**fewest
     if floor >= pr.alpha:
         lines.append(
-            f"- **A quick look**: with {pr.runs} runs per condition no paired test can reach "
+            f"- **A quick look**: with {fewest} runs per condition no paired test can reach "
             f"p < {pr.alpha} (the smallest one-sided Wilcoxon p with n pairs is 2⁻ⁿ = "
             f"{floor:.3g}), so its verdicts say little; read the effects and their CIs."
         )
