@@ -57,7 +57,7 @@ def test_the_edges():
 # --- whole runs under other kernels ---------------------------------------------------------
 
 _RUN = r"""
-import hashlib, json, sys
+import hashlib, json, math, sys
 import numpy as np
 from tartarus_py.config import LearnConfig, LearnParams, SweepConfig
 from tartarus_py.experiments.orgate.runs import plan, run_one
@@ -75,7 +75,7 @@ a, b, x = rng.uniform(-1, 1, (40, 4)), rng.uniform(-1, 1, (4, 5)), rng.uniform(-
 probe = {
     "blas": hashlib.sha1((a @ b).tobytes()).hexdigest(),
     "simd": hashlib.sha1(np.tanh(x).tobytes()).hexdigest(),
-    "libm": hashlib.sha1(json.dumps([__import__("math").tanh(v) for v in x.tolist()]).encode()).hexdigest(),
+    "libm": hashlib.sha1(json.dumps([math.tanh(v) for v in x.tolist()]).encode()).hexdigest(),
 }
 json.dump({"rows": rows, "probe": probe}, sys.stdout, sort_keys=True)
 """
