@@ -80,7 +80,7 @@ def test_one_robot_trains_and_tests_end_to_end_through_the_emulated_brick(tmp_pa
     assert len(events) == 3 and events[0]["event"] == "created"
     row = _row(tmp_path / "r")
     (robot,) = row["robots_detail"]
-    assert row["body"] == "nxt" and robot["body"] == "nxt" and row["epsilon"] == 0.45
+    assert row["body"] == "nxt" and robot["body"] == "nxt" and row["epsilon"] == 0.5
     assert robot["antibodies"] >= 1 and robot["steps"] > 0
     # On a body without an arena the testing phase measures what the robot senses itself.
     assert isinstance(row["test"]["on"]["reward"], float)
