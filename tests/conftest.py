@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
 import signal
 import subprocess
@@ -44,6 +45,11 @@ def pytest_configure(config):
         "slow: starts processes, routers, namespaces or a browser, or runs for seconds; "
         "run with --full",
     )
+    config.addinivalue_line(
+        "markers",
+        "serial: measures liveness or timing under a known load; never runs beside another "
+        "test when pytest-xdist runs tests in parallel (-n)",
+    )
     settings.load_profile("ci" if config.getoption("--full") else "dev")
 
 
@@ -62,6 +68,27 @@ def pytest_report_header(config):
     if not (config.getoption("--full") or config.getoption("-m")):
         return "tier: fast (in-process tests); --full runs every tier, as CI does"
     return None
+
+
+@pytest.fixture(autouse=True)
+def _serial_alone(request, tmp_path_factory):
+    """With pytest-xdist (-n 2), a test marked `serial` runs while no other test does; every
+    other test shares. A readers-writer lock on files every worker sees (the session's temp
+    folder), with a turnstile so a waiting serial test is not starved by the others."""
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the workers' folders share it
+    serial = request.node.get_closest_marker("serial") is not None
+    with open(base / "serial.turnstile", "a") as gate, open(base / "serial.lock", "a") as lock:
+        fcntl.flock(gate, fcntl.LOCK_EX)
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX if serial else fcntl.LOCK_SH)
+        finally:
+            fcntl.flock(gate, fcntl.LOCK_UN)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def live_children(pid: int | None = None) -> list[int]:

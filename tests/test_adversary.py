@@ -151,6 +151,7 @@ def test_replays_forgeries_odd_ids_floods_and_forged_replies_change_nothing(tmp_
     _report("frames, tokens, replies, ids, floods", evil.tried)
 
 
+@pytest.mark.serial  # liveness under load: issue 21, point 9
 def test_a_sigstopped_node_is_evicted_as_hung_and_the_run_completes(tmp_path, marker):
     mark, env = marker
     env = {**env, **SWARM}

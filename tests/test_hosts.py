@@ -94,6 +94,7 @@ def test_hosts_run_a_sweep_through_chained_routers_and_extra_agents_are_refused(
 
 
 @pytest.mark.skipif(netns_reason() is not None, reason=str(netns_reason()))
+@pytest.mark.serial  # liveness under load: issue 21, point 9
 def test_sixty_nodes_over_three_namespaced_hosts_agree_with_sim_and_survive_a_dead_host(
     tmp_path, marker
 ):

@@ -7,7 +7,7 @@ import os
 import signal
 import subprocess
 import time
-from statistics import fmean
+from statistics import fmean, stdev
 
 import pytest
 from conftest import cli, marked_processes
@@ -192,6 +192,7 @@ def test_twelve_robot_processes_share_by_ipkts_over_the_rewired_topology(tmp_pat
     assert marked_processes(mark) == []
 
 
+@pytest.mark.serial  # liveness under load: issue 21, point 9
 def test_a_hundred_robot_processes_share_by_broadcast(tmp_path, marker):
     _, env = marker
     out = tmp_path / "o"
@@ -368,6 +369,7 @@ def test_a_robot_joins_a_run_and_takes_its_id_from_the_controller(tmp_path, mark
     assert {r["robot"]: r["sources"] for r in row["robots_detail"]}.get(1) in ([0], [])
 
 
+@pytest.mark.serial  # liveness under load: issue 21, point 9
 def test_robots_learn_on_without_the_router_and_share_again_when_it_is_back(tmp_path, marker):
     _, env = marker
     env = {**env, "TARTARUS_SWARM_KEY": "ab" * 32}
@@ -430,14 +432,23 @@ def test_robots_learn_on_without_the_router_and_share_again_when_it_is_back(tmp_
 # --- agreement with the sim backend ---------------------------------------------------------
 
 
-def _within(values, reference):
-    """The mean of `values` lies within the range of `reference`."""
-    return min(reference) <= fmean(values) <= max(reference)
+def _agrees(values, reference):
+    """The mean of `values` is within four standard errors of the mean of `reference`.
+
+    The standard error is that of a difference of means, with the reference's spread: a
+    zenoh run is not bit-identical to a sim run (timing decides who hears what), so the
+    check is of the distribution. Eight sim runs spanned 0.40-0.51 in reward where forty
+    span 0.34-0.65, so a range of a few runs is no reference (CI once failed on 0.61).
+    """
+    spread = stdev(reference) * (1 / len(values) + 1 / len(reference)) ** 0.5
+    return abs(fmean(values) - fmean(reference)) <= 4 * spread
 
 
 def test_the_agreement_check_fails_on_results_outside_the_spread():
-    assert _within([5.0, 6.0], [4.0, 5.0, 7.0])
-    assert not _within([9.0, 8.0], [4.0, 5.0, 7.0])
+    reference = [0.34, 0.41, 0.44, 0.46, 0.50, 0.52, 0.55, 0.65]
+    assert _agrees([0.61, 0.47], reference)
+    assert not _agrees([0.80, 0.85], reference)  # a different learner
+    assert not _agrees([4.0, 4.1], [5.0, 5.1, 5.2, 4.9, 5.0, 5.1])
 
 
 def test_zenoh_robot_swarms_agree_with_sim_robot_swarms(tmp_path, marker):
@@ -446,7 +457,7 @@ def test_zenoh_robot_swarms_agree_with_sim_robot_swarms(tmp_path, marker):
     flags += ["--test-steps", "300", "--test-episodes", "1", "--ipkts", "2"]
     for sharing in ("bcast", "ipkt"):
         runs = {}
-        for backend, n in (("sim", 8), ("zenoh", 2)):
+        for backend, n in (("sim", 24), ("zenoh", 2)):
             out = tmp_path / f"{sharing}-{backend}"
             proc = cli(
                 "learn", "--backend", backend, "--sharing", sharing, "--runs", str(n),
@@ -459,4 +470,4 @@ def test_zenoh_robot_swarms_agree_with_sim_robot_swarms(tmp_path, marker):
         assert all(r["backend"] == "zenoh" and r["dead_nodes"] == [] for r in zen)
         assert set(sim[0]) == set(zen[0])  # one schema
         for measure in (lambda r: r["antibodies"], lambda r: r["test"]["on"]["reward"]):
-            assert _within([measure(r) for r in zen], [measure(r) for r in sim]), sharing
+            assert _agrees([measure(r) for r in zen], [measure(r) for r in sim]), sharing
