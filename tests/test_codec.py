@@ -219,3 +219,34 @@ def test_an_ipkt_with_absurd_hops_or_history_is_a_schema_rejection():
             codec.decode(codec.encode(0, Migrate(ipkt=bad)))
         assert exc.value.reason in reasons
     assert codec.decode(codec.encode(0, Migrate(ipkt=ok))).msg.ipkt == ok
+
+
+def test_a_signed_frame_nested_thousands_deep_is_a_schema_rejection_not_a_crash():
+    # A swarm member's report whose result nests 3,000 deep: msgspec raises RecursionError,
+    # which must not escape the codec (it once ended a sweep with a traceback).
+    from tartarus_py.backends.zenoh.control import Channels, Report
+    from tartarus_py.core.record import NodeReport
+
+    deep: object = 0
+    for _ in range(3000):
+        deep = {"x": deep}
+    raw = msgspec.msgpack.Encoder().encode  # the codec's encoder would recurse as well
+    ch = Channels(b"k" * 32, 1)
+    report = NodeReport(1, {}, 0, 0, 0, 0, {}, result={"x": 1})
+    frame = ch.seal("report", Report(report=report))
+    body = raw(
+        [
+            1,
+            10**15,
+            {
+                "type": "report",
+                "report": {**msgspec.to_builtins(report), "result": {"x": "PLACEHOLDER"}},
+            },
+        ]
+    )
+    body = body.replace(msgspec.msgpack.encode("PLACEHOLDER"), b"\x81\xa1x" * 2999 + b"\x00")
+    codec = ch.codecs["report"]
+    with pytest.raises(Rejected) as exc:
+        codec.decode(codec.mac(body) + body)
+    assert exc.value.reason == "schema" and "Recursion" in str(exc.value)
+    assert codec.decode(frame).msg.report == report

@@ -39,7 +39,8 @@ def run_key(swarm_key: bytes, run: str, nonce: bytes) -> bytes:
 
 
 class Rejected(Exception):
-    """A frame from the network was refused; `reason` is one of short, size, mac, schema."""
+    """A frame from the network was refused; `reason` is one of short, size, mac, schema
+    (anything the parser raised on a frame whose MAC held)."""
 
     def __init__(self, reason: str, detail: str = "") -> None:
         super().__init__(f"{reason}: {detail}" if detail else reason)
@@ -106,6 +107,8 @@ class Codec:
             raise Rejected("mac")
         try:
             return self._dec.decode(body)
-        except (msgspec.DecodeError, msgspec.ValidationError) as exc:
-            # Only reachable with a valid MAC, i.e. a buggy or compromised swarm member.
-            raise Rejected("schema", str(exc)) from None
+        except Exception as exc:  # noqa: BLE001 - whatever a frame makes the parser do
+            # Only reachable with a valid MAC, i.e. a buggy or compromised swarm member. Not
+            # only msgspec's own errors: a value nested thousands deep is a RecursionError,
+            # and no frame may end a run (docs/zenoh.md, "Frames and identities").
+            raise Rejected("schema", f"{type(exc).__name__}: {exc}"[:200]) from None

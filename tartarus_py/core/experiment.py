@@ -11,16 +11,17 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+from tartarus_py.core.bounds import json_problem
 from tartarus_py.core.node import NodeLogic
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.topology import Topology
 from tartarus_py.core.wire import Wire
 
-__all__ = ["Experiment", "Plan", "build_topology"]
+__all__ = ["ChecksResults", "Experiment", "Plan", "build_topology", "result_problem"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +52,26 @@ def build_topology(plan: Plan, seeds: RunSeeds) -> Topology:
         rewire=plan.rewire,
         fraction=plan.rewire_fraction,
     )
+
+
+@runtime_checkable
+class ChecksResults(Protocol):
+    """An experiment that checks a node's reported `result` against its own schema before a
+    row is built from it (a zenoh node may be compromised: docs/zenoh.md, "Frames and
+    identities"). Any result is first checked to be bounded JSON (core/bounds.py)."""
+
+    def check_result(self, node: int, result: dict[str, Any]) -> str | None:
+        """Why node `node`'s `result` is not one this experiment's nodes make, or None."""
+        ...
+
+
+def result_problem(experiment: Any, node: int, result: dict[str, Any]) -> str | None:
+    """Why a reported result may not reach a results row (bounds, then the experiment's own
+    schema), or None."""
+    problem = json_problem(result)
+    if problem is None and isinstance(experiment, ChecksResults):
+        problem = experiment.check_result(node, result)
+    return problem
 
 
 class Experiment(Protocol):

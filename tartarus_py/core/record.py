@@ -20,24 +20,29 @@ from tartarus_py.core.trace import RunTrace
 
 __all__ = ["NodeReport", "RunRecord", "node_report", "solved_curve"]
 
-_Count = Annotated[int, msgspec.Meta(ge=0)]
+_Count = Annotated[int, msgspec.Meta(ge=0, le=2**53)]  # exact in JSON
+_Seconds = Annotated[float, msgspec.Meta(ge=0, le=2.0**40)]  # finite: NaN fails ge
+_Reason = Annotated[str, msgspec.Meta(max_length=64)]
 
 
 class NodeReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     """One node's final counters: per kind [sends, receives, bytes_sent, bytes_received]."""
 
     node: Annotated[int, msgspec.Meta(ge=0, le=2**31)]
-    by_kind: dict[str, Annotated[list[_Count], msgspec.Meta(min_length=4, max_length=4)]]
+    by_kind: Annotated[
+        dict[_Reason, Annotated[list[_Count], msgspec.Meta(min_length=4, max_length=4)]],
+        msgspec.Meta(max_length=64),
+    ]
     evaluations: _Count
     migrations: _Count
     hello_rounds: _Count
     undeliverable: _Count
-    rejected: dict[str, _Count]
-    cpu_s: Annotated[float, msgspec.Meta(ge=0)] = 0.0  # the node process's CPU time (zenoh)
+    rejected: Annotated[dict[_Reason, _Count], msgspec.Meta(max_length=256)]
+    cpu_s: _Seconds = 0.0  # the node process's CPU time (zenoh)
     result: dict[str, Any] = {}  # the experiment's record of the node (JSON-like)
-    lag: Annotated[float, msgspec.Meta(ge=0)] = 0.0  # most iterations behind its schedule
+    lag: _Seconds = 0.0  # most iterations behind its schedule
     # CPU seconds from go by part (zenoh: backends/zenoh/meter.py): 'run', 'zenoh-threads', ...
-    cpu: dict[str, Annotated[float, msgspec.Meta(ge=0)]] = {}
+    cpu: Annotated[dict[_Reason, _Seconds], msgspec.Meta(max_length=16)] = {}
     # With --trace on zenoh: the node's trace part, packed (core/trace.py; b"": none)
     trace: Annotated[bytes, msgspec.Meta(max_length=1 << 20)] = b""
 
@@ -90,6 +95,8 @@ class RunRecord:
     rejected: dict[str, int] = field(default_factory=dict)  # refused by the driver itself
     dead_nodes: list[int] = field(default_factory=list)
     hung_nodes: list[int] = field(default_factory=list)  # alive but silent: evicted (zenoh)
+    # node -> why its report was refused (zenoh: a result off its schema, two different reports)
+    invalid_reports: dict[int, str] = field(default_factory=dict)
     hosts: dict[str, list[int]] = field(default_factory=dict)  # host agent -> its nodes (zenoh)
     router_lost: bool = False  # the controller lost its router for good: the run was cut short
     ipkts_lost: int = 0  # iPkts held by nodes that died

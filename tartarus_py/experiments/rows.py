@@ -151,6 +151,10 @@ def completeness(record: RunRecord, receives: int, rejected: Any, params: Any) -
     missing = sum(1 for i in range(n) if i not in record.reports)
     if missing:
         why.append(f"{missing} reports missing")
+    for node, reason in list(record.invalid_reports.items())[:5]:
+        why.append(f"report of node {node} refused: {reason}")
+    if not missing:  # a node that never reported sent frames nobody counted
+        why += counter_problems(record)[:5]
     if record.ipkts_lost:
         why.append(f"{record.ipkts_lost} iPkts lost")
     if refused > REFUSED_BOUND * max(receives + refused, 1):
@@ -159,6 +163,22 @@ def completeness(record: RunRecord, receives: int, rejected: Any, params: Any) -
     if lag > getattr(params, "rewire_every", float("inf")):
         why.append(f"nodes {lag:.0f} iterations behind the clock")
     return {"complete": not why, "incomplete": why}
+
+
+def counter_problems(record: RunRecord) -> list[str]:
+    """Self-reported counters that cannot both be true: a node received more frames (or bytes)
+    of a kind than every other node together sent. Each send counts at most one receive at
+    each receiver (core/accounting.py), so on an honest run this never happens; a node that
+    inflates its counters, or frames signed by a node that did not count them, are named."""
+    out = []
+    for kind in record.kinds:
+        counts = {i: r.by_kind.get(kind, (0, 0, 0, 0)) for i, r in record.reports.items()}
+        sent = sum(c[0] for c in counts.values())
+        sent_b = sum(c[2] for c in counts.values())
+        for i, c in sorted(counts.items()):
+            if c[1] > sent - c[0] or c[3] > sent_b - c[2]:
+                out.append(f"node {i} counts more {kind} received than the others sent")
+    return out
 
 
 def lag_warning(rows: list[dict[str, Any]]) -> str | None:

@@ -121,10 +121,14 @@ class HostAgent:
                 frame = None
             if frame is not None:
                 f = self.signer.open(frame, self.rejected)
+                code = None
                 if f is not None:
-                    code = self._handle(f.src, f.msg, s)
-                    if code is not None:
-                        return code
+                    try:
+                        code = self._handle(f.src, f.msg, s)
+                    except Exception:  # noqa: BLE001 - a signed frame no check refused
+                        self.rejected["error"] += 1
+                if code is not None:
+                    return code
             for k, proc in list(self.procs.items()):
                 if proc.exitcode is not None:
                     proc.join()

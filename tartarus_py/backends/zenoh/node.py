@@ -30,7 +30,6 @@ from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import msgspec
 import numpy as np
 import zenoh
 
@@ -49,13 +48,14 @@ from tartarus_py.backends.zenoh.join import ask, claim_id, fetch_spec, find_run
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.links import Links
 from tartarus_py.backends.zenoh.meter import Meter, TimedCodec
+from tartarus_py.backends.zenoh.reports import with_trace
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.core.accounting import Accounting
-from tartarus_py.core.codec import MAX_FRAME, run_key
+from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter
-from tartarus_py.core.record import node_report
+from tartarus_py.core.record import NodeReport, node_report
 from tartarus_py.core.seeds import RunSeeds
-from tartarus_py.core.trace import Recorder, pack
+from tartarus_py.core.trace import Recorder
 
 if TYPE_CHECKING:
     from tartarus_py.backends.zenoh.process import NodeArgs
@@ -81,6 +81,7 @@ class NodeDriver:
         self.t0: float | None = None
         self.period = 1.0
         self.quiesced = self.stopped = self.started = self.collect = False
+        self.reported: NodeReport | None = None  # the report, once made (it is made once)
         self.iterations = 0
         self.lag = 0.0
         self.last_status: tuple | None = None
@@ -216,7 +217,10 @@ class NodeDriver:
                 item = inbox.control()
                 if item is None:
                     break
-                self._handle(*item)
+                try:
+                    self._handle(*item)
+                except Exception:  # noqa: BLE001 - a signed frame no check refused
+                    self.rejected[f"{item[0]}-error"] += 1
             frame = inbox.frame()
             if frame is None and not inbox.cq:
                 inbox.wait(self._wait())
@@ -227,7 +231,10 @@ class NodeDriver:
             # control frames interrupt it.
             handled = 0
             while frame is not None:
-                deliver(frame[0], (me,), frame[1], admit)
+                try:
+                    deliver(frame[0], (me,), frame[1], admit)
+                except Exception:  # noqa: BLE001 - counted: no peer's frame may end this node
+                    self.rejected["handler-error"] += 1
                 handled += 1
                 if handled >= DATA_BUDGET or inbox.cq:
                     break
@@ -390,7 +397,18 @@ class NodeDriver:
             except Exception:  # noqa: BLE001 - no router now: sent again within a second
                 pass
 
+    def _send_report(self, report: NodeReport) -> None:
+        self.session.put(
+            self.keys.report(self.me),
+            self.plane.seal("report", Report(report=report)),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )
+
     def _report(self) -> None:
+        # Asked again, the same report: a second, different one is a forgery (reports.py).
+        if self.reported is not None:
+            self._send_report(self.reported)
+            return
         with self.inbox.lock:
             dropped = Counter(self.inbox.dropped)
         report = node_report(
@@ -403,21 +421,9 @@ class NodeDriver:
             cpu=self.meter.parts(),
         )
         if self.recorder is not None:
-            # The trace part fits in what the report leaves of a control frame; a bigger one
-            # is left out (the controller lists the node as lost) and the report still goes.
-            trace = pack(self.recorder.part())
-            room = MAX_FRAME - len(self.plane.seal("report", Report(report=report))) - 64
-            if len(trace) <= room:
-                report = msgspec.structs.replace(report, trace=trace)
-            else:
-                report = msgspec.structs.replace(
-                    report, rejected={**report.rejected, "trace-oversize": 1}
-                )
-        self.session.put(
-            self.keys.report(self.me),
-            self.plane.seal("report", Report(report=report)),
-            congestion_control=zenoh.CongestionControl.BLOCK,
-        )
+            report = with_trace(report, self.recorder, self.plane)
+        self.reported = report
+        self._send_report(report)
         if self.args.out:
             tmp = Path(self.args.out) / "result.json.tmp"
             tmp.write_text(json.dumps({"run": self.keys.run, "node": self.me, **report.result}))

@@ -47,6 +47,7 @@ def run_record(run: Any, end_t: float, launch_s: float, wall_s: float) -> RunRec
         rejected=dict(run.rejected),
         dead_nodes=sorted(run.dead),
         hung_nodes=sorted(run.hung),
+        invalid_reports=dict(sorted(run.invalid.items())),
         hosts=run.placed,
         router_lost=run.beats.router_lost,
         ipkts_lost=sum(run.state[i].residents for i in run.dead if i in run.state),

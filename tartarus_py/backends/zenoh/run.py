@@ -54,11 +54,12 @@ from tartarus_py.backends.zenoh.process import (
 )
 from tartarus_py.backends.zenoh.process import main as node_main
 from tartarus_py.backends.zenoh.record import run_record
+from tartarus_py.backends.zenoh.reports import ReportBook
 from tartarus_py.backends.zenoh.session import ZenohError, direct
 from tartarus_py.backends.zenoh.watch import WATCH_S, snapshot
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.experiment import Experiment, build_topology
-from tartarus_py.core.record import NodeReport, RunRecord
+from tartarus_py.core.record import RunRecord
 from tartarus_py.core.seeds import RunSeeds
 
 __all__ = ["ZenohRun"]
@@ -118,8 +119,9 @@ class ZenohRun:
         self.state: dict[int, Status] = {}
         self.progress: dict[int, tuple[int, bool, float]] = {}
         self.events: list[tuple[float, int, bool]] = []
-        self.reports: dict[int, NodeReport] = {}
         self.rejected: Counter[str] = Counter()
+        self.book = ReportBook(experiment, self.rejected)
+        self.reports, self.invalid = self.book.reports, self.book.invalid
         self.stopping = False
         self.t0: float | None = None
         self.watch_at, self.phase = 0.0, "starting"
@@ -345,7 +347,11 @@ class ZenohRun:
         except queue.Empty:
             return
         for _ in range(PUMP_BUDGET):
-            self._handle(*item)
+            try:
+                self._handle(*item)
+            except Exception:  # noqa: BLE001 - a signed frame a check above missed
+                # Counted, never raised: nothing a node sends may end the run.
+                self.rejected[f"{item[0]}-error"] += 1
             try:
                 item = self.q.get_nowait()
             except queue.Empty:
@@ -374,7 +380,7 @@ class ZenohRun:
                 self.state[msg.node] = msg
                 self.events.append((msg.t, msg.node, msg.solved))
         elif isinstance(msg, Report) and msg.report.node == node:
-            self.reports[node] = msg.report
+            self.book.take(node, msg.report)
         else:
             self.rejected[f"{channel}-source"] += 1
 

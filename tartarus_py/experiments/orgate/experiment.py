@@ -13,6 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import msgspec
 import numpy as np
 
 from tartarus_py.agents.es import OnlineES
@@ -23,7 +24,7 @@ from tartarus_py.core import plugins
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.wire import Wire
 from tartarus_py.experiments.base import SpecExperiment, make_plan
-from tartarus_py.experiments.orgate.nodes import BroadcastNode, Controller, IPMNode
+from tartarus_py.experiments.orgate.nodes import BroadcastNode, Controller, IPMNode, OrGateResult
 from tartarus_py.ipm.host import IPktHost
 from tartarus_py.ipm.messages import MESSAGES
 from tartarus_py.scenarios.orgate import OrGate
@@ -82,6 +83,14 @@ class OrGateSharing(SpecExperiment):
             label=f"n{spec.nodes}-{spec.scheme}{spec.ipkts}-r{spec.run}",
             stop_solved=needed(spec.nodes, p.solved_share) if p.until == "converged" else None,
         )
+
+    def check_result(self, node: int, result: dict[str, Any]) -> str | None:
+        """A node's lineage log against its schema (core/experiment.py ChecksResults)."""
+        try:
+            msgspec.convert(result, OrGateResult)
+        except msgspec.ValidationError as exc:
+            return f"result: {exc}"[:200]
+        return None
 
     # --- nodes ---------------------------------------------------------------------------------
 

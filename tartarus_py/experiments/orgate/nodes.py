@@ -11,7 +11,7 @@ lineage, if it keeps one (docs/interpretations.md, "Lineage and the no-sharing c
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Annotated, Any, ClassVar, Literal
 
 import msgspec
 import numpy as np
@@ -21,7 +21,22 @@ from tartarus_py.core.node import NodeBase
 from tartarus_py.ipm.host import IPktHost, answer_hello
 from tartarus_py.ipm.ipkt import Payload
 
-__all__ = ["BroadcastNode", "Controller", "IPMNode"]
+__all__ = ["BroadcastNode", "Controller", "IPMNode", "OrGateResult"]
+
+
+_Print = Annotated[str, msgspec.Meta(pattern="^[0-9a-f]{16}$")] | None  # a fingerprint or none
+_Time = Annotated[float, msgspec.Meta(ge=0, le=2.0**40)]
+
+
+class OrGateResult(msgspec.Struct, forbid_unknown_fields=True):
+    """What a node reports (`result()`), as the controller checks it: its lineage log, each
+    record [t, fingerprint, parent, via] (agents/social.py, Lineage), and records dropped."""
+
+    lineage: Annotated[
+        list[tuple[_Time, _Print, _Print, Literal["own", "shared"]]],
+        msgspec.Meta(max_length=1 << 16),
+    ] = []
+    lineage_dropped: Annotated[int, msgspec.Meta(ge=0, le=2**53)] = 0
 
 
 class Controller(msgspec.Struct, frozen=True, tag="ctl", forbid_unknown_fields=True):

@@ -28,6 +28,7 @@ from tartarus_py.core.wire import Wire
 from tartarus_py.experiments.base import SpecExperiment, make_plan, policy_programs
 from tartarus_py.experiments.robots.bodies import make_body
 from tartarus_py.experiments.robots.node import Antibodies, RobotNode, Trainer
+from tartarus_py.experiments.robots.results import check_robot_result
 from tartarus_py.experiments.robots.testing import test_phase
 from tartarus_py.ipm.host import IPktHost
 from tartarus_py.ipm.messages import MESSAGES
@@ -158,6 +159,10 @@ class LearningRobots(SpecExperiment):
         )
         # What one robot's antibody must reach to be shared, and an iPkt's trigger.
         self.share_c = p.share_concentration * self.scenario.max_reward * p.tau
+
+    def check_result(self, node: int, result: dict[str, Any]) -> str | None:
+        """A robot's reported result against its schema (core/experiment.py ChecksResults)."""
+        return check_robot_result(node, result)
 
     # --- robots --------------------------------------------------------------------------------
 

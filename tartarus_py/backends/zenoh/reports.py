@@ -1,0 +1,59 @@
+"""The nodes' final reports of a zenoh run, as the controller takes them, and the trace part a
+node puts in its own (docs/zenoh.md, "Frames and identities").
+
+A node reports once. The controller keeps a node's first report whose result passes the checks
+(bounded JSON, then the experiment's schema: core/experiment.py `result_problem`); a refused
+one is counted and, if no good one follows, named in the row's `incomplete`. A second report
+of a node that differs from the first is a conflict (a node account in two hands): counted,
+and the row is incomplete.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from typing import Any
+
+import msgspec
+
+from tartarus_py.backends.zenoh.control import Report
+from tartarus_py.core.codec import MAX_FRAME
+from tartarus_py.core.experiment import result_problem
+from tartarus_py.core.record import NodeReport
+from tartarus_py.core.trace import pack
+
+__all__ = ["ReportBook", "with_trace"]
+
+
+class ReportBook:
+    """The reports the controller has taken (`reports`) and why others were refused
+    (`invalid`: node -> reason), refusals counted in `rejected`."""
+
+    def __init__(self, experiment: Any, rejected: Counter[str]) -> None:
+        self.experiment = experiment
+        self.rejected = rejected
+        self.reports: dict[int, NodeReport] = {}
+        self.invalid: dict[int, str] = {}
+
+    def take(self, node: int, report: NodeReport) -> None:
+        problem = result_problem(self.experiment, node, report.result)
+        if problem is not None:
+            self.rejected["report-invalid"] += 1
+            self.invalid.setdefault(node, problem)
+            return
+        kept = self.reports.get(node)
+        if kept is None:
+            self.reports[node] = report
+            self.invalid.pop(node, None)  # a forgery refused before: counted, not the run's
+        elif kept != report:  # asked again, an honest node sends the same report again
+            self.rejected["report-conflict"] += 1
+            self.invalid[node] = "two different reports"
+
+
+def with_trace(report: NodeReport, recorder: Any, plane: Any) -> NodeReport:
+    """`report` with the node's trace part, if it fits in what the report leaves of a control
+    frame; a bigger one is left out (the controller lists the node as lost)."""
+    trace = pack(recorder.part())
+    room = MAX_FRAME - len(plane.seal("report", Report(report=report))) - 64
+    if len(trace) <= room:
+        return msgspec.structs.replace(report, trace=trace)
+    return msgspec.structs.replace(report, rejected={**report.rejected, "trace-oversize": 1})
