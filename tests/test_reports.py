@@ -84,6 +84,9 @@ def test_the_book_keeps_the_first_good_report_and_names_a_conflict():
     assert book.reports[0] is rep and book.invalid == {} and rejected["report-invalid"] == 1
     book.take(0, msgspec.structs.replace(rep, evaluations=rep.evaluations + 1))
     assert book.invalid == {0: "two different reports"} and rejected["report-conflict"] == 1
+    assert 0 not in book.reports  # neither reaches the row
+    book.take(0, rep)
+    assert 0 not in book.reports and rejected["report-conflict"] == 2
 
 
 def test_inflated_counters_make_the_row_incomplete_and_name_the_node():

@@ -99,7 +99,7 @@ class Status(msgspec.Struct, frozen=True, tag="status", forbid_unknown_fields=Tr
     when it changes, and every half second."""
 
     node: _Id
-    t: float
+    t: Annotated[float, msgspec.Meta(ge=0, le=2.0**40)]  # finite: NaN fails `ge`
     solved: bool
     residents: _Count
     done: bool

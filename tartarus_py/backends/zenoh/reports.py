@@ -5,7 +5,7 @@ A node reports once. The controller keeps a node's first report whose result pas
 (bounded JSON, then the experiment's schema: core/experiment.py `result_problem`); a refused
 one is counted and, if no good one follows, named in the row's `incomplete`. A second report
 of a node that differs from the first is a conflict (a node account in two hands): counted,
-and the row is incomplete.
+and neither report reaches the row, which is incomplete.
 """
 
 from __future__ import annotations
@@ -21,7 +21,9 @@ from tartarus_py.core.experiment import result_problem
 from tartarus_py.core.record import NodeReport
 from tartarus_py.core.trace import pack
 
-__all__ = ["ReportBook", "with_trace"]
+__all__ = ["CONFLICT", "ReportBook", "with_trace"]
+
+CONFLICT = "two different reports"
 
 
 class ReportBook:
@@ -35,6 +37,9 @@ class ReportBook:
         self.invalid: dict[int, str] = {}
 
     def take(self, node: int, report: NodeReport) -> None:
+        if self.invalid.get(node) == CONFLICT:
+            self.rejected["report-conflict"] += 1
+            return
         problem = result_problem(self.experiment, node, report.result)
         if problem is not None:
             self.rejected["report-invalid"] += 1
@@ -45,8 +50,10 @@ class ReportBook:
             self.reports[node] = report
             self.invalid.pop(node, None)  # a forgery refused before: counted, not the run's
         elif kept != report:  # asked again, an honest node sends the same report again
+            # Which is the node's own is not known: neither reaches the row.
             self.rejected["report-conflict"] += 1
-            self.invalid[node] = "two different reports"
+            self.invalid[node] = CONFLICT
+            del self.reports[node]
 
 
 def with_trace(report: NodeReport, recorder: Any, plane: Any) -> NodeReport:

@@ -112,14 +112,14 @@ class ZenohRun:
         self.alive: set[int] = set()  # nodes whose signed readiness has come
         self.beats = Heartbeats(plan.period, launcher.z.router_grace)
         self.hung: set[int] = set()
-        self.beat_at = 0.0
-        self.router_checked_at = 0.0
+        self.beat_at = self.router_checked_at = 0.0
         self.slots = JoinSlots(self.run_id, self.n, self.join)
         self.dead: dict[int, float] = {}
         self.state: dict[int, Status] = {}
         self.progress: dict[int, tuple[int, bool, float]] = {}
         self.events: list[tuple[float, int, bool]] = []
         self.rejected: Counter[str] = Counter()
+        self.ahead = 2 * AHEAD * plan.rewire_every + 5.0 / plan.period  # skew: status-time
         self.book = ReportBook(experiment, self.rejected)
         self.reports, self.invalid = self.book.reports, self.book.invalid
         self.stopping = False
@@ -349,8 +349,7 @@ class ZenohRun:
         for _ in range(PUMP_BUDGET):
             try:
                 self._handle(*item)
-            except Exception:  # noqa: BLE001 - a signed frame a check above missed
-                # Counted, never raised: nothing a node sends may end the run.
+            except Exception:  # noqa: BLE001 - counted: nothing a node sends may end the run
                 self.rejected[f"{item[0]}-error"] += 1
             try:
                 item = self.q.get_nowait()
@@ -368,7 +367,9 @@ class ZenohRun:
         if env is None:
             return
         msg = env.msg
-        if isinstance(msg, Status) and msg.node == node:
+        if isinstance(msg, Status) and msg.t > self._now() + self.ahead:
+            self.rejected["status-time"] += 1  # a time the run's clock has not reached
+        elif isinstance(msg, Status) and msg.node == node:
             if self.beats.beat(node, time.monotonic()):
                 with self.lock:
                     self.alive.add(node)

@@ -1,0 +1,161 @@
+"""The insider suite: a compromised robot, logged in as a real node account with the swarm key
+and the run key (it fetches the spec as any node does), attacks a real run of real processes
+over loopback (docs/zenoh.md, "Frames and identities").
+
+Each attack is refused and counted under its reason. One that a node account can only cost
+a run (a report it makes up for its own node, which disagrees with the honest one) marks that
+row incomplete, naming the node; every other leaves the run complete with the honest figures.
+"""
+
+from __future__ import annotations
+
+import queue
+
+import msgspec
+import pytest
+import zenoh
+from conftest import cli
+from test_zenoh import _rows, _wait_alive, router, secure_files
+
+from tartarus_py.backends.zenoh.control import ControlEnvelope, Report
+from tartarus_py.backends.zenoh.join import fetch_spec
+from tartarus_py.backends.zenoh.keys import Keys
+from tartarus_py.backends.zenoh.session import client_config, node_password, open_session
+from tartarus_py.config import ZenohSettings
+from tartarus_py.core.codec import Codec, run_key
+from tartarus_py.core.record import NodeReport
+
+pytestmark = pytest.mark.slow
+
+KEY = "5a" * 32
+NODES, ME = 4, 1  # the insider holds node 1's account
+
+
+class Insider:
+    """Node ME's account, the swarm key and the run key: signs what it likes on ME's keys."""
+
+    def __init__(self, session, watcher, run: str, loc: str) -> None:
+        self.s, self.keys = session, Keys(run)
+        spec = fetch_spec(session, bytes.fromhex(KEY), self.keys, loc, 5.0)
+        key = run_key(bytes.fromhex(KEY), run, spec.nonce)
+        self.codecs = {
+            c: Codec(key, ControlEnvelope, channel=c.encode()) for c in ("status", "report")
+        }
+        self.tried: list[str] = []
+        self.seq = self._honest_seq(watcher)
+
+    def _honest_seq(self, watcher) -> int:
+        """The number the honest node ME signs with now (the insider is on that robot)."""
+        got: queue.SimpleQueue = queue.SimpleQueue()
+        sub = watcher.declare_subscriber(
+            self.keys.status(ME), lambda x: got.put(x.payload.to_bytes())
+        )
+        try:
+            return self.codecs["status"].decode(got.get(timeout=10)).seq
+        finally:
+            sub.undeclare()
+
+    def put(self, name: str, channel: str, body: bytes) -> None:
+        """Sign `body` (an encoded ControlEnvelope) and put it on ME's key of `channel`."""
+        self.tried.append(name)
+        key = self.keys.status(ME) if channel == "status" else self.keys.report(ME)
+        frame = self.codecs[channel].mac(body) + body
+        self.s.put(key, frame, congestion_control=zenoh.CongestionControl.BLOCK)
+
+    def envelope(self, msg, seq: int | None = None) -> bytes:
+        """A well-formed envelope of `msg` (a dict or a struct, encoded as is)."""
+        self.seq += 1
+        return msgspec.msgpack.encode([ME, self.seq if seq is None else seq, msg])
+
+
+def _nested(depth: int) -> bytes:
+    """msgpack of {"x": {"x": ... 0}} `depth` deep, written out (an encoder would recurse)."""
+    return b"\x81\xa1x" * depth + b"\x00"
+
+
+def _report(**changes) -> Report:
+    """A report as node ME, any values (encoding checks nothing: the receiver must)."""
+    fields = dict(node=ME, by_kind={}, evaluations=0, migrations=0, hello_rounds=0)
+    fields.update(undeliverable=0, rejected={})
+    return Report(report=NodeReport(**{**fields, **changes}))
+
+
+def _run(env, loc, users, master, out, *extra):
+    return cli(
+        "emulate", "--backend", "zenoh", "--connect", loc, "--user", "controller",
+        "--password", "cpw", "--node-password-file", str(master), "--acl", "on",
+        "--nodes", str(NODES), "--schemes", "ipkt", "--ipkts", "1", "--runs", "1",
+        "--until", "cap", "--iterations", "80", "--period", "0.05", "--quiet",
+        "--out", str(out), *extra, env=env,
+    )  # fmt: skip
+
+
+def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker):
+    _, env = marker
+    env = {**env, "TARTARUS_SWARM_KEY": KEY}
+    users, master = secure_files(tmp_path)
+    acl = ["--users-file", str(users), "--acl", "on", "--user", "controller"]
+    acl += ["--node-accounts", str(NODES), "--node-password-file", str(master)]
+    z = ZenohSettings()
+    tried: list[str] = []
+    with router(env, "tcp/127.0.0.1:0", *acl) as loc:
+        me = node_password("node-master-password", f"node-{ME}")
+        with (
+            open_session(client_config(z, loc, user=f"node-{ME}", password=me), joining=loc) as s,
+            open_session(
+                client_config(z, loc, user="controller", password="cpw"), joining=loc
+            ) as w,
+        ):
+            # Run A: attacks the checks refuse; the row is the honest run's.
+            proc = _run(env, loc, users, master, tmp_path / "a")
+            evil = Insider(s, w, _wait_alive(w, NODES), loc)
+            head = b"\x93" + msgspec.msgpack.encode(ME) + msgspec.msgpack.encode(evil.seq + 50)
+            body = head + b"\x82\xa4type\xa6report\xa6report" + _nested(3000)
+            evil.put("a report nested 3,000 deep", "report", body)
+            for t in (-1e300, float("nan"), float("inf")):
+                msg = {
+                    "type": "status",
+                    "node": ME,
+                    "t": t,
+                    "solved": True,
+                    "residents": 0,
+                    "done": False,
+                }
+                evil.put(f"a status at t = {t}", "status", evil.envelope(msg))
+            msg = {
+                "type": "status",
+                "node": ME,
+                "t": 1e9,
+                "solved": True,
+                "residents": 0,
+                "done": False,
+            }
+            evil.put("a status from the far future", "status", evil.envelope(msg))
+            for bad in ({"lineage_dropped": "x"}, {"lineage": [[0.0, "not-hex", None, "own"]]}):
+                evil.put(
+                    f"a report with result {bad}", "report", evil.envelope(_report(result=bad))
+                )
+            _, err = proc.communicate(timeout=180)
+            assert proc.returncode == 0, err
+            tried += evil.tried
+            (row,) = _rows(tmp_path / "a")
+            assert row["complete"], row["incomplete"]
+            assert row["evaluations"] == NODES * 80 and row["dead_nodes"] == []
+            r = row["rejected"]
+            assert r.get("control-schema", 0) >= 1 + 3, r  # the nesting; -1e300, NaN, inf
+            assert r.get("status-time", 0) >= 1 and r.get("report-invalid", 0) >= 2, r
+
+            # Run B: a report it makes up for its own node, counters inflated: it can cost
+            # this run (the row is incomplete, node named), never falsify it.
+            proc = _run(env, loc, users, master, tmp_path / "b")
+            evil = Insider(s, w, _wait_alive(w, NODES), loc)
+            kinds = {"controller": [1, 4 * 10**12, 100, 10**15]}
+            evil.put("made-up counters", "report", evil.envelope(_report(by_kind=kinds)))
+            _, err = proc.communicate(timeout=180)
+            assert proc.returncode == 0, err
+            tried += evil.tried
+            (row,) = _rows(tmp_path / "b")
+            assert not row["complete"]
+            assert f"report of node {ME} refused: two different reports" in row["incomplete"]
+            assert row["receives"] < 10**9  # the honest report's figures, not the made-up
+    print(f"insider: {len(set(tried))} kinds of attack, {len(tried)} tries, 0 succeeded")
