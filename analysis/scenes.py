@@ -183,12 +183,15 @@ def render(
         raise ReplayError(f"--out {str(out)!r}: choose a .mp4, .gif or .html file")
     if suffix == ".mp4" and not shutil.which("ffmpeg"):
         raise ReplayError("an MP4 needs ffmpeg, which is not installed: write a .gif or .html")
+    if not out.parent.is_dir():  # a typo must not make folders anywhere
+        raise ReplayError(f"--out {str(out)!r}: the folder {str(out.parent)!r} does not exist")
     sc = scene(trace, robot, frames)
-    out.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".html":
         from tartarus_py.analysis.page import replay_page
+        from tartarus_py.analysis.store import atomic
 
-        out.write_text(replay_page(sc))
+        with atomic(out) as tmp:
+            tmp.write_text(replay_page(sc))
         return out
     from tartarus_py.analysis.animate import animate
 

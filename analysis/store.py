@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import errno
 import json
 import os
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -22,6 +24,8 @@ __all__ = [
     "ResultsError",
     "RunWriter",
     "atomic",
+    "inside",
+    "open_append",
     "save_data",
     "save_figure",
     "complete_rows",
@@ -66,12 +70,48 @@ def complete_rows(rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], int
     return kept, len(rows) - len(kept)
 
 
+def _link(path: Path) -> ResultsError:
+    return ResultsError(
+        f"{str(path)!r} is a link: results are written only inside their folder, never "
+        "through a link; remove it"
+    )
+
+
+def inside(path: str | Path) -> Path:
+    """`path` (a file or folder a command writes in a results folder), refused in one line if
+    it is a link: a planted link must not send results, or a truncation, elsewhere."""
+    p = Path(path)
+    if p.is_symlink():
+        raise _link(p)
+    return p
+
+
+def open_append(path: str | Path) -> IO[str]:
+    """`path` opened to append text, created if missing, never through a link (O_NOFOLLOW)."""
+    p = Path(path)
+    flags = os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC
+    try:
+        fd = os.open(p, flags, 0o644)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise _link(p) from None
+        raise ResultsError(f"cannot write {str(p)!r}: {exc.strerror}") from None
+    return open(fd, "a", encoding="utf-8")  # noqa: SIM115 - the caller closes it
+
+
 @contextlib.contextmanager
 def atomic(path: str | Path) -> Iterator[Path]:
     """A temporary path beside `path` to write to; it replaces `path` only once written, so a
-    reader never sees half a file."""
+    reader never sees half a file. The temporary file is made new with a random name
+    (O_EXCL), and the rename replaces a link at `path` rather than writing through it: a
+    link planted in a results folder keeps its target's bytes."""
     target = Path(path)
-    tmp = target.with_name(f".{target.name}.tmp")
+    try:
+        fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise ResultsError(f"cannot write {str(target)!r}: {exc.strerror}") from None
+    os.close(fd)
+    tmp = Path(name)
     try:
         yield tmp
         os.replace(tmp, target)
@@ -83,7 +123,7 @@ def atomic(path: str | Path) -> Iterator[Path]:
 
 def repair(path: str | Path) -> None:
     """Cut a torn last line off, so that appending starts on a fresh line."""
-    p = Path(path)
+    p = inside(path)
     if not p.exists():
         return
     data = p.read_bytes()
@@ -98,7 +138,7 @@ class RunWriter:
     def __init__(self, path: str | Path) -> None:
         repair(path)
         self.path = str(path)
-        self._fh: IO[str] = open(path, "a", encoding="utf-8")  # noqa: SIM115
+        self._fh: IO[str] = open_append(path)
 
     def write(self, row: dict[str, Any]) -> None:
         self.write_nosync(row)

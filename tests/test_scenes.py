@@ -95,6 +95,7 @@ def test_without_ffmpeg_the_default_is_a_gif_and_an_mp4_is_refused(traced, tmp_p
         (["--run", "-1"], "--run -1:"),
         (["--run", "0", "--out", "x.avi"], "choose a .mp4, .gif or .html"),
         (["--run", "0", "--frames", "1"], "--frames must be at least 2"),
+        (["--run", "0", "--out", "no/such/dir/x.html"], "the folder 'no/such/dir' does not exist"),
         (["--run", "1", "--robot", "0", "--out", "x.html"], None),
     ],
 )

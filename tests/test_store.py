@@ -53,3 +53,55 @@ def test_an_atomic_write_leaves_the_old_file_whole_when_it_fails(tmp_path):
         tmp.write_text("half")
         raise RuntimeError("interrupted")
     assert path.read_text() == "old\n" and list(tmp_path.iterdir()) == [path]
+
+
+# --- a results folder never writes through a link (issue 21, point 7) --------------------------
+
+
+def _target(tmp_path):
+    t = tmp_path / "elsewhere"
+    t.write_bytes(b"precious")
+    return t
+
+
+def test_an_atomic_write_replaces_a_planted_link_and_leaves_its_target_alone(tmp_path):
+    target, out = _target(tmp_path), tmp_path / "out"
+    out.mkdir()
+    (out / "summary.csv").symlink_to(target)
+    (out / ".summary.csv.tmp").symlink_to(target)  # the temporary name of before
+    with atomic(out / "summary.csv") as tmp:
+        tmp.write_text("mine")
+    assert target.read_bytes() == b"precious"
+    assert not (out / "summary.csv").is_symlink() and (out / "summary.csv").read_text() == "mine"
+
+
+@pytest.mark.parametrize("name", ["runs.jsonl", "events.jsonl"])
+def test_appending_through_a_planted_link_is_refused_in_one_line(tmp_path, name):
+    target, out = _target(tmp_path), tmp_path / "out"
+    out.mkdir()
+    (out / name).symlink_to(target)
+    with pytest.raises(ResultsError, match="is a link: results are written only inside"):
+        RunWriter(out / name)
+    assert target.read_bytes() == b"precious"
+
+
+def test_a_results_folder_with_a_planted_link_is_refused_before_anything_is_written(tmp_path):
+    from tartarus_py.experiments.sweep import locked, open_results
+
+    target, out = _target(tmp_path), tmp_path / "out"
+    out.mkdir()
+    (out / ".write-test").symlink_to(target)  # the fixed probe name of before: truncated it
+    open_results(out, {"nodes": 20}, ())  # a random probe name: the link is not touched
+    assert target.read_bytes() == b"precious"
+    (out / ".lock").unlink(missing_ok=True)
+    (out / ".lock").symlink_to(target)
+    with pytest.raises(ResultsError, match="is a link"), locked(out):
+        pass
+    other = tmp_path / "out2"
+    other.mkdir()
+    elsewhere = tmp_path / "traces-elsewhere"
+    elsewhere.mkdir()
+    (other / "traces").symlink_to(elsewhere)
+    with pytest.raises(ResultsError, match="traces' is a link"):
+        open_results(other, {"nodes": 20}, ())
+    assert list(elsewhere.iterdir()) == [] and not (other / "config.toml").exists()

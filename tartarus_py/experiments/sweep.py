@@ -15,6 +15,7 @@ import contextlib
 import fcntl
 import os
 import sys
+import tempfile
 import tomllib
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack
@@ -23,7 +24,7 @@ from typing import Any
 
 import tomli_w
 
-from tartarus_py.analysis.store import RunWriter, read_runs
+from tartarus_py.analysis.store import RunWriter, atomic, inside, open_append, read_runs
 from tartarus_py.config import ENVIRONMENT, ConfigError, ZenohSettings
 from tartarus_py.experiments.workers import run_all
 
@@ -61,9 +62,10 @@ def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]
     different runs never mix."""
     try:
         out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
+        # A new file of a random name (O_EXCL): a planted link is never written through.
+        fd, probe = tempfile.mkstemp(dir=out, prefix=".write-test.")
+        os.close(fd)
+        os.unlink(probe)
     except OSError as exc:
         raise ConfigError(f"--out {str(out)!r} is not writable: {exc.strerror}") from None
     cfg_path = out / "config.toml"
@@ -87,9 +89,10 @@ def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]
                 f"--out {str(out)!r} holds a different sweep (differs in: "
                 f"{', '.join(diff) or 'config.toml'}); choose another --out"
             )
-    tmp = out / "config.toml.tmp"
-    tmp.write_text(tomli_w.dumps({**mapping, ENVIRONMENT: environment()}))
-    os.replace(tmp, cfg_path)
+    for sub in ("runs.jsonl", "events.jsonl", "summary.csv", "traces"):
+        inside(out / sub)  # a link there is refused before anything is written
+    with atomic(cfg_path) as tmp:
+        tmp.write_text(tomli_w.dumps({**mapping, ENVIRONMENT: environment()}))
 
 
 def environment() -> dict[str, Any]:
@@ -155,7 +158,7 @@ class Results:
 def locked(out: Path) -> Iterator[None]:
     """Hold `out`'s lock while writing into it: a second sweep on the same folder is refused
     (the lock dies with its process, so a killed sweep leaves none behind)."""
-    fh = open(out / ".lock", "a")  # noqa: SIM115
+    fh = open_append(out / ".lock")
     try:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:

@@ -24,7 +24,6 @@ from __future__ import annotations
 import heapq
 import json
 import math
-import os
 import time
 from collections import Counter
 from pathlib import Path
@@ -33,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import zenoh
 
+from tartarus_py.analysis.store import atomic, open_append
 from tartarus_py.backends.zenoh.control import (
     Channels,
     Collect,
@@ -166,7 +166,7 @@ class NodeDriver:
         self.interp.active = False  # until go
         if a.out:
             Path(a.out).mkdir(parents=True, exist_ok=True)
-            self.events = open(Path(a.out) / "events.jsonl", "a", encoding="utf-8")  # noqa: SIM115
+            self.events = open_append(Path(a.out) / "events.jsonl")  # never through a link
         self.links_ = Links(s, self.keys, self.me)
         self._put = m.timed("put", self.links_.put)
         self._declare()
@@ -425,6 +425,5 @@ class NodeDriver:
         self.reported = report
         self._send_report(report)
         if self.args.out:
-            tmp = Path(self.args.out) / "result.json.tmp"
-            tmp.write_text(json.dumps({"run": self.keys.run, "node": self.me, **report.result}))
-            os.replace(tmp, Path(self.args.out) / "result.json")
+            with atomic(Path(self.args.out) / "result.json") as tmp:
+                tmp.write_text(json.dumps({"run": self.keys.run, "node": self.me, **report.result}))
