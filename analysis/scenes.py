@@ -200,5 +200,7 @@ def render(
 
 
 def scene_json(sc: dict[str, Any]) -> str:
-    """A scene as compact JSON, safe inside an HTML <script> element."""
-    return json.dumps(sc, separators=(",", ":")).replace("</", "<\\/")
+    """A scene as compact JSON, safe inside an HTML <script> element: no `<` at all (`</script>`
+    ends the element, `<!--<script>` makes the parser swallow the rest of the page); in JSON a
+    `<` occurs only inside strings, where \\u003c means the same."""
+    return json.dumps(sc, separators=(",", ":")).replace("<", "\\u003c")

@@ -52,7 +52,7 @@ def read_runs(path: str | Path, required: tuple[str, ...] = REQUIRED) -> list[di
                 break
             try:
                 row = json.loads(line)
-            except ValueError:
+            except (ValueError, RecursionError):  # a line nested thousands deep, too
                 row = None
             if not isinstance(row, dict) or not all(k in row for k in required):
                 raise ResultsError(

@@ -371,12 +371,18 @@ def main(argv: list[str] | None = None) -> int:
         "(tartarus learn --body emulated-nxt passes its run's)",
     )
     args = ap.parse_args(argv)
-    if not (args.time_scale > 0 and math.isfinite(args.time_scale)) or args.pucks < 0:
-        print(
-            "tartarus nxt-emulator: error: --time-scale must be > 0 and --pucks >= 0",
-            file=sys.stderr,
-        )
-        return 2
+    ranges = [  # flag, holds, what it must be
+        ("--time-scale", args.time_scale > 0 and math.isfinite(args.time_scale), "> 0"),
+        ("--pucks", 0 <= args.pucks <= 1000, "between 0 and 1000"),
+        ("--battery-mv", 0 <= args.battery_mv <= 65535, "between 0 and 65535 (an unsigned word)"),
+        ("--battery-drain", 0 <= args.battery_drain < math.inf, "finite and >= 0"),
+        ("--seed", 0 <= args.seed < 2**63, "between 0 and 2**63 - 1"),
+    ]
+    for flag, holds, what in ranges:
+        if not holds:
+            value = getattr(args, flag[2:].replace("-", "_"))
+            print(f"tartarus nxt-emulator: error: {flag} {value}: must be {what}", file=sys.stderr)
+            return 2
     try:
         world = json.loads(args.arena)
         if not isinstance(world, dict):

@@ -145,3 +145,16 @@ def test_a_swarm_key_file_others_can_read_is_refused(tmp_path):
         swarm_key(ZenohSettings(swarm_key_file=str(key)))
     key.chmod(0o600)
     assert swarm_key(ZenohSettings(swarm_key_file=str(key))) == bytes.fromhex("ab" * 32)
+
+
+def test_files_nested_thousands_deep_are_one_line_not_a_recursion_error(tmp_path):
+    from tartarus_py.config import ConfigError
+    from tartarus_py.config.files import load_toml
+    from tartarus_py.study.protocol import load_protocol
+
+    deep = tmp_path / "deep.toml"
+    deep.write_text("nodes = " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(ConfigError, match="nests too deep to read"):
+        load_toml(deep)
+    with pytest.raises(ConfigError, match="nests too deep to read"):
+        load_protocol(deep)

@@ -113,3 +113,22 @@ def test_the_emulators_world_is_the_runs_and_a_bad_one_is_one_line():
             timeout=30,
         )
         assert out.returncode == 2 and out.stderr.count("\n") == 1 and said in out.stderr
+
+
+@pytest.mark.parametrize(
+    "flags, said",
+    [
+        (["--battery-mv", "-5"], "--battery-mv -5: must be between 0 and 65535"),
+        (["--battery-mv", "70000"], "--battery-mv 70000"),
+        (["--battery-drain", "nan"], "--battery-drain nan: must be finite"),
+        (["--pucks", "-1"], "--pucks -1"),
+        (["--time-scale", "0"], "--time-scale 0.0: must be > 0"),
+        (["--seed", "-3"], "--seed -3"),
+    ],
+)
+def test_emulator_flags_out_of_range_are_one_line_and_status_2(flags, said, capsys):
+    from tartarus_py.scenarios.nxt_emulator import main
+
+    assert main(flags) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and said in err, err

@@ -155,3 +155,11 @@ def test_a_learning_run_replays_its_robot_in_the_arena(tmp_path, capsys):
     capsys.readouterr()
     assert main(["replay", str(out), "--run", "0", "--robot", "5", "--out", str(page)]) == 2
     assert "robot 5 has no poses" in capsys.readouterr().err
+
+
+def test_scene_json_cannot_end_or_swallow_its_script_element():
+    from tartarus_py.analysis.scenes import scene_json
+
+    sc = {"meta": {"label": "<!--<script>", "x": "</script><b>"}, "n": [1, 2]}
+    text = scene_json(sc)
+    assert "<" not in text and json.loads(text) == sc

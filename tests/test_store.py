@@ -105,3 +105,10 @@ def test_a_results_folder_with_a_planted_link_is_refused_before_anything_is_writ
     with pytest.raises(ResultsError, match="traces' is a link"):
         open_results(other, {"nodes": 20}, ())
     assert list(elsewhere.iterdir()) == [] and not (other / "config.toml").exists()
+
+
+def test_a_line_nested_thousands_deep_is_named_not_a_recursion_error(tmp_path):
+    path = tmp_path / "runs.jsonl"
+    path.write_text('{"a":' * 5000 + "1" + "}" * 5000 + "\n")
+    with pytest.raises(ResultsError, match="line 1 is not a results row"):
+        read_runs(path)

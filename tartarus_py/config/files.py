@@ -118,6 +118,8 @@ def load_toml(path: str | Path, known: set[str] | None = None) -> dict[str, Any]
         raise ConfigError(f"cannot read config file {str(path)!r}: {exc.strerror}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"config file {str(path)!r} nests too deep to read") from None
     if isinstance(data.get(ENVIRONMENT), dict):
         del data[ENVIRONMENT]
     for key, value in data.items():

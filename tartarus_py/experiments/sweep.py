@@ -77,7 +77,7 @@ def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]
     if cfg_path.exists():
         try:
             old = tomllib.loads(cfg_path.read_text())
-        except (OSError, ValueError):
+        except (OSError, ValueError, RecursionError):
             old = None
         # [environment] says which machine wrote it; another machine makes the same rows
         skip = (*shape_only, ENVIRONMENT)

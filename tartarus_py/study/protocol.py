@@ -356,4 +356,6 @@ def load_protocol(path: str | Path) -> Protocol:
         raise ConfigError(f"protocol {str(p)!r}: {exc.strerror}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"protocol {str(p)!r}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ConfigError(f"protocol {str(p)!r}: nests too deep to read") from None
     return parse_protocol(data, p.stem)
