@@ -258,7 +258,8 @@ class NxtBody:
             for port, power in zip(self._m, (left, right), strict=True):
                 # The firmware counts a tacho limit from the command that sets it and stops
                 # the motor there: the next step's command renews it; no command, no motion.
-                limit = math.ceil(abs(power) / self.power_cap * self._limit_full) + 1 if power else 0
+                share = abs(power) / self.power_cap
+                limit = math.ceil(share * self._limit_full) + 1 if power else 0
                 self.brick.set_output_state(
                     port,
                     power,
