@@ -158,3 +158,23 @@ def test_files_nested_thousands_deep_are_one_line_not_a_recursion_error(tmp_path
         load_toml(deep)
     with pytest.raises(ConfigError, match="nests too deep to read"):
         load_protocol(deep)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["router", "--listen", "garbage"],
+        ["emulate", "--backend", "zenoh", "--listen", "tcp/127.0.0.1"],
+        ["emulate", "--backend", "zenoh", "--connect", "garbage"],
+        ["watch", "--connect", "tcp/host:99999"],
+        ["host", "--connect", "garbage", "--slots", "1"],
+        ["node", "--connect", "tcpp/127.0.0.1:7447"],
+    ],
+)
+def test_an_endpoint_zenoh_would_refuse_is_one_line_before_zenoh_sees_it(argv, capsys, tmp_path):
+    from tartarus_py.cli import main
+
+    assert main([*argv, "--out", str(tmp_path / "o")] if argv[0] == "emulate" else argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not an endpoint" in err, err
+    assert not (tmp_path / "o").exists()

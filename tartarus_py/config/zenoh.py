@@ -4,6 +4,7 @@ ACL, and the nodes that join a run from elsewhere."""
 from __future__ import annotations
 
 import os
+import re
 import stat
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,6 +12,24 @@ from pathlib import Path
 from tartarus_py.config.fields import ConfigError, check_fields, param
 
 __all__ = ["ZenohSettings", "private_file"]
+
+
+# A zenoh endpoint as these commands use it: protocol/host:port (an IPv6 host in brackets), or
+# unixsock-stream/PATH; zenoh's own metadata (?...) and config (#...) may follow.
+_ENDPOINT = re.compile(
+    r"(?:(?:tcp|udp|tls|quic|ws)/(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>[0-9]{1,5})"
+    r"|unixsock-stream/[^?#\s]+)(?:[?#]\S*)?"
+)
+
+
+def check_endpoint(flag: str, endpoint: str) -> None:
+    """A one-line ConfigError for an endpoint zenoh would refuse with a traceback (`garbage`)."""
+    m = _ENDPOINT.fullmatch(endpoint)
+    if m is None or (m["port"] is not None and int(m["port"]) > 65535):
+        raise ConfigError(
+            f"{flag} {endpoint!r} is not an endpoint: write protocol/host:port, e.g. "
+            "tcp/127.0.0.1:7447 (tcp, udp, tls, quic, ws), or unixsock-stream/PATH"
+        )
 
 
 def private_file(path: str, flag: str) -> str:
@@ -137,6 +156,10 @@ class ZenohSettings:
         check_fields(self)
         if self.hosts and not self.connect:
             raise ConfigError("--hosts needs --connect ENDPOINT: the router the host agents reach")
+        if self.connect:
+            check_endpoint("--connect", self.connect)
+        if self.listen and self.listen != "private":
+            check_endpoint("--listen", self.listen)
         tls = [f for f in ("tls_root_ca", "tls_cert", "tls_key") if getattr(self, f)]
         for flag, endpoint in (("--connect", self.connect), ("--listen", self.listen)):
             if tls and endpoint and not endpoint.startswith("tls/"):
