@@ -13,6 +13,7 @@ With no reply the iPkts wait for the next iteration and try again. See docs/arch
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,7 +26,7 @@ from tartarus_py.ipm.messages import Hello, HelloReply, Migrate
 from tartarus_py.ipm.registry import ProgramRegistry, Untrusted
 from tartarus_py.ipm.sharing import ChampionSharing
 
-__all__ = ["HelloTimeout", "IPktHost", "Resident", "answer_hello"]
+__all__ = ["max_hops", "HelloTimeout", "IPktHost", "Resident", "answer_hello"]
 
 
 def answer_hello(src: int, msg: Any) -> list[Action] | None:
@@ -47,6 +48,12 @@ class HelloTimeout:
     seq: int
 
 
+def max_hops(iterations: int) -> int:
+    """The most hops an honest iPkt makes in a run of `iterations` (it leaves a host at most
+    once per iteration of it, and iterations may run 2x late): a longer path is forged."""
+    return 4 * iterations + 16
+
+
 class IPktHost:
     """The iPkts a node holds and the hello round that moves them on."""
 
@@ -60,8 +67,17 @@ class IPktHost:
         program_params: dict[str, float],
         hello_timeout: float,
         sharing: Any = None,
+        first_hosts: Sequence[int] | None = None,
+        nodes: int | None = None,
+        max_hops: int | None = None,
     ) -> None:
         self.id = node_id
+        # Conservation (docs/zenoh.md, "The insider"): the run's iPkt ids are 0..x-1, id k
+        # starts at first_hosts[k] (both fixed by the signed spec), no host holds an id twice,
+        # and `visited` is the iPkt's path: from its first host, through the sender, to us.
+        self.first_hosts = tuple(first_hosts) if first_hosts is not None else None
+        self.nodes = nodes
+        self.max_hops = max_hops  # an iPkt moves at most once per host iteration
         self.learner = learner
         self.sharing = sharing if sharing is not None else ChampionSharing(learner)
         self.registry = registry
@@ -98,11 +114,37 @@ class IPktHost:
             self.on_reply(src, msg.seq)
             return []
         if kind is Migrate:
-            if not self.sharing.accepts(msg.ipkt.payload):
+            foreign = self.foreign(src, msg.ipkt)
+            if foreign is not None:
+                rejected[foreign] += 1
+            elif not self.sharing.accepts(msg.ipkt.payload):
                 rejected["payload"] += 1
             elif not self.arrive(msg.ipkt):
                 rejected["untrusted"] += 1
             return []
+        return None
+
+    def foreign(self, src: int, ipkt: IPkt) -> str | None:
+        """Why `ipkt`, migrating here from `src`, is not one of the run's (the refusal's
+        counter), or None. Without `first_hosts` (a host built without a run) only a
+        duplicate is refused."""
+        if any(r.ipkt.id == ipkt.id for r in self.residents):
+            return "ipkt-duplicate"
+        if self.first_hosts is None:
+            return None
+        if ipkt.id >= len(self.first_hosts):
+            return "ipkt-id"
+        v = ipkt.visited
+        if (
+            len(v) != ipkt.hops + 1
+            or (self.max_hops is not None and ipkt.hops > self.max_hops)
+            or v[0] != self.first_hosts[ipkt.id]
+            or v[-1] != self.id
+            or len(v) < 2
+            or v[-2] != src
+            or (self.nodes is not None and max(v) >= self.nodes)
+        ):
+            return "ipkt-visited"
         return None
 
     def on_timer(self, event: Any) -> list[Action]:

@@ -119,3 +119,38 @@ def test_untrusted_ipkt_is_counted_and_not_run():
     assert node.on_message(0.0, 0, Migrate(ipkt=bad)) == []
     assert node.rejected["untrusted"] == 1 and node.host.residents == []
     assert node.learner._pending is None
+
+
+def test_only_the_runs_own_ipkts_are_hosted_each_once_along_a_path_that_fits():
+    """Conservation: ids 0..x-1 from their first hosts (the signed spec), never twice at one
+    host, `visited` the iPkt's real path (first host .. sender, us) and not longer than a run
+    allows. A compromised node's 900 new and duplicate iPkts were all kept and forwarded."""
+    import msgspec
+
+    def host(i):
+        node = ipm_node(i)
+        node.host.first_hosts, node.host.nodes, node.host.max_hops = (0, 3), 4, 20
+        return node
+
+    def arrive(node, src, **changes):
+        ipkt = msgspec.structs.replace(_ipkt(0.1), **changes)
+        before = dict(node.rejected)
+        node.on_message(0.0, src, Migrate(ipkt=ipkt))
+        return {k: v - before.get(k, 0) for k, v in node.rejected.items() if v != before.get(k, 0)}
+
+    b = host(1)
+    assert arrive(b, 0, visited=[0, 1], hops=1) == {}  # id 0 from its first host: taken
+    assert arrive(b, 0, visited=[0, 1], hops=1) == {"ipkt-duplicate": 1}
+    assert arrive(b, 3, id=1, visited=[3, 1], hops=1) == {}
+    for bad in (
+        dict(id=2, visited=[0, 1], hops=1),  # not an id of the run
+        dict(id=0, visited=[3, 1], hops=1),  # id 0 did not start at 3
+        dict(id=0, visited=[0, 2], hops=1),  # not addressed to this host
+        dict(id=0, visited=[0, 2, 1], hops=2),  # the sender is not the path's last host
+        dict(id=0, visited=[0, 1], hops=5),  # hops and path disagree
+        dict(id=0, visited=[0, 9, 0, 1], hops=3),  # a node the run does not have
+        dict(id=0, visited=[0] + [2, 0] * 20 + [1], hops=41),  # longer than the run allows
+    ):
+        c = host(1)
+        assert arrive(c, 0, **bad) == {("ipkt-id" if bad["id"] == 2 else "ipkt-visited"): 1}, bad
+        assert c.host.residents == []

@@ -24,6 +24,8 @@ from tartarus_py.backends.zenoh.session import client_config, node_password, ope
 from tartarus_py.config import ZenohSettings
 from tartarus_py.core.codec import Codec, run_key
 from tartarus_py.core.record import NodeReport
+from tartarus_py.experiments.orgate.experiment import OrGateSharing
+from tartarus_py.ipm.messages import Hello
 
 pytestmark = pytest.mark.slow
 
@@ -38,6 +40,7 @@ class Insider:
         self.s, self.keys = session, Keys(run)
         spec = fetch_spec(session, bytes.fromhex(KEY), self.keys, loc, 5.0)
         key = run_key(bytes.fromhex(KEY), run, spec.nonce)
+        self.data = OrGateSharing.wire.codec(key)
         self.codecs = {
             c: Codec(key, ControlEnvelope, channel=c.encode()) for c in ("status", "report")
         }
@@ -61,6 +64,12 @@ class Insider:
         key = self.keys.status(ME) if channel == "status" else self.keys.report(ME)
         frame = self.codecs[channel].mac(body) + body
         self.s.put(key, frame, congestion_control=zenoh.CongestionControl.BLOCK)
+
+    def frames(self, name: str, dst: int, frames: list[bytes]) -> None:
+        """Data frames into node `dst`'s inbox, as ME (the ACL lets ME put there)."""
+        self.tried += [name] * len(frames)
+        for f in frames:
+            self.s.put(self.keys.rx(dst, ME), f, congestion_control=zenoh.CongestionControl.BLOCK)
 
     def envelope(self, msg, seq: int | None = None) -> bytes:
         """A well-formed envelope of `msg` (a dict or a struct, encoded as is)."""
@@ -135,6 +144,11 @@ def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker
                 evil.put(
                     f"a report with result {bad}", "report", evil.envelope(_report(result=bad))
                 )
+            future = [
+                evil.data.encode(ME, Hello(seq=k), epoch=10**9 + k, seq=10**15 + k)
+                for k in range(500)
+            ]
+            evil.frames("a signed frame from a far-future epoch", 0, future)
             _, err = proc.communicate(timeout=180)
             assert proc.returncode == 0, err
             tried += evil.tried
@@ -144,6 +158,7 @@ def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker
             r = row["rejected"]
             assert r.get("control-schema", 0) >= 1 + 3, r  # the nesting; -1e300, NaN, inf
             assert r.get("status-time", 0) >= 1 and r.get("report-invalid", 0) >= 2, r
+            assert r.get("epoch-future", 0) == 500, r  # not the run's losses: still complete
 
             # Run B: a report it makes up for its own node, counters inflated: it can cost
             # this run (the row is incomplete, node named), never falsify it.

@@ -16,7 +16,7 @@ from tartarus_py.core.experiment import result_problem
 from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import OrGateSharing
 from tartarus_py.experiments.robots.experiment import LearningRobots, LearnSpec, resolve
-from tartarus_py.experiments.rows import completeness, counter_problems
+from tartarus_py.experiments.rows import completeness, counter_problems, twice_held
 
 
 def _orgate(scheme="ipkt"):
@@ -104,3 +104,15 @@ def test_inflated_counters_make_the_row_incomplete_and_name_the_node():
         "report of node 5 refused: two different reports"
         in completeness(named, 0, {}, exp.run_spec.params)["incomplete"]
     )
+
+
+def test_an_ipkt_held_twice_at_the_end_makes_the_row_incomplete():
+    exp, record = _orgate("ipkt")
+    assert record.ipkts_held and twice_held(record) == []  # an honest run conserves them
+    held = sorted(k for ids in record.ipkts_held.values() for k in ids)
+    assert held == sorted(set(held))
+    k = held[0]
+    other = next(i for i in range(8) if k not in record.ipkts_held.get(i, []))
+    forked = dataclasses.replace(record, ipkts_held={**record.ipkts_held, other: [k]})
+    why = completeness(forked, 0, {}, exp.run_spec.params)["incomplete"]
+    assert any(w.startswith(f"iPkt {k} held by nodes") and "not conserved" in w for w in why)

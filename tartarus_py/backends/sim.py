@@ -197,6 +197,11 @@ class SimBackend:
             epochs=self.topology.epoch,
             solved_final=sum(n.solved for n in self.nodes),
             rejected=dict(self.interp.rejected),
+            ipkts_held={
+                n.id: list(host.hosted_ids)
+                for n in self.nodes
+                if (host := getattr(n, "host", None)) is not None and host.hosted_ids
+            },
             started=started,
             launch_s=self.launch_s,
             wall_s=wall_s,

@@ -97,6 +97,9 @@ class RunRecord:
     hung_nodes: list[int] = field(default_factory=list)  # alive but silent: evicted (zenoh)
     # node -> why its report was refused (zenoh: a result off its schema, two different reports)
     invalid_reports: dict[int, str] = field(default_factory=dict)
+    # node -> the ids of the iPkts it held at the end (zenoh: its last status); an id held
+    # twice was not conserved (a compromised node forked or forged it)
+    ipkts_held: dict[int, list[int]] = field(default_factory=dict)
     hosts: dict[str, list[int]] = field(default_factory=dict)  # host agent -> its nodes (zenoh)
     router_lost: bool = False  # the controller lost its router for good: the run was cut short
     ipkts_lost: int = 0  # iPkts held by nodes that died

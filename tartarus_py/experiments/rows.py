@@ -157,12 +157,27 @@ def completeness(record: RunRecord, receives: int, rejected: Any, params: Any) -
         why += counter_problems(record)[:5]
     if record.ipkts_lost:
         why.append(f"{record.ipkts_lost} iPkts lost")
+    why += twice_held(record)[:5]
     if refused > REFUSED_BOUND * max(receives + refused, 1):
         why.append(f"{refused} frames lost of {receives + refused}")
     lag = max((r.lag for r in record.reports.values()), default=0.0)
     if lag > getattr(params, "rewire_every", float("inf")):
         why.append(f"nodes {lag:.0f} iterations behind the clock")
     return {"complete": not why, "incomplete": why}
+
+
+def twice_held(record: RunRecord) -> list[str]:
+    """iPkts held by two nodes at the end of a run: not conserved (a host refuses an id it
+    holds, so only a fork or a forgery by a compromised node makes a second copy)."""
+    where: dict[int, list[int]] = {}
+    for node, ids in sorted(record.ipkts_held.items()):
+        for k in ids:
+            where.setdefault(k, []).append(node)
+    return [
+        f"iPkt {k} held by nodes {nodes}: not conserved"
+        for k, nodes in sorted(where.items())
+        if len(nodes) > 1
+    ]
 
 
 def counter_problems(record: RunRecord) -> list[str]:

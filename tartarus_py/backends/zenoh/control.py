@@ -25,6 +25,7 @@ from tartarus_py.core.record import NodeReport
 from tartarus_py.core.replay import ReplayWindow
 
 __all__ = [
+    "AHEAD",
     "CONTROLLER",
     "JOINER",
     "Beat",
@@ -47,6 +48,7 @@ __all__ = [
     "spec_codec",
 ]
 
+AHEAD = 3  # the controller publishes topology epochs this many epochs in advance
 CONTROLLER = 2**31  # the sender id of the launcher / topology controller
 JOINER = 2**31 - 1  # the sender id of a node that has no id yet
 

@@ -21,7 +21,7 @@ from typing import Any
 
 import zenoh
 
-from tartarus_py.backends.zenoh.control import Epoch
+from tartarus_py.backends.zenoh.control import AHEAD, Epoch
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.core.replay import ReplayWindow
 
@@ -64,7 +64,10 @@ class Links:
     def admit(self, env: Any, rejected: Counter[str]) -> bool:
         nbrs = self.adj.get(env.epoch)
         if nbrs is None:
-            rejected["epoch"] += 1
+            # Beyond what the controller can have published (AHEAD epochs past the newest
+            # we know, and one for a publication on its way): a forgery, not the run's loss.
+            future = self.adj and env.epoch > max(self.adj) + AHEAD + 1
+            rejected["epoch-future" if future else "epoch"] += 1
             return False
         # Not a link in the epoch it was sent in: it was not sent to us (a forged address).
         if env.src not in nbrs:

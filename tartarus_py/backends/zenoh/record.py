@@ -48,6 +48,7 @@ def run_record(run: Any, end_t: float, launch_s: float, wall_s: float) -> RunRec
         dead_nodes=sorted(run.dead),
         hung_nodes=sorted(run.hung),
         invalid_reports=dict(sorted(run.invalid.items())),
+        ipkts_held={i: list(st.ipkts) for i, st in sorted(run.state.items()) if i not in run.dead},
         hosts=run.placed,
         router_lost=run.beats.router_lost,
         ipkts_lost=sum(run.state[i].residents for i in run.dead if i in run.state),

@@ -27,6 +27,7 @@ import msgspec
 import zenoh
 
 from tartarus_py.backends.zenoh.control import (
+    AHEAD,
     CONTROLLER,
     Beat,
     Channels,
@@ -65,7 +66,6 @@ from tartarus_py.core.seeds import RunSeeds
 __all__ = ["ZenohRun"]
 
 _STOP_S = 5.0  # every child is joined or killed within this after a run ends
-AHEAD = 3  # epochs are published this many epochs in advance
 _START_LEAD_S = 0.1
 BEAT_S = 0.5  # the controller's heartbeat on the control key
 PUMP_BUDGET = 5_000  # frames handled between two looks at the clock (a flood cannot stall us)

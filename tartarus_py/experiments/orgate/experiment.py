@@ -25,7 +25,7 @@ from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.wire import Wire
 from tartarus_py.experiments.base import SpecExperiment, make_plan
 from tartarus_py.experiments.orgate.nodes import BroadcastNode, Controller, IPMNode, OrGateResult
-from tartarus_py.ipm.host import IPktHost
+from tartarus_py.ipm.host import IPktHost, max_hops
 from tartarus_py.ipm.messages import MESSAGES
 from tartarus_py.scenarios.orgate import OrGate
 
@@ -148,6 +148,7 @@ class OrGateSharing(SpecExperiment):
             "max_dwell": p.max_dwell,
             "trigger_fitness": p.trigger_fitness * task.max_fitness,
         }
+        hosts = ipkt_hosts(spec, seeds)
         host = IPktHost(
             i,
             learner,
@@ -155,9 +156,12 @@ class OrGateSharing(SpecExperiment):
             rng,
             program_params=program_params,
             hello_timeout=p.hello_timeout,
+            first_hosts=hosts,
+            nodes=spec.nodes,
+            max_hops=max_hops(p.iterations),
         )
         node = IPMNode(i, learner, host)
-        for ipkt_id, host_id in enumerate(ipkt_hosts(spec, seeds)):
+        for ipkt_id, host_id in enumerate(hosts):
             if host_id == i:
                 host.launch(ipkt_id, p.policy, 0.0)
         return node

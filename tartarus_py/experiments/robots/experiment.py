@@ -30,7 +30,7 @@ from tartarus_py.experiments.robots.bodies import make_body
 from tartarus_py.experiments.robots.node import Antibodies, RobotNode, Trainer
 from tartarus_py.experiments.robots.results import check_robot_result
 from tartarus_py.experiments.robots.testing import test_phase
-from tartarus_py.ipm.host import IPktHost
+from tartarus_py.ipm.host import IPktHost, max_hops
 from tartarus_py.ipm.messages import MESSAGES
 from tartarus_py.ipm.sharing import AntibodySharing
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
@@ -217,6 +217,7 @@ class LearningRobots(SpecExperiment):
             raise
         test_seed = int(test_ss.generate_state(1)[0])
         host = None
+        hosts = self.ipkt_hosts(seeds)
         if p.sharing == "ipkt" and spec.controller == "immune":
             host = IPktHost(
                 i,
@@ -226,8 +227,11 @@ class LearningRobots(SpecExperiment):
                 program_params={"dwell": p.dwell, "max_dwell": 10, "trigger_fitness": self.share_c},
                 hello_timeout=p.hello_timeout,
                 sharing=AntibodySharing(learner),
+                first_hosts=hosts,
+                nodes=p.robots,
+                max_hops=max_hops(p.iterations),
             )
-        ids = tuple(j for j, h in enumerate(self.ipkt_hosts(seeds)) if h == i)
+        ids = tuple(j for j, h in enumerate(hosts) if h == i)
         return RobotNode(
             i,
             trainer,
