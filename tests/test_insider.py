@@ -10,6 +10,7 @@ row incomplete, naming the node; every other leaves the run complete with the ho
 from __future__ import annotations
 
 import queue
+from collections import Counter
 
 import msgspec
 import pytest
@@ -18,9 +19,14 @@ from conftest import cli
 from test_zenoh import _rows, _wait_alive, router, secure_files
 
 from tartarus_py.backends.zenoh.control import ControlEnvelope, Report
-from tartarus_py.backends.zenoh.join import fetch_spec
+from tartarus_py.backends.zenoh.join import claim_id, fetch_spec
 from tartarus_py.backends.zenoh.keys import Keys
-from tartarus_py.backends.zenoh.session import client_config, node_password, open_session
+from tartarus_py.backends.zenoh.session import (
+    ZenohError,
+    client_config,
+    node_password,
+    open_session,
+)
 from tartarus_py.config import ZenohSettings
 from tartarus_py.core.codec import Codec, run_key
 from tartarus_py.core.record import NodeReport
@@ -174,3 +180,54 @@ def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker
             assert f"report of node {ME} refused: two different reports" in row["incomplete"]
             assert row["receives"] < 10**9  # the honest report's figures, not the made-up
     print(f"insider: {len(set(tried))} kinds of attack, {len(tried)} tries, 0 succeeded")
+
+
+def test_a_join_slot_is_claimed_only_by_the_account_of_its_id(tmp_path, marker):
+    """An observer or another node's account held every --join slot, so the robot it was
+    kept for was told that no run waited: now a claim's id is its router account's."""
+    _, env = marker
+    env = {**env, "TARTARUS_SWARM_KEY": KEY}
+    users, master = secure_files(tmp_path)
+    acl = ["--users-file", str(users), "--acl", "on", "--user", "controller"]
+    acl += ["--node-accounts", "3", "--node-password-file", str(master)]
+    z, swarm = ZenohSettings(), bytes.fromhex(KEY)
+    tried = []
+    with router(env, "tcp/127.0.0.1:0", *acl) as loc:
+
+        def session(user, password):
+            return open_session(client_config(z, loc, user=user, password=password), joining=loc)
+
+        one = node_password("node-master-password", "node-1")
+        launcher = cli(
+            "emulate", "--backend", "zenoh", "--connect", loc, "--user", "controller",
+            "--password", "cpw", "--node-password-file", str(master), "--acl", "on",
+            "--nodes", "3", "--join", "1", "--schemes", "bcast", "--runs", "1", "--until",
+            "cap", "--iterations", "20", "--quiet", "--out", str(tmp_path / "o"), env=env,
+        )  # fmt: skip
+        joiner = None
+        try:
+            line = launcher.stderr.readline()
+            assert "waits for 1 node" in line, line
+            run = line.split("run ")[1].split()[0]
+            keys, rejected = Keys(run), Counter()
+            with session("watcher", "wpw") as watcher, session("node-1", one) as node1:
+                for who, s in (("an observer", watcher), ("node 1's account", node1)):
+                    for want in (2, -1):
+                        tried.append(f"{who} claims {'slot 2' if want == 2 else 'any slot'}")
+                        with pytest.raises(ZenohError, match="binds ids|did not answer"):
+                            claim_id(s, swarm, keys, want, rejected)
+            two = node_password("node-master-password", "node-2")
+            joiner = cli("node", "--connect", loc, "--user", "node-2", "--password", two, env=env)
+            assert joiner.stdout.readline().strip() == f"tartarus node: joined run {run} as node 2"
+            _, err = launcher.communicate(timeout=120)
+            assert launcher.returncode == 0, err
+            joiner.communicate(timeout=30)
+        finally:
+            for p in (launcher, joiner):
+                if p is not None and p.poll() is None:
+                    p.kill()
+                    p.communicate()
+    (row,) = _rows(tmp_path / "o")
+    assert row["complete"] and row["evaluations"] == 3 * 20, row["incomplete"]
+    assert row["rejected"].get("join-unbound", 0) == 2  # the two claims of any slot
+    print(f"insider (joins): {len(set(tried))} kinds of attack, {len(tried)} tries, 0 succeeded")

@@ -31,7 +31,16 @@ from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.session import ZenohError
 from tartarus_py.core.codec import Codec, Rejected
 
-__all__ = ["CLAIM_S", "JoinSlots", "ask", "claim_id", "fetch_spec", "find_run", "serve_join"]
+__all__ = [
+    "CLAIM_S",
+    "JoinSlots",
+    "ask",
+    "binds_ids",
+    "claim_id",
+    "fetch_spec",
+    "find_run",
+    "serve_join",
+]
 
 CLAIM_S = 15.0  # a claim not followed by the node's readiness is released after this
 
@@ -90,7 +99,8 @@ def find_run(session: Any, swarm_key: bytes, endpoint: str, rejected: Counter[st
 def claim_id(session: Any, swarm_key: bytes, keys: Keys, want: int, rejected: Counter[str]) -> int:
     """The id the controller grants (`want`, or any free one for -1); refusals are errors."""
     claim = Join(node=want, claim=True)
-    for m in _join(swarm_key, session, keys.join, claim, 10.0, rejected):
+    key = keys.join_as(want) if want >= 0 else keys.join
+    for m in _join(swarm_key, session, key, claim, 10.0, rejected):
         if isinstance(m, Slot) and m.node >= 0 and m.run == keys.run:
             return m.node
         if isinstance(m, Refused):
@@ -188,6 +198,14 @@ class JoinSlots:
         self.claims.pop(node, None)
 
 
+def binds_ids(launcher: Any) -> bool:
+    """Whether a launcher's run binds a join's id to the account that asks: its own router
+    with node accounts, or another router under an ACL with node accounts."""
+    z = launcher.z
+    own = bool(getattr(launcher, "accounts", False))
+    return own or bool(z.connect and z.acl == "on" and z.node_password)
+
+
 def serve_join(
     query: Any,
     key: str,
@@ -196,20 +214,34 @@ def serve_join(
     alive: set[int],
     lock: Any,
     rejected: Counter[str],
+    bound: bool = False,
 ) -> None:
     """The controller's answer on `key` (its run's join key) to a join query (on a zenoh
     thread: `book`, `alive` and `rejected` under `lock`); a query the swarm key did not sign
-    is counted, not answered."""
+    is counted, not answered. With `bound` (node accounts: the router lets only node-<i> ask
+    on `<key>/<i>`), a claim must come on its id's key: a claim's identity is the router
+    account that made it, so an observer or another node cannot squat a slot."""
+    asked = str(query.key_expr)
     try:
         payload = query.payload
         env = codec.decode(payload.to_bytes() if payload is not None else b"")
         if env.src != JOINER or not isinstance(env.msg, Join):
             raise Rejected("source")
+        m = env.msg
+        on_id = asked[len(key) + 1 :] if asked.startswith(key + "/") else None
+        if on_id is not None and (not on_id.isdigit() or int(on_id) != m.node):
+            raise Rejected("source")  # a claim for one id on another's key
     except Rejected as exc:
         with lock:
             rejected["join-" + exc.reason] += 1
         return
-    with lock:
-        answer = book.answer(env.msg, alive)
+    if bound and m.claim and on_id is None:
+        with lock:
+            rejected["join-unbound"] += 1
+        reason = f"run {book.run} binds ids to node accounts: log in as node-<id> and give --id"
+        answer: Any = Refused(run=book.run, reason=reason)
+    else:
+        with lock:
+            answer = book.answer(m, alive)
     if answer is not None:
-        query.reply(key, codec.seal(ControlEnvelope(CONTROLLER, 1, answer)))
+        query.reply(asked, codec.seal(ControlEnvelope(CONTROLLER, 1, answer)))

@@ -14,6 +14,8 @@ tartarus/<run>/spec                the run's parameters (controller's queryable)
 tartarus/<run>/watch               the controller's snapshots for observers (watch.py)
 tartarus/<run>/join                where a node that joins from elsewhere asks for its id
                                    (controller's queryable; tartarus/*/join finds waiting runs)
+tartarus/<run>/join/<id>           where it claims id <id> under node accounts: the router
+                                   lets only node-<id> ask there
 
 The sender is part of every key a node puts on, so a router rule can let node i put only on
 keys ending in i (session.py, the node ACL), and a receiver refuses a frame whose signed
@@ -52,6 +54,11 @@ class Keys:
         self.spec = f"{self.root}/spec"
         self.join = f"{self.root}/join"
         self.watch = f"{self.root}/watch"
+        self.join_ids = f"{self.root}/join/*"
+
+    def join_as(self, node: int) -> str:
+        """Where a node claims id `node` (under node accounts only node-<id> may ask)."""
+        return f"{self.root}/join/{node}"
 
     def rx(self, node: int, src: int) -> str:
         """Where node `src` puts a frame for node `node`."""

@@ -49,7 +49,7 @@ from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.links import Links
 from tartarus_py.backends.zenoh.meter import Meter, TimedCodec
 from tartarus_py.backends.zenoh.reports import with_trace
-from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
+from tartarus_py.backends.zenoh.session import ZenohError, account_id, client_config, open_session
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter
@@ -132,7 +132,8 @@ class NodeDriver:
             raise ZenohError(f"the spec of run {run} is refused: {exc}") from None
         plan = self.experiment.plan
         if not a.launched:
-            self.me = claim_id(s, key, self.keys, a.node, self.rejected)
+            want = a.node if a.node >= 0 else account_id(a.zenoh, a.user)  # node-<i>: i
+            self.me = claim_id(s, key, self.keys, want, self.rejected)
             self.plane = Channels(self.run_key, self.me)
         if not 0 <= self.me < plan.nodes:
             raise ZenohError(f"node id {self.me} is not in run {run} (0..{plan.nodes - 1})")

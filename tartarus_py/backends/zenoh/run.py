@@ -44,7 +44,7 @@ from tartarus_py.backends.zenoh.control import (
     join_codec,
     spec_codec,
 )
-from tartarus_py.backends.zenoh.join import JoinSlots, serve_join
+from tartarus_py.backends.zenoh.join import JoinSlots, binds_ids, serve_join
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.liveness import Heartbeats
 from tartarus_py.backends.zenoh.process import (
@@ -90,7 +90,7 @@ class ZenohRun:
         self.plan = plan = experiment.plan
         self.n = plan.nodes
         self.local = local
-        self.join = launcher.z.join
+        self.join, self.bound_joins = launcher.z.join, binds_ids(launcher)
         if self.join > self.n:
             raise ZenohError(f"--join {self.join} is more than the run's {self.n} nodes")
         self.spec = msgspec.Raw(experiment.encode())
@@ -100,8 +100,7 @@ class ZenohRun:
         self.key = launcher.key or secrets.token_bytes(32)
         self.nonce = secrets.token_bytes(16)
         self.plane = Channels(run_key(self.key, self.run_id, self.nonce), CONTROLLER)
-        self.spec_codec = spec_codec(self.key, self.run_id)
-        self.join_codec = join_codec(self.key)
+        self.spec_codec, self.join_codec = spec_codec(self.key, self.run_id), join_codec(self.key)
         self.q: queue.SimpleQueue = queue.SimpleQueue()
         self.lock = threading.Lock()
         self.topology = build_topology(plan, RunSeeds(plan.run_seed, plan.nodes))
@@ -165,8 +164,8 @@ class ZenohRun:
 
     def _serve_join(self, query: Any) -> None:
         """A node from elsewhere asks for an id (zenoh thread)."""
-        k, book = self.keys.join, self.slots
-        serve_join(query, k, self.join_codec, book, self.alive, self.lock, self.rejected)
+        k, book, bound = self.keys.join, self.slots, self.bound_joins
+        serve_join(query, k, self.join_codec, book, self.alive, self.lock, self.rejected, bound)
 
     def _declare(self) -> None:
         s, k, q = self.s, self.keys, self.q
@@ -188,6 +187,7 @@ class ZenohRun:
             s.declare_queryable(k.topo, self._serve_topo),
             s.declare_queryable(k.spec, self._serve_spec),
             s.declare_queryable(k.join, self._serve_join),
+            s.declare_queryable(k.join_ids, self._serve_join),
             s.declare_subscriber(
                 k.status_all,
                 direct(lambda x: put(("status", str(x.key_expr), x.payload.to_bytes()))),

@@ -101,6 +101,12 @@ def node_account(z: ZenohSettings, node: int) -> str:
     return f"{z.node_user or 'node'}-{node}"
 
 
+def account_id(z: ZenohSettings, user: str) -> int:
+    """The node id of node account `user` (`<node-user>-<id>`), or -1 for any other user."""
+    m = _ACCOUNT.match(user or "")
+    return int(m.group("id")) if m and m.group("prefix") == (z.node_user or "node") else -1
+
+
 def node_password(master: str, account: str) -> str:
     """Node account `account`'s password, derived from the node master password: a node is
     given its own, never the master, so it cannot log in as another (docs/zenoh.md)."""
@@ -141,7 +147,9 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
         # the controller may put there, as on ctl and topo.
         _rule("listen", "ingress", ["declare_subscriber"], [f"{t}/ctl", f"{t}/topo", f"{t}/watch"]),
         _rule("hear", "egress", ["put"], [f"{t}/ctl", f"{t}/topo", f"{t}/watch"]),
-        _rule("answers", "egress", ["reply"], [f"{t}/spec", f"{t}/topo", f"{t}/join"]),
+        _rule(
+            "answers", "egress", ["reply"], [f"{t}/spec", f"{t}/topo", f"{t}/join", f"{t}/join/*"]
+        ),
         # What exists (subscribers, queryables): a publisher's matching needs to know.
         _rule(
             "interest",
@@ -169,6 +177,7 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
             _rule(f"n{i}-sub", "ingress", ["declare_subscriber"],
                   [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*"]),
             _rule(f"n{i}-token", "ingress", ["liveliness_token"], [f"{t}/alive/{i}"]),
+            _rule(f"n{i}-join", "ingress", ["query"], [f"{t}/join/{i}"]),  # claims its own id
             _rule(f"n{i}-inbox", "egress", ["put"], [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*"]),
         ]  # fmt: skip
         rules += own
