@@ -677,3 +677,31 @@ def test_a_policy_registered_in_python_runs_in_node_processes(marker):
     assert proc.returncode == 0, proc.stderr
     policy, migrations, rest = proc.stdout.split(maxsplit=2)
     assert policy == "oldest-first" and int(migrations) > 0 and rest.strip() == "[] []"
+
+
+def test_sigterm_ends_a_zenoh_sweep_like_ctrl_c_with_its_resume_line(tmp_path, marker):
+    """A service manager's `kill PID`: the launcher ends its nodes and its private router's
+    folder goes, then the same resume line as Ctrl-C, exit status 143 (it printed none and
+    left the folder)."""
+    mark, env = marker
+    env = {**env, "TMPDIR": str(tmp_path)}  # the private router's folder is made here
+    out = tmp_path / "o"
+    proc = cli(
+        "emulate", "--backend", "zenoh", "--nodes", "4", "--schemes", "bcast", "--runs", "30",
+        "--until", "cap", "--iterations", "30", "--quiet", "--out", str(out), env=env,
+    )  # fmt: skip
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "runs.jsonl").exists() and (out / "runs.jsonl").read_bytes().count(b"\n"):
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err and "terminated; finished runs are in" in err, err
+    assert "to resume" in err and err.strip().count("\n") == 0, err
+    assert not list(tmp_path.glob("tartarus-*")), "the private router's folder was left"
+    deadline = time.monotonic() + 10
+    while marked_processes(mark) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert marked_processes(mark) == []

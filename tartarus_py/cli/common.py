@@ -4,6 +4,7 @@ the config's fields, config files, the progress bar, default results folders."""
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from collections.abc import Callable
@@ -103,17 +104,30 @@ def default_out(prefix: str = "") -> Path:
     return out
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, taken as Ctrl-C is: every `finally` on the way runs (node processes are
+    ended, a robot's motors stop, the private router's folder goes), then the resume line."""
+
+
+def _terminated(signum: int, frame: Any) -> None:
+    raise Terminated
+
+
 def resumable(
     call: Callable[[], Any], runs_at: Path, out: Path, fatal: tuple[type, ...] = ()
 ) -> tuple[int, Any]:
     """(0, call()), or the exit status of a set of runs that stopped, told in one line: how to
-    resume after Ctrl-C (130) or a worker's death (1); `fatal` errors (a zenoh or brick error)
-    are user errors (2)."""
+    resume after Ctrl-C (130), SIGTERM (143) or a worker's death (1); `fatal` errors (a zenoh
+    or brick error) are user errors (2)."""
     from tartarus_py.experiments.workers import WorkerDied
 
     resume = f"finished runs are in {runs_at}; run the same command with --out {out} to resume"
+    previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         return 0, call()
+    except Terminated:
+        print(f"tartarus: terminated; {resume}", file=sys.stderr)
+        return 143, None
     except KeyboardInterrupt:
         print(f"tartarus: interrupted; {resume}", file=sys.stderr)
         return 130, None
@@ -123,6 +137,8 @@ def resumable(
     except fatal as exc:
         print(f"tartarus: error: {exc}", file=sys.stderr)
         return 2, None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def trace_hint(rows: list[dict[str, Any]], out: Path) -> str:

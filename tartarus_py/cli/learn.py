@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -47,10 +46,6 @@ def add_parser(sub: Any) -> None:
     learn.set_defaults(func=run)
 
 
-def _terminate(signum: int, frame: Any) -> None:
-    raise SystemExit(143)  # unwinds through every body: a robot's motors stop
-
-
 def run(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.session import ZenohError
     from tartarus_py.experiments.robots.runs import plan_learn, run_learn_sweep
@@ -61,7 +56,6 @@ def run(args: argparse.Namespace) -> int:
     plan_learn(cfg)  # every parameter checked before anything is written
     out = Path(cfg.out) if cfg.out else default_out("learn-")
 
-    signal.signal(signal.SIGTERM, _terminate)
     bar = progress(f"learn {cfg.params.scenario}", args.quiet)
     code, result = resumable(
         lambda: run_learn_sweep(cfg, out, bar), out / "runs.jsonl", out, (ZenohError, BrickError)
