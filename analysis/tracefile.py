@@ -92,10 +92,40 @@ def write_trace(path: Path, trace: RunTrace, meta: dict[str, Any]) -> Path:
     return path
 
 
+TRACE_MAX = 256 << 20
+"""The most bytes a trace file's arrays may hold once inflated (256 MiB: an N = 1000 run's
+trace is a few MB). A file that would inflate beyond it is refused before it is read."""
+NODES_MAX = 1_000_000
+
+
+def _members_fit(path: str | Path) -> None:
+    """Every member of the .npz is an array whose header's shape fits its declared size, and
+    the sizes sum to at most TRACE_MAX: a small file cannot make the reader allocate
+    gigabytes (zip members and .npy headers both state sizes before any data)."""
+    total = 0
+    with zipfile.ZipFile(path) as zf:
+        for info in zf.infolist():
+            total += info.file_size
+            if total > TRACE_MAX:
+                raise ValueError(f"it would inflate to more than {TRACE_MAX >> 20} MiB")
+            with zf.open(info) as fh:
+                major, _ = np.lib.format.read_magic(fh)
+                read = {1: np.lib.format.read_array_header_1_0}.get(
+                    major, np.lib.format.read_array_header_2_0
+                )
+                shape, _, dtype = read(fh)
+                count = 1
+                for d in shape:
+                    count *= d
+                if count * dtype.itemsize > info.file_size:
+                    raise ValueError(f"its member {info.filename!r} claims more than it holds")
+
+
 def read_trace(path: str | Path) -> TraceFile:
     """The trace in `path`; TraceError if it is missing, not a trace, or of another version."""
     where = str(path)
     try:
+        _members_fit(path)
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
     except FileNotFoundError:
@@ -127,6 +157,8 @@ def read_trace(path: str | Path) -> TraceFile:
         ):
             raise ValueError("its epochs do not add up")
         nodes = int(meta["nodes"])
+        if not 1 <= nodes <= NODES_MAX:
+            raise ValueError(f"it names {nodes} nodes (1..{NODES_MAX})")
         bad = out_of_range(cols, nodes, len(meta.get("kinds", [])))
         if bad is None and len(edges) and (edges.min() < 0 or edges.max() >= nodes):
             bad = "epoch_edges"

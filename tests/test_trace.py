@@ -1,6 +1,7 @@
 """Traces (core/trace.py, analysis/tracefile.py): what a run's trace holds agrees with its row."""
 
 import json
+import zipfile
 from collections import Counter
 
 import numpy as np
@@ -94,6 +95,31 @@ def test_a_trace_of_another_version_or_a_damaged_one_is_refused_in_one_line(tmp_
         with pytest.raises(TraceError) as info:
             read_trace(tmp_path / bad)
         assert "\n" not in str(info.value)
+
+
+def test_a_trace_that_would_inflate_or_allocate_without_bound_is_refused(tmp_path, monkeypatch):
+    """A 1 MB .npz inflated to 1.09 GB, and `meta.nodes = 2e8` sized arrays by it."""
+    from tartarus_py.analysis import tracefile
+
+    part = TracePart(send_t=[1.0], send_src=[0], send_kind=[0], send_fanout=[1], send_bcast=[1])
+    good = write_trace(tmp_path / "t.npz", RunTrace(part, [(0.0, [(1,), (0,)])]), {"nodes": 2})
+    with np.load(good) as z:
+        arrays = dict(z)
+    meta = json.loads(arrays["meta"].tobytes())
+    arrays["meta"] = np.frombuffer(json.dumps({**meta, "nodes": 2 * 10**8}).encode(), np.uint8)
+    np.savez(tmp_path / "nodes.npz", **arrays)
+    with pytest.raises(TraceError, match="names 200000000 nodes"):
+        read_trace(tmp_path / "nodes.npz")
+    # An .npy header that claims a billion floats in a member of a few bytes.
+    with zipfile.ZipFile(tmp_path / "claims.npz", "w") as zf, zf.open("send_t.npy", "w") as fh:
+        np.lib.format.write_array_header_1_0(
+            fh, {"descr": "<f8", "fortran_order": False, "shape": (10**9,)}
+        )
+    with pytest.raises(TraceError, match="claims more than it holds"):
+        read_trace(tmp_path / "claims.npz")
+    monkeypatch.setattr(tracefile, "TRACE_MAX", 64)  # the bound, not a 256 MiB file here
+    with pytest.raises(TraceError, match="would inflate to more than"):
+        read_trace(good)
 
 
 _ids = st.lists(st.integers(0, 1000), max_size=20)
