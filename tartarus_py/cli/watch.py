@@ -10,6 +10,7 @@ SIGTERM. It only listens: it declares no publisher, no queryable, no token.
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import json
 import signal
 import threading
@@ -41,19 +42,61 @@ def add_parser(sub: Any) -> None:
     w.set_defaults(func=run)
 
 
+CONNECTIONS = 32  # at most this many at once: more are closed at once, not given a thread
+_TIMEOUT_S = 10.0  # a connection that sends nothing this long is closed
+
+
+def _host_ok(header: str | None, served: str) -> bool:
+    """Whether a request's Host names this server by address (an IP literal, `localhost`, or
+    --http-host): a page of another site that rebinds its DNS name to 127.0.0.1 sends its
+    own name, and is refused, so it cannot read /state."""
+    if not header:
+        return False
+    host = header.rsplit(":", 1)[0] if not header.endswith("]") else header
+    host = host.strip("[]").lower()
+    if host in ("localhost", served.lower()):
+        return True
+    try:
+        ipaddress.ip_address(host)
+    except ValueError:
+        return False
+    return True
+
+
 class _Server(ThreadingHTTPServer):
     daemon_threads = True
 
     def __init__(self, addr: tuple[str, int], state: Any, page: bytes) -> None:
         self.state = state
         self.page = page
+        self.slots = threading.BoundedSemaphore(CONNECTIONS)
         super().__init__(addr, _Handler)
+
+    def process_request(self, request: Any, client_address: Any) -> None:
+        if not self.slots.acquire(blocking=False):  # a flood of connections: no thread each
+            self.shutdown_request(request)
+            return
+        try:
+            super().process_request(request, client_address)
+        except BaseException:
+            self.slots.release()
+            raise
+
+    def process_request_thread(self, request: Any, client_address: Any) -> None:
+        try:
+            super().process_request_thread(request, client_address)
+        finally:
+            self.slots.release()
 
 
 class _Handler(BaseHTTPRequestHandler):
     server: _Server
+    timeout = _TIMEOUT_S
 
     def do_GET(self) -> None:  # noqa: N802 - http.server's name
+        if not _host_ok(self.headers.get("Host"), str(self.server.server_address[0])):
+            self.send_error(403, "this page is served to its own address only")
+            return
         path = self.path.split("?", 1)[0]
         if path == "/":
             body, kind = self.server.page, "text/html; charset=utf-8"

@@ -19,7 +19,7 @@ __all__ = ["PHASES", "WATCH_S", "Snapshot", "decode", "snapshot"]
 WATCH_S = 0.25  # a snapshot this often (4 a second)
 PHASES = ("starting", "running", "ending", "done")
 _Id = Annotated[int, msgspec.Meta(ge=0, le=2**31)]
-_MAX = 4 << 20  # a snapshot bigger than this is not one of ours
+_MAX = 1 << 20  # a snapshot bigger than this is not one of ours
 
 
 class Snapshot(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -27,7 +27,7 @@ class Snapshot(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
     run: Annotated[str, msgspec.Meta(max_length=200)]
     label: Annotated[str, msgspec.Meta(max_length=200)]
-    nodes: Annotated[int, msgspec.Meta(ge=1, le=1_000_000)]
+    nodes: Annotated[int, msgspec.Meta(ge=1, le=10_000)]  # more is no page: each poll bounded
     cap: Annotated[int, msgspec.Meta(ge=0)]
     t: float
     phase: Annotated[str, msgspec.Meta(pattern="^(starting|running|ending|done)$")]
