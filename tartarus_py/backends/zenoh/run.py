@@ -57,6 +57,7 @@ from tartarus_py.backends.zenoh.process import main as node_main
 from tartarus_py.backends.zenoh.record import run_record
 from tartarus_py.backends.zenoh.reports import ReportBook
 from tartarus_py.backends.zenoh.session import ZenohError, direct
+from tartarus_py.backends.zenoh.statuses import StatusBook
 from tartarus_py.backends.zenoh.watch import WATCH_S, snapshot
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.experiment import Experiment, build_topology
@@ -114,10 +115,9 @@ class ZenohRun:
         self.beat_at = self.router_checked_at = 0.0
         self.slots = JoinSlots(self.run_id, self.n, self.join)
         self.dead: dict[int, float] = {}
-        self.state: dict[int, Status] = {}
-        self.progress: dict[int, tuple[int, bool, float]] = {}
-        self.events: list[tuple[float, int, bool]] = []
         self.rejected: Counter[str] = Counter()
+        self.statuses = sb = StatusBook(plan.period, self.rejected)
+        self.state, self.progress, self.events = sb.state, sb.progress, sb.events
         self.ahead = 2 * AHEAD * plan.rewire_every + 5.0 / plan.period  # skew: status-time
         self.book = ReportBook(experiment, self.rejected)
         self.reports, self.invalid = self.book.reports, self.book.invalid
@@ -284,7 +284,7 @@ class ZenohRun:
         limit = p.iterations * (1.0 + p.jitter) + 3.0  # past it, a run is over or stalled
         stall = max(STALL_S, 20 * p.period)
         at_go = time.monotonic()
-        self.progress = {i: (0, False, at_go) for i in range(self.n)}
+        self.progress.update({i: (0, False, at_go) for i in range(self.n)})
         while True:
             now = self._now()
             # Epoch e starts at e·R; publish e+AHEAD when e starts, so that a node whose queue
@@ -375,11 +375,7 @@ class ZenohRun:
                     self.alive.add(node)
                     self.slots.arrived(node)
             if msg.node not in self.dead:
-                old = self.state.get(msg.node)
-                if old is None or old.iterations != msg.iterations or old.testing != msg.testing:
-                    self.progress[msg.node] = (msg.iterations, msg.testing, time.monotonic())
-                self.state[msg.node] = msg
-                self.events.append((msg.t, msg.node, msg.solved))
+                self.statuses.take(msg, time.monotonic())
         elif isinstance(msg, Report) and msg.report.node == node:
             self.book.take(node, msg.report)
         else:
