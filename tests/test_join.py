@@ -114,3 +114,36 @@ def test_a_node_whose_clock_is_off_the_controllers_is_refused_in_one_line():
         fetch_spec(off, KEY, k, "tcp/x:1", 1.0, max_skew=0.5)
     assert fetch_spec(off, KEY, k, "tcp/x:1", 1.0, max_skew=0.0)  # 0: not checked
     assert fetch_spec(_Session(_spec(KEY, "r1", time.time())), KEY, k, "e", 1.0, max_skew=0.5)
+
+
+def test_a_robot_started_before_its_run_waits_for_it_and_joins(tmp_path, marker):
+    """It exited at once with 'no run waits' before; it now asks again for --launch-timeout."""
+    import json
+
+    from conftest import cli
+    from test_zenoh import router
+
+    _, env = marker
+    env = {**env, "TARTARUS_SWARM_KEY": "cd" * 32}
+    with router(env) as loc:
+        early = cli("node", "--connect", loc, "--launch-timeout", "60", env=env)
+        alone = cli("node", "--connect", loc, "--launch-timeout", "1", env=env)
+        _, err = alone.communicate(timeout=30)
+        assert alone.returncode == 2 and err.count("\n") == 1 and "after 1 s" in err, err
+        try:
+            launcher = cli(
+                "emulate", "--backend", "zenoh", "--connect", loc, "--nodes", "3", "--join", "1",
+                "--schemes", "bcast", "--runs", "1", "--until", "cap", "--iterations", "20",
+                "--quiet", "--out", str(tmp_path / "o"), env=env,
+            )  # fmt: skip
+            _, err = launcher.communicate(timeout=120)
+            assert launcher.returncode == 0, err
+            out, err = early.communicate(timeout=30)
+            assert "joined run" in out and "as node 2" in out, (out, err)
+        finally:
+            for p in (early, alone):
+                if p.poll() is None:
+                    p.kill()
+                    p.communicate()
+    (row,) = [json.loads(x) for x in (tmp_path / "o" / "runs.jsonl").read_text().splitlines()]
+    assert row["complete"] and row["evaluations"] == 3 * 20, row["incomplete"]

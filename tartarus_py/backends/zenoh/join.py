@@ -82,14 +82,23 @@ def _join(swarm_key: bytes, session: Any, key: str, msg: Join, timeout: float, r
     return _signed(codec, ask(session, key, payload, timeout), rejected)
 
 
-def find_run(session: Any, swarm_key: bytes, endpoint: str, rejected: Counter[str]) -> str:
-    """The one run at the router that waits for nodes to join."""
-    answers = _join(swarm_key, session, Keys.JOIN_ALL, Join(node=-1, claim=False), 5.0, rejected)
-    runs = sorted({m.run for m in answers if isinstance(m, Slot)})
+def find_run(
+    session: Any, swarm_key: bytes, endpoint: str, rejected: Counter[str], wait: float = 0.0
+) -> str:
+    """The one run at the router that waits for nodes to join; asked again every second for
+    `wait` seconds, so a robot started before its run's controller finds the run."""
+    deadline = time.monotonic() + wait
+    while True:
+        probe = Join(node=-1, claim=False)
+        answers = _join(swarm_key, session, Keys.JOIN_ALL, probe, 5.0, rejected)
+        runs = sorted({m.run for m in answers if isinstance(m, Slot)})
+        if runs or time.monotonic() >= deadline:
+            break
+        time.sleep(min(1.0, max(0.0, deadline - time.monotonic())))
     if not runs:
         raise ZenohError(
             f"no run at {endpoint} waits for nodes to join (or the swarm key is not its "
-            "controller's)"
+            f"controller's){f' after {wait:g} s' if wait else ''}"
         )
     if len(runs) > 1:
         raise ZenohError(f"several runs wait for nodes ({', '.join(runs)}): give --run")

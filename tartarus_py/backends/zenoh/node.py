@@ -121,7 +121,7 @@ class NodeDriver:
     def _setup(self) -> None:
         a, s = self.args, self.session
         key = a.key
-        run = a.run or find_run(s, key, a.endpoint, self.rejected)
+        run = a.run or find_run(s, key, a.endpoint, self.rejected, a.zenoh.launch_timeout)
         self.keys = Keys(run)
         spec = fetch_spec(s, key, self.keys, a.endpoint, a.spec_timeout, a.zenoh.max_clock_skew)
         self.run_key = run_key(key, run, spec.nonce)
