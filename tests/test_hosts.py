@@ -58,6 +58,22 @@ def test_the_pool_takes_the_first_names_places_by_slots_and_refuses_the_rest():
     assert [type(m) for _, m in pool.release()] == [Release, Release]
 
 
+def test_a_frame_numbered_far_ahead_cannot_deafen_a_host_to_its_controller():
+    """A forged Assign numbered 2**61 set the agent's last number out of reach of the real
+    controller's, which was refused ever after."""
+    from collections import Counter
+
+    from tartarus_py.backends.zenoh.hosts import Assign, HostFrame
+
+    key = bytes.fromhex(KEY)
+    agent, controller = Signer(key, "agent-a"), Signer(key, "controller-1")
+    forged = agent.codec.seal(HostFrame("controller-1", 2**61, Assign(run="bogus", nodes=[0])))
+    rejected: Counter[str] = Counter()
+    assert agent.open(forged, rejected) is None and rejected["host-future"] == 1
+    real = agent.open(controller.seal(Assign(run="r1", nodes=[0, 1])), rejected)
+    assert real is not None and real.msg.run == "r1"
+
+
 def test_hosts_run_a_sweep_through_chained_routers_and_extra_agents_are_refused(tmp_path, marker):
     _, env = marker
     env = {**env, "TARTARUS_SWARM_KEY": KEY}

@@ -46,6 +46,7 @@ __all__ = [
 ]
 
 OFFER_S = 0.5  # a host agent offers (and so beats) this often
+FUTURE_US = 300 * 10**6  # a frame number may be ahead of our clock by 5 minutes of skew
 HOST_GRACE_S = 3.0  # a taken host silent this long is gone, and its nodes with it
 _NAME = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 _Text = Annotated[str, msgspec.Meta(max_length=200)]
@@ -124,6 +125,11 @@ class Signer:
             f = self.codec.decode(frame)
         except Rejected as exc:
             rejected["host-" + exc.reason] += 1
+            return None
+        # Numbers count microseconds from the sender's start (time_ns // 1000, one per frame):
+        # one far ahead of our clock is forged, and would deafen us to that sender for good.
+        if f.seq > time.time_ns() // 1000 + FUTURE_US:
+            rejected["host-future"] += 1
             return None
         # Offers and orders are few and in order per sender: a strictly rising number.
         if f.seq <= self._top.get(f.src, 0):
