@@ -6,6 +6,7 @@ import json
 import os
 import signal
 import subprocess
+import sys
 import time
 from statistics import fmean, stdev
 
@@ -194,8 +195,12 @@ def test_twelve_robot_processes_share_by_ipkts_over_the_rewired_topology(tmp_pat
 
 @pytest.mark.serial  # liveness under load: issue 21, point 9
 def test_a_hundred_robot_processes_share_by_broadcast(tmp_path, marker):
+    """...with another CPU-bound process running: a loaded machine slows a run, it must not
+    end it (all 100 robots were recorded dead: each judged its controller gone after one
+    long iteration of its own, and the controller judged robots hung that were only slow)."""
     _, env = marker
     out = tmp_path / "o"
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"], env=env)
     proc = cli(
         "learn",
         "--backend",
@@ -213,10 +218,15 @@ def test_a_hundred_robot_processes_share_by_broadcast(tmp_path, marker):
         str(out),
         env=env,
     )
-    _, err = proc.communicate(timeout=300)
+    try:
+        _, err = proc.communicate(timeout=300)
+    finally:
+        hog.kill()
+        hog.wait(10)
     assert proc.returncode == 0, err
     row = _row(out)
-    assert row["dead_nodes"] == [] and len(row["robots_detail"]) == 100
+    assert row["dead_nodes"] == [] and row["hung_nodes"] == [] and row["complete"]
+    assert len(row["robots_detail"]) == 100
     assert row["by_kind"]["antibodies"]["sends"] > 0 and row["sends"] == row["receives"]
 
 

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Collection, Iterator
 
-__all__ = ["GONE_GRACE_S", "HUNG_S", "Heartbeats"]
+__all__ = ["GONE_GRACE_S", "HUNG_S", "PEERS", "RELATIVE", "Heartbeats"]
 
 GONE_GRACE_S = 5.0  # a node from elsewhere silent this long (router in reach) is dead
 HUNG_S = 3.0  # a node started here silent this long (six heartbeats) is hung
+PEERS = 0.5  # ... and RELATIVE times longer than this quantile of its peers' silences
+RELATIVE = 4.0
 
 
 class Heartbeats:
@@ -53,15 +55,26 @@ class Heartbeats:
         busy: Callable[[int], bool],
     ) -> Iterator[tuple[int, bool]]:
         """(node, hung) for each node not in `gone` silent past its bound at `at`; a node
-        `busy` (running a robot's test phase, which sends nothing) is not judged."""
-        for i, since in self.heard.items():
-            if i in gone or busy(i):
+        `busy` (running a robot's test phase, which sends nothing) is not judged.
+
+        Silence is judged against the swarm's: a node is given up on only when it is silent
+        RELATIVE times longer than most of its peers (their PEERS quantile). A loaded machine
+        slows every node, and a controller that was itself held up hears nobody: then the
+        quantile grows with them and nobody is evicted. A stopped node, among peers heard
+        every half second, still goes after its bound."""
+        judged = [(i, at - since) for i, since in self.heard.items() if not (i in gone or busy(i))]
+        if not judged:
+            return
+        quiet = sorted(s for _, s in judged)
+        usual = quiet[min(len(quiet) - 1, int(PEERS * len(quiet)))]
+        for i, silence in judged:
+            if silence <= RELATIVE * usual:
                 continue
             if i in started_here:
                 # Its process lives (an exit is seen first) but says nothing. The router has
                 # cut it off (a stalled receiver blocks others at most wait_before_close,
                 # session.py); the run goes on without it.
-                if at - since > self.hung_s:
+                if silence > self.hung_s:
                     yield i, True
-            elif at - since > GONE_GRACE_S:
+            elif silence > GONE_GRACE_S:
                 yield i, False

@@ -222,14 +222,15 @@ class NodeDriver:
                     self._handle(*item)
                 except Exception:  # noqa: BLE001 - a signed frame no check refused
                     self.rejected[f"{item[0]}-error"] += 1
+            if not inbox.cq:  # judged on what has come, never after our own long iteration
+                self._check_controller()
             frame = inbox.frame()
             if frame is None and not inbox.cq:
                 inbox.wait(self._wait())
                 frame = inbox.frame()
-            # Everything that has arrived goes to the node before its next iteration or
-            # timer (a node whose iterations are long, a robot, would otherwise meet frames
-            # of epochs it no longer knows). A budget keeps iterations going under a flood;
-            # control frames interrupt it.
+            # Everything that has arrived goes to the node before its next iteration or timer
+            # (a robot's long iterations would otherwise meet frames of epochs it no longer
+            # knows). A budget keeps iterations going under a flood; control interrupts it.
             handled = 0
             while frame is not None:
                 try:
@@ -245,7 +246,6 @@ class NodeDriver:
                 self._report()
             self._due()
             self._publish_status()
-            self._check_controller()
 
     def _check_controller(self) -> None:
         """End the node when its controller is gone: no valid frame from it (it beats every

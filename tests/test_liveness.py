@@ -1,0 +1,35 @@
+"""backends/zenoh/liveness.py: who the controller gives up on, judged from signed frames."""
+
+from tartarus_py.backends.zenoh.liveness import HUNG_S, Heartbeats
+
+
+def _beats(silences: dict[int, float], at: float = 100.0) -> Heartbeats:
+    hb = Heartbeats(period=0.1)
+    for node, silence in silences.items():
+        hb.beat(node, at - silence)
+    return hb
+
+
+def _silent(hb, at=100.0, here=range(100), busy=()):
+    return dict(hb.silent(at, set(here), set(), lambda i: i in busy))
+
+
+def test_a_stopped_node_among_peers_heard_is_evicted_as_hung():
+    hb = _beats({**{i: 0.4 for i in range(20)}, 7: HUNG_S + 0.5})
+    assert _silent(hb) == {7: True}
+    assert _silent(hb, busy={7}) == {}  # a robot in its test phase is not judged
+
+
+def test_a_loaded_machine_that_slows_every_node_evicts_nobody():
+    # Every node 5-9 s late (another CPU-bound job; or the controller itself held up): the
+    # same silences that would have evicted all of them before.
+    hb = _beats({i: 5.0 + (i % 5) for i in range(100)})
+    assert _silent(hb) == {}
+    # ... but one of them stopped for good is still given up on once it is far out of line.
+    hb.beat(3, 100.0 - 60.0)
+    assert _silent(hb) == {3: True}
+
+
+def test_a_node_from_elsewhere_silent_past_its_grace_is_dead_not_hung():
+    hb = _beats({0: 0.2, 1: 0.3, 2: 0.25, 9: 6.0})
+    assert _silent(hb, here={0, 1, 2}) == {9: False}
