@@ -70,6 +70,15 @@ def complete_rows(rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], int
     return kept, len(rows) - len(kept)
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_FILE_MODE = 0o666 & ~_umask()  # what open() would give a new file here
+
+
 def _link(path: Path) -> ResultsError:
     return ResultsError(
         f"{str(path)!r} is a link: results are written only inside their folder, never "
@@ -110,7 +119,10 @@ def atomic(path: str | Path) -> Iterator[Path]:
         fd, name = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     except OSError as exc:
         raise ResultsError(f"cannot write {str(target)!r}: {exc.strerror}") from None
-    os.close(fd)
+    try:
+        os.fchmod(fd, _FILE_MODE)  # mkstemp makes it 0600: a results file is as any other
+    finally:
+        os.close(fd)
     tmp = Path(name)
     try:
         yield tmp

@@ -112,3 +112,13 @@ def test_a_line_nested_thousands_deep_is_named_not_a_recursion_error(tmp_path):
     path.write_text('{"a":' * 5000 + "1" + "}" * 5000 + "\n")
     with pytest.raises(ResultsError, match="line 1 is not a results row"):
         read_runs(path)
+
+
+def test_an_atomic_write_gives_the_mode_a_new_file_would_have(tmp_path):
+    import os
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    with atomic(tmp_path / "summary.csv") as tmp:
+        tmp.write_text("x")
+    assert (tmp_path / "summary.csv").stat().st_mode & 0o777 == 0o666 & ~mask
