@@ -53,9 +53,20 @@ def pytest_configure(config):
     settings.load_profile("ci" if config.getoption("--full") else "dev")
 
 
+# The longest tests of the full tier (40-120 s each here), started first: with two workers
+# the run's end is otherwise the one of them that drew a long test last (a minute or two).
+# Not tests that share a module fixture (test_learn's): split across workers, each builds it.
+LONG_FIRST = (
+    "test_zenoh_agrees_with_sim_on_gamma_and_eta",
+    "test_zenoh_robot_swarms_agree_with_sim_robot_swarms",
+    "test_in_the_learning_world_the_papers_behaviour_scores_highest_everywhere",
+)
+
+
 def pytest_collection_modifyitems(config, items):
     # An explicit -m or --full chooses for itself; otherwise the slow tier is left out.
     if config.getoption("--full") or config.getoption("-m"):
+        items.sort(key=lambda i: i.originalname not in LONG_FIRST)  # stable: else as found
         return
     keep = [i for i in items if i.get_closest_marker("slow") is None]
     dropped = [i for i in items if i.get_closest_marker("slow") is not None]
