@@ -77,6 +77,7 @@ def _report(name, tried):
     print(f"adversary suite, {name}: {kinds} kinds of attack, {len(tried)} tries, none succeeded")
 
 
+@pytest.mark.serial  # floods at a 0.05 s period: a second test beside it made nodes lag
 def test_replays_forgeries_odd_ids_floods_and_forged_replies_change_nothing(tmp_path, marker):
     _, env = marker
     env = {**env, **SWARM}
