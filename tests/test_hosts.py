@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import signal
 import time
+from collections import Counter
 from contextlib import ExitStack
 
 import pytest
@@ -13,7 +14,16 @@ from conftest import cli
 from netns import Lines, hosted, in_ns, ip, netns_reason, router_pids
 from test_zenoh import _rows, router
 
-from tartarus_py.backends.zenoh.hosts import HostPool, Offer, Refuse, Release, Signer, Taken
+from tartarus_py.backends.zenoh.hosts import (
+    HostFrame,
+    HostPool,
+    Offer,
+    Refuse,
+    Release,
+    Signer,
+    Taken,
+    offer_key,
+)
 from tartarus_py.config import RunParams
 from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
@@ -25,15 +35,21 @@ pytestmark = pytest.mark.slow
 KEY = "5a" * 32
 
 
+def _offer(signer: Signer, **fields) -> tuple[str, bytes]:
+    """An offer of `signer`'s host, on its host's key."""
+    name = fields.setdefault("name", signer.codec.channel.decode().split("/")[1])
+    return offer_key(name), signer.seal(Offer(**fields))
+
+
 def test_the_pool_takes_the_first_names_places_by_slots_and_refuses_the_rest():
     key = bytes.fromhex(KEY)
     pool = HostPool(key, 2)
-    a, b, c, a2 = (Signer(key, f"agent-{x}") for x in "abcd")
-    assert pool.on_offer(a.seal(Offer(name="a", slots=30)), 0.0)[0][1] == Taken(pool.me)
-    assert pool.on_offer(b.seal(Offer(name="b", slots=10)), 0.0)[0][1] == Taken(pool.me)
+    a, b, c, a2 = (Signer(key, f"agent-{x}", n) for x, n in zip("abcd", "abca", strict=True))
+    assert pool.on_offer(*_offer(a, slots=30), 0.0)[0][1] == Taken(pool.me)
+    assert pool.on_offer(*_offer(b, slots=10), 0.0)[0][1] == Taken(pool.me)
     assert pool.complete()
-    ((_, late),) = pool.on_offer(c.seal(Offer(name="c", slots=5)), 0.0)
-    ((_, twice),) = pool.on_offer(a2.seal(Offer(name="a", slots=5)), 0.0)
+    ((_, late),) = pool.on_offer(*_offer(c, slots=5), 0.0)
+    ((_, twice),) = pool.on_offer(*_offer(a2, slots=5), 0.0)
     assert isinstance(late, Refuse) and "already has its 2 hosts" in late.why
     assert isinstance(twice, Refuse) and "already taken" in twice.why
     assert pool.place(40) == {"a": list(range(30)), "b": list(range(30, 40))}
@@ -42,20 +58,58 @@ def test_the_pool_takes_the_first_names_places_by_slots_and_refuses_the_rest():
     # Never more nodes on a host than its slots, however the shares round.
     odd = HostPool(key, 4)
     for name, slots in zip("wxyz", (3, 3, 3, 1), strict=True):
-        odd.on_offer(Signer(key, f"agent-{name}").seal(Offer(name=name, slots=slots)), 0.0)
+        odd.on_offer(*_offer(Signer(key, f"agent-{name}", name), slots=slots), 0.0)
     for nodes in range(11):
         placed = odd.place(nodes)
         assert sorted(i for ns in placed.values() for i in ns) == list(range(nodes))
         assert all(len(placed[n]) <= s for n, s in zip("wxyz", (3, 3, 3, 1), strict=True))
     # Offers are heartbeats, each answered (the agent hears its controller); a replayed one
     # is refused and keeps nobody alive.
-    frame = a.seal(Offer(name="a", slots=30, taken_by=pool.me))
-    assert [m for _, m in pool.on_offer(frame, 2.0)] == [Taken(pool.me)]
-    assert pool.on_offer(frame, 10.0) == []
+    where, frame = _offer(a, slots=30, taken_by=pool.me)
+    assert [m for _, m in pool.on_offer(where, frame, 2.0)] == [Taken(pool.me)]
+    assert pool.on_offer(where, frame, 10.0) == []
     assert pool.rejected["host-replay"] == 1
     assert pool.gone(3.0) == [] and pool.gone(4.0) == ["b"] and pool.gone(10.0) == ["a", "b"]
-    assert pool.on_offer(b"\x00" * 60, 0.0) == [] and pool.rejected["host-mac"] == 1
+    assert pool.on_offer(offer_key("a"), b"\x00" * 60, 0.0) == []
+    assert pool.rejected["host-mac"] == 1
     assert [type(m) for _, m in pool.release()] == [Release, Release]
+
+
+def test_host_frames_are_bound_to_their_host_by_the_node_master():
+    """With node accounts, a robot holding the swarm key (but not the node master) can neither
+    offer under a host's name nor give a host orders; and no signer can offer for another
+    host's key, or flood a controller with names or senders."""
+    from collections import Counter
+
+    from tartarus_py.backends.zenoh.hosts import NAMES, SENDERS, Assign
+
+    key, master = bytes.fromhex(KEY), "node-master-password"
+    pool = HostPool(key, 1, master)
+    real = Signer(key, "agent-real", "lab1", master)
+    robot = Signer(key, "agent-robot", "lab1")  # the swarm key only
+    assert pool.on_offer(*_offer(robot, slots=100_000), 0.0) == []
+    assert pool.rejected["host-mac"] == 1 and not pool.hosts
+    other = Signer(key, "agent-other", "lab2", master)  # a host's key, for another's name
+    assert pool.on_offer(offer_key("lab1"), other.seal(Offer(name="lab2", slots=9)), 0.0) == []
+    assert pool.rejected["host-mac"] == 2  # lab2's key does not open lab1's channel
+    assert pool.on_offer(offer_key("lab2"), other.seal(Offer(name="lab1", slots=9)), 0.0) == []
+    assert pool.rejected["host-name"] == 1 and not pool.hosts
+    assert pool.on_offer(*_offer(real, slots=4), 0.0)[0][1] == Taken(pool.me)
+    assert pool.hosts == {"lab1": ("agent-real", 4)}
+    # The agent opens only its controller's orders, signed with its host's key.
+    rejected: Counter[str] = Counter()
+    order = robot.codec.seal(HostFrame(pool.me, 10**6, Assign(run="bogus", nodes=[0])))
+    assert real.open(order, rejected) is None and rejected["host-mac"] == 1
+    k = pool.agent_key("lab1")
+    opened = real.open(pool.seal(k, Assign(run="r1", nodes=[0, 1])), rejected)
+    assert opened is not None and opened.msg == Assign(run="r1", nodes=[0, 1])
+    # Made-up names and sender ids are bounded.
+    for n in range(NAMES + 5):
+        pool.on_offer(*_offer(Signer(key, "x", f"fake{n}"), slots=1), 0.0)
+    assert pool.rejected["host-names"] >= 4 and len(pool.signers) <= 1 + NAMES
+    for n in range(SENDERS + 3):
+        real.open(Signer(key, f"s{n}", "lab1", master).seal(Release()), rejected)
+    assert rejected["host-senders"] >= 3
 
 
 def test_a_frame_numbered_far_ahead_cannot_deafen_a_host_to_its_controller():
@@ -63,10 +117,10 @@ def test_a_frame_numbered_far_ahead_cannot_deafen_a_host_to_its_controller():
     controller's, which was refused ever after."""
     from collections import Counter
 
-    from tartarus_py.backends.zenoh.hosts import Assign, HostFrame
+    from tartarus_py.backends.zenoh.hosts import Assign
 
     key = bytes.fromhex(KEY)
-    agent, controller = Signer(key, "agent-a"), Signer(key, "controller-1")
+    agent, controller = Signer(key, "agent-a", "a"), Signer(key, "controller-1", "a")
     forged = agent.codec.seal(HostFrame("controller-1", 2**61, Assign(run="bogus", nodes=[0])))
     rejected: Counter[str] = Counter()
     assert agent.open(forged, rejected) is None and rejected["host-future"] == 1
@@ -173,3 +227,129 @@ def test_sixty_nodes_over_three_namespaced_hosts_agree_with_sim_and_survive_a_de
         dead = row["hosts"][hosts[1]]
         assert row["dead_nodes"] == dead and len(dead) == 20, row["dead_nodes"]
         assert not row["complete"] and any("20 dead nodes" in w for w in row["incomplete"])
+
+
+def _ended(proc) -> None:
+    """A test's process ended by its PID, joined within a bounded time (a failed test too)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    try:
+        proc.communicate(timeout=15)
+    except Exception:  # noqa: BLE001 - a timeout, or pipes another reader holds
+        proc.kill()
+        proc.wait(timeout=15)
+
+
+def _robot_forges(loc: str, user: str, password: str, stop, tried: list[str]) -> None:
+    """A robot at `loc` (a node account and the swarm key, not the node master) offers under
+    host b's name with 100,000 slots, and orders b's agent about, until `stop`."""
+    import msgspec
+
+    from tartarus_py.backends.zenoh.hosts import Assign
+    from tartarus_py.backends.zenoh.session import client_config, open_session
+    from tartarus_py.config import ZenohSettings
+
+    key = bytes.fromhex(KEY)
+    fake = Signer(key, "agent-robot", "b")
+    agents: set[str] = set()
+    conf = client_config(ZenohSettings(), loc, user=user, password=password)
+    with open_session(conf, joining=loc) as s:
+        # Where b's real agent listens: its id is in the clear in its offers.
+        sub = s.declare_subscriber(
+            offer_key("b"),
+            lambda x: agents.add(msgspec.msgpack.decode(x.payload.to_bytes()[32:])[0]),
+        )
+        while not stop.is_set():
+            s.put(offer_key("b"), fake.seal(Offer(name="b", slots=100_000)))
+            tried.append("offer")
+            for agent in list(agents - {"agent-robot"}):
+                order = HostFrame(
+                    "controller-x", time.time_ns() // 1000, Assign(run="bogus", nodes=[0])
+                )
+                s.put(f"tartarus/host/b/{agent}", fake.codec.seal(order))
+                tried.append("assign")
+            stop.wait(0.05)
+        sub.undeclare()
+
+
+def test_host_accounts_through_a_chained_authenticated_router_and_robots_cannot_forge_them(
+    tmp_path, marker
+):
+    """The documented chained, authenticated setup works (it refused every client), host
+    agents log in as host-<name>, and a robot on the chained router cannot take a host's
+    place or give it orders."""
+    import threading
+
+    from test_zenoh import secure_files
+
+    from tartarus_py.backends.zenoh.session import node_password
+
+    _, env = marker
+    env = {**env, "TARTARUS_SWARM_KEY": KEY}
+    users, master = secure_files(tmp_path)
+    users.write_text(users.read_text() + "router-low:rpw\nhost-a:hapw\n")
+    low_users = tmp_path / "low-users"
+    low_users.write_text("host-b:hbpw\n")
+    low_users.chmod(0o600)
+    nodes = ["--node-accounts", "6", "--node-password-file", str(master)]
+    top_args = ["--users-file", str(users), "--acl", "on", "--user", "controller", *nodes]
+    uplink = ["--user", "router-low", "--password", "rpw"]
+    stop, tried = threading.Event(), []
+    with ExitStack() as stack:
+        top = stack.enter_context(router(env, "tcp/127.0.0.1:0", *top_args))
+        # Without a dictionary of its own, a router that logs in refused every client.
+        alone = cli("router", "--listen", "tcp/127.0.0.1:0", "--connect", top, *uplink, env=env)
+        _, err = alone.communicate(timeout=60)
+        assert alone.returncode == 2 and err.count("\n") == 1 and "--users-file" in err, err
+        # Rules on a chained router would deny the router it joins (zenoh names clients only).
+        ruled = cli("router", "--listen", "tcp/127.0.0.1:0", "--connect", top, "--acl", "on",
+                    "--users-file", str(low_users), *nodes, env=env)  # fmt: skip
+        _, err = ruled.communicate(timeout=60)
+        assert ruled.returncode == 2 and err.count("\n") == 1 and "router-<name>" in err, err
+        low = stack.enter_context(
+            router(env, "tcp/127.0.0.1:0", "--connect", top, *uplink,
+                   "--users-file", str(low_users), *nodes)
+        )  # fmt: skip
+        robot = threading.Thread(
+            target=_robot_forges,
+            args=(low, "node-1", node_password("node-master-password", "node-1"), stop, tried),
+        )
+        robot.start()
+        stack.callback(robot.join, 30)
+        stack.callback(stop.set)
+        hosts = []
+        for name, at, pw in (("a", top, "hapw"), ("b", low, "hbpw")):
+            h = Lines(
+                cli("host", "--connect", at, "--slots", "3", "--name", name, "--user",
+                    f"host-{name}", "--password", pw, "--node-password-file", str(master), env=env)
+            )  # fmt: skip
+            stack.callback(h.end)
+            hosts.append(h)
+        out = tmp_path / "o"
+        run = cli(
+            "emulate", "--backend", "zenoh", "--connect", top, "--user", "controller",
+            "--password", "cpw", "--acl", "on", "--node-password-file", str(master),
+            "--hosts", "2", "--nodes", "6", "--runs", "1", "--schemes", "bcast,ipkt",
+            "--ipkts", "2", "--until", "cap", "--iterations", "40", "--quiet",
+            "--out", str(out), env=env,
+        )  # fmt: skip
+        stack.callback(_ended, run)
+        for h in hosts:
+            h.wait_for("taken by")
+        _, err = run.communicate(timeout=240)
+        assert run.returncode == 0, err
+        stop.set()
+        robot.join(30)
+        hosts[1].proc.send_signal(signal.SIGTERM)
+        refused = hosts[1].wait_for("refused frames")
+    rows = _rows(out)
+    assert len(rows) == 2
+    for r in rows:
+        assert r["complete"], r["incomplete"]
+        assert r["hosts"] == {"a": [0, 1, 2], "b": [3, 4, 5]} or r["hosts"] == {
+            "b": [0, 1, 2],
+            "a": [3, 4, 5],
+        }, r["hosts"]
+    assert tried.count("offer") >= 10 and tried.count("assign") >= 10, Counter(tried)
+    assert "host-mac" in refused, refused  # the robot's orders, opened and refused by b
+    print(f"host plane: {len(tried)} forged frames from a robot, 0 taken ({refused})")

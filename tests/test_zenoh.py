@@ -75,7 +75,9 @@ def router(env, *extra):
     try:
         line = proc.stdout.readline()
         assert line.startswith("tartarus router: listening on "), proc.stderr.read()
-        yield line.split()[-1]
+        # "listening on LOCATOR[ LOCATOR...][, joining ENDPOINT]": its own first locator
+        # (the last word of a chained router's line is the router it joins).
+        yield line.removeprefix("tartarus router: listening on ").split(",")[0].split()[0]
     finally:
         proc.send_signal(signal.SIGTERM)
         try:

@@ -71,7 +71,7 @@ class HostAgent:
         self.z, self.name, self.slots, self.key, self.resolve = z, name, slots, key, resolve
         self.preload = [*_PRELOAD, *preload, "tartarus_py.backends.zenoh.warm"]
         self.agent = secrets.token_hex(6)
-        self.signer = Signer(key, self.agent)
+        self.signer = Signer(key, self.agent, name, z.node_password)
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.procs: dict[tuple[str, int], Any] = {}
         self.taken_by = ""
@@ -103,6 +103,9 @@ class HostAgent:
             finally:
                 end_processes(list(self.procs.values()), _END_S)
                 sub.undeclare()
+                if self.rejected:  # what was refused, so a forgery is seen, not silent
+                    counts = ", ".join(f"{k} {v}" for k, v in sorted(self.rejected.items()))
+                    print(f"tartarus host: {self.name} refused frames: {counts}", flush=True)
 
     def _loop(self, s: Any) -> int:
         offered = 0.0

@@ -13,12 +13,17 @@ and ends them by PID. A second agent under a name already taken, or a host beyon
 refused with a one-line reason, which the agent prints before it exits. A taken host that
 falls silent for HOST_GRACE_S is gone: the run records its nodes dead and completes.
 
-Frames are signed with the swarm key on the channel `host`, carry their sender (an agent's
-random id, or the controller's) and a number, and are replay-checked.
+Frames carry their sender (an agent's random id, or the controller's) and a number, and are
+replay-checked. Each host's frames, both ways, are signed with that host's own key
+(`host_key`): with node accounts, derived from the node master password, which the controller
+and the host agents hold and a robot does not; so a robot (a node account with the swarm key)
+can neither offer under a host's name nor give a host orders, whichever router it reaches.
+Without node accounts there is no identity to bind, and the key is the swarm key's.
 """
 
 from __future__ import annotations
 
+import hmac
 import itertools
 import re
 import secrets
@@ -40,6 +45,7 @@ __all__ = [
     "Release",
     "Taken",
     "host_codec",
+    "host_key",
     "offer_key",
     "to_agent_key",
     "valid_host_name",
@@ -104,15 +110,28 @@ class HostFrame(msgspec.Struct, frozen=True, forbid_unknown_fields=True, array_l
     msg: Offer | Taken | Assign | Release | Refuse
 
 
-def host_codec(swarm_key: bytes) -> Codec:
-    return Codec(swarm_key, HostFrame, channel=b"host")
+SENDERS = 64  # senders a host's frames are kept apart for: beyond, refused as host-senders
+NAMES = 64  # host names a controller answers beyond the ones it takes (host-names beyond)
+
+
+def host_key(swarm_key: bytes, name: str, master: str = "") -> bytes:
+    """The key host `name`'s frames are signed with: bound to the host by the node master
+    password when there is one (node accounts), else the swarm key itself."""
+    if not master:
+        return swarm_key
+    return hmac.digest(master.encode(), b"tartarus host\0" + swarm_key + name.encode(), "sha256")
+
+
+def host_codec(swarm_key: bytes, name: str, master: str = "") -> Codec:
+    return Codec(host_key(swarm_key, name, master), HostFrame, channel=f"host/{name}".encode())
 
 
 class Signer:
-    """One sender's host frames: sealed with its id and number, opened with replay checks."""
+    """One sender's frames of host `name`: sealed with its id and number, opened with replay
+    checks."""
 
-    def __init__(self, swarm_key: bytes, me: str) -> None:
-        self.codec = host_codec(swarm_key)
+    def __init__(self, swarm_key: bytes, me: str, name: str, master: str = "") -> None:
+        self.codec = host_codec(swarm_key, name, master)
         self.me = me
         self._seq = itertools.count(time.time_ns() // 1000)  # as control.py: restarts differ
         self._top: dict[str, int] = {}
@@ -131,6 +150,9 @@ class Signer:
         if f.seq > time.time_ns() // 1000 + FUTURE_US:
             rejected["host-future"] += 1
             return None
+        if f.src not in self._top and len(self._top) >= SENDERS:
+            rejected["host-senders"] += 1  # a signed flood of made-up sender ids: bounded
+            return None
         # Offers and orders are few and in order per sender: a strictly rising number.
         if f.seq <= self._top.get(f.src, 0):
             rejected["host-replay"] += 1
@@ -142,18 +164,43 @@ class Signer:
 class HostPool:
     """A controller's hosts: the first `wanted` names heard, each with its agent and slots."""
 
-    def __init__(self, swarm_key: bytes, wanted: int) -> None:
+    def __init__(self, swarm_key: bytes, wanted: int, master: str = "") -> None:
         self.me = "controller-" + secrets.token_hex(6)
-        self.signer = Signer(swarm_key, self.me)
+        self.key, self.master = swarm_key, master
+        self.signers: dict[str, Signer] = {}  # host name -> the frames to and from it
         self.wanted = wanted
         self.hosts: dict[str, tuple[str, int]] = {}  # name -> (agent, slots), in order taken
         self.heard: dict[str, float] = {}  # name -> monotonic time of its last offer
         self.rejected: Counter[str] = Counter()
 
-    def on_offer(self, frame: bytes, now: float) -> list[tuple[str, Any]]:
-        """Handle one offer frame: the (key, message) answers to send."""
-        f = self.signer.open(frame, self.rejected)
-        if f is None or not isinstance(f.msg, Offer) or not valid_host_name(f.msg.name):
+    def signer(self, name: str) -> Signer | None:
+        """Host `name`'s signer; None past NAMES names not taken (a flood of made-up names)."""
+        if name not in self.signers:
+            if len(self.signers) >= self.wanted + NAMES:
+                self.rejected["host-names"] += 1
+                return None
+            self.signers[name] = Signer(self.key, self.me, name, self.master)
+        return self.signers[name]
+
+    def seal(self, key: str, msg: Any) -> bytes:
+        """`msg` signed for the agent at `key` (to_agent_key), with its host's key."""
+        signer = self.signer(key.split("/")[2])
+        assert signer is not None  # answers go only to names whose frame was opened
+        return signer.seal(msg)
+
+    def on_offer(self, key: str, frame: bytes, now: float) -> list[tuple[str, Any]]:
+        """Handle one offer frame put on `key` (tartarus/host/<name>/offer): the (key,
+        message) answers to send."""
+        parts = key.split("/")
+        if len(parts) != 4 or not valid_host_name(parts[2]):
+            self.rejected["host-key"] += 1
+            return []
+        signer = self.signer(parts[2])
+        f = None if signer is None else signer.open(frame, self.rejected)
+        if f is None or not isinstance(f.msg, Offer):
+            return []
+        if f.msg.name != parts[2]:  # signed for another host's key
+            self.rejected["host-name"] += 1
             return []
         name, agent = f.msg.name, f.src
         back = to_agent_key(name, agent)

@@ -132,13 +132,15 @@ class ZenohLauncher:
                 "--hosts needs the swarm key (--swarm-key-file or $TARTARUS_SWARM_KEY): host "
                 "agents know their controller by it"
             )
-        self.pool = pool = HostPool(self.key, z.hosts)
+        self.pool = pool = HostPool(self.key, z.hosts, z.node_password)
         s = self.session
 
         def on_offer(sample: Any) -> None:
             with self.pool_lock:
-                answers = pool.on_offer(sample.payload.to_bytes(), time.monotonic())
-                frames = [(key, pool.signer.seal(msg)) for key, msg in answers]
+                answers = pool.on_offer(
+                    str(sample.key_expr), sample.payload.to_bytes(), time.monotonic()
+                )
+                frames = [(key, pool.seal(key, msg)) for key, msg in answers]
             for key, frame in frames:
                 try:
                     s.put(key, frame)
@@ -152,7 +154,8 @@ class ZenohLauncher:
             if time.monotonic() > deadline:
                 raise ZenohError(
                     f"only {len(pool.hosts)} of {z.hosts} host agents offered within "
-                    f"{z.launch_timeout:g} s (tartarus host --connect ... --slots K)"
+                    f"{z.launch_timeout:g} s (tartarus host --connect ... --slots K, with this "
+                    "controller's swarm key and node master password)"
                 )
             time.sleep(0.05)
         print("tartarus: hosts " + ", ".join(pool.hosts), flush=True)
@@ -166,10 +169,9 @@ class ZenohLauncher:
                 placed = self.pool.place(nodes)
             except ValueError as exc:
                 raise ZenohError(str(exc)) from None
+            keys = {h: self.pool.agent_key(h) for h, ns in placed.items() if ns}
             frames = [
-                (self.pool.agent_key(h), self.pool.signer.seal(Assign(run=run, nodes=ns)))
-                for h, ns in placed.items()
-                if ns
+                (k, self.pool.seal(k, Assign(run=run, nodes=placed[h]))) for h, k in keys.items()
             ]
         for key, frame in frames:
             self.session.put(key, frame, congestion_control=zenoh.CongestionControl.BLOCK)
@@ -220,7 +222,7 @@ class ZenohLauncher:
             try:
                 self._host_sub.undeclare()
                 with self.pool_lock:
-                    frames = [(k, self.pool.signer.seal(m)) for k, m in self.pool.release()]
+                    frames = [(k, self.pool.seal(k, m)) for k, m in self.pool.release()]
                 block = zenoh.CongestionControl.BLOCK
                 for key, frame in frames:  # the hosts may serve another controller now
                     self.session.put(key, frame, congestion_control=block)

@@ -20,6 +20,7 @@ from typing import Any
 
 import zenoh
 
+from tartarus_py.backends.zenoh.hosts import valid_host_name
 from tartarus_py.config import ConfigError, ZenohSettings
 from tartarus_py.config.zenoh import private_file
 
@@ -128,6 +129,27 @@ def _rule(rid: str, flow: str, messages: list[str], keys: list[str]) -> dict[str
     }
 
 
+RELAY_PREFIX = "router-"  # accounts of chained routers (`tartarus router --connect --user`)
+HOST_PREFIX = "host-"  # accounts of host agents: host-<name> speaks for host <name> only
+
+
+def host_of_account(user: str) -> str:
+    """The host name that account `user` speaks for (`host-<name>`), or ''."""
+    name = user[len(HOST_PREFIX) :] if user.startswith(HOST_PREFIX) else ""
+    return name if valid_host_name(name) else ""
+
+
+def _host_rules(name: str) -> list[dict[str, Any]]:
+    """Host agent `name` may offer under its own name and hear only what is said to it."""
+    h = f"tartarus/host/{name}"
+    return [
+        _rule(f"h-{name}-offer", "ingress", ["put"], [f"{h}/offer"]),
+        _rule(f"h-{name}-sub", "ingress", ["declare_subscriber"], [f"{h}/*"]),
+        _rule(f"h-{name}-hear", "egress", ["put"], [f"{h}/*"]),
+        _rule(f"h-{name}-interest", "egress", ["declare_subscriber"], [f"{h}/offer"]),
+    ]
+
+
 def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, Any]:
     """A deny-by-default access control (docs/zenoh.md, "The router's rules").
 
@@ -135,10 +157,12 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
     anything. Node i (`<node_prefix>-<i>`) may put only on keys that name it as the sender
     (its frames in any inbox, its status, its report), listen only on its own inbox and on
     control and topology, declare only its own token, and ask the spec, topology and join
-    queryables. Any other user may only listen to control, topology and the controller's
-    snapshots and ask those queryables (an observer, or a node that has not logged in as its
-    own account). Nothing
-    else, and not the admin space, is open to anyone but the controller.
+    queryables. A host agent (`host-<name>`) may only offer under its own name and hear what
+    is said to it; a chained router (`router-<name>`) carries its clients' frames and is
+    trusted as the controller is. Any other user may only listen to control, topology and the
+    controller's snapshots and ask those queryables (an observer, or a node that has not
+    logged in as its own account). Nothing else, and not the admin space, is open to anyone
+    but the controller.
     """
     t = "tartarus/*"
     shared = [
@@ -162,9 +186,20 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
     subjects: list[dict[str, Any]] = []
     policies: list[dict[str, Any]] = []
     guests = []
+    trusted = [controller] if controller else []
     for user in users:
         m = _ACCOUNT.match(user)
         if user == controller:
+            continue
+        if user.startswith(RELAY_PREFIX):
+            trusted.append(user)  # a chained router carries all its clients' frames
+            continue
+        host = host_of_account(user)
+        if host:
+            rules += _host_rules(host)
+            subjects.append({"id": f"s-{user}", "usernames": [user]})
+            ids = [r["id"] for r in _host_rules(host)]
+            policies.append({"id": f"p-{user}", "rules": ids, "subjects": [f"s-{user}"]})
             continue
         if not m or m.group("prefix") != node_prefix:
             guests.append(user)
@@ -194,7 +229,7 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
         policies.append(
             {"id": "p-guests", "rules": [r["id"] for r in shared], "subjects": ["guests"]}
         )
-    if controller:
+    if trusted:
         rules.append(
             {
                 "id": "controller",
@@ -208,7 +243,7 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
                 "key_exprs": ["tartarus/**", "@/**"],
             }
         )  # fmt: skip
-        subjects.append({"id": "s-controller", "usernames": [controller]})
+        subjects.append({"id": "s-controller", "usernames": trusted})
         policies.append(
             {"id": "p-controller", "rules": ["controller"], "subjects": ["s-controller"]}
         )
@@ -265,6 +300,21 @@ def router_config(z: ZenohSettings, nodes: int = 0, users_dir: str = "") -> zeno
             with os.fdopen(fd, "w") as fh:
                 fh.write("\n".join(lines) + "\n")
         _insert(conf, "transport/auth/usrpwd/dictionary_file", dictionary)
+    if z.connect and z.user and z.password and not lines:
+        # zenoh checks a router's own clients against its dictionary once it has credentials
+        # of its own: without one, every client would be refused.
+        raise ZenohError(
+            f"--connect {z.connect} --user {z.user}: a router that logs in where it connects "
+            "checks its own clients' accounts too; give it --users-file (or --node-accounts)"
+        )
+    if z.connect and z.acl == "on":
+        # zenoh names the client on each link, not the router this one joins: rules here
+        # would deny that router's frames and cut this one off. Rules go on the router joined.
+        raise ZenohError(
+            f"--acl on with --connect {z.connect}: a chained router cannot tell the router it "
+            "joins by account, so its rules would cut it off; put the rules on that router "
+            f"and log in there as {RELAY_PREFIX}<name>"
+        )
     if z.tls_cert or z.tls_key:
         if not (z.tls_cert and z.tls_key):
             raise ZenohError("TLS needs both --tls-cert and --tls-key")
