@@ -282,7 +282,7 @@ def test_host_accounts_through_a_chained_authenticated_router_and_robots_cannot_
 
     from test_zenoh import secure_files
 
-    from tartarus_py.backends.zenoh.session import node_password
+    from tartarus_py.backends.zenoh.accounts import node_password
 
     _, env = marker
     env = {**env, "TARTARUS_SWARM_KEY": KEY}

@@ -18,15 +18,11 @@ import zenoh
 from conftest import cli
 from test_zenoh import _rows, _wait_alive, router, secure_files
 
+from tartarus_py.backends.zenoh.accounts import node_password
 from tartarus_py.backends.zenoh.control import ControlEnvelope, Report
 from tartarus_py.backends.zenoh.join import claim_id, fetch_spec
 from tartarus_py.backends.zenoh.keys import Keys
-from tartarus_py.backends.zenoh.session import (
-    ZenohError,
-    client_config,
-    node_password,
-    open_session,
-)
+from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.config import ZenohSettings
 from tartarus_py.core.codec import Codec, run_key
 from tartarus_py.core.record import NodeReport

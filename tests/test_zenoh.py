@@ -25,13 +25,9 @@ from statistics import fmean
 import pytest
 from conftest import cli, marked_processes
 
+from tartarus_py.backends.zenoh.accounts import node_password
 from tartarus_py.backends.zenoh.control import ControlEnvelope, Stop
-from tartarus_py.backends.zenoh.session import (
-    ZenohError,
-    client_config,
-    node_password,
-    open_session,
-)
+from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.config import RunParams, ZenohSettings
 from tartarus_py.core.codec import Codec
 from tartarus_py.core.seeds import run_seed

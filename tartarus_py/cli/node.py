@@ -111,10 +111,10 @@ def _swarm_key(z: Any, who: str) -> bytes:
 
 
 def run_node(args: argparse.Namespace) -> int:
+    from tartarus_py.backends.zenoh.accounts import node_account, node_password
     from tartarus_py.backends.zenoh.keys import valid_run_id
     from tartarus_py.backends.zenoh.process import NodeArgs
     from tartarus_py.backends.zenoh.process import main as node_main
-    from tartarus_py.backends.zenoh.session import node_account, node_password
     from tartarus_py.experiments import resolve
 
     z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))

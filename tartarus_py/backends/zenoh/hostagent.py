@@ -26,6 +26,7 @@ from typing import Any
 
 import zenoh
 
+from tartarus_py.backends.zenoh.accounts import node_account, node_password
 from tartarus_py.backends.zenoh.hosts import (
     HOST_GRACE_S,
     OFFER_S,
@@ -40,13 +41,7 @@ from tartarus_py.backends.zenoh.hosts import (
 )
 from tartarus_py.backends.zenoh.process import NodeArgs, end_processes, without_secrets
 from tartarus_py.backends.zenoh.process import main as node_main
-from tartarus_py.backends.zenoh.session import (
-    client_config,
-    direct,
-    node_account,
-    node_password,
-    open_session,
-)
+from tartarus_py.backends.zenoh.session import client_config, direct, open_session
 from tartarus_py.config import ZenohSettings
 
 __all__ = ["HostAgent"]

@@ -31,13 +31,12 @@ from typing import Any
 
 import zenoh
 
+from tartarus_py.backends.zenoh.accounts import node_account, node_password
 from tartarus_py.backends.zenoh.hosts import Assign, HostPool
 from tartarus_py.backends.zenoh.run import ZenohRun
 from tartarus_py.backends.zenoh.session import (
     ZenohError,
     client_config,
-    node_account,
-    node_password,
     open_session,
     router_config,
     router_locators,

@@ -11,10 +11,9 @@ answers at once), so node logic is never entered concurrently. The node iterates
 `period` seconds (1 ± jitter); one that falls behind iterates back to back until it has caught
 up.
 
-Every node listens on its own inbox, and senders address the neighbours of the epoch they send
-in (links.py): delivery follows the edges at send time whatever the delay, and sends and
-receives are counted alike on both sides. Losing the router does not
-stop a node: it learns on, zenoh reconnects, and the node fetches the epochs it missed. Losing
+Senders address the neighbours of the epoch they send in (links.py): delivery follows the
+edges at send time, and both sides count alike. Losing the router does not stop a node: it
+learns on, zenoh reconnects, and the node fetches the epochs it missed. Losing
 the controller does: no valid frame from it (it beats every BEAT_S) for CONTROLLER_GRACE_S
 while the router is in reach ends the node.
 """
@@ -33,6 +32,7 @@ import numpy as np
 import zenoh
 
 from tartarus_py.analysis.store import atomic, open_append
+from tartarus_py.backends.zenoh.accounts import account_id
 from tartarus_py.backends.zenoh.control import (
     Channels,
     Collect,
@@ -49,7 +49,7 @@ from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.links import Links
 from tartarus_py.backends.zenoh.meter import Meter, TimedCodec
 from tartarus_py.backends.zenoh.reports import with_trace
-from tartarus_py.backends.zenoh.session import ZenohError, account_id, client_config, open_session
+from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter

@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import hmac
 import json
 import os
 import re
@@ -20,7 +19,12 @@ from typing import Any
 
 import zenoh
 
-from tartarus_py.backends.zenoh.hosts import valid_host_name
+from tartarus_py.backends.zenoh.accounts import (
+    RELAY_PREFIX,
+    node_account,
+    node_acl,
+    node_password,
+)
 from tartarus_py.config import ConfigError, ZenohSettings
 from tartarus_py.config.zenoh import private_file
 
@@ -95,165 +99,6 @@ def _users(path: str) -> list[str]:
         if line.strip() and ":" in line:
             names.append(line.split(":", 1)[0].strip())
     return names
-
-
-def node_account(z: ZenohSettings, node: int) -> str:
-    """The zenoh user of node `node`: `<node-user>-<id>` (default `node-<id>`)."""
-    return f"{z.node_user or 'node'}-{node}"
-
-
-def account_id(z: ZenohSettings, user: str) -> int:
-    """The node id of node account `user` (`<node-user>-<id>`), or -1 for any other user."""
-    m = _ACCOUNT.match(user or "")
-    return int(m.group("id")) if m and m.group("prefix") == (z.node_user or "node") else -1
-
-
-def node_password(master: str, account: str) -> str:
-    """Node account `account`'s password, derived from the node master password: a node is
-    given its own, never the master, so it cannot log in as another (docs/zenoh.md)."""
-    return hmac.new(
-        master.encode(), b"tartarus node account\0" + account.encode(), "sha256"
-    ).hexdigest()
-
-
-_ACCOUNT = re.compile(r"^(?P<prefix>.+)-(?P<id>[0-9]{1,9})$")
-
-
-def _rule(rid: str, flow: str, messages: list[str], keys: list[str]) -> dict[str, Any]:
-    return {
-        "id": rid,
-        "permission": "allow",
-        "flows": [flow],
-        "messages": messages,
-        "key_exprs": keys,
-    }
-
-
-RELAY_PREFIX = "router-"  # accounts of chained routers (`tartarus router --connect --user`)
-HOST_PREFIX = "host-"  # accounts of host agents: host-<name> speaks for host <name> only
-
-
-def host_of_account(user: str) -> str:
-    """The host name that account `user` speaks for (`host-<name>`), or ''."""
-    name = user[len(HOST_PREFIX) :] if user.startswith(HOST_PREFIX) else ""
-    return name if valid_host_name(name) else ""
-
-
-def _host_rules(name: str) -> list[dict[str, Any]]:
-    """Host agent `name` may offer under its own name and hear only what is said to it."""
-    h = f"tartarus/host/{name}"
-    return [
-        _rule(f"h-{name}-offer", "ingress", ["put"], [f"{h}/offer"]),
-        _rule(f"h-{name}-sub", "ingress", ["declare_subscriber"], [f"{h}/*"]),
-        _rule(f"h-{name}-hear", "egress", ["put"], [f"{h}/*"]),
-        _rule(f"h-{name}-interest", "egress", ["declare_subscriber"], [f"{h}/offer"]),
-    ]
-
-
-def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, Any]:
-    """A deny-by-default access control (docs/zenoh.md, "The router's rules").
-
-    The controller (`controller`, and the launcher itself, which is the router) may do
-    anything. Node i (`<node_prefix>-<i>`) may put only on keys that name it as the sender
-    (its frames in any inbox, its status, its report), listen only on its own inbox and on
-    control and topology, declare only its own token, and ask the spec, topology and join
-    queryables. A host agent (`host-<name>`) may only offer under its own name and hear what
-    is said to it; a chained router (`router-<name>`) carries its clients' frames and is
-    trusted as the controller is. Any other user may only listen to control, topology and the
-    controller's snapshots and ask those queryables (an observer, or a node that has not
-    logged in as its own account). Nothing else, and not the admin space, is open to anyone
-    but the controller.
-    """
-    t = "tartarus/*"
-    shared = [
-        _rule("ask", "ingress", ["query"], [f"{t}/spec", f"{t}/topo", f"{t}/join"]),
-        # Anyone may listen to the controller's snapshots (an observer: watch.py); nobody but
-        # the controller may put there, as on ctl and topo.
-        _rule("listen", "ingress", ["declare_subscriber"], [f"{t}/ctl", f"{t}/topo", f"{t}/watch"]),
-        _rule("hear", "egress", ["put"], [f"{t}/ctl", f"{t}/topo", f"{t}/watch"]),
-        _rule(
-            "answers", "egress", ["reply"], [f"{t}/spec", f"{t}/topo", f"{t}/join", f"{t}/join/*"]
-        ),
-        # What exists (subscribers, queryables): a publisher's matching needs to know.
-        _rule(
-            "interest",
-            "egress",
-            ["declare_subscriber", "declare_queryable"],
-            ["tartarus/**"],
-        ),
-    ]
-    rules = list(shared)
-    subjects: list[dict[str, Any]] = []
-    policies: list[dict[str, Any]] = []
-    guests = []
-    trusted = [controller] if controller else []
-    for user in users:
-        m = _ACCOUNT.match(user)
-        if user == controller:
-            continue
-        if user.startswith(RELAY_PREFIX):
-            trusted.append(user)  # a chained router carries all its clients' frames
-            continue
-        host = host_of_account(user)
-        if host:
-            rules += _host_rules(host)
-            subjects.append({"id": f"s-{user}", "usernames": [user]})
-            ids = [r["id"] for r in _host_rules(host)]
-            policies.append({"id": f"p-{user}", "rules": ids, "subjects": [f"s-{user}"]})
-            continue
-        if not m or m.group("prefix") != node_prefix:
-            guests.append(user)
-            continue
-        i = int(m.group("id"))
-        own = [
-            _rule(f"n{i}-put", "ingress", ["put"],
-                  [f"{t}/node/*/rx/{i}", f"{t}/node/*/now/{i}", f"{t}/status/{i}",
-                   f"{t}/report/{i}"]),
-            _rule(f"n{i}-sub", "ingress", ["declare_subscriber"],
-                  [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*"]),
-            _rule(f"n{i}-token", "ingress", ["liveliness_token"], [f"{t}/alive/{i}"]),
-            _rule(f"n{i}-join", "ingress", ["query"], [f"{t}/join/{i}"]),  # claims its own id
-            _rule(f"n{i}-inbox", "egress", ["put"], [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*"]),
-        ]  # fmt: skip
-        rules += own
-        subjects.append({"id": f"s-{user}", "usernames": [user]})
-        policies.append(
-            {
-                "id": f"p-{user}",
-                "rules": [r["id"] for r in (*shared, *own)],
-                "subjects": [f"s-{user}"],
-            }
-        )
-    if guests:
-        subjects.append({"id": "guests", "usernames": guests})
-        policies.append(
-            {"id": "p-guests", "rules": [r["id"] for r in shared], "subjects": ["guests"]}
-        )
-    if trusted:
-        rules.append(
-            {
-                "id": "controller",
-                "permission": "allow",
-                "flows": ["ingress", "egress"],
-                "messages": [
-                    "put", "delete", "declare_subscriber", "query", "declare_queryable",
-                    "reply", "liveliness_token", "declare_liveliness_subscriber",
-                    "liveliness_query",
-                ],
-                "key_exprs": ["tartarus/**", "@/**"],
-            }
-        )  # fmt: skip
-        subjects.append({"id": "s-controller", "usernames": trusted})
-        policies.append(
-            {"id": "p-controller", "rules": ["controller"], "subjects": ["s-controller"]}
-        )
-    return {
-        "enabled": True,
-        "default_permission": "deny",
-        "rules": rules,
-        "subjects": subjects,
-        "policies": policies,
-    }
 
 
 def router_config(z: ZenohSettings, nodes: int = 0, users_dir: str = "") -> zenoh.Config:
