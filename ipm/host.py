@@ -90,6 +90,7 @@ class IPktHost:
         self.replies: set[int] = set()
         self.hellos = 0
         self.migrations = 0
+        self.launched = 0
         self._leaving: dict[int, int] = {}  # iPkt id -> dwell when it left (to restore on failure)
 
     @property
@@ -100,6 +101,15 @@ class IPktHost:
     def hosted_ids(self) -> tuple[int, ...]:
         """The ids of the iPkts it holds (an observer shows where each one is)."""
         return tuple(r.ipkt.id for r in self.residents)
+
+    def ledger(self) -> dict[str, int]:
+        """What its report says of iPkts, for the conservation check (experiments/rows.py,
+        `hop_problems`): launched here, held now, and the hops of those held."""
+        return {
+            "ipkts_launched": self.launched,
+            "ipkts_held": len(self.residents),
+            "hops_held": sum(r.ipkt.hops for r in self.residents),
+        }
 
     # --- the events of a hosting node --------------------------------------------------------
 
@@ -172,6 +182,7 @@ class IPktHost:
             born=now,
         )
         self.residents.append(Resident(ipkt, self.registry.load(ipkt.program)))
+        self.launched += 1
         return True
 
     def arrive(self, ipkt: IPkt) -> bool:

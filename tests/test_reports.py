@@ -16,7 +16,7 @@ from tartarus_py.core.experiment import result_problem
 from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import OrGateSharing
 from tartarus_py.experiments.robots.experiment import LearningRobots, LearnSpec, resolve
-from tartarus_py.experiments.rows import completeness, counter_problems, twice_held
+from tartarus_py.experiments.rows import completeness, counter_problems, hop_problems, twice_held
 
 
 def _orgate(scheme="ipkt"):
@@ -116,3 +116,29 @@ def test_an_ipkt_held_twice_at_the_end_makes_the_row_incomplete():
     forked = dataclasses.replace(record, ipkts_held={**record.ipkts_held, other: [k]})
     why = completeness(forked, 0, {}, exp.run_spec.params)["incomplete"]
     assert any(w.startswith(f"iPkt {k} held by nodes") and "not conserved" in w for w in why)
+
+
+@pytest.mark.parametrize("make", [lambda: _orgate("ipkt"), lambda: _robots("s3", "immune", "ipkt")])
+def test_migrations_the_hops_cannot_account_for_make_the_row_incomplete(make):
+    exp, record = make()
+    params = exp.run_spec.params
+    reports = record.reports.values()
+    moved, hops = sum(r.migrations for r in reports), sum(r.hops_held for r in reports)
+    launched, held = sum(r.ipkts_launched for r in reports), sum(r.ipkts_held for r in reports)
+    assert moved > 0 and launched > 0 and held == launched  # every iPkt home at the end
+    assert moved == hops and hop_problems(record, params.iterations) == []
+
+    def forged(node: int, **changes):
+        rep = msgspec.structs.replace(record.reports[node], **changes)
+        return dataclasses.replace(record, reports={**record.reports, node: rep})
+
+    # One migration more than the hops, by one node: named by the sum, incomplete.
+    more = forged(2, migrations=record.reports[2].migrations + 1)
+    why = completeness(more, 0, {}, params)["incomplete"]
+    assert any("migrations against" in w and "not conserved" in w for w in why), why
+    # An iPkt made up at the end, or hops that no migration made.
+    extra = forged(2, ipkts_held=record.reports[2].ipkts_held + 1)
+    assert hop_problems(extra, params.iterations) == [
+        f"{held + 1} iPkts held of {launched} launched: not conserved"
+    ]
+    assert hop_problems(forged(2, hops_held=record.reports[2].hops_held + 5), 60) != []

@@ -36,7 +36,7 @@ class NodeLogic(Protocol):
         ...
 
     def counters(self) -> dict[str, int]:
-        """Its `COUNTERS`, for the results row."""
+        """Its `COUNTERS`, for the results row; an iPkt host adds its `ledger`."""
         ...
 
     def result(self) -> dict[str, Any]:

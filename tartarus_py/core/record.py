@@ -45,6 +45,10 @@ class NodeReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     cpu: Annotated[dict[_Reason, _Seconds], msgspec.Meta(max_length=16)] = {}
     # With --trace on zenoh: the node's trace part, packed (core/trace.py; b"": none)
     trace: Annotated[bytes, msgspec.Meta(max_length=1 << 20)] = b""
+    # Its iPkt ledger (ipm/host.py, `ledger`): launched here, held at the end, their hops
+    ipkts_launched: _Count = 0
+    ipkts_held: _Count = 0
+    hops_held: _Count = 0
 
 
 def node_report(
@@ -77,6 +81,9 @@ def node_report(
         lag=lag,
         cpu=cpu or {},
         trace=trace,
+        ipkts_launched=c.get("ipkts_launched", 0),
+        ipkts_held=c.get("ipkts_held", 0),
+        hops_held=c.get("hops_held", 0),
     )
 
 

@@ -15,6 +15,7 @@ from typing import Any
 from tartarus_py._version import __version__
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.record import RunRecord
+from tartarus_py.ipm.host import max_hops
 
 __all__ = ["MEASURED", "REFUSED_BOUND", "build_row", "comparable", "completeness", "lag_warning"]
 
@@ -155,6 +156,7 @@ def completeness(record: RunRecord, receives: int, rejected: Any, params: Any) -
         why.append(f"report of node {node} refused: {reason}")
     if not missing:  # a node that never reported sent frames nobody counted
         why += counter_problems(record)[:5]
+        why += hop_problems(record, getattr(params, "iterations", 0))
     if record.ipkts_lost:
         why.append(f"{record.ipkts_lost} iPkts lost")
     why += twice_held(record)[:5]
@@ -178,6 +180,26 @@ def twice_held(record: RunRecord) -> list[str]:
         for k, nodes in sorted(where.items())
         if len(nodes) > 1
     ]
+
+
+def hop_problems(record: RunRecord, iterations: int) -> list[str]:
+    """Migrations that the iPkts' hops cannot account for. Each migration adds one hop to the
+    iPkt it moves, so the iPkts held at the end carry at most every migration, and the rest
+    were made by iPkts no longer held (on their way, or refused), each at most `max_hops`."""
+    reports = record.reports.values()
+    moved = sum(r.migrations for r in reports)
+    hops = sum(r.hops_held for r in reports)
+    launched = sum(r.ipkts_launched for r in reports)
+    held = sum(r.ipkts_held for r in reports)
+    if held > launched:
+        return [f"{held} iPkts held of {launched} launched: not conserved"]
+    away = (launched - held) * max_hops(iterations)
+    if not hops <= moved <= hops + away:
+        return [
+            f"{moved} migrations against {hops} hops of the {held} iPkts held "
+            f"({launched - held} away): not conserved"
+        ]
+    return []
 
 
 def counter_problems(record: RunRecord) -> list[str]:

@@ -124,6 +124,7 @@ class IPMNode(_Node):
             "evaluations": self.learner.evaluations,
             "migrations": h.migrations,
             "hello_rounds": h.hellos,
+            **h.ledger(),
         }
 
     def on_iteration(self, now: float) -> list[Action]:
