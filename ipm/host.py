@@ -157,6 +157,13 @@ class IPktHost:
             return "ipkt-visited"
         return None
 
+    def door(self, env: Any) -> str | None:
+        """Why a data frame's iPkt is not the run's (`foreign`), or None: a zenoh node asks
+        before the frame counts as received (backends/zenoh/links.py), so a forgery is refused
+        and counted, never received."""
+        msg = env.msg
+        return self.foreign(env.src, msg.ipkt) if type(msg) is Migrate else None
+
     def on_timer(self, event: Any) -> list[Action]:
         if type(event) is HelloTimeout:
             return self.on_timeout(event)

@@ -19,15 +19,17 @@ from conftest import cli
 from test_zenoh import _rows, _wait_alive, router, secure_files
 
 from tartarus_py.backends.zenoh.accounts import node_password
-from tartarus_py.backends.zenoh.control import ControlEnvelope, Report
-from tartarus_py.backends.zenoh.join import claim_id, fetch_spec
+from tartarus_py.backends.zenoh.control import ControlEnvelope, Epochs, Report
+from tartarus_py.backends.zenoh.join import ask, claim_id, fetch_spec
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.config import ZenohSettings
 from tartarus_py.core.codec import Codec, run_key
 from tartarus_py.core.record import NodeReport
 from tartarus_py.experiments.orgate.experiment import OrGateSharing
-from tartarus_py.ipm.messages import Hello
+from tartarus_py.ipm.host import max_hops
+from tartarus_py.ipm.ipkt import IPkt, Payload, Program
+from tartarus_py.ipm.messages import Hello, Migrate
 
 pytestmark = pytest.mark.slow
 
@@ -44,8 +46,9 @@ class Insider:
         key = run_key(bytes.fromhex(KEY), run, spec.nonce)
         self.data = OrGateSharing.wire.codec(key)
         self.codecs = {
-            c: Codec(key, ControlEnvelope, channel=c.encode()) for c in ("status", "report")
+            c: Codec(key, ControlEnvelope, channel=c.encode()) for c in ("status", "report", "topo")
         }
+        self.data_seq = 10**12  # ahead of the honest node's data frames (it costs ME only)
         self.tried: list[str] = []
         self.seq = self._honest_seq(watcher)
 
@@ -72,6 +75,25 @@ class Insider:
         self.tried += [name] * len(frames)
         for f in frames:
             self.s.put(self.keys.rx(dst, ME), f, congestion_control=zenoh.CongestionControl.BLOCK)
+
+    def topology(self) -> tuple[int, set[int]]:
+        """The newest epoch the controller has published and ME's neighbours in it (any node
+        may ask the topology queryable)."""
+        for frame in ask(self.s, self.keys.topo, None, 5.0):
+            msg = self.codecs["topo"].decode(frame).msg
+            if isinstance(msg, Epochs) and msg.epochs:
+                newest = max(msg.epochs, key=lambda e: e.epoch)
+                return newest.epoch, set(newest.adj[ME])
+        raise AssertionError("no topology answer")
+
+    def migrate(self, name: str, dst: int, epoch: int, ipkts: list[IPkt]) -> None:
+        """iPkts into neighbour `dst`'s inbox, signed as ME in `epoch` (they pass the link
+        checks: only the host's own checks stand in their way)."""
+        frames = []
+        for ipkt in ipkts:
+            self.data_seq += 1
+            frames.append(self.data.encode(ME, Migrate(ipkt=ipkt), epoch, self.data_seq, dst))
+        self.frames(name, dst, frames)
 
     def envelope(self, msg, seq: int | None = None) -> bytes:
         """A well-formed envelope of `msg` (a dict or a struct, encoded as is)."""
@@ -151,6 +173,29 @@ def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker
                 for k in range(500)
             ]
             evil.frames("a signed frame from a far-future epoch", 0, future)
+            # iPkts the run never launched, copies of its own, and paths 200,000 hosts long.
+            epoch, nbrs = evil.topology()
+            assert nbrs, "node ME has no neighbour in the newest epoch"
+            dst = min(nbrs)
+            fake = Program(name="x", version="1", source="", sha256="0" * 64)
+            cargo = Payload(weights=[0.0] * 13, fitness=0.0)
+            new_ids = [IPkt(id=k, program=fake, payload=cargo, visited=[ME, dst], hops=1,
+                            born=0.0) for k in range(1, 801)]  # fmt: skip
+            copies = [IPkt(id=0, program=fake, payload=cargo, visited=[dst, ME, dst], hops=2,
+                           born=0.0)] * 100  # fmt: skip
+            long = [*range(NODES)] * 50_000
+            walks = [IPkt(id=0, program=fake, payload=cargo, visited=[*long[: 200_000 - 1], ME,
+                          dst][-200_000:], hops=199_999, born=0.0)] * 20  # fmt: skip
+            evil.migrate("an iPkt the run never launched", dst, epoch, new_ids)
+            evil.migrate("a copy of the run's iPkt", dst, epoch, copies)
+            evil.migrate("an iPkt with a path of 200,000 hosts", dst, epoch, walks)
+            strangers = sorted(set(range(NODES)) - nbrs - {ME})
+            for other in strangers:  # frames to a node ME is not linked to, in a real epoch
+                hello = [
+                    evil.data.encode(ME, Hello(seq=k), epoch, 10**14 + k, other)
+                    for k in range(1, 101)
+                ]
+                evil.frames("a frame to a node it is not linked to", other, hello)
             _, err = proc.communicate(timeout=180)
             assert proc.returncode == 0, err
             tried += evil.tried
@@ -161,6 +206,11 @@ def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker
             assert r.get("control-schema", 0) >= 1 + 3, r  # the nesting; -1e300, NaN, inf
             assert r.get("status-time", 0) >= 1 and r.get("report-invalid", 0) >= 2, r
             assert r.get("epoch-future", 0) == 500, r  # not the run's losses: still complete
+            ipkt = ("ipkt-id", "ipkt-duplicate", "ipkt-visited")
+            assert r.get("ipkt-id", 0) == 800, r
+            assert sum(r.get(k, 0) for k in ipkt) == 920, r  # every forged iPkt refused
+            assert row["ipkts"] == 1 and row["migrations"] <= max_hops(80), row["migrations"]
+            assert r.get("not-a-neighbour", 0) == 100 * len(strangers), r
 
             # Run B: a report it makes up for its own node, counters inflated: it can cost
             # this run (the row is incomplete, node named), never falsify it.

@@ -98,7 +98,9 @@ def test_inflated_counters_make_the_row_incomplete_and_name_the_node():
     record.reports[3] = msgspec.structs.replace(rep, by_kind=inflated)
     c = completeness(record, 0, {}, exp.run_spec.params)
     assert not c["complete"]
-    assert c["incomplete"] == [f"node 3 counts more {kind} received than the others sent"]
+    why = f"node 3 counts more {kind} received than the others sent (its count, or a sender's, "
+    why += "is false)"
+    assert c["incomplete"] == [why]
     named = dataclasses.replace(record, invalid_reports={5: "two different reports"})
     assert (
         "report of node 5 refused: two different reports"

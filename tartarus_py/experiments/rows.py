@@ -130,10 +130,13 @@ def cpu_per_iteration(record: RunRecord, iterations: int) -> dict[str, Any]:
 REFUSED_BOUND = 0.01
 """A run whose own frames were lost beyond this share of the frames that reached a node did
 not run as planned (an overloaded machine refuses frames that arrive after their epoch)."""
-LOST = ("epoch", "not-a-neighbour", "send-dropped", "queue-full")
+LOST = ("epoch", "send-dropped", "queue-full")
 """Refusals of the run's own frames, lost to timing or a full queue. Forged or corrupt frames
 (a bad MAC, schema or payload) are refused and counted too, but they are an attacker's, not
-the run's: they do not make it incomplete."""
+the run's: they do not make it incomplete. `not-a-neighbour` is one of those: a frame is
+judged by the epoch it was sent in, which every node knows alike, so an honest sender never
+earns it (none in any honest run on record); under the router's rules only the node it names
+can have put it (docs/zenoh.md, "The insider")."""
 
 
 def completeness(record: RunRecord, receives: int, rejected: Any, params: Any) -> dict[str, Any]:
@@ -214,7 +217,10 @@ def counter_problems(record: RunRecord) -> list[str]:
         sent_b = sum(c[2] for c in counts.values())
         for i, c in sorted(counts.items()):
             if c[1] > sent - c[0] or c[3] > sent_b - c[2]:
-                out.append(f"node {i} counts more {kind} received than the others sent")
+                out.append(
+                    f"node {i} counts more {kind} received than the others sent (its count, "
+                    "or a sender's, is false)"
+                )
     return out
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Callable
 from typing import Any
 
 import zenoh
@@ -34,8 +35,13 @@ BLOCK = zenoh.CongestionControl.BLOCK
 class Links:
     """Node `me`'s epochs (epoch -> its neighbours) and the publishers of its peers' inboxes."""
 
-    def __init__(self, session: Any, keys: Keys, me: int) -> None:
+    def __init__(
+        self, session: Any, keys: Keys, me: int, door: Callable[[Any], str | None] | None = None
+    ) -> None:
         self.session, self.keys, self.me = session, keys, me
+        # Why a message is not the run's (an iPkt host's `door`), checked before the frame
+        # counts as received: a forgery is refused and counted, never received.
+        self.door = door
         self.adj: dict[int, frozenset[int]] = {}
         self.sorted_adj: dict[int, tuple[int, ...]] = {}
         self.inboxes: dict[int, Any] = {}  # peer -> the key of our frames in its inbox
@@ -75,6 +81,9 @@ class Links:
             return False
         if env.dst != -1 and env.dst != self.me:  # a unicast to another node, re-sent here
             rejected["not-addressed"] += 1
+            return False
+        if self.door is not None and (why := self.door(env)) is not None:
+            rejected[why] += 1
             return False
         if not self.window.fresh(env.src, env.seq):
             rejected["replay"] += 1

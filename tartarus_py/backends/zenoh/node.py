@@ -168,7 +168,9 @@ class NodeDriver:
         if a.out:
             Path(a.out).mkdir(parents=True, exist_ok=True)
             self.events = open_append(Path(a.out) / "events.jsonl")  # never through a link
-        self.links_ = Links(s, self.keys, self.me)
+        self.links_ = Links(
+            s, self.keys, self.me, getattr(getattr(self.node, "host", None), "door", None)
+        )
         self._put = m.timed("put", self.links_.put)
         self._declare()
         self._publish_status()  # ready: the controller counts a node alive from this frame
@@ -351,16 +353,13 @@ class NodeDriver:
     def _on_topo(self, frame: bytes) -> None:
         msg = self._control("topo", frame)
         if msg is not None:
-            self._add_epochs(msg.epochs if isinstance(msg, Epochs) else [msg])
-
-    def _add_epochs(self, epochs: list[Any]) -> None:
-        self.links_.add(epochs)
+            self.links_.add(msg.epochs if isinstance(msg, Epochs) else [msg])
 
     def _query_topology(self, timeout: float) -> None:
         for frame in ask(self.session, self.keys.topo, None, timeout):
             msg = self._control("topo", frame)
             if isinstance(msg, Epochs):
-                self._add_epochs(msg.epochs)
+                self.links_.add(msg.epochs)
 
     def _epoch(self) -> int:
         """The epoch to send in: the current one by the clock, or the newest known before it."""
