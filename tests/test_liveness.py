@@ -33,3 +33,17 @@ def test_a_loaded_machine_that_slows_every_node_evicts_nobody():
 def test_a_node_from_elsewhere_silent_past_its_grace_is_dead_not_hung():
     hb = _beats({0: 0.2, 1: 0.3, 2: 0.25, 9: 6.0})
     assert _silent(hb, here={0, 1, 2}) == {9: False}
+
+
+def test_nodes_still_heard_keep_a_collect_waiting_and_silent_ones_do_not():
+    """Quiesce and collect wait past their deadline only while every node waited for is heard
+    (backends/zenoh/run.py, `_wait_for`): a node draining a long queue beats on."""
+    h = Heartbeats(period=0.1)
+    for i in range(3):
+        h.beat(i, 10.0)
+    assert h.heard_all([0, 1, 2], 12.9)  # within hung_s (3 s)
+    assert not h.heard_all([0, 1, 2], 13.1)
+    h.beat(2, 13.0)
+    assert h.heard_all([2], 13.1) and not h.heard_all([1, 2], 13.1)
+    assert not h.heard_all([7], 13.1)  # never heard: not working
+    assert h.heard_all([], 99.0)

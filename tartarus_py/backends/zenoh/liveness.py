@@ -36,6 +36,10 @@ class Heartbeats:
         self.heard[node] = at
         return first
 
+    def heard_all(self, nodes: Collection[int], at: float) -> bool:
+        """Every one of `nodes` heard within `hung_s` of `at` (still there, still working)."""
+        return all(at - self.heard.get(i, float("-inf")) <= self.hung_s for i in nodes)
+
     def router(self, present: bool, at: float) -> None:
         """Whether our router is there at `at`. While it is away every node is silent, and
         none of it is a death; away for `router_grace` s, it is lost (`router_lost`)."""

@@ -72,6 +72,7 @@ BEAT_S = 0.5  # the controller's heartbeat on the control key
 PUMP_BUDGET = 5_000  # frames handled between two looks at the clock (a flood cannot stall us)
 QUEUE_MAX = 50_000  # frames waiting for the controller: more are dropped and counted
 STALL_S = 30.0  # past the cap, a node that shows no progress this long is waited for no more
+WORK_CAP = 12  # quiesce and collect wait at most this many times their deadline for live nodes
 
 
 class ZenohRun:
@@ -323,11 +324,13 @@ class ZenohRun:
         self._wait_for(lambda i: i in self.reports, Collect(), 2 * _STOP_S)
 
     def _wait_for(self, ready: Callable[[int], bool], ask: Any, seconds: float) -> None:
-        """Ask every live node `ask` (again every half second) until `ready` holds for each."""
-        deadline = time.monotonic() + seconds
-        asked = 0.0
-        while time.monotonic() < deadline:
-            if all(ready(i) for i in range(self.n) if i not in self.dead):
+        """Ask every live node `ask` (again every half second) until `ready` holds for each;
+        past `seconds` only while the nodes waited for are still heard (work left, such as a
+        queue to drain on a loaded machine), and never past WORK_CAP times `seconds`."""
+        start, asked = time.monotonic(), 0.0
+        while (at := time.monotonic()) < start + WORK_CAP * seconds:
+            waiting = [i for i in range(self.n) if i not in self.dead and not ready(i)]
+            if not waiting or (at > start + seconds and not self.beats.heard_all(waiting, at)):
                 return
             if time.monotonic() - asked > 0.5:
                 asked = time.monotonic()
