@@ -124,11 +124,9 @@ class IPktHost:
             self.on_reply(src, msg.seq)
             return []
         if kind is Migrate:
-            foreign = self.foreign(src, msg.ipkt)
-            if foreign is not None:
-                rejected[foreign] += 1
-            elif not self.sharing.accepts(msg.ipkt.payload):
-                rejected["payload"] += 1
+            refused = self.refusal(src, msg.ipkt)
+            if refused is not None:
+                rejected[refused] += 1
             elif not self.arrive(msg.ipkt):
                 rejected["untrusted"] += 1
             return []
@@ -157,12 +155,25 @@ class IPktHost:
             return "ipkt-visited"
         return None
 
+    def refusal(self, src: int, ipkt: IPkt) -> str | None:
+        """Why this host refuses `ipkt` from `src` (its counter), or None: not one of the
+        run's (`foreign`), a payload that does not fit its learner, or untrusted code."""
+        why = self.foreign(src, ipkt)
+        if why is None and not self.sharing.accepts(ipkt.payload):
+            why = "payload"
+        if why is None:
+            try:
+                self.registry.load(ipkt.program)  # verified and compiled once per digest
+            except Untrusted:
+                why = "untrusted"
+        return why
+
     def door(self, env: Any) -> str | None:
-        """Why a data frame's iPkt is not the run's (`foreign`), or None: a zenoh node asks
-        before the frame counts as received (backends/zenoh/links.py), so a forgery is refused
-        and counted, never received."""
+        """Why a data frame's iPkt is refused (`refusal`), or None: a zenoh node asks before
+        the frame counts as received (backends/zenoh/links.py), so a forgery is refused and
+        counted, never received."""
         msg = env.msg
-        return self.foreign(env.src, msg.ipkt) if type(msg) is Migrate else None
+        return self.refusal(env.src, msg.ipkt) if type(msg) is Migrate else None
 
     def on_timer(self, event: Any) -> list[Action]:
         if type(event) is HelloTimeout:

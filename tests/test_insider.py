@@ -26,7 +26,9 @@ from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_s
 from tartarus_py.config import ZenohSettings
 from tartarus_py.core.codec import Codec, run_key
 from tartarus_py.core.record import NodeReport
-from tartarus_py.experiments.orgate.experiment import OrGateSharing
+from tartarus_py.core.seeds import RunSeeds
+from tartarus_py.experiments import resolve
+from tartarus_py.experiments.orgate.experiment import OrGateSharing, ipkt_hosts
 from tartarus_py.ipm.host import max_hops
 from tartarus_py.ipm.ipkt import IPkt, Payload, Program
 from tartarus_py.ipm.messages import Hello, Migrate
@@ -44,6 +46,8 @@ class Insider:
         self.s, self.keys = session, Keys(run)
         spec = fetch_spec(session, bytes.fromhex(KEY), self.keys, loc, 5.0)
         key = run_key(bytes.fromhex(KEY), run, spec.nonce)
+        exp = resolve(spec.experiment, bytes(spec.spec))  # as any node rebuilds the run
+        self.first_host = ipkt_hosts(exp.run_spec, RunSeeds(exp.plan.run_seed, NODES))[0]
         self.data = OrGateSharing.wire.codec(key)
         self.codecs = {
             c: Codec(key, ControlEnvelope, channel=c.encode()) for c in ("status", "report", "topo")
@@ -181,8 +185,11 @@ def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker
             cargo = Payload(weights=[0.0] * 13, fitness=0.0)
             new_ids = [IPkt(id=k, program=fake, payload=cargo, visited=[ME, dst], hops=1,
                             born=0.0) for k in range(1, 801)]  # fmt: skip
-            copies = [IPkt(id=0, program=fake, payload=cargo, visited=[dst, ME, dst], hops=2,
-                           born=0.0)] * 100  # fmt: skip
+            # Half from a host it did not start at, half along a path the checks cannot
+            # fault (from its first host, through ME): refused for its code, at the door.
+            starts = [dst] * 50 + [evil.first_host] * 50
+            copies = [IPkt(id=0, program=fake, payload=cargo, visited=[start, ME, dst], hops=2,
+                           born=0.0) for start in starts]  # fmt: skip
             long = [*range(NODES)] * 50_000
             walks = [IPkt(id=0, program=fake, payload=cargo, visited=[*long[: 200_000 - 1], ME,
                           dst][-200_000:], hops=199_999, born=0.0)] * 20  # fmt: skip
@@ -206,7 +213,9 @@ def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker
             assert r.get("control-schema", 0) >= 1 + 3, r  # the nesting; -1e300, NaN, inf
             assert r.get("status-time", 0) >= 1 and r.get("report-invalid", 0) >= 2, r
             assert r.get("epoch-future", 0) == 500, r  # not the run's losses: still complete
-            ipkt = ("ipkt-id", "ipkt-duplicate", "ipkt-visited")
+            # Refused at the door, before a frame counts as received: one not of the run, or
+            # (a path the checks cannot fault, to the iPkt's first host) code it does not trust.
+            ipkt = ("ipkt-id", "ipkt-duplicate", "ipkt-visited", "untrusted", "payload")
             assert r.get("ipkt-id", 0) == 800, r
             assert sum(r.get(k, 0) for k in ipkt) == 920, r  # every forged iPkt refused
             assert row["ipkts"] == 1 and row["migrations"] <= max_hops(80), row["migrations"]

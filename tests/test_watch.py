@@ -145,10 +145,34 @@ def test_a_live_run_is_shown_in_the_browser_and_its_ipkts_move(tmp_path, marker)
     secure = ["--user", "controller", "--node-password-file", str(master), "--acl", "on"]
     with router(env, "tcp/127.0.0.1:0", "--users-file", str(users), "--node-accounts", "24",
                 *secure) as loc:  # fmt: skip
-        run = cli("emulate", "--backend", "zenoh", "--quiet", "--out", str(tmp_path / "o"),
-                  "--connect", loc, "--password", "cpw", *secure, "--nodes", "24", "--runs",
-                  "1", "--schemes", "ipkt", "--ipkts", "4", "--until", "cap", "--iterations",
-                  "2000", "--period", "0.05", env=env)  # fmt: skip (ended by the test)
+        run = cli(
+            "emulate",
+            "--backend",
+            "zenoh",
+            "--quiet",
+            "--out",
+            str(tmp_path / "o"),
+            "--connect",
+            loc,
+            "--password",
+            "cpw",
+            *secure,
+            "--nodes",
+            "24",
+            "--runs",
+            "1",
+            "--schemes",
+            "ipkt",
+            "--ipkts",
+            "4",
+            "--until",
+            "cap",
+            "--iterations",
+            "2000",
+            "--period",
+            "0.05",
+            env=env,
+        )  # fmt: skip (ended by the test)
         watch = cli("watch", "--connect", loc, "--user", "watcher", "--password", "wpw",
                     "--http-port", "0", env=env)  # fmt: skip
         try:
@@ -213,7 +237,7 @@ def test_the_replay_page_renders_in_the_browser(tmp_path):
     page = tmp_path / "r.html"
     assert main(["replay", str(out), "--run", "1", "--out", str(page)]) == 0
     dom = _browser(Path(page).as_uri(), "--dump-dom")
-    assert "data-frame=\"0\"" in dom
+    assert 'data-frame="0"' in dom
     assert len(re.findall(r'class="node"', dom)) == 12
     assert len(re.findall(r'class="ipkt"', dom)) == 2
     assert 'data-frame="0"' in dom
