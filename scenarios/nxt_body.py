@@ -11,7 +11,11 @@ a watchdog when `step()` is not called for `watchdog` seconds; the battery is re
 `battery_every` steps and below `low_battery_mv` the body stops and raises `LowBattery`. And
 the brick stops on its own: every motor command carries a tacho limit (the degrees the wheel
 turns in `hold` seconds at that power), so a robot whose controller dies (SIGKILL, a crashed
-Pi, a Bluetooth link gone) rolls at most that far (docs/nxt.md, "Safety").
+Pi, a Bluetooth link gone) rolls at most that far (docs/nxt.md, "Safety"). The firmware adds
+each new limit to the running target (src/d_output.c, dOutputSetTachoLimit), so each limited
+command follows an UPDATE_RESET_COUNT (direct command 0x21, firmware 1.29 on), and speeds are
+read from the rotation count, which that reset leaves alone. A keep-alive every
+KEEP_ALIVE_S brick seconds stops the brick's sleep timer from switching it off mid-run.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ logging.getLogger("nxt").propagate = False
 
 NXT_YELLOW = 4
 WHEEL_DIAMETER = 0.056  # m
+RESET_COUNT = 0x21  # RC_UPDATE_RESET_COUNT (src/c_cmd.c): nxt-python has no call for it
+KEEP_ALIVE_S = 60.0  # brick seconds between keep-alives; the shortest sleep setting is 2 min
 
 
 class BrickError(RuntimeError):
@@ -121,6 +127,20 @@ class NxtBody:
             self.cs = Color(brick, nxt.sensor.Port[p.cs])
         except Exception as exc:  # noqa: BLE001 - whatever the transport raised
             raise BrickError(f"cannot set up the brick's sensors: {_why(exc)}") from None
+        self.time_scale = time_scale
+        try:
+            self.sleep_ms = int(brick.keep_alive())  # its sleep setting (0: never)
+            fw = brick.get_firmware_version()[1]
+        except Exception as exc:  # noqa: BLE001
+            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+        self.firmware = f"{fw[0]}.{fw[1]:02d}"
+        if not self._resets_count():
+            raise BrickError(
+                f"the brick's firmware {self.firmware} has no UPDATE_RESET_COUNT (1.29 and later "
+                "have it): each motor command's limit would add up and a robot whose controller "
+                "dies would not stop; install LEGO's firmware 1.31"
+            )
+        self._kept = time.monotonic()
         self._last = time.monotonic()
         self._tacho = self._tachos()
         self._beat = time.monotonic()
@@ -197,6 +217,9 @@ class NxtBody:
         self.steps += 1
         if self.battery_every and self.steps % self.battery_every == 0:
             self.check_battery()
+        if now - self._kept >= KEEP_ALIVE_S / self.time_scale:
+            self._kept = now
+            self._keep_alive()
         return self._read(*speeds)
 
     def stop(self) -> None:
@@ -251,15 +274,35 @@ class NxtBody:
 
     # --- the brick ---------------------------------------------------------------------------
 
+    def _resets_count(self) -> bool:
+        """Whether the brick takes UPDATE_RESET_COUNT (asked once, with a reply)."""
+        try:
+            with self.brick._lock:  # nxt-python's own lock on its transport
+                self.brick._sock.send(bytes((0x00, RESET_COUNT, self._m[0].value)))
+                reply = self.brick._sock.recv()
+        except Exception as exc:  # noqa: BLE001
+            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+        return len(reply) >= 3 and reply[1] == RESET_COUNT and reply[2] == 0
+
+    def _keep_alive(self) -> None:
+        try:
+            self.brick.keep_alive()
+        except Exception as exc:  # noqa: BLE001
+            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+
     def _set(self, left: int, right: int, brake: bool = False) -> None:
         m = self._motor
         mode = m.Mode.ON | m.Mode.BRAKE if brake or (left == 0 and right == 0) else m.Mode.ON
         try:
             for port, power in zip(self._m, (left, right), strict=True):
-                # The firmware counts a tacho limit from the command that sets it and stops
-                # the motor there: the next step's command renews it; no command, no motion.
+                # The firmware stops a motor at its tacho target, and adds each new limit to
+                # it: the count and the target are reset first (no reply), so this command's
+                # limit counts from here. No command, no motion after `hold`.
                 share = abs(power) / self.power_cap
                 limit = math.ceil(share * self._limit_full) + 1 if power else 0
+                if power:
+                    with self.brick._lock:
+                        self.brick._sock.send(bytes((0x80, RESET_COUNT, port.value)))
                 self.brick.set_output_state(
                     port,
                     power,
@@ -275,7 +318,8 @@ class NxtBody:
 
     def _tachos(self) -> list[int]:
         try:
-            return [self.brick.get_output_state(p)[7] for p in self._m]
+            # The rotation count: the tacho count is reset with every limited command.
+            return [self.brick.get_output_state(p)[9] for p in self._m]
         except Exception as exc:  # noqa: BLE001
             raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
 

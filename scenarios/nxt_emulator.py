@@ -31,6 +31,7 @@ __all__ = ["Brick", "Wiring", "main", "open_pty", "serve"]
 # Direct and system opcodes this brick answers (nxt-python's Opcode values).
 PLAY_TONE, SET_OUT, SET_IN, GET_OUT, GET_IN, RESET_IN = 0x03, 0x04, 0x05, 0x06, 0x07, 0x08
 RESET_POS, BATTERY, STOP_SOUND, KEEP_ALIVE = 0x0A, 0x0B, 0x0C, 0x0D
+UPDATE_RESET_COUNT = 0x21  # RC_UPDATE_RESET_COUNT, firmware 1.29 on; nxt-python has no call
 LS_STATUS, LS_WRITE, LS_READ = 0x0E, 0x0F, 0x10
 VERSIONS, DEVICE_INFO = 0x88, 0x9B
 OK, PENDING, BAD_OPCODE, BAD_PORT, BUS_ERROR = 0x00, 0x20, 0xBE, 0xF0, 0xDD
@@ -55,14 +56,17 @@ class Wiring:
 
 @dataclass
 class _Output:
+    """One output port as the firmware keeps it (src/d_output.c, MOTORDATA)."""
+
     power: int = 0
     mode: int = 0
     regulation: int = 0
     turn_ratio: int = 0
     run_state: int = 0
     tacho_limit: int = 0
-    run: float = 0.0  # degrees since the command that set tacho_limit
-    tacho: float = 0.0  # degrees since the last reset
+    tacho: float = 0.0  # CurrentCaptureCount: degrees since UPDATE_RESET_COUNT
+    target: float = 0.0  # MotorTachoCountToRun: where a limited motor stops
+    forever: bool = True  # MotorRunForever: a limit of 0
     block: float = 0.0
     rotation: float = 0.0
 
@@ -98,11 +102,18 @@ class Brick:
     i2c: list[_I2C] = field(default_factory=lambda: [_I2C() for _ in range(4)])
     tones: int = 0
     commands: int = 0
+    firmware: tuple[int, int] = (1, 31)  # LEGO's last; 1.28 lacks UPDATE_RESET_COUNT
+    sleep_minutes: int = 10  # the sleep timer's setting (0: never); KEEP_ALIVE resets it
+    missing: tuple[int, ...] = ()  # input ports with nothing plugged in
 
     def __post_init__(self) -> None:
         self._t = self.clock()
         self._carry = 0.0
         self.arena_seconds = 0.0
+        self.awake_since = 0.0  # arena seconds of the last sleep-timer reset
+        self.off = False
+        self.keep_alives = 0
+        self.last_motor_s = 0.0  # arena seconds of the last motor command
 
     # --- time --------------------------------------------------------------------------------
 
@@ -134,12 +145,22 @@ class Brick:
             o.tacho += deg
             o.block += deg
             o.rotation += deg
-            o.run += deg
-            if o.tacho_limit and o.run_state and abs(o.run) >= o.tacho_limit:
-                # As the firmware does: the goal is reached, the motor stops (idle).
-                o.run_state, o.power = 0, 0
+            self._limit(o)
         self.arena_seconds += a.cfg.dt
         self.battery_mv = max(0, int(self.battery_mv - self.battery_drain_mv_per_s * a.cfg.dt))
+        if self.sleep_minutes and self.arena_seconds - self.awake_since >= 60 * self.sleep_minutes:
+            self.off = True  # the sleep timer ran out: the brick switches itself off
+            for o in self.outputs:
+                o.run_state, o.power = 0, 0
+
+    @staticmethod
+    def _limit(o: _Output) -> None:
+        """dOutputTachoLimitControl: a limited motor turning forward stops once its count
+        reaches the target, one turning backward once the count is at or below it."""
+        if o.forever or not o.run_state:
+            return
+        if (o.power > 0 and o.tacho >= o.target) or (o.power < 0 and o.tacho <= o.target):
+            o.run_state, o.power = 0, 0  # idle, as the firmware leaves a motor at its goal
 
     # --- the protocol ------------------------------------------------------------------------
 
@@ -149,8 +170,10 @@ class Brick:
             return None
         kind, op, body = telegram[0], telegram[1], telegram[2:]
         want_reply = not kind & 0x80
-        self.commands += 1
         self.advance()
+        if self.off:
+            return None  # switched off: nothing answers
+        self.commands += 1
         try:
             status, data = self._dispatch(op, body)
         except (struct.error, IndexError, ValueError):
@@ -160,8 +183,13 @@ class Brick:
         return bytes((0x02, op, status)) + data
 
     def _dispatch(self, op: int, b: bytes) -> tuple[int, bytes]:
-        if op == KEEP_ALIVE:
-            return OK, struct.pack("<I", 600_000)
+        if op == KEEP_ALIVE:  # RC_KEEP_ALIVE: resets the sleep timer, says its setting
+            self.awake_since, self.keep_alives = self.arena_seconds, self.keep_alives + 1
+            return OK, struct.pack("<I", self.sleep_minutes * 60_000)
+        if op == UPDATE_RESET_COUNT and self.firmware >= (1, 29):
+            o = self._out(b[0])  # dOutputResetTachoLimit: the count and the target to 0
+            o.tacho, o.target, o.forever = 0.0, 0.0, False
+            return OK, b""
         if op == BATTERY:
             return OK, struct.pack("<H", self.battery_mv)
         if op in (PLAY_TONE, STOP_SOUND):
@@ -170,9 +198,16 @@ class Brick:
         if op == SET_OUT:
             port, power, mode, reg, turn, state, limit = struct.unpack("<BbBBbBI", b[:10])
             for o in self.outputs if port == 0xFF else [self._out(port)]:
-                o.power, o.mode, o.regulation = power, mode, reg
+                o.power = power if mode & 0x01 else 0  # MOTORON, else the speed is 0
+                o.mode, o.regulation = mode, reg
                 o.turn_ratio, o.run_state, o.tacho_limit = turn, state, limit
-                o.run = 0.0  # a new goal: the limit counts from here
+                # dOutputSetTachoLimit: a limit is ADDED to the running target (subtracted
+                # going backward); only UPDATE_RESET_COUNT clears it. 0 runs forever.
+                o.forever = limit == 0
+                if limit:
+                    o.target += limit if o.power > 0 else -limit
+                self._limit(o)
+            self.last_motor_s = self.arena_seconds
             return OK, b""
         if op == GET_OUT:
             port = b[0]
@@ -190,12 +225,12 @@ class Brick:
                 round(o.block),
                 round(o.rotation),
             )
-        if op == RESET_POS:
-            o = self._out(b[0])
+        if op == RESET_POS:  # RC_RESET_POSITION: the block or the rotation count, never
+            o = self._out(b[0])  # the count a tacho limit is judged by (c_cmd.c)
             if b[1]:
                 o.block = 0.0
             else:
-                o.tacho = 0.0
+                o.rotation = 0.0
             return OK, b""
         if op == SET_IN:
             port, typ, mode = b[0], b[1], b[2]
@@ -218,8 +253,8 @@ class Brick:
             return OK, name + bytes((0x00, 0x16, 0x53, 0x0E, 0x4B, 0x01, 0)) + bytes(
                 4
             ) + struct.pack("<I", 40_000)
-        if op == VERSIONS:
-            return OK, bytes((124, 1, 28, 1))  # protocol 1.124, firmware 1.28
+        if op == VERSIONS:  # protocol 1.124, then the firmware's minor and major
+            return OK, bytes((124, 1, self.firmware[1], self.firmware[0]))
         return BAD_OPCODE, b""
 
     def _out(self, port: int) -> _Output:

@@ -228,3 +228,88 @@ def test_a_repertoire_learned_in_s1_behaves_on_an_emulated_nxt_as_it_does_in_sim
     lo, hi = min(sim), max(sim)
     assert lo - 0.05 <= nxt["reward"] <= hi + 0.05, (nxt["reward"], sorted(sim))
     assert nxt["term_f_light"] > 0.05  # it saw the lamp through the NXT's light sensors
+
+
+_DRIVER = """
+import sys
+from tartarus_py.scenarios.nxt_body import NxtBody
+body = NxtBody.connect(sys.argv[1], time_scale=float(sys.argv[2]))
+while True:
+    body.step(0.7, -0.7)  # turning on the spot: no wall stops the wheels
+    print("step", flush=True)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("drive_s", [10.0, 60.0])
+def test_a_controller_killed_mid_drive_leaves_wheels_that_stop_within_one_limit(drive_s, marker):
+    """SIGKILL takes the watchdog and every stop with it: only the brick's own tacho limit
+    is left. The firmware adds each limit to the running target, so the old body's wheels
+    turned 40 s on after 10 s of driving (docs/nxt.md, "Safety")."""
+    import signal
+    import subprocess
+    import sys
+
+    _, env = marker
+    scale = 20.0  # brick seconds per wall second: 60 s of driving in 3 s
+    e = Emulator(time_scale=scale)
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-c", _DRIVER, e.path, str(scale)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        )  # fmt: skip
+        try:
+            while e.brick.arena_seconds < drive_s:
+                assert proc.stdout.readline() == "step\n", proc.stderr.read()
+        finally:
+            proc.send_signal(signal.SIGKILL)
+            proc.communicate(timeout=10)
+        last = e.brick.last_motor_s
+        wheels = [e.brick.outputs[p] for p in (1, 2)]
+        assert all(o.run_state for o in wheels)  # still turning when it died
+        # Until the wheels have not turned for 5 brick seconds (or 200 have gone by).
+        moved, turned = last, [o.rotation for o in wheels]
+        while e.brick.arena_seconds < min(moved + 5.0, last + 200):
+            time.sleep(0.005)
+            e.brick.advance()
+            if [o.rotation for o in wheels] != turned:
+                moved, turned = e.brick.arena_seconds, [o.rotation for o in wheels]
+        rolled = moved - last
+    finally:
+        e.close()
+    hold = 0.5 * scale  # one limit: `hold` wall seconds at the body's scale
+    assert rolled <= hold + 0.05 * scale, f"wheels turned {rolled / scale:.2f} s after the kill"
+
+
+def test_reversing_follows_the_command_at_once(emu):
+    with NxtBody.connect(emu.path) as body:
+        body.reset()
+        for _ in range(20):  # two seconds forward
+            body.step(0.7, 0.7)
+        speeds = [body.step(-0.7, -0.7).speed_left for _ in range(2)]
+    assert speeds[-1] < -0.3, speeds  # the old limits added up: it stalled ~16 steps
+
+
+@pytest.mark.slow
+def test_a_run_longer_than_the_sleep_timer_completes_with_keep_alives(monkeypatch):
+    """The NXT switches itself off after its sleep setting (10 min by default) without a
+    keep-alive; motor and sensor commands do not count (c_ui.c). At 100x: 2 minutes in 1.2 s."""
+    import tartarus_py.scenarios.nxt_body as nxt_body
+
+    for keep in (True, False):
+        if not keep:
+            monkeypatch.setattr(nxt_body, "KEEP_ALIVE_S", 1e9)
+        e = Emulator(time_scale=100.0, sleep_minutes=2)
+        try:
+            body = NxtBody.connect(e.path, time_scale=100.0, timeout=0.5)
+            assert body.sleep_ms == 120_000
+            try:
+                for _ in range(30):  # 3 s wall: 300 brick seconds
+                    body.step(0.2, 0.2)
+                completed = True
+            except BrickError:
+                completed = False
+            body.close()
+        finally:
+            e.close()
+        assert completed == keep and e.brick.off == (not keep)

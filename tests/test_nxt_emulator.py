@@ -10,7 +10,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
-from tartarus_py.scenarios.nxt_emulator import GET_OUT, SET_OUT, WHEEL_DIAMETER, Brick
+from tartarus_py.scenarios.nxt_emulator import (
+    GET_OUT,
+    KEEP_ALIVE,
+    SET_OUT,
+    UPDATE_RESET_COUNT,
+    WHEEL_DIAMETER,
+    Brick,
+)
 
 NO_NOISE = ArenaConfig(us_noise=0.0, ls_noise=0.0, pucks_min=0, pucks_max=0)
 
@@ -66,23 +73,101 @@ def _set(brick, port, power, limit):
     )
 
 
+def _reset_count(brick, port):
+    brick.handle(bytes((0x80, UPDATE_RESET_COUNT, port)))
+
+
+def _run(brick, clock, seconds):
+    for _ in range(round(seconds / 0.01)):
+        clock.t += 0.01
+        brick.advance()
+
+
 @settings(max_examples=50, deadline=None)
 @given(power=st.integers(20, 70), limit=st.integers(10, 400))
-def test_a_motor_stops_at_its_tacho_limit_counted_from_its_command(power, limit):
+def test_a_motor_stops_at_its_tacho_limit(power, limit):
     brick, clock = _brick()
     _set(brick, 1, power, limit)
     _set(brick, 2, power, limit)
-    for _ in range(100):  # ten seconds with no other command
-        clock.t += 0.1
-        brick.advance()
+    _run(brick, clock, 10.0)  # ten seconds with no other command
     for port in (1, 2):
         o = brick.outputs[port]
         assert o.run_state == 0 and o.power == 0
         # it stopped at the limit: the arena moves in steps of dt, so at most one step late
-        assert limit <= abs(o.run) <= limit + _step_degrees(brick) + 1e-6
-    # a new command renews the limit from where the wheel is
-    _set(brick, 1, power, limit)
-    assert brick.outputs[1].run == 0 and brick.outputs[1].run_state == 0x20
+        assert limit <= o.tacho <= limit + _step_degrees(brick) + 1e-6
+
+
+def test_limits_add_up_as_the_firmware_adds_them_and_reset_count_clears_them():
+    """src/d_output.c, dOutputSetTachoLimit: `MotorTachoCountToRun += BlockTachoCntToTravel`.
+    A 360 degree limit and, 0.1 s later, a 30 degree one turn the wheel 390 degrees, not the
+    86 the emulator used to (it counted each limit from its own command); RC_UPDATE_RESET_COUNT
+    (0x21) before the second makes it count from there."""
+    for reset, turned in ((False, 390.0), (True, None)):
+        brick, clock = _brick()
+        step = _step_degrees(brick)
+        _set(brick, 1, 70, 360)
+        _run(brick, clock, 0.1)
+        at = brick.outputs[1].rotation  # degrees so far
+        if reset:
+            _reset_count(brick, 1)
+        _set(brick, 1, 70, 30)
+        _run(brick, clock, 10.0)
+        o = brick.outputs[1]
+        if turned is not None:
+            assert turned <= o.rotation <= turned + step + 1e-6
+        else:
+            assert at + 30 <= o.rotation <= at + 30 + step + 1e-6
+        assert o.run_state == 0
+
+
+def test_after_long_driving_the_old_commands_stall_a_reversal_and_a_reset_does_not():
+    """The body renewed a 0.5 s limit every 0.1 s: the target ran ahead, and going backward
+    the motor stops at once (its count is below the target) until the target comes back."""
+    for reset in (False, True):
+        brick, clock = _brick()
+        limit = 200  # about 0.5 s at this power
+        for _ in range(100):  # ten seconds forward
+            if reset:
+                _reset_count(brick, 1)
+            _set(brick, 1, 70, limit)
+            _run(brick, clock, 0.1)
+        stalled = 0
+        for _ in range(100):
+            if reset:
+                _reset_count(brick, 1)
+            before = brick.outputs[1].rotation
+            _set(brick, 1, -70, limit)
+            _run(brick, clock, 0.1)
+            if brick.outputs[1].rotation >= before:
+                stalled += 1
+            else:
+                break
+        assert (stalled > 50) if not reset else (stalled == 0), (reset, stalled)
+
+
+def test_firmware_1_28_has_no_reset_count():
+    brick, _ = _brick()
+    brick.firmware = (1, 28)
+    reply = brick.handle(bytes((0x00, UPDATE_RESET_COUNT, 1)))
+    assert reply[2] != 0x00  # refused: the body must not rely on it there
+    brick.firmware = (1, 31)
+    assert brick.handle(bytes((0x00, UPDATE_RESET_COUNT, 1)))[2] == 0x00
+
+
+def test_the_brick_switches_itself_off_unless_kept_alive():
+    """c_ui.c: the sleep timer counts minutes without a keep-alive (buttons, a program start);
+    motor and sensor commands do not reset it."""
+    for keep in (False, True):
+        brick, clock = _brick()
+        brick.sleep_minutes = 2
+        assert struct.unpack("<I", brick.handle(bytes((0x00, KEEP_ALIVE)))[3:7]) == (120_000,)
+        for k in range(150):  # 150 s of commands, a keep-alive every 60 s or none
+            _set(brick, 1, 30, 50)
+            if keep and k % 60 == 59:
+                brick.handle(bytes((0x80, KEEP_ALIVE)))
+            clock.t += 1.0
+        reply = brick.handle(bytes((0x00, GET_OUT, 1)))
+        assert (reply is None) == (not keep) and brick.off == (not keep)
 
 
 def test_a_motor_without_a_limit_runs_on():
@@ -91,7 +176,7 @@ def test_a_motor_without_a_limit_runs_on():
     _set(brick, 1, 50, 0)
     clock.t += 5.0
     brick.advance()
-    assert brick.outputs[1].power == 50 and brick.outputs[1].run > 100
+    assert brick.outputs[1].power == 50 and brick.outputs[1].tacho > 100
 
 
 @pytest.mark.slow
