@@ -141,6 +141,7 @@ class NxtBody:
                 "dies would not stop; install LEGO's firmware 1.31"
             )
         self._kept = time.monotonic()
+        self._us_asked = False
         self._last = time.monotonic()
         self._tacho = self._tachos()
         self._beat = time.monotonic()
@@ -284,6 +285,40 @@ class NxtBody:
             raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
         return len(reply) >= 3 and reply[1] == RESET_COUNT and reply[2] == 0
 
+    def _ask_distance(self) -> None:
+        """Start the ultrasonic's I2C read of its distance register (no reply)."""
+        port = self.us._port.value
+        with self.brick._lock:  # LS_WRITE: 2 bytes out (address, register 0x42), 1 back
+            self.brick._sock.send(bytes((0x80, 0x0F, port, 2, 1, 0x02, 0x42)))
+        self._us_asked = True
+
+    def _distance(self) -> int:
+        """The distance asked for at the end of the last step, and the next one asked for:
+        by the next step its I2C transaction (a few ms) is long done, so a step reads the
+        ultrasonic in one round trip instead of three or more (the reading is one step old)."""
+        import nxt.error
+
+        if not self._us_asked:
+            self._ask_distance()
+        port = self.us._port
+        try:
+            data = self.brick.ls_read(port)
+        except nxt.error.I2CPendingError:  # not done yet (the first read): poll, as nxt-python
+            for _ in range(30):
+                try:
+                    if self.brick.ls_get_status(port) >= 1:
+                        break
+                except nxt.error.I2CPendingError:
+                    pass
+            else:
+                raise BrickError("the ultrasonic sensor never answered (ls_get_status)") from None
+            data = self.brick.ls_read(port)
+        self._ask_distance()
+        if not data:
+            self.faults["ultrasonic"] += 1
+            return int(US_MAX)
+        return data[-1]
+
     def _keep_alive(self) -> None:
         try:
             self.brick.keep_alive()
@@ -325,7 +360,7 @@ class NxtBody:
 
     def _read(self, speed_left: float, speed_right: float) -> Reading:
         try:
-            cm = self.us.get_distance()
+            cm = self._distance()
             ls = [self.brick.get_input_values(p)[7] for p in self._ls]  # scaled value
             colour = int(self.cs.get_valid_input_values().scaled_value)
         except Exception as exc:  # noqa: BLE001

@@ -83,6 +83,10 @@ class _I2C:
     rx: int = 0  # bytes the pending read returns
     polls_left: int = -1  # -1: no transaction; >0: status polls still pending
     data: bytes = b""
+    written_at: float = 0.0  # arena seconds of the write that started the transaction
+
+
+I2C_S = 0.005  # brick seconds an I2C transaction takes at most (a few bytes at 9,600 baud)
 
 
 @dataclass
@@ -322,7 +326,7 @@ class Brick:
         if len(tx) < 2 or tx[0] != 0x02:
             return BUS_ERROR, b""
         bus.register, bus.rx = tx[1], rx_len
-        bus.polls_left = self.pending_polls
+        bus.polls_left, bus.written_at = self.pending_polls, self.arena_seconds + self._carry
         if rx_len:
             regs = self._registers()
             base = max((r for r in regs if r <= bus.register), default=0)
@@ -333,10 +337,15 @@ class Brick:
             bus.data = b""
         return OK, b""
 
+    def _pending(self, bus: _I2C) -> bool:
+        """A transaction completes after `pending_polls` status polls, or I2C_S brick seconds
+        after its write, whichever comes first."""
+        return bus.polls_left > 0 and self.arena_seconds + self._carry - bus.written_at < I2C_S
+
     def _ls_status(self, port: int) -> tuple[int, bytes]:
         self._in(port)
         bus = self.i2c[port]
-        if bus.polls_left > 0:  # the transaction completes after a number of polls
+        if self._pending(bus):
             bus.polls_left -= 1
             return PENDING, b"\0"
         return OK, bytes((len(bus.data),))
@@ -344,7 +353,7 @@ class Brick:
     def _ls_read(self, port: int) -> tuple[int, bytes]:
         self._in(port)
         bus = self.i2c[port]
-        if bus.polls_left > 0:
+        if self._pending(bus):
             return PENDING, bytes(17)
         data = bus.data
         bus.data, bus.polls_left = b"", -1
@@ -359,8 +368,11 @@ def open_pty() -> tuple[int, int, str]:
     return master, slave, os.ttyname(slave)
 
 
-def serve(brick: Brick, master: int, stop: Callable[[], bool] = lambda: False) -> None:
-    """Answer telegrams on the pty master until `stop()` is true."""
+def serve(
+    brick: Brick, master: int, stop: Callable[[], bool] = lambda: False, latency: float = 0.0
+) -> None:
+    """Answer telegrams on the pty master until `stop()` is true; each reply `latency`
+    seconds after its command (a Bluetooth link's round trip: about 0.03 s), one at a time."""
     buf = b""
     while not stop():
         ready, _, _ = select.select([master], [], [], 0.05)
@@ -380,6 +392,8 @@ def serve(brick: Brick, master: int, stop: Callable[[], bool] = lambda: False) -
             telegram, buf = buf[2 : 2 + n], buf[2 + n :]
             reply = brick.handle(telegram)
             if reply is not None:
+                if latency:
+                    time.sleep(latency)
                 os.write(master, struct.pack("<H", len(reply)) + reply)  # one write per reply
 
 
@@ -388,7 +402,8 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
     import signal
 
-    ap = argparse.ArgumentParser(prog="tartarus nxt-emulator", description=__doc__.splitlines()[0])
+    first = " ".join(__doc__.split("\n\n")[0].split())  # the first paragraph, whole
+    ap = argparse.ArgumentParser(prog="tartarus nxt-emulator", description=first)
     ap.add_argument("--seed", type=int, default=0, help="arena seed (pucks, start, noise)")
     ap.add_argument("--pucks", type=int, default=10, help="pucks in the arena")
     ap.add_argument(
@@ -399,6 +414,18 @@ def main(argv: list[str] | None = None) -> int:
         "--battery-drain", type=float, default=0.0, help="battery discharge, mV per arena second"
     )
     ap.add_argument("--start", default="", help="robot pose 'x,y[,heading degrees]'")
+    ap.add_argument(
+        "--latency-ms", type=float, default=0.0,
+        help="milliseconds before each reply: a Bluetooth round trip is about 30, USB about 2",
+    )  # fmt: skip
+    ap.add_argument(
+        "--sleep-minutes", type=int, default=10,
+        help="the brick's sleep timer: off after this long without a keep-alive (0: never)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--firmware", default="1.31", choices=("1.28", "1.29", "1.31"),
+        help="firmware version it reports (1.28 has no UPDATE_RESET_COUNT)",
+    )  # fmt: skip
     ap.add_argument(
         "--arena",
         default="{}",
@@ -412,6 +439,8 @@ def main(argv: list[str] | None = None) -> int:
         ("--battery-mv", 0 <= args.battery_mv <= 65535, "between 0 and 65535 (an unsigned word)"),
         ("--battery-drain", 0 <= args.battery_drain < math.inf, "finite and >= 0"),
         ("--seed", 0 <= args.seed < 2**63, "between 0 and 2**63 - 1"),
+        ("--latency-ms", 0 <= args.latency_ms <= 2000, "between 0 and 2000"),
+        ("--sleep-minutes", 0 <= args.sleep_minutes <= 600, "between 0 and 600"),
     ]
     for flag, holds, what in ranges:
         if not holds:
@@ -443,13 +472,15 @@ def main(argv: list[str] | None = None) -> int:
         time_scale=args.time_scale,
         battery_mv=args.battery_mv,
         battery_drain_mv_per_s=args.battery_drain,
+        sleep_minutes=args.sleep_minutes,
+        firmware=tuple(int(v) for v in args.firmware.split(".")),  # type: ignore[arg-type]
     )
     master, slave, path = open_pty()
     stopping = []
     signal.signal(signal.SIGTERM, lambda *_: stopping.append(1))
     print(path, flush=True)
     try:
-        serve(brick, master, lambda: bool(stopping))
+        serve(brick, master, lambda: bool(stopping), args.latency_ms / 1000)
     except KeyboardInterrupt:
         pass
     finally:

@@ -209,6 +209,8 @@ def test_the_emulators_world_is_the_runs_and_a_bad_one_is_one_line():
         (["--pucks", "-1"], "--pucks -1"),
         (["--time-scale", "0"], "--time-scale 0.0: must be > 0"),
         (["--seed", "-3"], "--seed -3"),
+        (["--latency-ms", "-1"], "--latency-ms -1.0: must be between 0 and 2000"),
+        (["--sleep-minutes", "-1"], "--sleep-minutes -1"),
     ],
 )
 def test_emulator_flags_out_of_range_are_one_line_and_status_2(flags, said, capsys):
