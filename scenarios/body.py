@@ -10,11 +10,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["US_MAX", "LS_MAX", "CS_MAX", "CS_DEFAULT", "CS_PUCK", "Body", "Reading", "check_body"]
+__all__ = [
+    "US_MAX",
+    "LS_MAX",
+    "CS_MAX",
+    "CS_DEFAULT",
+    "CS_PUCK",
+    "Body",
+    "Reading",
+    "ReportsHealth",
+    "check_body",
+]
 
 US_MAX = 200.0  # ultrasonic, cm (high = far)
 LS_MAX = 100.0  # light sensors (high = near the light)
@@ -59,6 +69,14 @@ class Body(Protocol):
     def close(self) -> None: ...
     def __enter__(self) -> Any: ...
     def __exit__(self, *exc: object) -> None: ...
+
+
+@runtime_checkable
+class ReportsHealth(Protocol):
+    """A body that can say how it is (a real brick: battery, faults, watchdog stops,
+    firmware); the robot's record carries it (`health`)."""
+
+    def health(self) -> dict[str, Any]: ...
 
 
 def check_commands(left: float, right: float) -> None:

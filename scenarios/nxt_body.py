@@ -162,10 +162,19 @@ class NxtBody:
             raise BrickError(
                 "the NXT body needs nxt-python: pip install -e '.[nxt]' (or 'tartarus-py[nxt]')"
             ) from None
-        if device and not os.path.exists(device):
+        where = {"usb": "USB", None: "USB or Bluetooth", "": "USB or Bluetooth"}.get(device)
+        if device and device.startswith("bt:"):
+            where = f"Bluetooth {device[3:]}"
+        elif where is None and device and not os.path.exists(device):
             raise BrickError(f"no NXT brick at {device}: no such device file")
         try:
-            if device:
+            if device == "usb":
+                brick = nxt.locator.find(backends=["usb"], config=None)
+            elif device and device.startswith("bt:"):  # Python's own RFCOMM socket
+                from tartarus_py.scenarios.nxt_bluetooth import connect_bluetooth
+
+                brick = connect_bluetooth(device[3:], timeout)
+            elif device:
                 brick = nxt.locator.find(backends=["devfile"], filename=device, config=None)
             else:
                 brick = nxt.locator.find(backends=["usb", "bluetooth"], config=None)
@@ -175,8 +184,7 @@ class NxtBody:
                 "port or the path `tartarus nxt-emulator` prints)"
             ) from None
         except Exception as exc:  # noqa: BLE001 - nxt-python raises many kinds
-            where = device or "USB or Bluetooth"
-            raise BrickError(f"no NXT brick at {where}: {_why(exc)}") from None
+            raise BrickError(f"no NXT brick at {where or device}: {_why(exc)}") from None
         _read_timeout(brick, timeout)
         try:
             brick.keep_alive()
@@ -251,6 +259,16 @@ class NxtBody:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    def health(self) -> dict[str, Any]:
+        """How the brick is (ReportsHealth): for the robot's record in the results row."""
+        return {
+            "battery_mv": self.battery_mv,
+            "faults": dict(sorted(self.faults.items())),
+            "watchdog_stops": self.watchdog_stops,
+            "firmware": self.firmware,
+            "sleep_ms": self.sleep_ms,
+        }
+
     # --- safety ------------------------------------------------------------------------------
 
     def check_battery(self) -> int:
@@ -269,7 +287,10 @@ class NxtBody:
         while not self._closed:
             time.sleep(min(0.05, self.watchdog / 4))
             if self._moving and time.monotonic() - self._beat > self.watchdog:
-                log.warning("control loop stalled for %.1f s: stopping the motors", self.watchdog)
+                # A robot waiting for its swarm's next iteration is stopped too: said once,
+                # then only counted (watchdog_stops, in the robot's record).
+                say = log.warning if not self.watchdog_stops else log.debug
+                say("no step for %.1f s: motors stopped (counted, said once)", self.watchdog)
                 self.watchdog_stops += 1
                 self.stop()
 

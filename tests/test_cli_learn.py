@@ -38,6 +38,10 @@ TINY = [
         (["--body", "nxt", "--robots", "3"], "--body nxt: 3 robots started here need as many"),
         (["--body", "nxt", "--nxt-device", "/dev/a", "--robots", "2"], "--nxt-device gives 1"),
         (["--nxt-device", "/dev/rfcomm0"], "--nxt-device is for --body nxt"),
+        (["--body", "nxt", "--nxt-device", "bt:00:16"], "a Bluetooth address is six hex pairs"),
+        # One robot and no --nxt-device: the brick on USB (none on this machine).
+        (["--body", "nxt", "--robots", "1"], "no NXT brick at USB"),
+        (["--body", "nxt", "--nxt-device", "bt:00:16:53:01:02:03"], "at Bluetooth 00:16:53"),
         (["--join", "1"], "--join needs --backend zenoh"),
         (["--backend", "zenoh", "--robots", "2", "--join", "3"], "--join: 3 joining robots"),
         (["--body", "brick"], "--body: unknown value 'brick'"),

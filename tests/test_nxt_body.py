@@ -313,3 +313,55 @@ def test_a_run_longer_than_the_sleep_timer_completes_with_keep_alives(monkeypatc
         finally:
             e.close()
         assert completed == keep and e.brick.off == (not keep)
+
+
+def test_the_bluetooth_socket_frames_telegrams_as_nxt_python_expects():
+    """scenarios/nxt_bluetooth.py, over a socket pair standing in for the RFCOMM link (no
+    Bluetooth here): the unmodified nxt-python Brick drives the body through it, and a
+    telegram that arrives in pieces is read whole."""
+    import socket
+    import struct
+
+    import nxt.brick
+
+    from tartarus_py.scenarios.nxt_bluetooth import RfcommSock
+
+    arena = Arena(NO_NOISE)
+    arena.reset(0, [(1.0, 0.5, 0.0)])
+    brick = Brick(arena)
+    ours, theirs = socket.socketpair()
+    stop = threading.Event()
+
+    def serve_link():
+        buf = b""
+        theirs.settimeout(0.05)
+        while not stop.is_set():
+            try:
+                chunk = theirs.recv(4096)
+            except TimeoutError:
+                continue
+            if not chunk:
+                return
+            buf += chunk
+            while len(buf) >= 2 and len(buf) >= 2 + struct.unpack("<H", buf[:2])[0]:
+                n = struct.unpack("<H", buf[:2])[0]
+                reply = brick.handle(buf[2 : 2 + n])
+                buf = buf[2 + n :]
+                if reply is not None:
+                    framed = struct.pack("<H", len(reply)) + reply
+                    theirs.sendall(framed[:3])  # in two pieces
+                    theirs.sendall(framed[3:])
+
+    t = threading.Thread(target=serve_link, daemon=True)
+    t.start()
+    try:
+        body = NxtBody(nxt.brick.Brick(RfcommSock(ours, "00:16:53:01:02:03")))
+        body.reset()
+        for _ in range(5):
+            r = body.step(0.5, 0.5)
+        assert r.speed_left > 0.3 and body.health()["firmware"] == "1.31"
+        body.close()
+    finally:
+        stop.set()
+        t.join(2)
+        theirs.close()

@@ -214,7 +214,7 @@ def test_the_emulators_world_is_the_runs_and_a_bad_one_is_one_line():
     ],
 )
 def test_emulator_flags_out_of_range_are_one_line_and_status_2(flags, said, capsys):
-    from tartarus_py.scenarios.nxt_emulator import main
+    from tartarus_py.cli.nxt_emulator import main
 
     assert main(flags) == 2
     err = capsys.readouterr().err

@@ -75,6 +75,8 @@ def test_one_robot_trains_and_tests_end_to_end_through_the_emulated_brick(tmp_pa
         out, err = robot.communicate(timeout=120)
         assert robot.returncode == 0, err
         assert "Testing phase" in out
+        # An NXT body has no arena path to draw: no trajectory is promised.
+        assert "evolution.png" in out and "trajectory.png" not in out, out
     finally:
         _end(emu)
     events = _events(tmp_path / "r")
@@ -83,6 +85,11 @@ def test_one_robot_trains_and_tests_end_to_end_through_the_emulated_brick(tmp_pa
     (robot,) = row["robots_detail"]
     assert row["body"] == "nxt" and robot["body"] == "nxt" and row["epsilon"] == 0.5
     assert robot["antibodies"] >= 1 and robot["steps"] > 0
+    # The brick's state reaches the row: battery, faults, watchdog stops, firmware, sleep.
+    health = robot["health"]
+    assert health["battery_mv"] == 8000 and health["firmware"] == "1.31"
+    assert health["sleep_ms"] == 600_000 and health["faults"] == {}
+    assert isinstance(health["watchdog_stops"], int)
     # On a body without an arena the testing phase measures what the robot senses itself.
     assert isinstance(row["test"]["on"]["reward"], float)
     assert row["test"]["on"]["near_light"] is None

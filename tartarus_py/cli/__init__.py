@@ -55,8 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["nxt-emulator"]:  # its own small argparse (scenarios/nxt_emulator.py)
-        from tartarus_py.scenarios.nxt_emulator import main as emulator_main
+    if argv[:1] == ["nxt-emulator"]:  # its own small argparse (cli/nxt_emulator.py)
+        from tartarus_py.cli.nxt_emulator import main as emulator_main
 
         return emulator_main(argv[1:])
     parser = build_parser()

@@ -69,21 +69,29 @@ def run(args: argparse.Namespace) -> int:
     if not rows:
         print(f"results: {out}/runs.jsonl, events.jsonl")
         return 0
-    print(write_learn_outputs(rows, events, out))
+    figures: list[str] = []
+    print(write_learn_outputs(rows, events, out, figures))
     if warning:
         print(f"tartarus: {warning}", file=sys.stderr)
     print(
-        f"\nresults: {out}/  (config.toml, runs.jsonl, events.jsonl, summary.csv, "
-        "evolution.png, repertoire.png, trajectory.png, each with its .svg and .csv)"
+        f"\nresults: {out}/  (config.toml, runs.jsonl, events.jsonl, summary.csv"
+        + "".join(f", {f}.png" for f in figures)
+        + (", each with its .svg and .csv)" if figures else ")")
     )
     if hint:
         print(hint)
     return 0
 
 
-def write_learn_outputs(rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path) -> str:
+def write_learn_outputs(
+    rows: list[dict[str, Any]],
+    events: list[dict[str, Any]],
+    out: Path,
+    figures: list[str] | None = None,
+) -> str:
     """Write summary.csv and the figures of a set of learning runs; return the text to print
-    (the testing phase's table and the claims)."""
+    (the testing phase's table and the claims); `figures` gets the figures' names (an NXT
+    body has no arena path, so no trajectory)."""
     from tartarus_py.analysis.immune import check_learning_claims, measures_table
     from tartarus_py.analysis.store import atomic
 
@@ -98,11 +106,13 @@ def write_learn_outputs(rows: list[dict[str, Any]], events: list[dict[str, Any]]
     if claims:
         text.append('\nClaims (docs/immune.md, "Claims"), over these runs:')
         text += ["  " + c.line() for c in claims]
-    _figures(rows, events, out)
+    written = _figures(rows, events, out)
+    if figures is not None:
+        figures += written
     return "\n".join(text)
 
 
-def _figures(rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path) -> None:
+def _figures(rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path) -> list[str]:
     from tartarus_py.analysis.learn_plots import (
         evolution_figure,
         repertoire_figure,
@@ -117,14 +127,16 @@ def _figures(rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path
         default=None,
     )
     if first is None:
-        return
+        return []
     ctrl, run = first["controller"], first["run"]
     robot = first["robots_detail"][0]
     rid = robot["robot"]
     evs = [e for e in events if e["controller"] == ctrl and e["run"] == run and e["robot"] == rid]
     name = f"{first['scenario'].upper()}, {ctrl}, run {run}, robot {rid}"
     evolution_figure(evs, out / "evolution", title=f"Evolution and selection ({name})")
+    written = ["evolution"]
     if robot["repertoire"]:
+        written.append("repertoire")
         repertoire_figure(
             robot["repertoire"],
             first["epsilon"],
@@ -135,3 +147,5 @@ def _figures(rows: list[dict[str, Any]], events: list[dict[str, Any]], out: Path
         trajectory_figure(
             robot["test"], ArenaConfig().size, out / "trajectory", title=f"Testing phase ({name})"
         )
+        written.append("trajectory")
+    return written

@@ -35,8 +35,9 @@ def run(args: argparse.Namespace) -> int:
             rows = complete_only(read_runs(runs, LEARN_REQUIRED), out)
             if not rows:
                 raise ConfigError(f"{str(runs)!r} holds no complete run")
-            write_learn_outputs(rows, read_events(out / "events.jsonl"), out)  # figures
-            print(f"figures: {out}/evolution.png, repertoire.png, trajectory.png")
+            figures: list[str] = []
+            write_learn_outputs(rows, read_events(out / "events.jsonl"), out, figures)
+            print(f"figures: {out}/" + ", ".join(f"{f}.png" for f in figures))
             return 0
         from tartarus_py.cli.emulate import write_outputs
 

@@ -7,13 +7,29 @@ adds the number of runs, the backend, the robots' bodies and where results go.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 
 from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings
 from tartarus_py.core import plugins
 
-__all__ = ["BODIES", "SCENARIO_NAMES", "SHARINGS", "LearnConfig", "LearnParams"]
+_BT = re.compile(r"^[0-9A-Fa-f]{2}(:[0-9A-Fa-f]{2}){5}$")
+
+
+def valid_bt_address(text: str) -> bool:
+    """A Bluetooth device address: six hex pairs separated by colons."""
+    return bool(_BT.match(text))
+
+
+__all__ = [
+    "BODIES",
+    "SCENARIO_NAMES",
+    "SHARINGS",
+    "LearnConfig",
+    "LearnParams",
+    "valid_bt_address",
+]
 
 SCENARIO_NAMES = ("s1", "s2", "s3")
 SHARINGS = ("none", "bcast", "ipkt")
@@ -266,8 +282,9 @@ class LearnConfig:
     )
     nxt_device: str = param(
         "",
-        "--body nxt: the bricks' device files, one per robot started here, comma-separated "
-        "(/dev/rfcomm0,/dev/rfcomm1)",
+        "--body nxt: the bricks, one per robot started here, comma-separated: a device file "
+        "(/dev/rfcomm0), 'usb' (the brick on USB) or bt:ADDRESS (Bluetooth, no rfcomm); "
+        "default for one robot: usb",
     )
     time_scale: float | None = param(
         None,
@@ -290,6 +307,10 @@ class LearnConfig:
         if join and self.backend != "zenoh":
             raise ConfigError("--join needs --backend zenoh (robots join a run over zenoh)")
         devices = self.devices()
+        for d in devices:
+            if d.startswith("bt:") and not valid_bt_address(d[3:]):
+                raise ConfigError(f"--nxt-device {d!r}: a Bluetooth address is six hex pairs, "
+                                  "bt:00:16:53:01:02:03")  # fmt: skip
         if self.body == "nxt":
             if len(devices) < k - join:
                 raise ConfigError(
@@ -301,5 +322,8 @@ class LearnConfig:
             raise ConfigError("--nxt-device is for --body nxt")
 
     def devices(self) -> list[str]:
-        """--nxt-device as a list of paths."""
-        return [d.strip() for d in self.nxt_device.split(",") if d.strip()]
+        """--nxt-device as a list; one robot of --body nxt without it: the brick on USB."""
+        given = [d.strip() for d in self.nxt_device.split(",") if d.strip()]
+        if not given and self.body == "nxt" and self.params.robots - self.zenoh.join == 1:
+            return ["usb"]
+        return given

@@ -22,7 +22,7 @@ from tartarus_py.core.actions import Action, Broadcast
 from tartarus_py.core.node import NodeBase
 from tartarus_py.ipm.host import IPktHost, answer_hello
 from tartarus_py.ipm.ipkt import Payload
-from tartarus_py.scenarios.body import Body, Reading
+from tartarus_py.scenarios.body import Body, Reading, ReportsHealth
 from tartarus_py.scenarios.tasks import LightSchedule, Scenario
 
 __all__ = ["Antibodies", "RobotNode", "Trainer"]
@@ -191,6 +191,7 @@ class RobotNode(NodeBase):
             "purged": getattr(lrn, "purged", 0),
             "resets": self.trainer.resets,
             "test": self.test,
+            "health": b.health() if isinstance(b := self.trainer.body, ReportsHealth) else {},
         }
 
     def record_to(self, rec: Any) -> None:

@@ -48,6 +48,8 @@ class RobotDetail(msgspec.Struct, forbid_unknown_fields=True):
     resets: _N
     # condition ('on', 'off', ...) -> measure -> number, None, or a list (a path, pucks)
     test: dict[_Short, dict[_Short, _Value]] | None = None
+    # A real brick's state (scenarios/body.py ReportsHealth): battery, faults, firmware
+    health: dict[_Short, _Value | dict[_Short, _N]] = {}
 
 
 class RobotResult(msgspec.Struct, forbid_unknown_fields=True):
