@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import logging
 import math
-import struct
 import termios
 import threading
 import time
@@ -31,6 +30,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
+from tartarus_py.scenarios.nxt_link import connect_bluetooth, read_timeout
 
 __all__ = ["BrickError", "LowBattery", "NxtBody", "NxtPorts", "map_colour", "map_ultrasonic"]
 
@@ -171,8 +171,6 @@ class NxtBody:
             if device == "usb":
                 brick = nxt.locator.find(backends=["usb"], config=None)
             elif device and device.startswith("bt:"):  # Python's own RFCOMM socket
-                from tartarus_py.scenarios.nxt_bluetooth import connect_bluetooth
-
                 brick = connect_bluetooth(device[3:], timeout)
             elif device:
                 brick = nxt.locator.find(backends=["devfile"], filename=device, config=None)
@@ -185,7 +183,7 @@ class NxtBody:
             ) from None
         except Exception as exc:  # noqa: BLE001 - nxt-python raises many kinds
             raise BrickError(f"no NXT brick at {where or device}: {_why(exc)}") from None
-        _read_timeout(brick, timeout)
+        read_timeout(brick, timeout)
         try:
             brick.keep_alive()
         except Exception as exc:  # noqa: BLE001
@@ -408,25 +406,3 @@ class NxtBody:
 def _why(exc: BaseException) -> str:
     text = str(exc) or type(exc).__name__
     return text.splitlines()[0]
-
-
-def _read_timeout(brick: Any, seconds: float) -> None:
-    """Make a brick's reads give up after `seconds` of silence. nxt-python opens a devfile
-    (an rfcomm port, the emulator's pty) with VMIN=1, VTIME=0 and a Bluetooth socket blocking,
-    so a brick that stops answering would block a read (and the watchdog's stop) forever.
-    (Its USB backend reads with pyusb's own timeout.)"""
-    sock = getattr(brick, "_sock", None)
-    bt = getattr(sock, "_sock", None)
-    if bt is not None and hasattr(bt, "settimeout"):
-        bt.settimeout(seconds)
-        return
-    device = getattr(sock, "_device", None)
-    if device is None or not hasattr(device, "fileno"):
-        return
-    try:
-        attrs = termios.tcgetattr(device.fileno())
-        attrs[6][termios.VMIN] = 0
-        attrs[6][termios.VTIME] = max(1, min(255, round(seconds * 10)))
-        termios.tcsetattr(device.fileno(), termios.TCSANOW, attrs)
-    except (termios.error, OSError, struct.error):
-        pass

@@ -316,7 +316,7 @@ def test_a_run_longer_than_the_sleep_timer_completes_with_keep_alives(monkeypatc
 
 
 def test_the_bluetooth_socket_frames_telegrams_as_nxt_python_expects():
-    """scenarios/nxt_bluetooth.py, over a socket pair standing in for the RFCOMM link (no
+    """scenarios/nxt_link.py, over a socket pair standing in for the RFCOMM link (no
     Bluetooth here): the unmodified nxt-python Brick drives the body through it, and a
     telegram that arrives in pieces is read whole."""
     import socket
@@ -324,7 +324,7 @@ def test_the_bluetooth_socket_frames_telegrams_as_nxt_python_expects():
 
     import nxt.brick
 
-    from tartarus_py.scenarios.nxt_bluetooth import RfcommSock
+    from tartarus_py.scenarios.nxt_link import RfcommSock
 
     arena = Arena(NO_NOISE)
     arena.reset(0, [(1.0, 0.5, 0.0)])

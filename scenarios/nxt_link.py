@@ -1,6 +1,7 @@
-"""A brick over Bluetooth without PyBluez or rfcomm: Python's own RFCOMM socket, framed as
-nxt-python's Bluetooth backend frames it, handed to nxt-python's unmodified `Brick`
-(docs/nxt.md, "Bluetooth").
+"""How the body reaches a brick besides nxt-python's own backends: over Bluetooth without
+PyBluez or rfcomm (Python's own RFCOMM socket, framed as nxt-python's Bluetooth backend frames
+it, handed to nxt-python's unmodified `Brick`; docs/nxt.md, "Bluetooth"), and with reads that
+give up when the brick falls silent (`read_timeout`).
 
 nxt-python's Bluetooth backend needs PyBluez, which no longer installs from pip, and `rfcomm
 bind` needs root, is deprecated and does not survive a reboot. Linux's Python has RFCOMM
@@ -12,9 +13,10 @@ from __future__ import annotations
 
 import socket
 import struct
+import termios
 from typing import Any
 
-__all__ = ["RfcommSock", "connect_bluetooth"]
+__all__ = ["RfcommSock", "connect_bluetooth", "read_timeout"]
 
 CHANNEL = 1  # the NXT's serial port profile
 
@@ -71,3 +73,25 @@ def connect_bluetooth(host: str, timeout: float) -> Any:
         sock.close()
         raise
     return nxt.brick.Brick(RfcommSock(sock, host))
+
+
+def read_timeout(brick: Any, seconds: float) -> None:
+    """Make a brick's reads give up after `seconds` of silence. nxt-python opens a devfile
+    (an rfcomm port, the emulator's pty) with VMIN=1, VTIME=0 and a Bluetooth socket blocking,
+    so a brick that stops answering would block a read (and the watchdog's stop) forever.
+    (Its USB backend reads with pyusb's own timeout.)"""
+    sock = getattr(brick, "_sock", None)
+    bt = getattr(sock, "_sock", None)
+    if bt is not None and hasattr(bt, "settimeout"):
+        bt.settimeout(seconds)
+        return
+    device = getattr(sock, "_device", None)
+    if device is None or not hasattr(device, "fileno"):
+        return
+    try:
+        attrs = termios.tcgetattr(device.fileno())
+        attrs[6][termios.VMIN] = 0
+        attrs[6][termios.VTIME] = max(1, min(255, round(seconds * 10)))
+        termios.tcsetattr(device.fileno(), termios.TCSANOW, attrs)
+    except (termios.error, OSError, struct.error):
+        pass
