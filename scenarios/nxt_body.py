@@ -26,13 +26,22 @@ import termios
 import threading
 import time
 from collections import Counter
-from dataclasses import dataclass
 from typing import Any
 
 from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
 from tartarus_py.scenarios.nxt_link import connect_bluetooth, read_timeout
+from tartarus_py.scenarios.nxt_sensors import NxtPorts, parse_sensors, sensor_problems
+from tartarus_py.scenarios.nxt_sensors import why as _why
 
-__all__ = ["BrickError", "LowBattery", "NxtBody", "NxtPorts", "map_colour", "map_ultrasonic"]
+__all__ = [
+    "BrickError",
+    "LowBattery",
+    "NxtBody",
+    "NxtPorts",
+    "map_colour",
+    "map_ultrasonic",
+    "parse_sensors",
+]
 
 log = logging.getLogger(__name__)
 # nxt-python logs a full traceback when a device fails to open; the body reports one line.
@@ -61,16 +70,6 @@ def map_ultrasonic(cm: int) -> float:
 def map_colour(nxt_colour: int) -> int:
     """The NXT colour sensor's number to the paper's scale: yellow 3, everything else 7."""
     return CS_PUCK if nxt_colour == NXT_YELLOW else CS_DEFAULT
-
-
-@dataclass(frozen=True)
-class NxtPorts:
-    left: str = "B"
-    right: str = "C"
-    us: str = "S1"
-    ls_left: str = "S2"
-    ls_right: str = "S3"
-    cs: str = "S4"
 
 
 class NxtBody:
@@ -119,14 +118,20 @@ class NxtBody:
         self._lock = threading.Lock()
         self._closed = False
         self._moving = False
+        self.ports = p
         try:
             self.us = Ultrasonic(brick, nxt.sensor.Port[p.us], check_compatible=False)
             self._ls = (nxt.sensor.Port[p.ls_left], nxt.sensor.Port[p.ls_right])
-            for port in self._ls:
-                brick.set_input_mode(port, nxt.sensor.Type.LIGHT_INACTIVE, nxt.sensor.Mode.PERCENT)
+            T = nxt.sensor.Type
+            for port, kind in zip(self._ls, (p.ls_left_kind, p.ls_right_kind), strict=True):
+                typ = T.COLOR_NONE if kind == "colour" else T.LIGHT_INACTIVE
+                brick.set_input_mode(port, typ, nxt.sensor.Mode.PERCENT)
             self.cs = Color(brick, nxt.sensor.Port[p.cs])
         except Exception as exc:  # noqa: BLE001 - whatever the transport raised
             raise BrickError(f"cannot set up the brick's sensors: {_why(exc)}") from None
+        missing = sensor_problems(self)
+        if missing:
+            raise BrickError("sensors missing or wrong: " + "; ".join(missing))
         self.time_scale = time_scale
         try:
             self.sleep_ms = int(brick.keep_alive())  # its sleep setting (0: never)
@@ -401,8 +406,3 @@ class NxtBody:
             speed_left,
             speed_right,
         )
-
-
-def _why(exc: BaseException) -> str:
-    text = str(exc) or type(exc).__name__
-    return text.splitlines()[0]

@@ -282,7 +282,9 @@ class Brick:
             scaled = raw = normalized = YELLOW if reading.cs == 3 else WHITE
         else:
             normalized = round(percent * 10.23)
-            raw = 1023 - normalized  # the NXT's ADC reads low for bright light
+            # The NXT's ADC reads low for bright light; a sensor in the dark still reads
+            # below an empty port's open circuit (1023).
+            raw = min(1000, 1023 - normalized)
             if inp.mode == MODE_PERCENT:
                 scaled = round(percent)
             elif inp.mode == MODE_BOOL:
@@ -290,6 +292,9 @@ class Brick:
             else:
                 scaled = raw
         valid = inp.type != 0
+        if port in self.missing:  # nothing plugged in: an open circuit, a colour type never valid
+            raw, normalized, scaled = 1023, 0, 0
+            valid = valid and inp.type < TYPE_COLOR_FULL
         return struct.pack(
             "<B??BBHHhh",
             port,
@@ -319,8 +324,12 @@ class Brick:
         tx = b[3 : 3 + tx_len]
         self._in(port)
         bus = self.i2c[port]
-        if port != self.wiring.us or self.inputs[port].type != TYPE_LOW_SPEED_9V:
-            return BUS_ERROR, b""
+        if (
+            port != self.wiring.us
+            or port in self.missing
+            or self.inputs[port].type != TYPE_LOW_SPEED_9V
+        ):
+            return BUS_ERROR, b""  # no I2C device answers there
         if len(tx) < 2 or tx[0] != 0x02:
             return BUS_ERROR, b""
         bus.register, bus.rx = tx[1], rx_len

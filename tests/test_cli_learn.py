@@ -42,6 +42,8 @@ TINY = [
         # One robot and no --nxt-device: the brick on USB (none on this machine).
         (["--body", "nxt", "--robots", "1"], "no NXT brick at USB"),
         (["--body", "nxt", "--nxt-device", "bt:00:16:53:01:02:03"], "at Bluetooth 00:16:53"),
+        (["--body", "nxt", "--nxt-sensors", "us=S9"], "--nxt-sensors 'us=S9': a sensor port is"),
+        (["--nxt-sensors", "us=S1"], "--nxt-sensors is for --body nxt"),
         (["--join", "1"], "--join needs --backend zenoh"),
         (["--backend", "zenoh", "--robots", "2", "--join", "3"], "--join: 3 joining robots"),
         (["--body", "brick"], "--body: unknown value 'brick'"),

@@ -365,3 +365,51 @@ def test_the_bluetooth_socket_frames_telegrams_as_nxt_python_expects():
         stop.set()
         t.join(2)
         theirs.close()
+
+
+@pytest.mark.parametrize(
+    "missing, said",
+    [
+        ((3,), "S4: no colour sensor answers"),
+        ((0,), "S1: no ultrasonic sensor answers"),
+        ((1,), "S2: no light sensor (the port reads an open circuit)"),
+        ((2, 3), "S3: no light sensor"),
+    ],
+)
+def test_each_missing_sensor_is_named_by_port_and_kind_in_one_line(missing, said):
+    """Before: a missing colour sensor failed as "the brick stopped answering:
+    InvalidReading", a missing ultrasonic as a read_value timeout, and a missing light sensor
+    was not noticed at all (it reads 0 %)."""
+    e = Emulator(missing=missing)
+    try:
+        with pytest.raises(BrickError) as err:
+            NxtBody.connect(e.path, timeout=1.0)
+    finally:
+        e.close()
+    text = str(err.value)
+    assert text.startswith("sensors missing or wrong: ") and said in text and "\n" not in text
+    assert text.count(";") == len(missing) - 1  # each missing one, and only those
+
+
+def test_a_sensor_map_moves_sensors_and_takes_a_colour_sensor_for_light():
+    from tartarus_py.scenarios.nxt_emulator import Wiring
+    from tartarus_py.scenarios.nxt_sensors import parse_sensors
+
+    ports = parse_sensors("us=S4,colour=S1,light-left=S2:colour")
+    assert (ports.us, ports.cs, ports.ls_left, ports.ls_left_kind) == ("S4", "S1", "S2", "colour")
+    e = Emulator(wiring=Wiring(us=3, cs=0))
+    try:
+        with NxtBody.connect(e.path, ports=ports) as body:
+            r = body.reset()
+        assert 0 < r.us <= 200 and r.ls_left >= 0
+    finally:
+        e.close()
+    for bad, said in (
+        ("sonar=S1", "a sensor is one of us, light-left, light-right, colour"),
+        ("us=S5", "a sensor port is S1, S2, S3 or S4"),
+        ("us=S2", "two sensors on one port"),
+        ("colour=S4:light", "only a light input has a kind"),
+        ("light-left=S2:infrared", "only a light input has a kind, light or colour"),
+    ):
+        with pytest.raises(ValueError, match=said):
+            parse_sensors(bad)

@@ -49,6 +49,12 @@ def add_parsers(sub: Any) -> None:
         "prints); default: find one over USB or Bluetooth",
     )
     body.add_argument(
+        "--nxt-sensors",
+        default="",
+        help="which port holds which sensor: us=S1,light-left=S2,light-right=S3,colour=S4 "
+        "(the default); a light input on an NXT 2.0 colour sensor: light-left=S2:colour",
+    )
+    body.add_argument(
         "--time-scale",
         type=float,
         default=None,
@@ -132,7 +138,17 @@ def run_node(args: argparse.Namespace) -> int:
     if args.body != "nxt" and args.nxt_device:
         raise ConfigError("--nxt-device is for --body nxt")
     key = _swarm_key(z, "a node")
+    if args.nxt_sensors:
+        from tartarus_py.scenarios.nxt_sensors import parse_sensors
+
+        if args.body != "nxt":
+            raise ConfigError("--nxt-sensors is for --body nxt")
+        try:
+            parse_sensors(args.nxt_sensors)
+        except ValueError as exc:
+            raise ConfigError(f"--nxt-sensors {exc}") from None
     local = {"body": args.body, "device": args.nxt_device, "time_scale": args.time_scale}
+    local["sensors"] = args.nxt_sensors
     user, password = z.user, z.password
     if not user and z.node_password and args.id >= 0:
         # Its own account from the node master password (a machine trusted with it).

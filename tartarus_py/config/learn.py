@@ -286,6 +286,11 @@ class LearnConfig:
         "(/dev/rfcomm0), 'usb' (the brick on USB) or bt:ADDRESS (Bluetooth, no rfcomm); "
         "default for one robot: usb",
     )
+    nxt_sensors: str = param(
+        "",
+        "--body nxt: which port holds which sensor, e.g. us=S1,light-left=S2,light-right=S3,"
+        "colour=S4 (the default); a light input on an NXT 2.0 colour sensor: light-left=S2:colour",
+    )
     time_scale: float | None = param(
         None,
         "arena seconds per wall-clock second: simulated bodies run as fast as the machine "
@@ -311,6 +316,15 @@ class LearnConfig:
             if d.startswith("bt:") and not valid_bt_address(d[3:]):
                 raise ConfigError(f"--nxt-device {d!r}: a Bluetooth address is six hex pairs, "
                                   "bt:00:16:53:01:02:03")  # fmt: skip
+        if self.nxt_sensors:
+            if self.body != "nxt":
+                raise ConfigError("--nxt-sensors is for --body nxt")
+            from tartarus_py.scenarios.nxt_sensors import parse_sensors
+
+            try:
+                parse_sensors(self.nxt_sensors)
+            except ValueError as exc:
+                raise ConfigError(f"--nxt-sensors {exc}") from None
         if self.body == "nxt":
             if len(devices) < k - join:
                 raise ConfigError(

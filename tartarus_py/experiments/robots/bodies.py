@@ -21,13 +21,13 @@ from tartarus_py.scenarios.sim_body import SimBody
 __all__ = ["Paced", "check_bricks", "make_body"]
 
 
-def check_bricks(devices: list[str]) -> None:
-    """Open and close every brick once, so that a device that is not an NXT brick is one line
-    (BrickError) before anything is written."""
-    from tartarus_py.scenarios.nxt_body import NxtBody
+def check_bricks(devices: list[str], sensors: str = "") -> None:
+    """Open and close every brick once, so that a device that is not an NXT brick, or a
+    sensor missing from it, is one line (BrickError) before anything is written."""
+    from tartarus_py.scenarios.nxt_body import NxtBody, parse_sensors
 
     for device in devices:
-        NxtBody.connect(device).close()
+        NxtBody.connect(device, ports=parse_sensors(sensors)).close()
 
 
 def make_body(local: Mapping[str, Any], arena: ArenaConfig) -> tuple[Any, str]:
@@ -35,10 +35,13 @@ def make_body(local: Mapping[str, Any], arena: ArenaConfig) -> tuple[Any, str]:
     kind = local.get("body", "sim")
     scale = local.get("time_scale")
     if kind == "nxt":
-        from tartarus_py.scenarios.nxt_body import NxtBody
+        from tartarus_py.scenarios.nxt_body import NxtBody, parse_sensors
 
         period = arena.dt / (scale or 1.0)
-        body = NxtBody.connect(local.get("device") or None, period=period, time_scale=scale or 1.0)
+        ports = parse_sensors(local.get("sensors") or "")
+        body = NxtBody.connect(
+            local.get("device") or None, period=period, time_scale=scale or 1.0, ports=ports
+        )
         return body, "nxt"
     if kind != "sim":  # a body plugin (core/plugins.py): named after its plugin
         return plugins.load("bodies", kind)(local, arena), kind

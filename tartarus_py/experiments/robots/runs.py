@@ -58,10 +58,11 @@ class Bodies:
     devices: tuple[str, ...] = ()
     time_scale: float | None = None
     join: int = 0
+    sensors: str = ""  # --nxt-sensors
 
     @classmethod
     def of(cls, cfg: LearnConfig) -> Bodies:
-        return cls(cfg.body, tuple(cfg.devices()), cfg.time_scale, cfg.zenoh.join)
+        return cls(cfg.body, tuple(cfg.devices()), cfg.time_scale, cfg.zenoh.join, cfg.nxt_sensors)
 
 
 @contextlib.contextmanager
@@ -71,7 +72,7 @@ def _locals(exp: LearningRobots, bodies: Bodies) -> Iterator[Callable[[int], dic
     if bodies.kind == "sim":
         yield lambda i: {"body": "sim", "time_scale": bodies.time_scale}
     elif bodies.kind == "nxt":
-        yield lambda i: {"body": "nxt", "device": bodies.devices[i]}
+        yield lambda i: {"body": "nxt", "device": bodies.devices[i], "sensors": bodies.sensors}
     elif bodies.kind != "emulated-nxt":  # a body plugin (core/plugins.py)
         yield lambda i: {"body": bodies.kind, "time_scale": bodies.time_scale}
     else:  # emulated-nxt: each robot's brick is backed by the arena it would have in sim
@@ -227,7 +228,7 @@ def run_learn_sweep(
     if cfg.body not in BODIES:
         plugins.load("bodies", cfg.body)  # a body plugin that fails stops the set here
     if cfg.body == "nxt":
-        check_bricks(cfg.devices()[: cfg.params.robots - cfg.zenoh.join])
+        check_bricks(cfg.devices()[: cfg.params.robots - cfg.zenoh.join], cfg.nxt_sensors)
     open_results(out, learn_to_toml_mapping(cfg), _SHAPE_ONLY)
     results = Results(out, LEARN_REQUIRED, _key, events=True)
     fn = _Run(Bodies.of(cfg), out / "traces" if cfg.trace else None)
