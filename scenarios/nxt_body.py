@@ -88,6 +88,7 @@ class NxtBody:
         v_max: float = 0.3,
         hold: float = 0.5,
         time_scale: float = 1.0,
+        check_sensors: bool = True,
     ) -> None:
         """`hold`: seconds a command keeps the wheels turning if no other comes (at least
         five periods); `time_scale`: brick seconds per wall-clock second (an emulated brick
@@ -129,7 +130,7 @@ class NxtBody:
             self.cs = Color(brick, nxt.sensor.Port[p.cs])
         except Exception as exc:  # noqa: BLE001 - whatever the transport raised
             raise BrickError(f"cannot set up the brick's sensors: {_why(exc)}") from None
-        missing = sensor_problems(self)
+        missing = sensor_problems(self) if check_sensors else []
         if missing:
             raise BrickError("sensors missing or wrong: " + "; ".join(missing))
         self.time_scale = time_scale

@@ -159,7 +159,11 @@ class Brick:
     def _limit(o: _Output) -> None:
         """dOutputTachoLimitControl: a limited motor turning forward stops once its count
         reaches the target, one turning backward once the count is at or below it."""
-        if o.forever or not o.run_state:
+        if o.forever:
+            if o.power:  # running without a limit, the target follows the count
+                o.target = o.tacho
+            return
+        if not o.run_state:
             return
         if (o.power > 0 and o.tacho >= o.target) or (o.power < 0 and o.tacho <= o.target):
             o.run_state, o.power = 0, 0  # idle, as the firmware leaves a motor at its goal

@@ -69,10 +69,12 @@ def test_motor_commands_move_the_emulated_robot(emu):
     with NxtBody.connect(emu.path, period=0.05) as body:
         body.reset()
         x0 = a.x[0]
-        for _ in range(10):
-            r = body.step(1.0, 1.0)
+        rs = [body.step(1.0, 1.0) for _ in range(10)]
         assert a.x[0] > x0 + 0.05  # forward along +x
-        assert r.speed_left > 0.5 and r.speed_right > 0.5  # from the tachometers
+        # From the rotation counts; the arena moves in steps of its dt (0.1 s), twice this
+        # period, so a step may see no motion: the last few together do.
+        assert max(r.speed_left for r in rs[-4:]) > 0.5
+        assert max(r.speed_right for r in rs[-4:]) > 0.5
         th0 = a.th[0]
         for _ in range(5):
             body.step(-1.0, 1.0)

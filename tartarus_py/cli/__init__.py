@@ -17,7 +17,7 @@ import sys
 
 from tartarus_py._version import __version__
 from tartarus_py.analysis.store import ResultsError
-from tartarus_py.cli import audit, emulate, learn, node, plot, replay, study, watch
+from tartarus_py.cli import audit, emulate, learn, node, nxt_check, plot, replay, study, watch
 from tartarus_py.cli.common import Parser
 from tartarus_py.config import ConfigError
 from tartarus_py.core.plugins import PluginError
@@ -45,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
         add_help=False,
     )
     emu_nxt.set_defaults(func=None)
+    nxt_check.add_parser(sub)
     plot.add_parser(sub)
     replay.add_parser(sub)
     watch.add_parser(sub)
