@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import math
+import struct
 import termios
 import threading
 import time
@@ -89,6 +90,7 @@ class NxtBody:
         hold: float = 0.5,
         time_scale: float = 1.0,
         check_sensors: bool = True,
+        timeout: float = 2.0,
     ) -> None:
         """`hold`: seconds a command keeps the wheels turning if no other comes (at least
         five periods); `time_scale`: brick seconds per wall-clock second (an emulated brick
@@ -134,11 +136,13 @@ class NxtBody:
         if missing:
             raise BrickError("sensors missing or wrong: " + "; ".join(missing))
         self.time_scale = time_scale
+        self.timeout = timeout  # seconds of silence before a read gives up (connect sets it)
+        self._silent = False
         try:
             self.sleep_ms = int(brick.keep_alive())  # its sleep setting (0: never)
             fw = brick.get_firmware_version()[1]
         except Exception as exc:  # noqa: BLE001
-            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+            raise self._lost(exc) from None
         self.firmware = f"{fw[0]}.{fw[1]:02d}"
         if not self._resets_count():
             raise BrickError(
@@ -190,6 +194,7 @@ class NxtBody:
         except Exception as exc:  # noqa: BLE001 - nxt-python raises many kinds
             raise BrickError(f"no NXT brick at {where or device}: {_why(exc)}") from None
         read_timeout(brick, timeout)
+        kw["timeout"] = timeout
         try:
             brick.keep_alive()
         except Exception as exc:  # noqa: BLE001
@@ -243,7 +248,8 @@ class NxtBody:
                 self._set(0, 0, brake=True)
                 # Output commands get no reply: a keep-alive (which does) returns only once
                 # the brick has processed them, so "stopped" means stopped.
-                self.brick.keep_alive()
+                if not self._silent:
+                    self.brick.keep_alive()
             except Exception:  # noqa: BLE001 - BrickError or the transport's own
                 log.warning("could not stop the motors: the brick does not answer")
 
@@ -279,7 +285,7 @@ class NxtBody:
         try:
             mv = int(self.brick.get_battery_level())
         except Exception as exc:  # noqa: BLE001
-            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+            raise self._lost(exc) from None
         self.battery_mv = mv
         log.info("battery %d mV", mv)
         if mv < self.low_battery_mv:
@@ -300,6 +306,14 @@ class NxtBody:
 
     # --- the brick ---------------------------------------------------------------------------
 
+    def _lost(self, exc: BaseException) -> BrickError:
+        """The brick stopped answering: say so in one line, and let `stop` not wait for a
+        reply that will not come (it would double the time to notice)."""
+        self._silent = True
+        short = isinstance(exc, struct.error) or "unpack requires" in str(exc)
+        what = f"no answer within {self.timeout:g} s" if short else _why(exc)
+        return BrickError(f"the brick stopped answering: {what}")
+
     def _resets_count(self) -> bool:
         """Whether the brick takes UPDATE_RESET_COUNT (asked once, with a reply)."""
         try:
@@ -307,7 +321,7 @@ class NxtBody:
                 self.brick._sock.send(bytes((0x00, RESET_COUNT, self._m[0].value)))
                 reply = self.brick._sock.recv()
         except Exception as exc:  # noqa: BLE001
-            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+            raise self._lost(exc) from None
         return len(reply) >= 3 and reply[1] == RESET_COUNT and reply[2] == 0
 
     def _ask_distance(self) -> None:
@@ -348,7 +362,7 @@ class NxtBody:
         try:
             self.brick.keep_alive()
         except Exception as exc:  # noqa: BLE001
-            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+            raise self._lost(exc) from None
 
     def _set(self, left: int, right: int, brake: bool = False) -> None:
         m = self._motor
@@ -373,7 +387,7 @@ class NxtBody:
                     limit,
                 )
         except Exception as exc:  # noqa: BLE001
-            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+            raise self._lost(exc) from None
         self._moving = bool(left or right)
 
     def _tachos(self) -> list[int]:
@@ -381,7 +395,7 @@ class NxtBody:
             # The rotation count: the tacho count is reset with every limited command.
             return [self.brick.get_output_state(p)[9] for p in self._m]
         except Exception as exc:  # noqa: BLE001
-            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+            raise self._lost(exc) from None
 
     def _read(self, speed_left: float, speed_right: float) -> Reading:
         try:
@@ -389,7 +403,7 @@ class NxtBody:
             ls = [self.brick.get_input_values(p)[7] for p in self._ls]  # scaled value
             colour = int(self.cs.get_valid_input_values().scaled_value)
         except Exception as exc:  # noqa: BLE001
-            raise BrickError(f"the brick stopped answering: {_why(exc)}") from None
+            raise self._lost(exc) from None
         # Out-of-range readings are counted faults, clamped into the scale.
         if not 0 <= cm <= 255:
             self.faults["ultrasonic"] += 1

@@ -161,10 +161,15 @@ def test_a_brick_that_stops_answering_mid_run_is_a_clear_error(emu):
     body.step(0.5, 0.5)
     emu.halt()
     t0 = time.monotonic()
-    with pytest.raises(BrickError, match="stopped answering"):
+    with pytest.raises(BrickError, match="stopped answering: no answer within 0.3 s"):
         body.step(0.5, 0.5)
     assert time.monotonic() - t0 < 5
+    # Closing does not wait for a reply that will not come: the stop goes out, unconfirmed
+    # (it waited a second timeout, which made a silent brick take twice the documented time).
+    asked: list[int] = []
+    body.brick.keep_alive = lambda: asked.append(1)  # type: ignore[method-assign]
     body.close()
+    assert asked == []
 
 
 def test_an_out_of_range_reading_is_a_counted_fault(emu, monkeypatch):
