@@ -79,12 +79,14 @@ def test_the_book_keeps_the_first_good_report_and_names_a_conflict():
     book = ReportBook(exp, rejected)
     book.take(0, bad)
     assert 0 not in book.reports and "lineage_dropped" in book.invalid[0]
+    assert not book.settled(0)  # an honest report may still come: collect waits for it
     book.take(0, rep)  # the honest one after a forgery: taken, the forgery only counted
     book.take(0, rep)  # asked twice, the same report twice
     assert book.reports[0] is rep and book.invalid == {} and rejected["report-invalid"] == 1
     book.take(0, msgspec.structs.replace(rep, evaluations=rep.evaluations + 1))
     assert book.invalid == {0: "two different reports"} and rejected["report-conflict"] == 1
     assert 0 not in book.reports  # neither reaches the row
+    assert book.settled(0)  # and collect does not wait for a report that can never count
     book.take(0, rep)
     assert 0 not in book.reports and rejected["report-conflict"] == 2
 

@@ -36,6 +36,10 @@ class ReportBook:
         self.reports: dict[int, NodeReport] = {}
         self.invalid: dict[int, str] = {}
 
+    def settled(self, node: int) -> bool:
+        """Its report is in, or never will be (a conflict is final): collect waits no more."""
+        return node in self.reports or self.invalid.get(node) == CONFLICT
+
     def take(self, node: int, report: NodeReport) -> None:
         if self.invalid.get(node) == CONFLICT:
             self.rejected["report-conflict"] += 1
