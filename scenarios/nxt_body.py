@@ -1,5 +1,4 @@
-"""The NXT body: the body contract (docs/architecture.md, "Bodies") on a LEGO NXT through
-nxt-python.
+"""The NXT body: the body contract (docs/architecture.md, "Bodies") on an NXT via nxt-python.
 
 Motors on B (left) and C (right) at most at the paper's 70 % power; ultrasonic, two light
 sensors in percent mode and the colour sensor on S1–S4 (configurable). Readings are mapped to
@@ -15,7 +14,8 @@ Pi, a Bluetooth link gone) rolls at most that far (docs/nxt.md, "Safety"). The f
 each new limit to the running target (src/d_output.c, dOutputSetTachoLimit), so each limited
 command follows an UPDATE_RESET_COUNT (direct command 0x21, firmware 1.29 on), and speeds are
 read from the rotation count, which that reset leaves alone. A keep-alive every
-KEEP_ALIVE_S brick seconds stops the brick's sleep timer from switching it off mid-run.
+KEEP_ALIVE_S brick seconds stops the brick's sleep timer from switching it off mid-run. A
+brick that falls silent (a Bluetooth stall) has its link reopened, RETRY_S apart.
 """
 
 from __future__ import annotations
@@ -23,14 +23,21 @@ from __future__ import annotations
 import logging
 import math
 import struct
-import termios
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 from typing import Any
 
 from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
-from tartarus_py.scenarios.nxt_link import connect_bluetooth, read_timeout
+from tartarus_py.scenarios.nxt_link import (
+    RESET_COUNT,
+    LinkError,
+    ask_distance,
+    open_brick,
+    raw_command,
+    read_distance,
+)
 from tartarus_py.scenarios.nxt_sensors import NxtPorts, parse_sensors, sensor_problems
 from tartarus_py.scenarios.nxt_sensors import why as _why
 
@@ -51,8 +58,8 @@ logging.getLogger("nxt").propagate = False
 
 NXT_YELLOW = 4
 WHEEL_DIAMETER = 0.056  # m
-RESET_COUNT = 0x21  # RC_UPDATE_RESET_COUNT (src/c_cmd.c): nxt-python has no call for it
 KEEP_ALIVE_S = 60.0  # brick seconds between keep-alives; the shortest sleep setting is 2 min
+RETRY_S = (0.5, 1.0, 2.0)  # a silent brick's link is reopened after each of these waits
 
 
 class BrickError(RuntimeError):
@@ -87,6 +94,7 @@ class NxtBody:
         battery_every: int = 50,
         low_battery_mv: int = 6500,
         v_max: float = 0.3,
+        deg_per_s: float | None = None,
         hold: float = 0.5,
         time_scale: float = 1.0,
         check_sensors: bool = True,
@@ -97,7 +105,6 @@ class NxtBody:
         may run faster than life; a real one is 1)."""
         import nxt.motor
         import nxt.sensor
-        from nxt.sensor.generic import Color, Ultrasonic
 
         self.brick = brick
         p = ports or NxtPorts()
@@ -105,13 +112,10 @@ class NxtBody:
         self._motor = nxt.motor
         self._sensor = nxt.sensor
         self.period, self.power_cap = period, power_cap
-        self.watchdog, self.battery_every, self.low_battery_mv = (
-            watchdog,
-            battery_every,
-            low_battery_mv,
-        )
-        # Degrees of wheel per second at full command (v_max at the cap).
-        self._deg_full = v_max * power_cap / 100 * 360 / (math.pi * WHEEL_DIAMETER)
+        self.watchdog, self.battery_every = watchdog, battery_every
+        self.low_battery_mv = low_battery_mv
+        # Wheel degrees per second at full command: as nxt-check measured it, or v_max's.
+        self._deg_full = deg_per_s or v_max * power_cap / 100 * 360 / (math.pi * WHEEL_DIAMETER)
         # Brick-side bound of one command: degrees at full command in `hold` brick seconds.
         self._limit_full = self._deg_full * max(hold, 5 * period) * time_scale
         self.faults: Counter[str] = Counter()
@@ -122,16 +126,9 @@ class NxtBody:
         self._closed = False
         self._moving = False
         self.ports = p
-        try:
-            self.us = Ultrasonic(brick, nxt.sensor.Port[p.us], check_compatible=False)
-            self._ls = (nxt.sensor.Port[p.ls_left], nxt.sensor.Port[p.ls_right])
-            T = nxt.sensor.Type
-            for port, kind in zip(self._ls, (p.ls_left_kind, p.ls_right_kind), strict=True):
-                typ = T.COLOR_NONE if kind == "colour" else T.LIGHT_INACTIVE
-                brick.set_input_mode(port, typ, nxt.sensor.Mode.PERCENT)
-            self.cs = Color(brick, nxt.sensor.Port[p.cs])
-        except Exception as exc:  # noqa: BLE001 - whatever the transport raised
-            raise BrickError(f"cannot set up the brick's sensors: {_why(exc)}") from None
+        self._reopen: Callable[[], Any] | None = None  # set by connect: the link, again
+        self.reconnects = 0
+        self._setup_sensors()
         missing = sensor_problems(self) if check_sensors else []
         if missing:
             raise BrickError("sensors missing or wrong: " + "; ".join(missing))
@@ -162,39 +159,13 @@ class NxtBody:
 
     @classmethod
     def connect(cls, device: str | None = None, *, timeout: float = 2.0, **kw: Any) -> NxtBody:
-        """Open the brick on a device file (Bluetooth rfcomm, or the emulator's pty), or find
-        one over USB or Bluetooth; a device that is not a brick is a BrickError."""
-        import os
-
+        """Open the brick on a device file (Bluetooth rfcomm, or the emulator's pty), usb,
+        bt:ADDRESS, or find one over USB or Bluetooth; a device that is not a brick is a
+        BrickError. A body so connected reopens its link when the brick falls silent."""
         try:
-            import nxt.locator
-        except ImportError:
-            raise BrickError(
-                "the NXT body needs nxt-python: pip install -e '.[nxt]' (or 'tartarus-py[nxt]')"
-            ) from None
-        where = {"usb": "USB", None: "USB or Bluetooth", "": "USB or Bluetooth"}.get(device)
-        if device and device.startswith("bt:"):
-            where = f"Bluetooth {device[3:]}"
-        elif where is None and device and not os.path.exists(device):
-            raise BrickError(f"no NXT brick at {device}: no such device file")
-        try:
-            if device == "usb":
-                brick = nxt.locator.find(backends=["usb"], config=None)
-            elif device and device.startswith("bt:"):  # Python's own RFCOMM socket
-                brick = connect_bluetooth(device[3:], timeout)
-            elif device:
-                brick = nxt.locator.find(backends=["devfile"], filename=device, config=None)
-            else:
-                brick = nxt.locator.find(backends=["usb", "bluetooth"], config=None)
-        except termios.error:  # nxt-python puts the device in raw mode first
-            raise BrickError(
-                f"no NXT brick at {device}: it is not a serial device (give a Bluetooth rfcomm "
-                "port or the path `tartarus nxt-emulator` prints)"
-            ) from None
-        except Exception as exc:  # noqa: BLE001 - nxt-python raises many kinds
-            raise BrickError(f"no NXT brick at {where or device}: {_why(exc)}") from None
-        read_timeout(brick, timeout)
-        kw["timeout"] = timeout
+            brick = open_brick(device, timeout)
+        except LinkError as exc:
+            raise BrickError(str(exc)) from None
         try:
             brick.keep_alive()
         except Exception as exc:  # noqa: BLE001
@@ -202,7 +173,9 @@ class NxtBody:
             raise BrickError(
                 f"{device or 'the device'} does not answer as an NXT brick: {_why(exc)}"
             ) from None
-        return cls(brick, **kw)
+        body = cls(brick, timeout=timeout, **kw)
+        body._reopen = lambda: open_brick(device, timeout)
+        return body
 
     # --- the contract ------------------------------------------------------------------------
 
@@ -217,6 +190,16 @@ class NxtBody:
         check_commands(left, right)
         if self._closed:
             raise BrickError("the body is closed")
+        try:
+            return self._step(left, right)
+        except BrickError:
+            # A brick that fell silent, on a link this body can reopen: retried, then given up.
+            if not self._silent or self._reopen is None or not self._reconnect():
+                raise
+            self._tacho = self._tachos()
+            return self._step(left, right)
+
+    def _step(self, left: float, right: float) -> Reading:
         self._beat = time.monotonic()
         self._set(round(left * self.power_cap), round(right * self.power_cap))
         # Hold the commands for one control period, then sense.
@@ -275,6 +258,7 @@ class NxtBody:
             "battery_mv": self.battery_mv,
             "faults": dict(sorted(self.faults.items())),
             "watchdog_stops": self.watchdog_stops,
+            "reconnects": self.reconnects,
             "firmware": self.firmware,
             "sleep_ms": self.sleep_ms,
         }
@@ -306,6 +290,53 @@ class NxtBody:
 
     # --- the brick ---------------------------------------------------------------------------
 
+    def _setup_sensors(self) -> None:
+        """The sensors' nxt-python objects on this brick, and the light inputs' modes."""
+        import nxt.sensor
+        from nxt.sensor.generic import Color, Ultrasonic
+
+        p, brick = self.ports, self.brick
+        try:
+            self.us = Ultrasonic(brick, nxt.sensor.Port[p.us], check_compatible=False)
+            self._ls = (nxt.sensor.Port[p.ls_left], nxt.sensor.Port[p.ls_right])
+            T = nxt.sensor.Type
+            for port, kind in zip(self._ls, (p.ls_left_kind, p.ls_right_kind), strict=True):
+                typ = T.COLOR_NONE if kind == "colour" else T.LIGHT_INACTIVE
+                brick.set_input_mode(port, typ, nxt.sensor.Mode.PERCENT)
+            self.cs = Color(brick, nxt.sensor.Port[p.cs])
+        except Exception as exc:  # noqa: BLE001 - whatever the transport raised
+            raise BrickError(f"cannot set up the brick's sensors: {_why(exc)}") from None
+
+    def _reconnect(self) -> bool:
+        """A brick gone silent (a Bluetooth stall): reopen the link, waiting longer each time
+        (RETRY_S), and set it up again; False once every try failed."""
+        for wait in RETRY_S:
+            time.sleep(wait)
+            with self._lock:
+                try:
+                    self.brick.close()
+                except Exception:  # noqa: BLE001 - it is being replaced
+                    pass
+                try:
+                    assert self._reopen is not None
+                    self.brick = self._reopen()
+                    for _ in range(2):  # a late reply to the old link's last question
+                        try:
+                            self.brick.keep_alive()
+                            break
+                        except Exception:  # noqa: BLE001 - ProtocolError: a stale reply
+                            continue
+                    else:
+                        continue
+                    self._silent, self._us_asked = False, False
+                    self._setup_sensors()
+                except (LinkError, BrickError, OSError):
+                    continue
+            self.reconnects += 1
+            log.warning("the brick was silent: link reopened (%d)", self.reconnects)
+            return True
+        return False
+
     def _lost(self, exc: BaseException) -> BrickError:
         """The brick stopped answering: say so in one line, and let `stop` not wait for a
         reply that will not come (it would double the time to notice)."""
@@ -317,42 +348,19 @@ class NxtBody:
     def _resets_count(self) -> bool:
         """Whether the brick takes UPDATE_RESET_COUNT (asked once, with a reply)."""
         try:
-            with self.brick._lock:  # nxt-python's own lock on its transport
-                self.brick._sock.send(bytes((0x00, RESET_COUNT, self._m[0].value)))
-                reply = self.brick._sock.recv()
+            return raw_command(self.brick, RESET_COUNT, self._m[0].value, reply=True)
         except Exception as exc:  # noqa: BLE001
             raise self._lost(exc) from None
-        return len(reply) >= 3 and reply[1] == RESET_COUNT and reply[2] == 0
-
-    def _ask_distance(self) -> None:
-        """Start the ultrasonic's I2C read of its distance register (no reply)."""
-        port = self.us._port.value
-        with self.brick._lock:  # LS_WRITE: 2 bytes out (address, register 0x42), 1 back
-            self.brick._sock.send(bytes((0x80, 0x0F, port, 2, 1, 0x02, 0x42)))
-        self._us_asked = True
 
     def _distance(self) -> int:
-        """The distance asked for at the end of the last step, and the next one asked for:
-        by the next step its I2C transaction (a few ms) is long done, so a step reads the
-        ultrasonic in one round trip instead of three or more (the reading is one step old)."""
-        import nxt.error
-
-        if not self._us_asked:
-            self._ask_distance()
+        """The distance asked for at the end of the last step, and the next one asked for
+        (nxt_link.py `read_distance`: one round trip a step, the reading one step old)."""
         port = self.us._port
-        try:
-            data = self.brick.ls_read(port)
-        except nxt.error.I2CPendingError:  # not done yet (the first read): poll, as nxt-python
-            for _ in range(30):
-                try:
-                    if self.brick.ls_get_status(port) >= 1:
-                        break
-                except nxt.error.I2CPendingError:
-                    pass
-            else:
-                raise BrickError("the ultrasonic sensor never answered (ls_get_status)") from None
-            data = self.brick.ls_read(port)
-        self._ask_distance()
+        if not self._us_asked:
+            ask_distance(self.brick, port)
+        data = read_distance(self.brick, port)
+        ask_distance(self.brick, port)
+        self._us_asked = True
         if not data:
             self.faults["ultrasonic"] += 1
             return int(US_MAX)
@@ -375,8 +383,7 @@ class NxtBody:
                 share = abs(power) / self.power_cap
                 limit = math.ceil(share * self._limit_full) + 1 if power else 0
                 if power:
-                    with self.brick._lock:
-                        self.brick._sock.send(bytes((0x80, RESET_COUNT, port.value)))
+                    raw_command(self.brick, RESET_COUNT, port.value)
                 self.brick.set_output_state(
                     port,
                     power,

@@ -16,7 +16,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from tartarus_py.scenarios.nxt_body import RESET_COUNT, NxtBody
+from tartarus_py.scenarios.nxt_body import NxtBody
+from tartarus_py.scenarios.nxt_link import RESET_COUNT, raw_command
 from tartarus_py.scenarios.nxt_sensors import sensor_problems, why
 
 __all__ = ["Finding", "checks"]
@@ -68,7 +69,7 @@ def sensors(body: NxtBody, ask: Callable[[str], Any] | None) -> Finding:
 
 def motors(body: NxtBody) -> Finding:
     """Each motor forward at the power cap for half a second: its direction and speed."""
-    seen, problems = [], []
+    seen, problems, rates = [], [], []
     for side, port in zip(("left", "right"), body._m, strict=True):
         cmd = (1.0, 0.0) if side == "left" else (0.0, 1.0)
         t0 = time.monotonic()
@@ -82,6 +83,8 @@ def motors(body: NxtBody) -> Finding:
         body.stop()
         time.sleep(0.2)
         seen.append(f"{side} {port.name} {rate:+.0f} deg/s")
+        if rate > 0:
+            rates.append(rate)  # the slower wheel sets the pair's top speed
         if turned <= 0:
             why_ = "did not turn" if abs(turned) < 5 else "turns backward: swap its cable"
             problems.append(f"motor {port.name} ({side}) {why_} ({turned:+d} deg)")
@@ -90,7 +93,10 @@ def motors(body: NxtBody) -> Finding:
                 f"motor {port.name} turns at {rate:.0f} deg/s, the body assumes "
                 f"{body._deg_full:.0f}: a wheel or gear other than the paper's"
             )
-    assumed = f"(the body assumes {body._deg_full:.0f} deg/s at the cap)"
+    assumed = f"(the body assumes {body._deg_full:.0f} deg/s at the cap"
+    if rates:
+        assumed += f"; for this robot give --nxt-speed {min(rates):.0f}"
+    assumed += ")"
     return Finding("motors", ", ".join(seen) + " " + assumed, "; ".join(problems))
 
 
@@ -102,8 +108,7 @@ def tacho_limits(body: NxtBody) -> Finding:
         start = b.get_output_state(port)[9]
         for k, limit in enumerate((180, 30)):
             if reset or k == 0:  # both start from a reset count: only the second differs
-                with b._lock:
-                    b._sock.send(bytes((0x80, RESET_COUNT, port.value)))
+                raw_command(b, RESET_COUNT, port.value)
             b.set_output_state(
                 port, body.power_cap, m.Mode.ON, m.RegulationMode.SPEED, 0, m.RunState.RUNNING,
                 limit,

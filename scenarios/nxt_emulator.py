@@ -386,7 +386,10 @@ def serve(
     seconds after its command (a Bluetooth link's round trip: about 0.03 s), one at a time."""
     buf = b""
     while not stop():
-        ready, _, _ = select.select([master], [], [], 0.05)
+        try:
+            ready, _, _ = select.select([master], [], [], 0.05)
+        except (OSError, ValueError):  # the pty was closed under us: nothing more to serve
+            return
         if not ready:
             continue
         try:

@@ -16,9 +16,20 @@ import struct
 import termios
 from typing import Any
 
-__all__ = ["RfcommSock", "connect_bluetooth", "read_timeout"]
+__all__ = [
+    "RESET_COUNT",
+    "LinkError",
+    "RfcommSock",
+    "ask_distance",
+    "connect_bluetooth",
+    "open_brick",
+    "raw_command",
+    "read_distance",
+    "read_timeout",
+]
 
 CHANNEL = 1  # the NXT's serial port profile
+RESET_COUNT = 0x21  # RC_UPDATE_RESET_COUNT (src/c_cmd.c): nxt-python has no call for it
 
 
 class RfcommSock:
@@ -93,5 +104,82 @@ def read_timeout(brick: Any, seconds: float) -> None:
         attrs[6][termios.VMIN] = 0
         attrs[6][termios.VTIME] = max(1, min(255, round(seconds * 10)))
         termios.tcsetattr(device.fileno(), termios.TCSANOW, attrs)
+        termios.tcflush(device.fileno(), termios.TCIFLUSH)  # what a link left unread
     except (termios.error, OSError, struct.error):
         pass
+
+
+class LinkError(RuntimeError):
+    """No brick could be opened there (one-line message)."""
+
+
+def open_brick(device: str | None, timeout: float) -> Any:
+    """An nxt-python Brick on a device file (rfcomm, the emulator's pty), 'usb', bt:ADDRESS,
+    or the first found over USB or Bluetooth (None), its reads bounded by `timeout`."""
+    import os
+
+    try:
+        import nxt.locator
+    except ImportError:
+        raise LinkError(
+            "the NXT body needs nxt-python: pip install -e '.[nxt]' (or 'tartarus-py[nxt]')"
+        ) from None
+    where = {"usb": "USB", None: "USB or Bluetooth", "": "USB or Bluetooth"}.get(device)
+    if device and device.startswith("bt:"):
+        where = f"Bluetooth {device[3:]}"
+    elif where is None and device and not os.path.exists(device):
+        raise LinkError(f"no NXT brick at {device}: no such device file")
+    try:
+        if device == "usb":
+            brick = nxt.locator.find(backends=["usb"], config=None)
+        elif device and device.startswith("bt:"):  # Python's own RFCOMM socket
+            brick = connect_bluetooth(device[3:], timeout)
+        elif device:
+            brick = nxt.locator.find(backends=["devfile"], filename=device, config=None)
+        else:
+            brick = nxt.locator.find(backends=["usb", "bluetooth"], config=None)
+    except termios.error:  # nxt-python puts the device in raw mode first
+        raise LinkError(
+            f"no NXT brick at {device}: it is not a serial device (give a Bluetooth rfcomm "
+            "port or the path `tartarus nxt-emulator` prints)"
+        ) from None
+    except Exception as exc:  # noqa: BLE001 - nxt-python raises many kinds
+        text = (str(exc) or type(exc).__name__).splitlines()[0]
+        raise LinkError(f"no NXT brick at {where or device}: {text}") from None
+    read_timeout(brick, timeout)
+    return brick
+
+
+def raw_command(brick: Any, opcode: int, *args: int, reply: bool = False) -> bool:
+    """A direct command nxt-python has no call for, through its own transport and lock;
+    with `reply`, whether the brick said OK."""
+    with brick._lock:
+        brick._sock.send(bytes((0x00 if reply else 0x80, opcode, *args)))
+        if not reply:
+            return True
+        answer = brick._sock.recv()
+    return len(answer) >= 3 and answer[1] == opcode and answer[2] == 0
+
+
+def ask_distance(brick: Any, port: Any) -> None:
+    """Start the ultrasonic's I2C read of its distance register (LS_WRITE: 2 bytes out,
+    address and register 0x42, 1 back), no reply."""
+    raw_command(brick, 0x0F, port.value, 2, 1, 0x02, 0x42)
+
+
+def read_distance(brick: Any, port: Any) -> bytes:
+    """The bytes of the read `ask_distance` started: by the next control step its I2C
+    transaction (a few ms) is long done, so this is one round trip instead of three or more;
+    if not yet, polled as nxt-python polls."""
+    import nxt.error
+
+    try:
+        return brick.ls_read(port)
+    except nxt.error.I2CPendingError:
+        for _ in range(30):
+            try:
+                if brick.ls_get_status(port) >= 1:
+                    return brick.ls_read(port)
+            except nxt.error.I2CPendingError:
+                pass
+    raise RuntimeError("the ultrasonic sensor never answered (ls_get_status)")

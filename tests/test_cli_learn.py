@@ -44,6 +44,8 @@ TINY = [
         (["--body", "nxt", "--nxt-device", "bt:00:16:53:01:02:03"], "at Bluetooth 00:16:53"),
         (["--body", "nxt", "--nxt-sensors", "us=S9"], "--nxt-sensors 'us=S9': a sensor port is"),
         (["--nxt-sensors", "us=S1"], "--nxt-sensors is for --body nxt"),
+        (["--nxt-speed", "400"], "--nxt-speed is for --body nxt"),
+        (["--body", "nxt", "--nxt-speed", "0"], "--nxt-speed: 0.0 is out of range"),
         (["--join", "1"], "--join needs --backend zenoh"),
         (["--backend", "zenoh", "--robots", "2", "--join", "3"], "--join: 3 joining robots"),
         (["--body", "brick"], "--body: unknown value 'brick'"),

@@ -42,6 +42,14 @@ class Emulator:
         self._stop = True
         self.thread.join(2)
 
+    def resume(self):
+        """It answers again (a Bluetooth stall is over)."""
+        self._stop = False
+        self.thread = threading.Thread(
+            target=serve, args=(self.brick, self.master, lambda: self._stop), daemon=True
+        )
+        self.thread.start()
+
     def close(self):
         self.halt()
         os.close(self.master)
@@ -163,7 +171,8 @@ def test_a_brick_that_stops_answering_mid_run_is_a_clear_error(emu):
     t0 = time.monotonic()
     with pytest.raises(BrickError, match="stopped answering: no answer within 0.3 s"):
         body.step(0.5, 0.5)
-    assert time.monotonic() - t0 < 5
+    # Bounded: the timeout, then three reopenings RETRY_S apart, each at most two timeouts.
+    assert time.monotonic() - t0 < 0.3 + 3.5 + 3 * 2 * 0.3 + 5
     # Closing does not wait for a reply that will not come: the stop goes out, unconfirmed
     # (it waited a second timeout, which made a silent brick take twice the documented time).
     asked: list[int] = []
@@ -420,3 +429,24 @@ def test_a_sensor_map_moves_sensors_and_takes_a_colour_sensor_for_light():
     ):
         with pytest.raises(ValueError, match=said):
             parse_sensors(bad)
+
+
+def test_a_bluetooth_stall_is_ridden_out_by_reopening_the_link(emu):
+    """Before: one stall over the read timeout ended the robot's run. Now the body reopens its
+    link after 0.5, 1 and 2 s (RETRY_S) and carries on; a brick that stays silent is still
+    given up, in one line."""
+    body = NxtBody.connect(emu.path, period=0.0, timeout=0.3)
+    body.step(0.5, 0.5)
+    emu.halt()
+    back = threading.Timer(0.8, emu.resume)  # silent for 0.8 s: past the 0.3 s timeout
+    back.start()
+    r = body.step(0.5, 0.5)  # answered through the reopened link
+    back.join()
+    assert body.reconnects == 1 and r.us > 0
+    for _ in range(3):
+        body.step(0.5, 0.5)
+    emu.halt()  # for good
+    with pytest.raises(BrickError, match="stopped answering"):
+        body.step(0.5, 0.5)
+    assert body.reconnects == 1
+    body.close()

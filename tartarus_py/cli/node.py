@@ -55,6 +55,12 @@ def add_parsers(sub: Any) -> None:
         "(the default); a light input on an NXT 2.0 colour sensor: light-left=S2:colour",
     )
     body.add_argument(
+        "--nxt-speed",
+        type=float,
+        default=None,
+        help="a wheel's degrees per second at the power cap, as tartarus nxt-check measures it",
+    )
+    body.add_argument(
         "--time-scale",
         type=float,
         default=None,
@@ -149,6 +155,10 @@ def run_node(args: argparse.Namespace) -> int:
             raise ConfigError(f"--nxt-sensors {exc}") from None
     local = {"body": args.body, "device": args.nxt_device, "time_scale": args.time_scale}
     local["sensors"] = args.nxt_sensors
+    if args.nxt_speed is not None:
+        if args.body != "nxt" or not 0 < args.nxt_speed <= 10_000:
+            raise ConfigError(f"--nxt-speed {args.nxt_speed}: for --body nxt, in (0, 10000]")
+        local["speed"] = args.nxt_speed
     user, password = z.user, z.password
     if not user and z.node_password and args.id >= 0:
         # Its own account from the node master password (a machine trusted with it).

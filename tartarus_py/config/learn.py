@@ -291,6 +291,15 @@ class LearnConfig:
         "--body nxt: which port holds which sensor, e.g. us=S1,light-left=S2,light-right=S3,"
         "colour=S4 (the default); a light input on an NXT 2.0 colour sensor: light-left=S2:colour",
     )
+    nxt_speed: float | None = param(
+        None,
+        "--body nxt: a wheel's degrees per second at the power cap, as `tartarus nxt-check` "
+        "measures it on the robot (default: the paper's 0.3 m/s on 5.6 cm wheels, 430)",
+        lo=0,
+        lo_open=True,
+        hi=10_000,
+        typ=float,
+    )
     time_scale: float | None = param(
         None,
         "arena seconds per wall-clock second: simulated bodies run as fast as the machine "
@@ -316,6 +325,8 @@ class LearnConfig:
             if d.startswith("bt:") and not valid_bt_address(d[3:]):
                 raise ConfigError(f"--nxt-device {d!r}: a Bluetooth address is six hex pairs, "
                                   "bt:00:16:53:01:02:03")  # fmt: skip
+        if self.nxt_speed is not None and self.body != "nxt":
+            raise ConfigError("--nxt-speed is for --body nxt")
         if self.nxt_sensors:
             if self.body != "nxt":
                 raise ConfigError("--nxt-sensors is for --body nxt")

@@ -40,8 +40,9 @@ def make_body(local: Mapping[str, Any], arena: ArenaConfig) -> tuple[Any, str]:
         period = arena.dt / (scale or 1.0)
         ports = parse_sensors(local.get("sensors") or "")
         body = NxtBody.connect(
-            local.get("device") or None, period=period, time_scale=scale or 1.0, ports=ports
-        )
+            local.get("device") or None, period=period, time_scale=scale or 1.0, ports=ports,
+            deg_per_s=local.get("speed"),
+        )  # fmt: skip
         return body, "nxt"
     if kind != "sim":  # a body plugin (core/plugins.py): named after its plugin
         return plugins.load("bodies", kind)(local, arena), kind

@@ -59,10 +59,14 @@ class Bodies:
     time_scale: float | None = None
     join: int = 0
     sensors: str = ""  # --nxt-sensors
+    speed: float | None = None  # --nxt-speed
 
     @classmethod
     def of(cls, cfg: LearnConfig) -> Bodies:
-        return cls(cfg.body, tuple(cfg.devices()), cfg.time_scale, cfg.zenoh.join, cfg.nxt_sensors)
+        return cls(
+            cfg.body, tuple(cfg.devices()), cfg.time_scale, cfg.zenoh.join, cfg.nxt_sensors,
+            cfg.nxt_speed,
+        )  # fmt: skip
 
 
 @contextlib.contextmanager
@@ -72,7 +76,10 @@ def _locals(exp: LearningRobots, bodies: Bodies) -> Iterator[Callable[[int], dic
     if bodies.kind == "sim":
         yield lambda i: {"body": "sim", "time_scale": bodies.time_scale}
     elif bodies.kind == "nxt":
-        yield lambda i: {"body": "nxt", "device": bodies.devices[i], "sensors": bodies.sensors}
+        yield lambda i: {
+            "body": "nxt", "device": bodies.devices[i], "sensors": bodies.sensors,
+            "speed": bodies.speed,
+        }  # fmt: skip
     elif bodies.kind != "emulated-nxt":  # a body plugin (core/plugins.py)
         yield lambda i: {"body": bodies.kind, "time_scale": bodies.time_scale}
     else:  # emulated-nxt: each robot's brick is backed by the arena it would have in sim
