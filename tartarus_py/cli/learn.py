@@ -48,6 +48,7 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.session import ZenohError
+    from tartarus_py.experiments.robots.operator import NoOperator
     from tartarus_py.experiments.robots.runs import plan_learn, run_learn_sweep
     from tartarus_py.experiments.rows import lag_warning
     from tartarus_py.scenarios.nxt_body import BrickError
@@ -58,7 +59,10 @@ def run(args: argparse.Namespace) -> int:
 
     bar = progress(f"learn {cfg.params.scenario}", args.quiet)
     code, result = resumable(
-        lambda: run_learn_sweep(cfg, out, bar), out / "runs.jsonl", out, (ZenohError, BrickError)
+        lambda: run_learn_sweep(cfg, out, bar),
+        out / "runs.jsonl",
+        out,
+        (ZenohError, BrickError, NoOperator),
     )
     if code:
         return code

@@ -267,6 +267,11 @@ class LearnConfig:
     trace: bool = param(
         False, "write each run's trace to traces/ in the results folder (docs/traces.md)"
     )
+    operator: bool = param(
+        False,
+        "--body nxt: a person beside the robot switches the lamp when the light schedule "
+        "changes and puts the robot back before each test episode, asked on the terminal",
+    )
     backend: str = param(
         "sim",
         "'sim': every robot a node of the embedded backend, in this process; 'zenoh': one "
@@ -325,6 +330,11 @@ class LearnConfig:
             if d.startswith("bt:") and not valid_bt_address(d[3:]):
                 raise ConfigError(f"--nxt-device {d!r}: a Bluetooth address is six hex pairs, "
                                   "bt:00:16:53:01:02:03")  # fmt: skip
+        if self.operator and (self.body != "nxt" or self.backend != "sim"):
+            raise ConfigError(
+                "--operator is for --body nxt on the sim backend: in a zenoh swarm a robot "
+                "waiting for a person would be taken for hung"
+            )
         if self.nxt_speed is not None and self.body != "nxt":
             raise ConfigError("--nxt-speed is for --body nxt")
         if self.nxt_sensors:

@@ -82,11 +82,12 @@ class Links:
         if env.dst != -1 and env.dst != self.me:  # a unicast to another node, re-sent here
             rejected["not-addressed"] += 1
             return False
-        if self.door is not None and (why := self.door(env)) is not None:
-            rejected[why] += 1
-            return False
         if not self.window.fresh(env.src, env.seq):
             rejected["replay"] += 1
+            return False
+        # After the window, so that a flood of replays costs what it did before the door.
+        if self.door is not None and (why := self.door(env)) is not None:
+            rejected[why] += 1
             return False
         return True
 

@@ -28,6 +28,7 @@ from tartarus_py.core.wire import Wire
 from tartarus_py.experiments.base import SpecExperiment, make_plan, policy_programs
 from tartarus_py.experiments.robots.bodies import make_body
 from tartarus_py.experiments.robots.node import Antibodies, RobotNode, Trainer
+from tartarus_py.experiments.robots.operator import TerminalOperator
 from tartarus_py.experiments.robots.results import check_robot_result
 from tartarus_py.experiments.robots.testing import test_phase
 from tartarus_py.ipm.host import IPktHost, max_hops
@@ -211,6 +212,8 @@ class LearningRobots(SpecExperiment):
                 body.pose = pose
             light = LightSchedule(kind=p.light, seed=int(seeds.run.generate_state(1)[0]))
             trainer = Trainer(body, learner, sc, light, self.light_threshold, reset=p.reset_every())
+            if local.get("operator"):  # a person beside a real robot (operator.py)
+                trainer.operator = TerminalOperator(i)
             trainer.start(int(arena_ss.generate_state(1)[0]))
         except BaseException:
             body.close()

@@ -59,12 +59,15 @@ class Trainer:
         self.steps = 0
         self.light_log: list[bool] = []
         self.track: Callable[[], None] | None = None  # after every control step (a trace)
+        self.operator: Any = None  # a person beside a real robot (operator.py)
 
     def _apply_light(self) -> None:
         arena = getattr(self.body, "arena", None)
         on = self.light.on(self.learner.iteration + 1)
         if arena is not None:
             arena.light_on = on
+        elif self.operator is not None and (not self.light_log or self.light_log[-1] != on):
+            self.operator.lamp(on, self.learner.iteration + 1)  # a real lamp, by hand
         self.light_log.append(on)
 
     def start(self, seed: int | None) -> None:

@@ -60,12 +60,13 @@ class Bodies:
     join: int = 0
     sensors: str = ""  # --nxt-sensors
     speed: float | None = None  # --nxt-speed
+    operator: bool = False  # --operator
 
     @classmethod
     def of(cls, cfg: LearnConfig) -> Bodies:
         return cls(
             cfg.body, tuple(cfg.devices()), cfg.time_scale, cfg.zenoh.join, cfg.nxt_sensors,
-            cfg.nxt_speed,
+            cfg.nxt_speed, cfg.operator,
         )  # fmt: skip
 
 
@@ -78,7 +79,7 @@ def _locals(exp: LearningRobots, bodies: Bodies) -> Iterator[Callable[[int], dic
     elif bodies.kind == "nxt":
         yield lambda i: {
             "body": "nxt", "device": bodies.devices[i], "sensors": bodies.sensors,
-            "speed": bodies.speed,
+            "speed": bodies.speed, "operator": bodies.operator,
         }  # fmt: skip
     elif bodies.kind != "emulated-nxt":  # a body plugin (core/plugins.py)
         yield lambda i: {"body": bodies.kind, "time_scale": bodies.time_scale}

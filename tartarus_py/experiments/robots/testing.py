@@ -39,8 +39,17 @@ def test_phase(trainer: Any, seed: int, p: LearnParams, sc: Scenario) -> dict[st
     """{condition: measures} of the trained robot (module docstring)."""
     conditions = {"on": True, "off": False} if sc.switching else {"on": True}
     out = {}
+    by_hand = getattr(trainer.body, "arena", None) is None and trainer.operator is not None
+    lamp = trainer.light_log[-1] if trainer.light_log else True  # as training left it
     for j, (name, on) in enumerate(conditions.items()):
-        eps = [_test_once(trainer, seed + 1000 * j + e, p, sc, on) for e in range(p.test_episodes)]
+        eps = []
+        for e in range(p.test_episodes):
+            if by_hand:  # a real lamp and a real robot: a person sets them
+                if on != lamp:
+                    trainer.operator.lamp(on, trainer.learner.iteration)
+                    lamp = on
+                trainer.operator.place(name, e)
+            eps.append(_test_once(trainer, seed + 1000 * j + e, p, sc, on))
         merged = dict(eps[0])
         for k, v in eps[0].items():
             if isinstance(v, list) or isinstance(v, bool):
