@@ -144,15 +144,9 @@ def run_node(args: argparse.Namespace) -> int:
     if args.body != "nxt" and args.nxt_device:
         raise ConfigError("--nxt-device is for --body nxt")
     key = _swarm_key(z, "a node")
-    if args.nxt_sensors:
-        from tartarus_py.scenarios.nxt_sensors import parse_sensors
+    from tartarus_py.config.learn import check_nxt_sensors
 
-        if args.body != "nxt":
-            raise ConfigError("--nxt-sensors is for --body nxt")
-        try:
-            parse_sensors(args.nxt_sensors)
-        except ValueError as exc:
-            raise ConfigError(f"--nxt-sensors {exc}") from None
+    check_nxt_sensors(args.nxt_sensors, args.body)
     local = {"body": args.body, "device": args.nxt_device, "time_scale": args.time_scale}
     local["sensors"] = args.nxt_sensors
     if args.nxt_speed is not None:

@@ -33,7 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tartarus_py.config.learn import valid_bt_address
+    from tartarus_py.config.learn import check_nxt_sensors, valid_bt_address
     from tartarus_py.scenarios.nxt_body import BrickError, NxtBody, parse_sensors
     from tartarus_py.scenarios.nxt_check import checks
 
@@ -42,10 +42,8 @@ def run(args: argparse.Namespace) -> int:
         logging.getLogger("nxt").propagate = True
     if args.device.startswith("bt:") and not valid_bt_address(args.device[3:]):
         raise ConfigError(f"--device {args.device!r}: a Bluetooth address is six hex pairs")
-    try:
-        ports = parse_sensors(args.nxt_sensors)
-    except ValueError as exc:
-        raise ConfigError(f"--nxt-sensors {exc}") from None
+    check_nxt_sensors(args.nxt_sensors, "nxt")
+    ports = parse_sensors(args.nxt_sensors)
     try:
         body = NxtBody.connect(args.device, ports=ports, period=0.1, check_sensors=False)
     except BrickError as exc:

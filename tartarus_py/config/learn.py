@@ -22,12 +22,27 @@ def valid_bt_address(text: str) -> bool:
     return bool(_BT.match(text))
 
 
+def check_nxt_sensors(text: str, body: str) -> None:
+    """--nxt-sensors: only for --body nxt, and a map the body takes; else one line."""
+    if not text:
+        return
+    if body != "nxt":
+        raise ConfigError("--nxt-sensors is for --body nxt")
+    from tartarus_py.scenarios.nxt_sensors import parse_sensors
+
+    try:
+        parse_sensors(text)
+    except ValueError as exc:
+        raise ConfigError(f"--nxt-sensors {exc}") from None
+
+
 __all__ = [
     "BODIES",
     "SCENARIO_NAMES",
     "SHARINGS",
     "LearnConfig",
     "LearnParams",
+    "check_nxt_sensors",
     "valid_bt_address",
 ]
 
@@ -337,15 +352,7 @@ class LearnConfig:
             )
         if self.nxt_speed is not None and self.body != "nxt":
             raise ConfigError("--nxt-speed is for --body nxt")
-        if self.nxt_sensors:
-            if self.body != "nxt":
-                raise ConfigError("--nxt-sensors is for --body nxt")
-            from tartarus_py.scenarios.nxt_sensors import parse_sensors
-
-            try:
-                parse_sensors(self.nxt_sensors)
-            except ValueError as exc:
-                raise ConfigError(f"--nxt-sensors {exc}") from None
+        check_nxt_sensors(self.nxt_sensors, self.body)
         if self.body == "nxt":
             if len(devices) < k - join:
                 raise ConfigError(
