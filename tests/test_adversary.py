@@ -94,7 +94,7 @@ def test_replays_forgeries_odd_ids_floods_and_forged_replies_change_nothing(tmp_
         evil.tried += ["forged spec reply", "forged topology reply"]
         proc = cli(
             "emulate", "--backend", "zenoh", "--connect", loc, "--nodes", "6",
-            "--schemes", "ipkt", "--ipkts", "2", "--iterations", "120", "--period", "0.05",
+            "--schemes", "ipkt", "--ipkts", "2", "--iterations", "120", "--period", "0.1",
             *RUN, "--out", str(tmp_path / "o"), env=env,
         )  # fmt: skip
         run = _wait_alive(s, 6)

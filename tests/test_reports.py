@@ -80,6 +80,7 @@ def test_the_book_keeps_the_first_good_report_and_names_a_conflict():
     book.take(0, bad)
     assert 0 not in book.reports and "lineage_dropped" in book.invalid[0]
     assert not book.settled(0)  # an honest report may still come: collect waits for it
+    book.collecting = True  # the controller asks from here on
     book.take(0, rep)  # the honest one after a forgery: taken, the forgery only counted
     book.take(0, rep)  # asked twice, the same report twice
     assert book.reports[0] is rep and book.invalid == {} and rejected["report-invalid"] == 1

@@ -35,12 +35,21 @@ class ReportBook:
         self.rejected = rejected
         self.reports: dict[int, NodeReport] = {}
         self.invalid: dict[int, str] = {}
+        self.collecting = False  # set when the controller first asks for the reports
+        self.answered: set[int] = set()
 
     def settled(self, node: int) -> bool:
-        """Its report is in, or never will be (a conflict is final): collect waits no more."""
-        return node in self.reports or self.invalid.get(node) == CONFLICT
+        """Its report came when asked for, or never will count (a conflict is final): collect
+        waits no more. A report before the asking (an honest node never sends one) is taken
+        and checked, but does not settle its node: the honest one is still waited for."""
+        return node in self.answered or self.invalid.get(node) == CONFLICT
 
     def take(self, node: int, report: NodeReport) -> None:
+        if self.collecting:
+            self.answered.add(node)
+        self._take(node, report)
+
+    def _take(self, node: int, report: NodeReport) -> None:
         if self.invalid.get(node) == CONFLICT:
             self.rejected["report-conflict"] += 1
             return

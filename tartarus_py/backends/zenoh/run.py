@@ -321,6 +321,7 @@ class ZenohRun:
         end = time.monotonic() + max(0.3, 3 * self.plan.period)
         while time.monotonic() < end:
             self._pump(min(0.02, max(0.0, end - time.monotonic())))
+        self.book.collecting = True
         self._wait_for(self.book.settled, Collect(), 2 * _STOP_S)
 
     def _wait_for(self, ready: Callable[[int], bool], ask: Any, seconds: float) -> None:
