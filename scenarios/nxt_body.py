@@ -29,19 +29,29 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
-from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, LS_MAX, US_MAX, Reading, check_commands
+from tartarus_py.scenarios.body import LS_MAX, US_MAX, Reading, check_commands
 from tartarus_py.scenarios.nxt_link import (
+    GIVE_UP_S,
+    READ_TIMEOUT_S,
     RESET_COUNT,
+    RETRY_S,
     LinkError,
     ask_distance,
     open_brick,
     raw_command,
     read_distance,
 )
-from tartarus_py.scenarios.nxt_sensors import NxtPorts, parse_sensors, sensor_problems
+from tartarus_py.scenarios.nxt_sensors import (
+    NxtPorts,
+    map_colour,
+    map_ultrasonic,
+    parse_sensors,
+    sensor_problems,
+)
 from tartarus_py.scenarios.nxt_sensors import why as _why
 
 __all__ = [
+    "GIVE_UP_S",
     "BrickError",
     "LowBattery",
     "NxtBody",
@@ -56,10 +66,8 @@ log = logging.getLogger(__name__)
 logging.getLogger("nxt").addHandler(logging.NullHandler())
 logging.getLogger("nxt").propagate = False
 
-NXT_YELLOW = 4
 WHEEL_DIAMETER = 0.056  # m
 KEEP_ALIVE_S = 60.0  # brick seconds between keep-alives; the shortest sleep setting is 2 min
-RETRY_S = (0.5, 1.0, 2.0)  # a silent brick's link is reopened after each of these waits
 
 
 class BrickError(RuntimeError):
@@ -68,16 +76,6 @@ class BrickError(RuntimeError):
 
 class LowBattery(BrickError):
     """The battery fell below the configured minimum; the motors were stopped."""
-
-
-def map_ultrasonic(cm: int) -> float:
-    """NXT ultrasonic centimetres to the paper's 0–200 (255 = no echo = far)."""
-    return float(min(max(cm, 0), int(US_MAX)))
-
-
-def map_colour(nxt_colour: int) -> int:
-    """The NXT colour sensor's number to the paper's scale: yellow 3, everything else 7."""
-    return CS_PUCK if nxt_colour == NXT_YELLOW else CS_DEFAULT
 
 
 class NxtBody:
@@ -98,7 +96,7 @@ class NxtBody:
         hold: float = 0.5,
         time_scale: float = 1.0,
         check_sensors: bool = True,
-        timeout: float = 2.0,
+        timeout: float = READ_TIMEOUT_S,
     ) -> None:
         """`hold`: seconds a command keeps the wheels turning if no other comes (at least
         five periods); `time_scale`: brick seconds per wall-clock second (an emulated brick
@@ -125,6 +123,7 @@ class NxtBody:
         self._lock = threading.Lock()
         self._closed = False
         self._moving = False
+        self._unstopped = False  # the last stop found the brick silent
         self.ports = p
         self._reopen: Callable[[], Any] | None = None  # set by connect: the link, again
         self.reconnects = 0
@@ -158,7 +157,9 @@ class NxtBody:
     # --- connecting --------------------------------------------------------------------------
 
     @classmethod
-    def connect(cls, device: str | None = None, *, timeout: float = 2.0, **kw: Any) -> NxtBody:
+    def connect(
+        cls, device: str | None = None, *, timeout: float = READ_TIMEOUT_S, **kw: Any
+    ) -> NxtBody:
         """Open the brick on a device file (Bluetooth rfcomm, or the emulator's pty), usb,
         bt:ADDRESS, or find one over USB or Bluetooth; a device that is not a brick is a
         BrickError. A body so connected reopens its link when the brick falls silent."""
@@ -233,8 +234,12 @@ class NxtBody:
                 # the brick has processed them, so "stopped" means stopped.
                 if not self._silent:
                     self.brick.keep_alive()
+                self._unstopped = False
             except Exception:  # noqa: BLE001 - BrickError or the transport's own
-                log.warning("could not stop the motors: the brick does not answer")
+                # Said once while it lasts: the watchdog tries again every 50 ms meanwhile.
+                say = log.debug if self._unstopped else log.warning
+                say("could not stop the motors: the brick does not answer")
+                self._unstopped = True
 
     def close(self) -> None:
         self.stop()
@@ -384,15 +389,8 @@ class NxtBody:
                 limit = math.ceil(share * self._limit_full) + 1 if power else 0
                 if power:
                     raw_command(self.brick, RESET_COUNT, port.value)
-                self.brick.set_output_state(
-                    port,
-                    power,
-                    mode,
-                    m.RegulationMode.SPEED if power else m.RegulationMode.IDLE,
-                    0,
-                    m.RunState.RUNNING,
-                    limit,
-                )
+                reg = m.RegulationMode.SPEED if power else m.RegulationMode.IDLE
+                self.brick.set_output_state(port, power, mode, reg, 0, m.RunState.RUNNING, limit)
         except Exception as exc:  # noqa: BLE001
             raise self._lost(exc) from None
         self._moving = bool(left or right)
@@ -420,11 +418,5 @@ class NxtBody:
                 ls[i] = min(max(v, 0), LS_MAX)
         if not 0 <= colour <= 17:
             self.faults["colour"] += 1
-        return Reading(
-            map_ultrasonic(cm),
-            float(ls[0]),
-            float(ls[1]),
-            map_colour(colour),
-            speed_left,
-            speed_right,
-        )
+        sl, sr = speed_left, speed_right
+        return Reading(map_ultrasonic(cm), float(ls[0]), float(ls[1]), map_colour(colour), sl, sr)

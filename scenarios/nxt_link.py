@@ -17,7 +17,10 @@ import termios
 from typing import Any
 
 __all__ = [
+    "GIVE_UP_S",
+    "READ_TIMEOUT_S",
     "RESET_COUNT",
+    "RETRY_S",
     "LinkError",
     "RfcommSock",
     "ask_distance",
@@ -30,6 +33,12 @@ __all__ = [
 
 CHANNEL = 1  # the NXT's serial port profile
 RESET_COUNT = 0x21  # RC_UPDATE_RESET_COUNT (src/c_cmd.c): nxt-python has no call for it
+RETRY_S = (0.5, 1.0, 2.0)  # a silent brick's link is reopened after each of these waits
+READ_TIMEOUT_S = 2.0  # silence before a read gives up (the brick is silent)
+GIVE_UP_S = READ_TIMEOUT_S * (1 + 2 * len(RETRY_S)) + sum(RETRY_S)
+"""The longest a step can take before a silent brick is given up: the read, then each
+reopening's wait and its two keep-alives (17.5 s). A robot's node is not judged gone sooner
+(backends/zenoh/liveness.py GONE_GRACE_S)."""
 
 
 class RfcommSock:

@@ -7,8 +7,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["NxtPorts", "parse_sensors", "sensor_problems", "why"]
+from tartarus_py.scenarios.body import CS_DEFAULT, CS_PUCK, US_MAX
 
+__all__ = ["NxtPorts", "map_colour", "map_ultrasonic", "parse_sensors", "sensor_problems", "why"]
+
+NXT_YELLOW = 4
 OPEN_CIRCUIT = 1020  # an analog port with nothing in it reads (nearly) the ADC's 1023
 
 
@@ -84,3 +87,13 @@ def sensor_problems(body: Any) -> list[str]:
     except Exception:  # noqa: BLE001 - InvalidReading: it never became valid
         out.append(f"{p.cs}: no colour sensor answers (nothing there, or an NXT 1.0 light sensor)")
     return out
+
+
+def map_ultrasonic(cm: int) -> float:
+    """NXT ultrasonic centimetres to the paper's 0–200 (255 = no echo = far)."""
+    return float(min(max(cm, 0), int(US_MAX)))
+
+
+def map_colour(nxt_colour: int) -> int:
+    """The NXT colour sensor's number to the paper's scale: yellow 3, everything else 7."""
+    return CS_PUCK if nxt_colour == NXT_YELLOW else CS_DEFAULT

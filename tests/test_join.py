@@ -42,6 +42,46 @@ def test_once_the_run_has_started_nobody_joins():
     assert isinstance(answer, Refused) and "has started" in answer.reason
 
 
+def test_under_way_only_a_dead_kept_id_comes_back_and_only_so_often():
+    """Issue 22: a robot that lost its brick frees its id; it may claim it again while the
+    run is under way, MAX_REJOINS times, never an id the controller started or a live one,
+    and not once the run is ending."""
+    from tartarus_py.backends.zenoh.join import MAX_REJOINS
+
+    book = JoinSlots("r1", nodes=4, join=2)  # slots 2 and 3
+    alive = {0, 1, 2, 3}
+    book.close()
+    claim = lambda node, dead: book.answer(Join(node=node, claim=True), alive, dead)  # noqa: E731
+    assert book.answer(Join(node=-1, claim=False), alive, ()) is None  # nobody to take back
+    for node, dead, why in (
+        (3, (), "alive already"),
+        (0, (0,), "started by its controller"),
+        (-1, (0,), "has started"),
+    ):
+        answer = claim(node, dead)
+        assert isinstance(answer, Refused) and why in answer.reason, (node, answer)
+    assert book.answer(Join(node=-1, claim=False), alive, (3,)) == Slot(run="r1", node=-1)
+    assert claim(3, (3,)) == Slot(run="r1", node=3)
+    assert "being joined" in claim(3, (3,)).reason  # one claim at a time
+    assert book.arrived(3) and not book.arrived(3)  # a rejoin, once
+    for _ in range(MAX_REJOINS - 1):
+        book.claims.clear()  # as if CLAIM_S had passed
+        assert claim(-1, (3,)) == Slot(run="r1", node=3)
+    book.claims.clear()
+    assert f"come back {MAX_REJOINS} times" in claim(3, (3,)).reason
+    assert claim(2, (2,)) == Slot(run="r1", node=2)
+    book.claims.clear()
+    book.over = True
+    assert "is ending" in claim(2, (2,)).reason
+    assert book.answer(Join(node=-1, claim=False), alive, (2,)) is None
+
+
+def test_before_go_a_claim_is_no_rejoin():
+    book = JoinSlots("r1", nodes=2, join=1)
+    assert book.answer(Join(node=1, claim=True), alive={0}) == Slot(run="r1", node=1)
+    assert not book.arrived(1)
+
+
 # --- what a node takes from the controller's answers ---------------------------------------
 
 

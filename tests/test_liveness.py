@@ -1,6 +1,6 @@
 """backends/zenoh/liveness.py: who the controller gives up on, judged from signed frames."""
 
-from tartarus_py.backends.zenoh.liveness import HUNG_S, Heartbeats
+from tartarus_py.backends.zenoh.liveness import GONE_GRACE_S, HUNG_S, Heartbeats
 
 
 def _beats(silences: dict[int, float], at: float = 100.0) -> Heartbeats:
@@ -31,13 +31,23 @@ def test_a_loaded_machine_that_slows_every_node_evicts_nobody():
 
 
 def test_a_node_from_elsewhere_silent_past_its_grace_is_dead_not_hung():
-    hb = _beats({0: 0.2, 1: 0.3, 2: 0.25, 9: 6.0})
+    hb = _beats({0: 0.2, 1: 0.3, 2: 0.25, 9: GONE_GRACE_S + 1.0})
     assert _silent(hb, here={0, 1, 2}) == {9: False}
+
+
+def test_a_robot_riding_out_a_bluetooth_stall_is_not_taken_for_gone():
+    """Issue 22: a robot's body retries a silent brick for up to GIVE_UP_S, sending nothing;
+    it was judged dead after 5 s, so a stall it rode out left it out of the run for good."""
+    from tartarus_py.scenarios.nxt_body import GIVE_UP_S
+
+    assert GONE_GRACE_S > GIVE_UP_S
+    hb = _beats({0: 0.2, 1: 0.3, 2: 0.25, 9: GIVE_UP_S})
+    assert _silent(hb, here={0, 1, 2}) == {}
 
 
 def test_nodes_still_heard_keep_a_collect_waiting_and_silent_ones_do_not():
     """Quiesce and collect wait past their deadline only while every node waited for is heard
-    (backends/zenoh/run.py, `_wait_for`): a node draining a long queue beats on."""
+    (backends/zenoh/ending.py, `wait_for`): a node draining a long queue beats on."""
     h = Heartbeats(period=0.1)
     for i in range(3):
         h.beat(i, 10.0)

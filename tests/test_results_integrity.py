@@ -53,6 +53,21 @@ def test_a_run_with_dead_nodes_lost_ipkts_or_refused_frames_is_not_complete():
     assert completeness(late, 100, {}, P)["incomplete"] == ["nodes 6 iterations behind the clock"]
 
 
+def test_a_node_that_came_back_makes_a_row_that_says_so_and_is_not_complete():
+    """Issue 22: a robot that lost its brick and rejoined is in the row with its second life
+    only; the row says when it left and came back, and is not complete. The counter checks,
+    which its first life's uncounted frames would trip, are not what says so."""
+    back = {"node": 2, "left_t": 12.04, "back_t": 19.5, "reason": "the brick stopped answering"}
+    # Each node heard one frame more than the reports' senders sent: node 2's first life's.
+    heard = {i: NodeReport(i, {"m": [1, 4, 10, 40]}, 0, 0, 0, 0, {}) for i in range(4)}
+    c = completeness(_record(rejoined=[back], reports=heard, kinds=("m",)), 100, {}, P)
+    assert c["incomplete"] == [
+        "node 2 left at 12.0 and came back at 19.5 (the brick stopped answering)"
+    ]
+    without = completeness(_record(reports=heard, kinds=("m",)), 100, {}, P)["incomplete"]
+    assert len(without) == 4 and "counts more m received" in without[0]
+
+
 def test_a_sim_row_says_it_completed(tmp_path):
     out = tmp_path / "out"
     proc = cli("emulate", *ARGS, "--out", str(out))

@@ -387,6 +387,70 @@ def test_a_robot_joins_a_run_and_takes_its_id_from_the_controller(tmp_path, mark
     assert {r["robot"]: r["sources"] for r in row["robots_detail"]}.get(1) in ([0], [])
 
 
+def test_a_robot_that_loses_its_brick_leaves_and_comes_back_under_way(tmp_path, marker):
+    """Issue 22: a robot whose brick is gone for good (after the body's retries) tells the
+    controller it leaves, ends in one line saying how to come back, and its id is free: the
+    same command with --run and --id brings it back while the run goes on. Its frames are
+    numbered above its former life's, so its peers take them (no `replay`); the row says
+    when it left and came back, and is not complete."""
+    _, env = marker
+    env = {**env, "TARTARUS_SWARM_KEY": "ab" * 32}
+    router = cli("router", "--listen", "tcp/127.0.0.1:0", env=env)
+    loc = router.stdout.readline().split()[-1]
+    emu, emu2 = Emulator(time_scale=10), None
+    out = tmp_path / "o"
+    procs = []
+    try:
+        launcher = cli(
+            "learn", "--backend", "zenoh", "--connect", loc, "--robots", "3", "--join", "1",
+            "--sharing", "bcast", "--scenario", "s1", "--iterations", "100", "--period", "0.25",
+            *SHORT, *FAST, "--out", str(out), env=env,
+        )  # fmt: skip
+        procs.append(launcher)
+        run = launcher.stderr.readline().split("run ")[1].split()[0]
+        robot = ["node", "--connect", loc, "--body", "nxt", "--time-scale", "10"]
+        first = cli(*robot, "--nxt-device", emu.path, env=env)
+        procs.append(first)
+        assert first.stdout.readline().strip() == f"tartarus node: joined run {run} as node 2"
+        time.sleep(4.0)  # the run is iterating
+        emu.close()  # the brick is gone: its device with it
+        _, err = first.communicate(timeout=60)
+        # The body's warnings (the watchdog's stop, a stop the brick did not hear: each said
+        # once, where it was said every 50 ms), then the one line it ends with.
+        *warnings, last = err.splitlines()
+        assert first.returncode == 2 and len(warnings) <= 2, err
+        assert last.startswith("tartarus node: error: the brick stopped answering"), err
+        assert f"node 2 left run {run}" in last and f"--run {run} --id 2" in last, err
+        emu2 = Emulator(time_scale=10)  # the robot with a fresh battery
+        again = cli(*robot, "--nxt-device", emu2.path, "--run", run, "--id", "2", env=env)
+        procs.append(again)
+        assert again.stdout.readline().strip() == f"tartarus node: joined run {run} as node 2"
+        _, err = launcher.communicate(timeout=180)
+        assert launcher.returncode == 0, err
+        _, err = again.communicate(timeout=30)
+        assert again.returncode == 0, err
+    finally:
+        for proc in reversed(procs):
+            _end(proc)
+        _end(router)
+        for e in (emu, emu2):
+            if e is not None and not e._stop:
+                e.close()
+    row = _row(out)
+    assert row["dead_nodes"] == [] and row["nodes_left"] == {}
+    (back,) = row["rejoined"]
+    assert back["node"] == 2 and "stopped answering" in back["reason"]
+    assert 0 < back["left_t"] < back["back_t"] < 100
+    assert not row["complete"] and any("node 2 left at" in w for w in row["incomplete"])
+    assert "replay" not in row["rejected"], row["rejected"]
+    detail = {r["robot"]: r for r in row["robots_detail"]}
+    assert sorted(detail) == [0, 1, 2] and detail[2]["test"] is not None
+    # Its second life only, on the run's clock: fewer iterations, the first after its return.
+    assert 0 < len(detail[2]["curve"]) < 100 - back["back_t"] + 2
+    firsts = [e for e in _events(out) if e["robot"] == 2]
+    assert firsts and firsts[0]["iteration"] > back["back_t"] - 1, firsts[:1]
+
+
 @pytest.mark.serial  # liveness under load: issue 21, point 9
 def test_robots_learn_on_without_the_router_and_share_again_when_it_is_back(tmp_path, marker):
     _, env = marker

@@ -9,11 +9,11 @@ same object runs under the sim backend, in a zenoh node process and in a test wi
 from __future__ import annotations
 
 from collections import Counter
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 from tartarus_py.core.actions import Action
 
-__all__ = ["COUNTERS", "NodeBase", "NodeLogic"]
+__all__ = ["COUNTERS", "NodeBase", "NodeLogic", "StartsLate"]
 
 COUNTERS = ("evaluations", "migrations", "hello_rounds")
 """What every node counts for its results row, whatever the experiment."""
@@ -56,6 +56,15 @@ class NodeLogic(Protocol):
     def close(self) -> None:
         """Release what it holds (a robot's body)."""
         ...
+
+
+@runtime_checkable
+class StartsLate(Protocol):
+    """Node logic that can join a run under way (a robot back after losing its brick, on
+    zenoh): told the iterations it missed before its start, so that what follows the run's
+    clock (a light schedule) stays in step with the other nodes."""
+
+    def start_late(self, iterations: int) -> None: ...
 
 
 class NodeBase:

@@ -110,6 +110,9 @@ class RunRecord:
     hosts: dict[str, list[int]] = field(default_factory=dict)  # host agent -> its nodes (zenoh)
     router_lost: bool = False  # the controller lost its router for good: the run was cut short
     ipkts_lost: int = 0  # iPkts held by nodes that died
+    nodes_left: dict[int, str] = field(default_factory=dict)  # dead node -> why it left (zenoh)
+    # nodes that died and came back under way: {node, left_t, back_t, reason} (zenoh)
+    rejoined: list[dict[str, Any]] = field(default_factory=list)
     run_id: str = ""  # its id in zenoh key expressions ('' in sim)
     started: float = 0.0  # wall clock (Unix time) when it started iterating
     launch_s: float = 0.0  # seconds to build (sim) or start (zenoh) every node

@@ -96,6 +96,8 @@ def build_row(
         "hung_nodes": sorted(record.hung_nodes),
         "hosts": record.hosts,
         "ipkts_lost": record.ipkts_lost,
+        "nodes_left": {str(k): v for k, v in sorted(record.nodes_left.items())},
+        "rejoined": record.rejoined,
         "max_lag": round(max((r.lag for r in record.reports.values()), default=0.0), 3),
         "reports_missing": sorted(i for i in range(n) if i not in record.reports),
         **completeness(record, receives, rejected, p),
@@ -155,9 +157,14 @@ def completeness(record: RunRecord, receives: int, rejected: Any, params: Any) -
     missing = sum(1 for i in range(n) if i not in record.reports)
     if missing:
         why.append(f"{missing} reports missing")
+    for back in record.rejoined[:5]:  # its first life's frames are in no report
+        why.append(
+            f"node {back['node']} left at {back['left_t']:.1f} and came back at "
+            f"{back['back_t']:.1f} ({back['reason']})"
+        )
     for node, reason in list(record.invalid_reports.items())[:5]:
         why.append(f"report of node {node} refused: {reason}")
-    if not missing:  # a node that never reported sent frames nobody counted
+    if not missing and not record.rejoined:  # frames a report does not hold, uncounted
         why += counter_problems(record)[:5]
         why += hop_problems(record, getattr(params, "iterations", 0))
     if record.ipkts_lost:

@@ -37,6 +37,7 @@ __all__ = [
     "Epochs",
     "Go",
     "Join",
+    "Leave",
     "Quiesce",
     "Refused",
     "Report",
@@ -112,6 +113,14 @@ class Status(msgspec.Struct, frozen=True, tag="status", forbid_unknown_fields=Tr
     sends: _Count = 0
 
 
+class Leave(msgspec.Struct, frozen=True, tag="leave", forbid_unknown_fields=True):
+    """A node leaves the run, saying why in one line (its node logic failed: a robot's
+    brick stopped answering for good). A node from elsewhere may then claim its id again."""
+
+    node: _Id
+    reason: _Text
+
+
 class Report(msgspec.Struct, frozen=True, tag="report", forbid_unknown_fields=True):
     """A node's final counters and result."""
 
@@ -165,6 +174,7 @@ Control = (
     | Epoch
     | Epochs
     | Status
+    | Leave
     | Report
     | Spec
     | Join

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter
+from collections.abc import Collection
 from typing import Any
 
 import zenoh
@@ -33,6 +34,7 @@ from tartarus_py.core.codec import Codec, Rejected
 
 __all__ = [
     "CLAIM_S",
+    "MAX_REJOINS",
     "JoinSlots",
     "ask",
     "binds_ids",
@@ -43,6 +45,7 @@ __all__ = [
 ]
 
 CLAIM_S = 15.0  # a claim not followed by the node's readiness is released after this
+MAX_REJOINS = 3  # times one id may come back to a run under way
 
 
 def ask(session: Any, key: str, payload: bytes | None, timeout: float) -> list[bytes]:
@@ -154,31 +157,40 @@ def fetch_spec(
 
 
 class JoinSlots:
-    """The controller's side: ids n-join..n-1 wait for nodes from elsewhere."""
+    """The controller's side: ids n-join..n-1 wait for nodes from elsewhere. Before go, any
+    free one may be claimed; once the run is under way, only the id of a node that died or
+    left (its robot lost its brick, say), at most MAX_REJOINS times, and not once its
+    iterations are over (lives.py)."""
 
     def __init__(self, run: str, nodes: int, join: int) -> None:
         self.run, self.nodes = run, nodes
         self.slots = range(nodes - join, nodes)
         self.claims: dict[int, float] = {}  # slot -> when it was claimed
-        self.closed = False
+        self.rejoins: Counter[int] = Counter()  # slot -> rejoins granted
+        self.rejoining: set[int] = set()  # slots claimed again under way, readiness awaited
+        self.closed = self.over = False
 
     def close(self) -> None:
-        """The run has started: nobody joins any more."""
+        """The run has started: from now on only the ids of dead nodes are taken."""
         self.closed = True
 
-    def answer(self, m: Join, alive: set[int]) -> Any:
-        """A Slot (granted, or -1 for a probe), a Refused, or None (a probe, nothing free)."""
+    def answer(self, m: Join, alive: set[int], dead: Collection[int] = ()) -> Any:
+        """A Slot (granted, or -1 for a probe), a Refused, or None (a probe, nothing free).
+        `alive`: the nodes whose readiness came; `dead`: those of them that died since."""
         run, now = self.run, time.monotonic()
+        free = self._free(alive, dead, now)
         if not m.claim:
-            return Slot(run=run, node=-1) if not self.closed and self._free(alive, now) else None
+            return Slot(run=run, node=-1) if free else None
         if m.node >= self.nodes:
             reason = f"node {m.node} is not in run {run} (0..{self.nodes - 1})"
             return Refused(run=run, reason=reason)
-        if m.node in alive:
+        if m.node in alive and m.node not in dead:
             return Refused(run=run, reason=f"node {m.node} of run {run} is alive already")
-        if self.closed:
-            return Refused(run=run, reason=f"run {run} has started: it takes no more nodes")
-        free = self._free(alive, now)
+        if self.over:
+            return Refused(run=run, reason=f"run {run} is ending: it takes no more nodes")
+        if self.closed and (not free if m.node < 0 else m.node not in dead):
+            reason = f"run {run} has started: it takes no more nodes, only its dead back"
+            return Refused(run=run, reason=reason)
         if m.node < 0:
             if not free:
                 return Refused(run=run, reason=f"run {run} has no free place for another node")
@@ -189,22 +201,38 @@ class JoinSlots:
                 return Refused(
                     run=run, reason=f"node {node} of run {run} is started by its controller"
                 )
+            if self.closed and self.rejoins[node] >= MAX_REJOINS:
+                reason = f"node {node} of run {run} has come back {MAX_REJOINS} times already"
+                return Refused(run=run, reason=reason)
             if node not in free:
                 return Refused(run=run, reason=f"node {node} of run {run} is being joined")
         self.claims[node] = now
+        if self.closed:
+            self.rejoins[node] += 1
+            self.rejoining.add(node)
         return Slot(run=run, node=node)
 
-    def _free(self, alive: set[int], now: float) -> list[int]:
-        """Slots no node holds: none alive there, no recent claim."""
+    def _free(self, alive: set[int], dead: Collection[int], now: float) -> list[int]:
+        """Slots no node holds (none alive there, no recent claim); under way, only those
+        of dead nodes that may come back."""
+        if self.over:
+            return []
         return [
             i
             for i in self.slots
-            if i not in alive and now - self.claims.get(i, -CLAIM_S) >= CLAIM_S
+            if (i not in alive or i in dead)
+            and now - self.claims.get(i, -CLAIM_S) >= CLAIM_S
+            and (not self.closed or (i in dead and self.rejoins[i] < MAX_REJOINS))
         ]
 
-    def arrived(self, node: int) -> None:
-        """The node's liveliness token is up: its claim is fulfilled."""
+    def arrived(self, node: int) -> bool:
+        """The node's readiness came: its claim is fulfilled. True if it comes back to a run
+        under way (a rejoin)."""
         self.claims.pop(node, None)
+        if node in self.rejoining:
+            self.rejoining.discard(node)
+            return True
+        return False
 
 
 def binds_ids(launcher: Any) -> bool:
@@ -224,6 +252,7 @@ def serve_join(
     lock: Any,
     rejected: Counter[str],
     bound: bool = False,
+    dead: Collection[int] = (),
 ) -> None:
     """The controller's answer on `key` (its run's join key) to a join query (on a zenoh
     thread: `book`, `alive` and `rejected` under `lock`); a query the swarm key did not sign
@@ -251,6 +280,6 @@ def serve_join(
         answer: Any = Refused(run=book.run, reason=reason)
     else:
         with lock:
-            answer = book.answer(m, alive)
+            answer = book.answer(m, alive, dead)
     if answer is not None:
         query.reply(asked, codec.seal(ControlEnvelope(CONTROLLER, 1, answer)))

@@ -13,7 +13,11 @@ from collections.abc import Callable, Collection, Iterator
 
 __all__ = ["GONE_GRACE_S", "HUNG_S", "PEERS", "RELATIVE", "Heartbeats"]
 
-GONE_GRACE_S = 5.0  # a node from elsewhere silent this long (router in reach) is dead
+GONE_GRACE_S = 20.0
+"""A node from elsewhere silent this long (router in reach, or 5 periods if longer) is dead.
+Longer than a robot's body takes to give up a silent brick (scenarios/nxt_body.py GIVE_UP_S,
+17.5 s), during which its node sends nothing: a Bluetooth stall it rides out is no death. A
+node that fails cleanly says so at once (lives.py `leave`)."""
 HUNG_S = 3.0  # a node started here silent this long (six heartbeats) is hung
 PEERS = 0.5  # ... and RELATIVE times longer than this quantile of its peers' silences
 RELATIVE = 4.0
@@ -80,5 +84,5 @@ class Heartbeats:
                 # session.py); the run goes on without it.
                 if silence > self.hung_s:
                     yield i, True
-            elif silence > GONE_GRACE_S:
+            elif silence > max(GONE_GRACE_S, self.hung_s):
                 yield i, False

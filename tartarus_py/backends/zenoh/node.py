@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import zenoh
 
-from tartarus_py.analysis.store import atomic, open_append
+from tartarus_py.analysis.store import open_append
 from tartarus_py.backends.zenoh.accounts import account_id
 from tartarus_py.backends.zenoh.control import (
     Channels,
@@ -39,7 +39,6 @@ from tartarus_py.backends.zenoh.control import (
     Epochs,
     Go,
     Quiesce,
-    Report,
     Status,
     Stop,
 )
@@ -47,13 +46,14 @@ from tartarus_py.backends.zenoh.inbox import Inbox
 from tartarus_py.backends.zenoh.join import ask, claim_id, fetch_spec, find_run
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.links import Links
+from tartarus_py.backends.zenoh.lives import leave, start_late
 from tartarus_py.backends.zenoh.meter import Meter, TimedCodec
-from tartarus_py.backends.zenoh.reports import with_trace
+from tartarus_py.backends.zenoh.reports import send_report
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter
-from tartarus_py.core.record import NodeReport, node_report
+from tartarus_py.core.record import NodeReport
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.trace import Recorder
 
@@ -245,8 +245,11 @@ class NodeDriver:
                 frame = inbox.frame()
             if self.collect and frame is None:
                 self.collect = False
-                self._report()
-            self._due()
+                send_report(self)
+            try:
+                self._due()
+            except Exception as exc:  # noqa: BLE001 - its own logic failed: it leaves the run
+                raise leave(self, exc) from None
             self._publish_status()
 
     def _check_controller(self) -> None:
@@ -340,6 +343,8 @@ class NodeDriver:
             # step of the wall clock (NTP, a user) neither bursts nor stalls iterations.
             self.t0, self.period = time.monotonic() + (msg.t0 - time.time()), msg.period
             self.next_at = float(self.timing.random())  # start phase, as in the sim backend
+            if self.now() > 1.0:  # a node that comes back to a run under way (lives.py)
+                start_late(self, self.now())
             self.interp.active = True
             self.meter.start()
         elif isinstance(msg, Quiesce):
@@ -396,34 +401,3 @@ class NodeDriver:
                 self.status_pub.put(self.plane.seal("status", status))
             except Exception:  # noqa: BLE001 - no router now: sent again within a second
                 pass
-
-    def _send_report(self, report: NodeReport) -> None:
-        self.session.put(
-            self.keys.report(self.me),
-            self.plane.seal("report", Report(report=report)),
-            congestion_control=zenoh.CongestionControl.BLOCK,
-        )
-
-    def _report(self) -> None:
-        # Asked again, the same report: a second, different one is a forgery (reports.py).
-        if self.reported is not None:
-            self._send_report(self.reported)
-            return
-        with self.inbox.lock:
-            dropped = Counter(self.inbox.dropped)
-        report = node_report(
-            self.node,
-            self.acc,
-            undeliverable=self.interp.undeliverable[self.me],
-            rejected=dict(self.interp.rejected + self.rejected + dropped),
-            cpu_s=time.process_time(),
-            lag=self.lag,
-            cpu=self.meter.parts(),
-        )
-        if self.recorder is not None:
-            report = with_trace(report, self.recorder, self.plane)
-        self.reported = report
-        self._send_report(report)
-        if self.args.out:
-            with atomic(Path(self.args.out) / "result.json") as tmp:
-                tmp.write_text(json.dumps({"run": self.keys.run, "node": self.me, **report.result}))

@@ -10,18 +10,23 @@ and neither report reaches the row, which is incomplete.
 
 from __future__ import annotations
 
+import json
+import time
 from collections import Counter
+from pathlib import Path
 from typing import Any
 
 import msgspec
+import zenoh
 
+from tartarus_py.analysis.store import atomic
 from tartarus_py.backends.zenoh.control import Report
 from tartarus_py.core.codec import MAX_FRAME
 from tartarus_py.core.experiment import result_problem
-from tartarus_py.core.record import NodeReport
+from tartarus_py.core.record import NodeReport, node_report
 from tartarus_py.core.trace import pack
 
-__all__ = ["CONFLICT", "ReportBook", "with_trace"]
+__all__ = ["CONFLICT", "ReportBook", "send_report", "with_trace"]
 
 CONFLICT = "two different reports"
 
@@ -77,3 +82,32 @@ def with_trace(report: NodeReport, recorder: Any, plane: Any) -> NodeReport:
     if len(trace) <= room:
         return msgspec.structs.replace(report, trace=trace)
     return msgspec.structs.replace(report, rejected={**report.rejected, "trace-oversize": 1})
+
+
+def send_report(driver: Any) -> None:
+    """A node's report (NodeDriver `driver`), made once: asked again, the same report (a
+    second, different one is a forgery), and with --out also its result.json."""
+    if driver.reported is None:
+        with driver.inbox.lock:
+            dropped = Counter(driver.inbox.dropped)
+        report = node_report(
+            driver.node,
+            driver.acc,
+            undeliverable=driver.interp.undeliverable[driver.me],
+            rejected=dict(driver.interp.rejected + driver.rejected + dropped),
+            cpu_s=time.process_time(),
+            lag=driver.lag,
+            cpu=driver.meter.parts(),
+        )
+        if driver.recorder is not None:
+            report = with_trace(report, driver.recorder, driver.plane)
+        driver.reported = report
+        if driver.args.out:
+            with atomic(Path(driver.args.out) / "result.json") as tmp:
+                result = {"run": driver.keys.run, "node": driver.me, **report.result}
+                tmp.write_text(json.dumps(result))
+    driver.session.put(
+        driver.keys.report(driver.me),
+        driver.plane.seal("report", Report(report=driver.reported)),
+        congestion_control=zenoh.CongestionControl.BLOCK,
+    )

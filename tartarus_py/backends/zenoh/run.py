@@ -31,12 +31,11 @@ from tartarus_py.backends.zenoh.control import (
     CONTROLLER,
     Beat,
     Channels,
-    Collect,
     ControlEnvelope,
     Epoch,
     Epochs,
     Go,
-    Quiesce,
+    Leave,
     Report,
     Spec,
     Status,
@@ -44,9 +43,11 @@ from tartarus_py.backends.zenoh.control import (
     join_codec,
     spec_codec,
 )
+from tartarus_py.backends.zenoh.ending import finish
 from tartarus_py.backends.zenoh.join import JoinSlots, binds_ids, serve_join
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.liveness import Heartbeats
+from tartarus_py.backends.zenoh.lives import Lives
 from tartarus_py.backends.zenoh.process import (
     NodeArgs,
     check_rebuilds,
@@ -72,7 +73,6 @@ BEAT_S = 0.5  # the controller's heartbeat on the control key
 PUMP_BUDGET = 5_000  # frames handled between two looks at the clock (a flood cannot stall us)
 QUEUE_MAX = 50_000  # frames waiting for the controller: more are dropped and counted
 STALL_S = 30.0  # past the cap, a node that shows no progress this long is waited for no more
-WORK_CAP = 12  # quiesce and collect wait at most this many times their deadline for live nodes
 
 
 class ZenohRun:
@@ -115,7 +115,8 @@ class ZenohRun:
         self.hung: set[int] = set()
         self.beat_at = self.router_checked_at = 0.0
         self.slots = JoinSlots(self.run_id, self.n, self.join)
-        self.dead: dict[int, float] = {}
+        self.lives = Lives()
+        self.dead = self.lives.dead  # node -> when it died (or left), in iterations
         self.rejected: Counter[str] = Counter()
         self.statuses = sb = StatusBook(plan.period, self.rejected)
         self.state, self.progress, self.events = sb.state, sb.progress, sb.events
@@ -165,8 +166,10 @@ class ZenohRun:
 
     def _serve_join(self, query: Any) -> None:
         """A node from elsewhere asks for an id (zenoh thread)."""
-        k, book, bound = self.keys.join, self.slots, self.bound_joins
-        serve_join(query, k, self.join_codec, book, self.alive, self.lock, self.rejected, bound)
+        k, book, bound, dead = self.keys.join, self.slots, self.bound_joins, self.dead
+        serve_join(
+            query, k, self.join_codec, book, self.alive, self.lock, self.rejected, bound, dead
+        )
 
     def _declare(self) -> None:
         s, k, q = self.s, self.keys, self.q
@@ -210,7 +213,7 @@ class ZenohRun:
             self.phase = "running"
             end_t = self._drive()
             self._watch("ending")
-            self._finish()
+            finish(self, _STOP_S)
             self._watch("done")
             return run_record(self, end_t, launch_s, time.perf_counter() - t_start)
         finally:
@@ -292,6 +295,9 @@ class ZenohRun:
             # lags still subscribes to its new neighbours before they send to it.
             while now >= (len(self.epochs) - AHEAD) * p.rewire_every:
                 self._put(self.topo_pub, self._add_epoch(), "topo")
+            if now > p.iterations - 1 and not self.slots.over:
+                with self.lock:
+                    self.slots.over = True  # a node back now would run no iteration
             self._pump(0.01)
             self._check_nodes()
             if self.beats.router_lost:  # nobody can be told or heard: the run is broken
@@ -310,34 +316,6 @@ class ZenohRun:
                 ):
                     break
         return self._now()
-
-    def _finish(self) -> None:
-        if self.beats.router_lost:
-            return
-        self._put(self.ctl_pub, Quiesce())
-        # Every node confirms it sends no more; then frames in flight arrive (and are counted)
-        # before the counters are asked for, so nothing is half-counted at the end of a run.
-        self._wait_for(lambda i: i in self.state and self.state[i].quiesced, Quiesce(), _STOP_S)
-        end = time.monotonic() + max(0.3, 3 * self.plan.period)
-        while time.monotonic() < end:
-            self._pump(min(0.02, max(0.0, end - time.monotonic())))
-        self.book.collecting = True
-        self._wait_for(self.book.settled, Collect(), 2 * _STOP_S)
-
-    def _wait_for(self, ready: Callable[[int], bool], ask: Any, seconds: float) -> None:
-        """Ask every live node `ask` (again every half second) until `ready` holds for each;
-        past `seconds` only while the nodes waited for are still heard (work left, such as a
-        queue to drain on a loaded machine), and never past WORK_CAP times `seconds`."""
-        start, asked = time.monotonic(), 0.0
-        while (at := time.monotonic()) < start + WORK_CAP * seconds:
-            waiting = [i for i in range(self.n) if i not in self.dead and not ready(i)]
-            if not waiting or (at > start + seconds and not self.beats.heard_all(waiting, at)):
-                return
-            if time.monotonic() - asked > 0.5:
-                asked = time.monotonic()
-                self._put(self.ctl_pub, ask)
-            self._pump(0.02)
-            self._check_nodes()
 
     def _pump(self, timeout: float) -> None:
         at = time.monotonic()
@@ -374,12 +352,19 @@ class ZenohRun:
         if isinstance(msg, Status) and msg.t > self._now() + self.ahead:
             self.rejected["status-time"] += 1  # a time the run's clock has not reached
         elif isinstance(msg, Status) and msg.node == node:
-            if self.beats.beat(node, time.monotonic()):
+            if self.beats.beat(node, time.monotonic()) or node in self.slots.rejoining:
                 with self.lock:
                     self.alive.add(node)
-                    self.slots.arrived(node)
+                    back = self.slots.arrived(node) and node in self.dead
+                    if back:  # a node from elsewhere, come back under way (lives.py)
+                        self.lives.back(node, self._now())
+                if back:
+                    self._put(self.ctl_pub, Go(t0=self.t0, period=self.plan.period))
             if msg.node not in self.dead:
                 self.statuses.take(msg, time.monotonic())
+        elif isinstance(msg, Leave) and msg.node == node:
+            with self.lock:
+                self.lives.leaves(node, msg.reason, self._now(), self.state, self.events)
         elif isinstance(msg, Report) and msg.report.node == node:
             self.book.take(node, msg.report)
         else:
@@ -406,14 +391,8 @@ class ZenohRun:
             self._died(i, now)
 
     def _died(self, node: int, now: float) -> None:
-        self.dead[node] = now
-        if node in self.state:  # a dead node holds no solution any more
-            last = self.state[node]
-            if last.solved:
-                self.events.append((round(now, 6), node, False))
-            self.state[node] = Status(
-                node=node, t=now, solved=False, residents=last.residents, done=True, quiesced=True
-            )
+        with self.lock:  # join answers read `dead` on zenoh threads
+            self.lives.died(node, now, self.state, self.events)
 
     def _cleanup(self) -> None:
         self.stopping = True

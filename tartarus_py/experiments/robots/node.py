@@ -74,6 +74,13 @@ class Trainer:
         self.reading = self.body.reset(seed)
         self._apply_light()
 
+    def skip(self, iterations: int) -> None:
+        """Start after `iterations` of the run (a robot back in a run under way): its
+        learner counts from there, and the light is the run's at that point."""
+        self.learner.iteration = iterations
+        self.light_log.clear()
+        self._apply_light()
+
     def iteration(self) -> dict[str, Any]:
         """Run control steps until the learner ends one iteration; return its log record."""
         lrn, body, sc, thr = self.learner, self.body, self.scenario, self.threshold
@@ -103,8 +110,8 @@ class Trainer:
     def _resets_now(self) -> bool:
         """--reset: before an iteration whose light differs from the last one's, or every N."""
         done = self.learner.iteration
-        if self.reset is None or done == 0:
-            return False
+        if self.reset is None or done == 0 or len(self.light_log) < 2:
+            return False  # nothing learned yet (a robot that came back starts afresh)
         if self.reset == "switch":
             return self.light_log[-1] != self.light_log[-2]
         return done % self.reset == 0
@@ -280,6 +287,12 @@ class RobotNode(NodeBase):
         if self.host is not None:
             self.host.send_failed(msg)
         return []
+
+    def start_late(self, iterations: int) -> None:
+        """It comes back to a run under way (core/node.py StartsLate) with a new learner. It
+        launches no iPkt: its former life launched them, and those not lost are elsewhere."""
+        self.trainer.skip(iterations)
+        self._to_launch = []
 
     def on_done(self, now: float) -> list[Action]:
         if self.test is None:
