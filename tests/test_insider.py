@@ -19,7 +19,7 @@ from conftest import cli
 from test_zenoh import _rows, _wait_alive, router, secure_files
 
 from tartarus_py.backends.zenoh.accounts import node_password
-from tartarus_py.backends.zenoh.control import ControlEnvelope, Epochs, Report
+from tartarus_py.backends.zenoh.control import ControlEnvelope, Epochs, Leave, Report
 from tartarus_py.backends.zenoh.join import ask, claim_id, fetch_spec
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
@@ -168,6 +168,9 @@ def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker
                 "done": False,
             }
             evil.put("a status from the far future", "status", evil.envelope(msg))
+            for other in (0, NODES - 1):  # it leaves as another node: nobody dies of it
+                leave = Leave(node=other, reason="forged")
+                evil.put("a leave signed for another node", "status", evil.envelope(leave))
             for bad in ({"lineage_dropped": "x"}, {"lineage": [[0.0, "not-hex", None, "own"]]}):
                 evil.put(
                     f"a report with result {bad}", "report", evil.envelope(_report(result=bad))
@@ -212,6 +215,7 @@ def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker
             r = row["rejected"]
             assert r.get("control-schema", 0) >= 1 + 3, r  # the nesting; -1e300, NaN, inf
             assert r.get("status-time", 0) >= 1 and r.get("report-invalid", 0) >= 2, r
+            assert r.get("status-source", 0) >= 2, r  # the leaves for others
             assert r.get("epoch-future", 0) == 500, r  # not the run's losses: still complete
             # Refused at the door, before a frame counts as received: one not of the run, or
             # (a path the checks cannot fault, to the iPkt's first host) code it does not trust.
