@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from tartarus_py.cli.common import default_out, progress, resumable
+from tartarus_py.config.fields import SHARED
 
 __all__ = ["add_parser"]
 
@@ -39,6 +40,7 @@ def add_parser(sub: Any) -> None:
     study.add_argument("--preset", help="a protocol shipped with tartarus-py: paper")
     study.add_argument("--out", default="", help="results folder (default: a new one)")
     study.add_argument("--jobs", type=int, default=0, help="worker processes (0: one per core)")
+    study.add_argument("--executor", default="pool", help=SHARED["executor"]().metadata["help"])
     study.add_argument(
         "--runs",
         type=int,
@@ -66,6 +68,7 @@ def add_parser(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from tartarus_py.config import ConfigError
+    from tartarus_py.config.executor import parse_executor
     from tartarus_py.study.protocol import load_protocol, preset
     from tartarus_py.study.report import write_report
     from tartarus_py.study.run import run_study
@@ -74,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("give a protocol file or --preset NAME (one of them)")
     if args.runs < 0 or args.jobs < 0:
         raise ConfigError("--runs and --jobs must be >= 0")
+    executor = parse_executor(args.executor)
     protocol = load_protocol(args.protocol or preset(args.preset))
     if args.runs:
         # A quick look: N runs per condition on the first confirmation seed, without the
@@ -96,7 +100,9 @@ def run(args: argparse.Namespace) -> int:
         used = {n for c in fam for n in c.uses()}
         conds = {k: v for k, v in protocol.conditions.items() if k in used}
         todo = dataclasses.replace(protocol, claims=tuple(fam), conditions=conds, sensitivity=())
-    code, res = resumable(lambda: run_study(todo, out, args.jobs, bar, seeds), out / "runs", out)
+    code, res = resumable(
+        lambda: run_study(todo, out, args.jobs, bar, seeds, executor), out / "runs", out
+    )
     if code:
         return code
     if args.plan_runs:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from tartarus_py.config.executor import check_executor
 from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings
 from tartarus_py.core import plugins
@@ -127,6 +128,7 @@ class SweepConfig:
         choices=("sim", "zenoh"),
     )
     jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
+    executor: str = SHARED["executor"]()
     out: str = param("", "results folder (default: a new timestamped folder under results/)")
     trace: bool = param(
         False, "write each run's trace to traces/ in the results folder (docs/traces.md)"
@@ -136,6 +138,7 @@ class SweepConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        check_executor(self.executor, self.backend, self.trace)
         for spec in self.ipkts:
             parse_ipkts(spec)
         if not self.nodes or not self.schemes:

@@ -108,6 +108,11 @@ SHARED: dict[str, Any] = {
     "weight_bound": lambda: param(4.0, "genes are clipped to [-bound, bound]", lo=0, lo_open=True),
     "init_range": lambda: param(1.0, "initial weights uniform on [-range, range]", lo=0),
     "dwell": lambda: param(1, "host iterations an iPkt stays before it moves", lo=1, hi=1_000_000),
+    "executor": lambda: param(
+        "pool",
+        "where runs go: 'pool' (worker processes here), 'dask' (a Dask cluster started here), "
+        "'dask=tls://HOST:PORT' (a running Dask scheduler; tcp:// on loopback only)",
+    ),
 }
 
 

@@ -10,6 +10,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
+from tartarus_py.config.executor import check_executor
 from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings
 from tartarus_py.core import plugins
@@ -278,6 +279,7 @@ class LearnConfig:
         0, "seed; run r uses the same derived seed for both controllers", lo=0, hi=2**63 - 1
     )
     jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
+    executor: str = SHARED["executor"]()
     out: str = param("", "results folder (default: a new timestamped folder under results/)")
     trace: bool = param(
         False, "write each run's trace to traces/ in the results folder (docs/traces.md)"
@@ -335,6 +337,8 @@ class LearnConfig:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        what = "runs" if self.body == "sim" else "runs of simulated bodies (--body sim)"
+        check_executor(self.executor, self.backend, self.trace, what)
         k, join = self.params.robots, self.zenoh.join
         if join > k:
             raise ConfigError(f"--join: {join} joining robots for a swarm of {k}")

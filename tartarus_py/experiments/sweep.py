@@ -176,18 +176,18 @@ def locked(out: Path) -> Iterator[None]:
 def execute(
     results: Results,
     specs: Sequence[Any],
-    runs: Runs | tuple[RunFn, int],
+    runs: Runs | tuple[RunFn, int] | tuple[RunFn, int, Any],
     progress: Callable[[int, int], Any] | None = None,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Run the specs missing from `results` and return (every row of `specs`, the events
-    newly recorded). `runs`: (run function, jobs) for the sim backend's workers, or a
-    function of the specs to do (`zenoh_runs`)."""
+    newly recorded). `runs`: (run function, jobs[, executor]) for the sim backend's workers
+    or a Dask cluster, or a function of the specs to do (`zenoh_runs`)."""
     rows = results.rows()
     done = results.done()
     todo = [s for s in specs if s.key not in done]
     if isinstance(runs, tuple):
-        fn, jobs = runs
-        runs = lambda items: run_all(fn, items, jobs)  # noqa: E731
+        fn, jobs, *executor = runs
+        runs = lambda items: run_all(fn, items, jobs, *executor)  # noqa: E731
     bar = progress(len(specs), len(specs) - len(todo)) if progress else None
     events: list[dict[str, Any]] = []
     ahead: dict[int, tuple[dict, list]] = {}

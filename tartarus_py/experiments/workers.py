@@ -14,7 +14,10 @@ import os
 import queue
 import signal
 from collections.abc import Callable, Iterator, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from tartarus_py.config.executor import Executor
 
 __all__ = ["WorkerDied", "run_all", "run_parallel"]
 
@@ -42,9 +45,17 @@ def _work(fn: Callable[[Any], Any], tasks: Any, results: Any) -> None:
             results.put((index, None, f"{type(exc).__name__}: {exc}"))
 
 
-def run_all(fn: Callable[[Any], Any], items: Sequence[Any], jobs: int) -> Iterator[tuple[int, Any]]:
-    """Yield (index, fn(item)) for every item: in this process for one job (0: one per core)
-    or one item, else in watched workers (in any order)."""
+def run_all(
+    fn: Callable[[Any], Any], items: Sequence[Any], jobs: int, executor: Executor | None = None
+) -> Iterator[tuple[int, Any]]:
+    """Yield (index, fn(item)) for every item: on a Dask cluster with a dask `executor`
+    (cluster.py); else in this process for one job (0: one per core) or one item, else in
+    watched workers (in any order)."""
+    if executor is not None and executor.kind == "dask":
+        from tartarus_py.experiments.cluster import run_dask
+
+        yield from run_dask(fn, items, jobs, executor)
+        return
     jobs = jobs or os.cpu_count() or 1
     if jobs <= 1 or len(items) <= 1:
         for i, item in enumerate(items):

@@ -20,15 +20,16 @@ from typing import Any
 
 from tartarus_py.analysis.store import LEARN_REQUIRED, REQUIRED, RunWriter, complete_rows
 from tartarus_py.config import learn_to_toml_mapping, to_toml_mapping
-from tartarus_py.experiments.orgate.runs import plan, run_one
-from tartarus_py.experiments.robots.runs import plan_learn, read_events, run_learn
+from tartarus_py.config.executor import Executor
+from tartarus_py.experiments.orgate.runs import plan, probe_run, run_one
+from tartarus_py.experiments.robots.runs import plan_learn, probe_learn, read_events, run_learn
 from tartarus_py.experiments.sweep import Results, locked, open_results
 from tartarus_py.experiments.workers import run_all
 from tartarus_py.study.protocol import Condition, check_condition
 
 __all__ = ["Unit", "prepare", "run_units"]
 
-_SHAPE_ONLY = ("runs", "jobs", "out")  # --runs N looks at fewer runs of the same folders
+_SHAPE_ONLY = ("runs", "jobs", "executor", "out")  # --runs N: fewer runs of the same folders
 
 
 @dataclass
@@ -130,6 +131,11 @@ class _Run:
             return run_learn(spec)
         return run_one(spec), []
 
+    def probe(self, item: tuple[str, Any]) -> None:
+        """Build node 0 of the item's run and no more (a Dask worker shows it can)."""
+        kind, spec = item
+        probe_learn(spec) if kind == "learn" else probe_run(spec)
+
 
 def missing(units: list[Unit]) -> list[tuple[int, Any]]:
     """(unit index, spec) of every run not yet in its folder."""
@@ -141,9 +147,12 @@ def missing(units: list[Unit]) -> list[tuple[int, Any]]:
 
 
 def run_units(
-    units: list[Unit], jobs: int, progress: Callable[[int, int], Any] | None = None
+    units: list[Unit],
+    jobs: int,
+    progress: Callable[[int, int], Any] | None = None,
+    executor: Executor | None = None,
 ) -> int:
-    """Run every missing run; return how many ran."""
+    """Run every missing run (on `executor`: the pool by default); return how many ran."""
     todo = sorted(missing(units), key=lambda t: -_cost(t[1]))
     total = sum(len(u.specs) for u in units)
     bar = progress(total, total - len(todo)) if progress else None
@@ -161,7 +170,7 @@ def run_units(
             return writers[i]
 
         try:
-            for k, (row, events) in run_all(_Run(), items, jobs):
+            for k, (row, events) in run_all(_Run(), items, jobs, executor):
                 rows_w, ev_w = writer(todo[k][0])
                 if ev_w is not None:  # a run's events first: a row is there only with them
                     for e in events:

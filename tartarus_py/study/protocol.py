@@ -24,7 +24,7 @@ __all__ = ["Claim", "Condition", "Protocol", "Sensitivity", "load_protocol", "pr
 TESTS = ("paired", "unpaired", "one-sample", "rate", "trend")
 EXPERIMENTS = ("learn", "emulate")
 # What the study decides for every condition, so a protocol cannot set it.
-OWNED = ("runs", "seed", "jobs", "out", "backend", "nodes-list", "schemes")
+OWNED = ("runs", "seed", "jobs", "executor", "out", "backend", "nodes-list", "schemes")
 
 _TOP = {"name", "description", "alpha", "bootstrap", "runs", "seeds", "conditions", "claims"}
 _TOP |= {"sensitivity", "verdict", "power"}

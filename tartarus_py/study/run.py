@@ -16,6 +16,7 @@ from typing import Any
 
 from tartarus_py.analysis.measures import measure
 from tartarus_py.config import ConfigError, learn_to_toml_mapping, to_toml_mapping
+from tartarus_py.config.executor import Executor
 from tartarus_py.study.claims import ClaimRow, adjust, evaluate, sensitivity_claims
 from tartarus_py.study.execute import Unit, prepare, run_units
 from tartarus_py.study.protocol import Condition, Protocol, check_condition
@@ -54,7 +55,8 @@ def _config_key(c: Condition) -> tuple:
     """What a condition's runs depend on: its resolved config, without the set's shape."""
     cfg = check_condition(c)
     mapping = learn_to_toml_mapping(cfg) if c.experiment == "learn" else to_toml_mapping(cfg)
-    kept = {k: repr(v) for k, v in mapping.items() if k not in ("runs", "seed", "jobs", "out")}
+    shape = ("runs", "seed", "jobs", "executor", "out")
+    kept = {k: repr(v) for k, v in mapping.items() if k not in shape}
     return (c.experiment, tuple(sorted(kept.items())))
 
 
@@ -84,8 +86,10 @@ def run_study(
     jobs: int = 0,
     progress: Callable[[int, int], Any] | None = None,
     seeds: str = "confirmation",
+    executor: Executor | None = None,
 ) -> StudyResult:
-    """Run what is missing in `out` and test every claim."""
+    """Run what is missing in `out` (on `executor`: the pool by default) and test every
+    claim."""
     base_seeds = protocol.confirmation if seeds == "confirmation" else protocol.development
     conds = _all_conditions(protocol)
     for c in conds.values():
@@ -102,7 +106,7 @@ def run_study(
         first = canonical.setdefault(key_of[n], c)
         canonical[key_of[n]] = dataclasses.replace(first, runs=max(first.runs, c.runs))
     units_of = {key: prepare([c], base_seeds, out) for key, c in canonical.items()}
-    ran = run_units([u for us in units_of.values() for u in us], jobs, progress)
+    ran = run_units([u for us in units_of.values() for u in us], jobs, progress, executor)
     by_name = {n: units_of[key_of[n]] for n in conds}
     runs_of = {n: c.runs for n, c in conds.items()}
     cache: dict[tuple[str, str], dict[tuple[int, int], float]] = {}

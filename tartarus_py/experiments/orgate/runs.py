@@ -17,6 +17,7 @@ from tartarus_py.analysis.metrics import convergence, lineage
 from tartarus_py.analysis.store import REQUIRED
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.config import ZENOH_FIELDS, SweepConfig, resolve_ipkts, to_toml_mapping
+from tartarus_py.config.executor import parse_executor
 from tartarus_py.core import plugins
 from tartarus_py.core.interpreter import Trace
 from tartarus_py.core.record import RunRecord
@@ -32,7 +33,15 @@ from tartarus_py.experiments.sweep import (
     zenoh_runs,
 )
 
-__all__ = ["LINEAGE_KEYS", "lineage_measures", "orgate_row", "plan", "run_one", "run_sweep"]
+__all__ = [
+    "LINEAGE_KEYS",
+    "lineage_measures",
+    "orgate_row",
+    "plan",
+    "probe_run",
+    "run_one",
+    "run_sweep",
+]
 
 LINEAGE_KEYS = (
     "t90_lineage",
@@ -52,6 +61,7 @@ _SHAPE_ONLY = (
     "ipkts",
     "runs",
     "jobs",
+    "executor",
     "out",
     "trace",
     *(f.name.replace("_", "-") for f in ZENOH_FIELDS),
@@ -161,6 +171,15 @@ class _Run:
     ) -> tuple[dict, list]:
         return run_one(spec, runner=runner, traces=self.traces), []
 
+    def probe(self, spec: RunSpec) -> None:
+        probe_run(spec)
+
+
+def probe_run(spec: RunSpec) -> None:
+    """Build node 0 of `spec`'s run and no more: a Dask worker shows it can make the run
+    (its task and learner plugins load: experiments/cluster.py `Probes`)."""
+    OrGateSharing(spec).build_node(0, RunSeeds(spec.run_seed, spec.nodes), {})
+
 
 def _key(row: dict[str, Any]) -> tuple:
     return (row["nodes"], row["scheme"], row["ipkts"], row["run"])
@@ -177,5 +196,5 @@ def run_sweep(
     if cfg.backend == "zenoh":
         rows, _ = execute(results, specs, zenoh_runs(fn, cfg.zenoh), progress)
     else:
-        rows, _ = execute(results, specs, (fn, cfg.jobs), progress)
+        rows, _ = execute(results, specs, (fn, cfg.jobs, parse_executor(cfg.executor)), progress)
     return rows

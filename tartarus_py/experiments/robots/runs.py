@@ -21,6 +21,7 @@ from typing import Any
 from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.config import BODIES, ZENOH_FIELDS, LearnConfig, learn_to_toml_mapping
+from tartarus_py.config.executor import parse_executor
 from tartarus_py.core import plugins
 from tartarus_py.core.record import RunRecord
 from tartarus_py.core.seeds import RunSeeds, run_seed
@@ -44,9 +45,24 @@ from tartarus_py.experiments.sweep import (
 )
 from tartarus_py.scenarios.arena import ArenaConfig
 
-__all__ = ["Bodies", "learn_row", "plan_learn", "read_events", "run_learn", "run_learn_sweep"]
+__all__ = [
+    "Bodies",
+    "learn_row",
+    "plan_learn",
+    "probe_learn",
+    "read_events",
+    "run_learn",
+    "run_learn_sweep",
+]
 
-_SHAPE_ONLY = ("runs", "jobs", "out", "trace", *(f.name.replace("_", "-") for f in ZENOH_FIELDS))
+_SHAPE_ONLY = (
+    "runs",
+    "jobs",
+    "executor",
+    "out",
+    "trace",
+    *(f.name.replace("_", "-") for f in ZENOH_FIELDS),
+)
 
 
 @dataclass(frozen=True)
@@ -223,6 +239,17 @@ class _Run:
     def __call__(self, spec: LearnSpec, runner: Callable[..., RunRecord] | None = None) -> Any:
         return run_learn(spec, self.bodies, runner, traces=self.traces)
 
+    def probe(self, spec: LearnSpec) -> None:
+        probe_learn(spec, self.bodies)
+
+
+def probe_learn(spec: LearnSpec, bodies: Bodies = Bodies()) -> None:  # noqa: B008 - frozen
+    """Build robot 0 of `spec`'s run and no more: a Dask worker shows it can make the run
+    (experiments/cluster.py `Probes`)."""
+    exp = LearningRobots(spec)
+    with _locals(exp, bodies) as local:
+        exp.build_node(0, RunSeeds(spec.run_seed, spec.params.robots), local(0)).close()
+
 
 def _key(row: dict[str, Any]) -> tuple:
     return (row["controller"], row["run"])
@@ -244,7 +271,7 @@ def run_learn_sweep(
         runs: Any = zenoh_runs(fn, cfg.zenoh)
     else:
         # A brick serves one robot at a time: runs on bricks go one after another, here.
-        runs = (fn, cfg.jobs if cfg.body == "sim" else 1)
+        runs = (fn, cfg.jobs if cfg.body == "sim" else 1, parse_executor(cfg.executor))
     rows, _ = execute(results, specs, runs, progress)
     keys = {s.key for s in specs}
     events = [e for e in read_events(out / "events.jsonl") if (e["controller"], e["run"]) in keys]
