@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import cli
+from conftest import certificates, cli
 
 from tartarus_py.config import ConfigError, SweepConfig
 from tartarus_py.config.executor import Executor, parse_executor
@@ -136,12 +136,15 @@ class _Cluster:
     """A real `dask scheduler` and `dask worker`s on loopback, no fixed port, no dashboard;
     every process ended by its PID."""
 
-    def __init__(self, tmp: Path, env: dict, workers: int = 2, worker_code: str = "") -> None:
+    def __init__(
+        self, tmp: Path, env: dict, workers: int = 2, worker_code: str = "", tls: list[str] = ()
+    ) -> None:
         self.env, self.procs = env, []
         file = tmp / "scheduler.json"
+        proto = ["--protocol", "tls", *tls] if tls else []
         self.scheduler = self._start(
             ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-             "--scheduler-file", str(file)]
+             "--scheduler-file", str(file), *proto]
         )  # fmt: skip
         deadline = time.monotonic() + 60
         while not file.exists() and time.monotonic() < deadline:
@@ -150,7 +153,7 @@ class _Cluster:
         self.address = json.loads(file.read_text())["address"]
         self.workers = [
             self._start(
-                ["worker", self.address, "--nthreads", "1", "--no-nanny", "--no-dashboard"],
+                ["worker", self.address, "--nthreads", "1", "--no-nanny", "--no-dashboard", *tls],
                 worker_code,
             )
             for _ in range(workers)
@@ -240,3 +243,40 @@ def test_a_scheduler_nobody_runs_is_refused_in_one_line(tmp_path, marker):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 2 and err.count("\n") == 1, err
     assert "no Dask scheduler answers there" in err, err
+
+
+@pytest.mark.slow
+def test_a_cluster_on_mutual_tls_takes_the_sweep_and_refuses_a_client_without_certificates(
+    tmp_path, marker
+):
+    """The way across machines (docs/scaling.md): a scheduler and its workers on tls:// with
+    certificates of one CA, the sweep given its own through Dask's settings; a client that
+    has none cannot even talk to it."""
+    _, env = marker
+    c = certificates(tmp_path)
+    tls = ["--tls-ca-file", c["ca.pem"], "--tls-cert", c["cert.pem"], "--tls-key", c["key.pem"]]
+    mine = {
+        "DASK_DISTRIBUTED__COMM__REQUIRE_ENCRYPTION": "True",
+        "DASK_DISTRIBUTED__COMM__TLS__CA_FILE": c["ca.pem"],
+        "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT": c["cert.pem"],
+        "DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY": c["key.pem"],
+    }
+    pool = tmp_path / "pool"
+    _ok(_emulate(pool, "--runs", "2", "--jobs", "1", env=env))
+    cluster = _Cluster(tmp_path, env, workers=1, tls=tls)
+    try:
+        assert cluster.address.startswith("tls://127.0.0.1:")
+        where = f"dask={cluster.address}"
+        out = tmp_path / "dask"
+        _ok(_emulate(out, "--runs", "2", "--executor", where, env={**env, **mine}))
+        said = []
+        for settings in ({}, {**mine, "DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT": c["ca.pem"]}):
+            stranger = _emulate(tmp_path / "x", "--runs", "2", "--executor", where,
+                                env={**env, **settings})  # fmt: skip
+            said.append(stranger.communicate(timeout=120)[1])
+            assert stranger.returncode == 2 and said[-1].count("\n") == 1, said[-1]
+    finally:
+        cluster.close()
+    assert _rows(out) == _rows(pool)
+    assert "TLS settings give this client no ca-file, client.cert, client.key" in said[0]
+    assert "no Dask scheduler answers there" in said[1]  # a certificate that is not its key's

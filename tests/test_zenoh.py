@@ -9,8 +9,6 @@ and must be gone when the test ends.
 
 from __future__ import annotations
 
-import datetime
-import ipaddress
 import json
 import os
 import queue
@@ -23,7 +21,7 @@ from contextlib import contextmanager
 from statistics import fmean
 
 import pytest
-from conftest import cli, marked_processes
+from conftest import certificates, cli, marked_processes
 
 from tartarus_py.backends.zenoh.accounts import node_password
 from tartarus_py.backends.zenoh.control import ControlEnvelope, Stop
@@ -439,62 +437,9 @@ def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path,
         assert row["complete"], row["incomplete"]
 
 
-def _certificates(tmp_path):
-    from cryptography import x509
-    from cryptography.hazmat.primitives import hashes, serialization
-    from cryptography.hazmat.primitives.asymmetric import ec
-    from cryptography.x509.oid import NameOID
-
-    now = datetime.datetime.now(datetime.UTC)
-    ca_key = ec.generate_private_key(ec.SECP256R1())
-    ca_name = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "tartarus test CA")])
-    ca = (
-        x509.CertificateBuilder()
-        .subject_name(ca_name)
-        .issuer_name(ca_name)
-        .public_key(ca_key.public_key())
-        .serial_number(1)
-        .not_valid_before(now - datetime.timedelta(hours=1))
-        .not_valid_after(now + datetime.timedelta(days=1))
-        .add_extension(x509.BasicConstraints(ca=True, path_length=None), critical=True)
-        .sign(ca_key, hashes.SHA256())
-    )
-    key = ec.generate_private_key(ec.SECP256R1())
-    cert = (
-        x509.CertificateBuilder()
-        .subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "localhost")]))
-        .issuer_name(ca_name)
-        .public_key(key.public_key())
-        .serial_number(2)
-        .not_valid_before(now - datetime.timedelta(hours=1))
-        .not_valid_after(now + datetime.timedelta(days=1))
-        .add_extension(
-            x509.SubjectAlternativeName(
-                [x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]
-            ),
-            critical=False,
-        )
-        .sign(ca_key, hashes.SHA256())
-    )
-    pem = serialization.Encoding.PEM
-    paths = {}
-    for name, data in (
-        ("ca.pem", ca.public_bytes(pem)),
-        ("cert.pem", cert.public_bytes(pem)),
-        (
-            "key.pem",
-            key.private_bytes(pem, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()),
-        ),
-    ):
-        (tmp_path / name).write_bytes(data)
-        (tmp_path / name).chmod(0o600)
-        paths[name] = str(tmp_path / name)
-    return paths
-
-
 def test_tls_router_and_a_run_over_it(tmp_path, marker):
     _, env = marker
-    c = _certificates(tmp_path)
+    c = certificates(tmp_path)
     with router(
         env, "tls/127.0.0.1:0", "--tls-cert", c["cert.pem"], "--tls-key", c["key.pem"]
     ) as loc:
@@ -517,7 +462,7 @@ def test_tls_router_and_a_run_over_it(tmp_path, marker):
 
 def test_mutual_tls_refuses_a_client_without_a_certificate_and_runs_with_one(tmp_path, marker):
     _, env = marker
-    c = _certificates(tmp_path)
+    c = certificates(tmp_path)
     tls = ["--tls-cert", c["cert.pem"], "--tls-key", c["key.pem"], "--tls-root-ca", c["ca.pem"]]
     with router(env, "tls/127.0.0.1:0", *tls) as loc:
         trusting = ZenohSettings(tls_root_ca=c["ca.pem"], connect=loc)

@@ -82,15 +82,25 @@ def _connect(executor: Executor, jobs: int, stack: ExitStack) -> Any:
             )
         )
         return stack.enter_context(Client(cluster, set_as_default=False))
+    where = f"--executor dask={executor.address}"
+    if executor.address.startswith("tls://"):
+        import dask
+
+        tls = "distributed.comm.tls."
+        keys = ("ca-file", "client.cert", "client.key")
+        unset = [k for k in keys if not dask.config.get(tls + k)]
+        if unset:  # else Dask fails deep inside, and its half-made client hangs at exit
+            raise ConfigError(
+                f"{where}: Dask's TLS settings give this client no {', '.join(unset)} "
+                f'({tls}*: docs/scaling.md, "Sweeps on a cluster")'
+            )
     for name in ("distributed.client", "distributed.comm", "distributed.core"):
         logging.getLogger(name).setLevel(logging.CRITICAL)  # its own traceback: said in one line
     try:
         client = Client(executor.address, timeout=CONNECT_S, set_as_default=False)
-    except (OSError, TimeoutError) as exc:
+    except Exception as exc:  # noqa: BLE001 - refused, timed out, a TLS handshake: one line
         why = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ConfigError(
-            f"--executor dask={executor.address}: no Dask scheduler answers there ({why[:200]})"
-        ) from None
+        raise ConfigError(f"{where}: no Dask scheduler answers there ({why[:200]})") from None
     return stack.enter_context(client)
 
 
