@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import certificates, cli
+from conftest import certificates, cli, marked_processes
 
 from tartarus_py.config import ConfigError, SweepConfig
 from tartarus_py.config.executor import Executor, parse_executor
@@ -280,3 +280,36 @@ def test_a_cluster_on_mutual_tls_takes_the_sweep_and_refuses_a_client_without_ce
     assert _rows(out) == _rows(pool)
     assert "TLS settings give this client no ca-file, client.cert, client.key" in said[0]
     assert "no Dask scheduler answers there" in said[1]  # a certificate that is not its key's
+
+
+@pytest.mark.slow
+def test_ctrl_c_on_a_local_dask_cluster_leaves_complete_lines_and_no_process(tmp_path, marker):
+    mark, env = marker
+    out = tmp_path / "o"
+    args = ["--nodes", "60", "--ipkts", "10%", "--jobs", "2", "--executor", "dask"]
+    proc = cli("emulate", *args, "--runs", "20", "--quiet", "--out", str(out), env=env,
+               start_new_session=True)  # fmt: skip
+    runs = out / "runs.jsonl"
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and proc.poll() is None:
+        if runs.exists() and runs.read_bytes().count(b"\n") >= 3:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground group
+    try:
+        _, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "resume" in err, err
+    data = runs.read_bytes()
+    first = [json.loads(line) for line in data.splitlines()]
+    assert data.endswith(b"\n") and 3 <= len(first) < 40
+    deadline = time.monotonic() + 15
+    while set(marked_processes(mark)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert marked_processes(mark) == [], "Dask's processes survived Ctrl-C"
+    # The same folder, fewer runs per cell (a shape-only change): what was written is kept.
+    _ok(cli("emulate", *args, "--runs", "2", "--quiet", "--out", str(out), env=env))
+    rows = [json.loads(line) for line in runs.read_text().splitlines()]
+    assert rows[: len(first)] == first and len(_rows(out)) >= 4

@@ -79,6 +79,7 @@ def _connect(executor: Executor, jobs: int, stack: ExitStack) -> Any:
                 security=True,  # temporary certificates: a private cluster
                 dashboard_address=None,
                 silence_logs=quiet,
+                preload=["tartarus_py.experiments.cluster_worker"],  # Ctrl-C is the sweep's
             )
         )
         return stack.enter_context(Client(cluster, set_as_default=False))
