@@ -89,7 +89,7 @@ def test_replays_forgeries_odd_ids_floods_and_forged_replies_change_nothing(tmp_
             s.declare_queryable(
                 f"tartarus/*/{what}", lambda q: q.reply(str(q.key_expr), b"\x00" * 40)
             )
-            for what in ("spec", "topo")
+            for what in ("spec", "topo/*")
         ]
         evil.tried += ["forged spec reply", "forged topology reply"]
         proc = cli(
@@ -120,7 +120,7 @@ def test_replays_forgeries_odd_ids_floods_and_forged_replies_change_nothing(tmp_
         evil.attack("status as control", f"{root}/ctl", frame)
         for key, frame in control[:5]:
             evil.attack("replayed control (a beat, go)", key, frame)
-        evil.attack("data frame as topology", f"{root}/topo", data[0][1])
+        evil.attack("data frame as topology", f"{root}/topo/{node}", data[0][1])
         for odd in ("³", "99999999999", "-1", "abc", "6"):
             evil.attack(f"odd id {odd!r} in a status key", f"{root}/status/{odd}", status[0][1])
             evil.attack(f"odd id {odd!r} in an inbox key", f"{root}/node/0/rx/{odd}", data[0][1])

@@ -71,7 +71,7 @@ def test_frames_wait_in_order_answered_ones_first_and_control_wakes_the_loop():
                 # `source` by the interpreter); another node's inbox is never seen.
                 a.put(keys.rx(3, 7) + "x", b"odd")
                 a.put(keys.rx(4, 7), b"not ours")
-                a.put(keys.topo, b"epochs")
+                a.put(keys.topo(3), b"epochs")
                 assert _take(inbox, 2, seconds=1.0) == [(b"odd", -1)]
                 assert inbox.control() == ("topo", b"epochs")
             finally:

@@ -19,7 +19,7 @@ from conftest import cli
 from test_zenoh import _rows, _wait_alive, router, secure_files
 
 from tartarus_py.backends.zenoh.accounts import node_password
-from tartarus_py.backends.zenoh.control import ControlEnvelope, Epochs, Leave, Report
+from tartarus_py.backends.zenoh.control import ControlEnvelope, Leave, Report, Shares
 from tartarus_py.backends.zenoh.join import ask, claim_id, fetch_spec
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
@@ -81,13 +81,13 @@ class Insider:
             self.s.put(self.keys.rx(dst, ME), f, congestion_control=zenoh.CongestionControl.BLOCK)
 
     def topology(self) -> tuple[int, set[int]]:
-        """The newest epoch the controller has published and ME's neighbours in it (any node
-        may ask the topology queryable)."""
-        for frame in ask(self.s, self.keys.topo, None, 5.0):
+        """The newest epoch the controller has published and ME's neighbours in it (ME may
+        ask for its own share)."""
+        for frame in ask(self.s, self.keys.topo(ME), None, 5.0):
             msg = self.codecs["topo"].decode(frame).msg
-            if isinstance(msg, Epochs) and msg.epochs:
-                newest = max(msg.epochs, key=lambda e: e.epoch)
-                return newest.epoch, set(newest.adj[ME])
+            if isinstance(msg, Shares) and msg.shares:
+                newest = max(msg.shares, key=lambda e: e.epoch)
+                return newest.epoch, set(newest.nbrs)
         raise AssertionError("no topology answer")
 
     def migrate(self, name: str, dst: int, epoch: int, ipkts: list[IPkt]) -> None:

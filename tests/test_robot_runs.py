@@ -388,11 +388,12 @@ def test_a_robot_joins_a_run_and_takes_its_id_from_the_controller(tmp_path, mark
 
 
 def test_a_robot_that_loses_its_brick_leaves_and_comes_back_under_way(tmp_path, marker):
-    """Issue 22: a robot whose brick is gone for good (after the body's retries) tells the
-    controller it leaves, ends in one line saying how to come back, and its id is free: the
-    same command with --run and --id brings it back while the run goes on. Its frames are
-    numbered above its former life's, so its peers take them (no `replay`); the row says
-    when it left and came back, and is not complete."""
+    """Issue 22: a robot whose brick fails for good (here its battery goes flat; a brick
+    silent past the body's retries fails the same way) tells the controller it leaves, ends
+    in one line saying how to come back, and its id is free: the same command with --run
+    and --id brings it back while the run goes on. Its frames are numbered above its former
+    life's, so its peers take them (no `replay`); the row says when it left and came back,
+    and is not complete."""
     _, env = marker
     env = {**env, "TARTARUS_SWARM_KEY": "ab" * 32}
     router = cli("router", "--listen", "tcp/127.0.0.1:0", env=env)
@@ -413,13 +414,14 @@ def test_a_robot_that_loses_its_brick_leaves_and_comes_back_under_way(tmp_path, 
         procs.append(first)
         assert first.stdout.readline().strip() == f"tartarus node: joined run {run} as node 2"
         time.sleep(4.0)  # the run is iterating
-        emu.close()  # the brick is gone: its device with it
+        # Its battery goes flat (the body reads it every 50 steps). A brick closed instead
+        # frees its pty's number, which another test's brick may take while this one's
+        # body retries: it would drive that brick.
+        emu.brick.battery_mv = 6000
         _, err = first.communicate(timeout=60)
-        # The body's warnings (the watchdog's stop, a stop the brick did not hear: each said
-        # once, where it was said every 50 ms), then the one line it ends with.
-        *warnings, last = err.splitlines()
-        assert first.returncode == 2 and len(warnings) <= 2, err
-        assert last.startswith("tartarus node: error: the brick stopped answering"), err
+        last = err.splitlines()[-1]
+        assert first.returncode == 2 and err.count("\n") <= 3, err  # and the watchdog's warning
+        assert last.startswith("tartarus node: error: battery at 6000 mV, below 6500 mV"), err
         assert f"node 2 left run {run}" in last and f"--run {run} --id 2" in last, err
         emu2 = Emulator(time_scale=10)  # the robot with a fresh battery
         again = cli(*robot, "--nxt-device", emu2.path, "--run", run, "--id", "2", env=env)
@@ -434,12 +436,12 @@ def test_a_robot_that_loses_its_brick_leaves_and_comes_back_under_way(tmp_path, 
             _end(proc)
         _end(router)
         for e in (emu, emu2):
-            if e is not None and not e._stop:
+            if e is not None:
                 e.close()
     row = _row(out)
     assert row["dead_nodes"] == [] and row["nodes_left"] == {}
     (back,) = row["rejoined"]
-    assert back["node"] == 2 and "stopped answering" in back["reason"]
+    assert back["node"] == 2 and "battery at 6000 mV" in back["reason"]
     assert 0 < back["left_t"] < back["back_t"] < 100
     assert not row["complete"] and any("node 2 left at" in w for w in row["incomplete"])
     assert "replay" not in row["rejected"], row["rejected"]

@@ -372,7 +372,8 @@ def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path,
             denied = [
                 "tartarus/r1/node/0/now/2",  # ... as if from node 2
                 "tartarus/r1/ctl",  # control and topology: the controller's
-                "tartarus/r1/topo",
+                "tartarus/r1/topo/1",
+                "tartarus/r1/topo/0",
                 "tartarus/r1/status/2",  # another node's keys
                 "tartarus/r1/report/0",
                 "tartarus/r1/node/0/rx/2",  # a frame in node 0's inbox as if from node 2
@@ -382,6 +383,21 @@ def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path,
                 node.put(key, b"x")
             watcher.put("tartarus/r1/status/3", b"x")  # an account that is no node: nothing
             ctl.put("tartarus/r1/ctl", b"y")  # the controller may
+            # A node hears its own share of the topology, and no other node's (topology.py).
+            heard: queue.SimpleQueue = queue.SimpleQueue()
+            shares = [
+                node.declare_subscriber(
+                    f"tartarus/r1/topo/{i}", lambda x: heard.put(str(x.key_expr))
+                )
+                for i in (0, 1)
+            ]
+            time.sleep(0.3)
+            for i in (0, 1):
+                ctl.put(f"tartarus/r1/topo/{i}", b"t")
+            time.sleep(0.5)
+            assert [heard.get() for _ in range(heard.qsize())] == ["tartarus/r1/topo/1"]
+            for d in shares:
+                d.undeclare()
             # A node cannot answer the run's queries, nor declare another node's token.
             forged = node.declare_queryable(
                 "tartarus/r1/spec", lambda q: q.reply("tartarus/r1/spec", b"forged")
@@ -403,7 +419,9 @@ def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path,
         keys = []
         while not got.empty():
             keys.append(got.get())
-        assert sorted(keys) == sorted([*allowed, "tartarus/r1/ctl"])
+        assert sorted(keys) == sorted(
+            [*allowed, "tartarus/r1/ctl", "tartarus/r1/topo/0", "tartarus/r1/topo/1"]
+        )
         # A whole run through it, every node process logged in as its own account.
         rc, err = _emulate(
             env,
@@ -544,14 +562,8 @@ def test_a_spec_naming_an_unknown_experiment_is_one_line_and_exit_2(tmp_path, ma
     refuses it in one line, whatever else the controller says."""
     import msgspec
 
-    from tartarus_py.backends.zenoh.control import (
-        CONTROLLER,
-        Channels,
-        Epoch,
-        Epochs,
-        Spec,
-        spec_codec,
-    )
+    from tartarus_py.backends.zenoh.control import CONTROLLER, Channels, Epoch, Spec, spec_codec
+    from tartarus_py.backends.zenoh.topology import shares_of
     from tartarus_py.core.codec import run_key
 
     _, env = marker
@@ -567,7 +579,7 @@ def test_a_spec_naming_an_unknown_experiment_is_one_line_and_exit_2(tmp_path, ma
         with open_session(client_config(ZenohSettings(), loc), joining=loc) as s:
             answers = {
                 "spec": spec_codec(key, "r1").seal(ControlEnvelope(CONTROLLER, 1, spec)),
-                "topo": plane.seal("topo", Epochs(epochs=[Epoch(epoch=0, adj=[[1], [0]])])),
+                "topo/0": plane.seal("topo", shares_of(0, [Epoch(epoch=0, adj=[[1], [0]])])),
             }
             qs = [
                 s.declare_queryable(

@@ -80,24 +80,27 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
 
     The controller (`controller`, and the launcher itself, which is the router) may do
     anything. Node i (`<node_prefix>-<i>`) may put only on keys that name it as the sender
-    (its frames in any inbox, its status, its report), listen only on its own inbox and on
-    control and topology, declare only its own token, and ask the spec, topology and join
-    queryables. A host agent (`host-<name>`) may only offer under its own name and hear what
-    is said to it; a chained router (`router-<name>`) carries its clients' frames and is
-    trusted as the controller is. Any other user may only listen to control, topology and the
-    controller's snapshots and ask those queryables (an observer, or a node that has not
-    logged in as its own account). Nothing else, and not the admin space, is open to anyone
-    but the controller.
+    (its frames in any inbox, its status, its report), listen only on its own inbox, its own
+    share of the topology and control, declare only its own token, and ask the spec, its
+    own topology and the join queryables. A host agent (`host-<name>`) may only offer under
+    its own name and hear what is said to it; a chained router (`router-<name>`) carries its
+    clients' frames and is trusted as the controller is. Any other user may only listen to
+    control, every node's topology and the controller's snapshots and ask those queryables
+    (an observer, or a node that has not logged in as its own account). Nothing else, and
+    not the admin space, is open to anyone but the controller.
     """
     t = "tartarus/*"
     shared = [
-        _rule("ask", "ingress", ["query"], [f"{t}/spec", f"{t}/topo", f"{t}/join"]),
+        _rule("ask", "ingress", ["query"], [f"{t}/spec", f"{t}/join"]),
         # Anyone may listen to the controller's snapshots (an observer: watch.py); nobody but
         # the controller may put there, as on ctl and topo.
-        _rule("listen", "ingress", ["declare_subscriber"], [f"{t}/ctl", f"{t}/topo", f"{t}/watch"]),
-        _rule("hear", "egress", ["put"], [f"{t}/ctl", f"{t}/topo", f"{t}/watch"]),
+        _rule("listen", "ingress", ["declare_subscriber"], [f"{t}/ctl", f"{t}/watch"]),
+        _rule("hear", "egress", ["put"], [f"{t}/ctl", f"{t}/topo/*", f"{t}/watch"]),
         _rule(
-            "answers", "egress", ["reply"], [f"{t}/spec", f"{t}/topo", f"{t}/join", f"{t}/join/*"]
+            "answers",
+            "egress",
+            ["reply"],
+            [f"{t}/spec", f"{t}/topo/*", f"{t}/join", f"{t}/join/*"],
         ),
         # What exists (subscribers, queryables): a publisher's matching needs to know.
         _rule(
@@ -135,7 +138,8 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
                   [f"{t}/node/*/rx/{i}", f"{t}/node/*/now/{i}", f"{t}/status/{i}",
                    f"{t}/report/{i}"]),
             _rule(f"n{i}-sub", "ingress", ["declare_subscriber"],
-                  [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*"]),
+                  [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*", f"{t}/topo/{i}"]),
+            _rule(f"n{i}-topo", "ingress", ["query"], [f"{t}/topo/{i}"]),  # its own share
             _rule(f"n{i}-token", "ingress", ["liveliness_token"], [f"{t}/alive/{i}"]),
             _rule(f"n{i}-join", "ingress", ["query"], [f"{t}/join/{i}"]),  # claims its own id
             _rule(f"n{i}-inbox", "egress", ["put"], [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*"]),
@@ -149,10 +153,18 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
                 "subjects": [f"s-{user}"],
             }
         )
-    if guests:
+    if guests:  # an observer, or a node without an account of its own: any node's share
+        seen = [
+            _rule("g-topo", "ingress", ["declare_subscriber", "query"], [f"{t}/topo/*"]),
+        ]
+        rules += seen
         subjects.append({"id": "guests", "usernames": guests})
         policies.append(
-            {"id": "p-guests", "rules": [r["id"] for r in shared], "subjects": ["guests"]}
+            {
+                "id": "p-guests",
+                "rules": [r["id"] for r in (*shared, *seen)],
+                "subjects": ["guests"],
+            }
         )
     if trusted:
         rules.append(

@@ -34,13 +34,14 @@ __all__ = [
     "Control",
     "ControlEnvelope",
     "Epoch",
-    "Epochs",
     "Go",
     "Join",
     "Leave",
     "Quiesce",
     "Refused",
     "Report",
+    "Share",
+    "Shares",
     "Slot",
     "Spec",
     "Status",
@@ -83,16 +84,26 @@ class Beat(msgspec.Struct, frozen=True, tag="beat", forbid_unknown_fields=True):
 
 
 class Epoch(msgspec.Struct, frozen=True, tag="epoch", forbid_unknown_fields=True):
-    """Topology epoch `epoch`: adjacency lists of every node (it starts at epoch·R iterations)."""
+    """Topology epoch `epoch`: adjacency lists of every node (it starts at epoch·R iterations).
+    The controller's record; on the wire each node gets its own `Share` (topology.py)."""
 
     epoch: _Count
     adj: list[list[_Id]]
 
 
-class Epochs(msgspec.Struct, frozen=True, tag="epochs", forbid_unknown_fields=True):
-    """The controller's answer to a topology query: the epochs it has published."""
+class Share(msgspec.Struct, frozen=True, tag="share", forbid_unknown_fields=True):
+    """Node `node`'s neighbours in topology epoch `epoch`: all a node needs of an epoch to
+    send along its edges and to judge a frame by the epoch it was sent in."""
 
-    epochs: list[Epoch]
+    epoch: _Count
+    node: _Id
+    nbrs: Annotated[list[_Id], msgspec.Meta(max_length=100_000)]
+
+
+class Shares(msgspec.Struct, frozen=True, tag="shares", forbid_unknown_fields=True):
+    """The controller's answer to a node's topology query: its shares of recent epochs."""
+
+    shares: Annotated[list[Share], msgspec.Meta(max_length=64)]
 
 
 class Status(msgspec.Struct, frozen=True, tag="status", forbid_unknown_fields=True):
@@ -171,8 +182,8 @@ Control = (
     | Collect
     | Stop
     | Beat
-    | Epoch
-    | Epochs
+    | Share
+    | Shares
     | Status
     | Leave
     | Report

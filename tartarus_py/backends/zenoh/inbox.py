@@ -51,7 +51,7 @@ class Inbox:
             self.fifo,
             session.declare_subscriber(keys.prompt_inbox(me), direct(self._on_prompt)),
         ]
-        for tag, key in zip(control, (keys.ctl, keys.topo), strict=True):
+        for tag, key in zip(control, (keys.ctl, keys.topo(me)), strict=True):
             self.subs.append(session.declare_subscriber(key, direct(self._on_control(tag))))
 
     # --- the loop's side -------------------------------------------------------------------

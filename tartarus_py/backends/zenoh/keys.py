@@ -4,7 +4,8 @@ tartarus/<run>/node/<id>/rx/<src>  node <id>'s inbox, frames from node <src>: it
                                    broadcasts and unicasts (a node listens on .../rx/*)
 tartarus/<run>/node/<id>/now/<src> the same for frames <id> answers at once (a hello: they
                                    wake the node; inbox.py)
-tartarus/<run>/topo                topology epochs (controller only; also a queryable)
+tartarus/<run>/topo/<id>           node <id>'s share of each topology epoch (controller only;
+                                   also a queryable, which node <id> alone may ask)
 tartarus/<run>/ctl                 go / quiesce / collect / stop / beat (controller only)
 tartarus/<run>/status/<id>         a node's signed readiness, heartbeat, solved / hosted changes
 tartarus/<run>/report/<id>         a node's final counters
@@ -46,7 +47,7 @@ class Keys:
             raise ValueError(f"run id {run!r} must be 1-64 letters, digits, '.', '_' or '-'")
         self.run = run
         self.root = f"tartarus/{run}"
-        self.topo = f"{self.root}/topo"
+        self.topo_all = f"{self.root}/topo/*"
         self.ctl = f"{self.root}/ctl"
         self.status_all = f"{self.root}/status/*"
         self.report_all = f"{self.root}/report/*"
@@ -55,6 +56,10 @@ class Keys:
         self.join = f"{self.root}/join"
         self.watch = f"{self.root}/watch"
         self.join_ids = f"{self.root}/join/*"
+
+    def topo(self, node: int) -> str:
+        """Node `node`'s share of the topology epochs."""
+        return f"{self.root}/topo/{node}"
 
     def join_as(self, node: int) -> str:
         """Where a node claims id `node` (under node accounts only node-<id> may ask)."""

@@ -22,7 +22,7 @@ from typing import Any
 
 import zenoh
 
-from tartarus_py.backends.zenoh.control import AHEAD, Epoch
+from tartarus_py.backends.zenoh.control import AHEAD, Share
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.core.replay import ReplayWindow
 
@@ -48,13 +48,12 @@ class Links:
         self.prompt_inboxes: dict[int, Any] = {}  # ... of our frames it answers at once
         self.window = ReplayWindow()
 
-    def add(self, epochs: list[Any]) -> None:
-        """Learn epochs (from the controller's publication or query answer)."""
-        for ep in epochs:
-            if isinstance(ep, Epoch) and self.me < len(ep.adj):
-                nbrs = ep.adj[self.me]
-                self.adj[ep.epoch] = frozenset(nbrs)
-                self.sorted_adj[ep.epoch] = tuple(sorted(nbrs))
+    def add(self, shares: list[Any]) -> None:
+        """Learn our shares of epochs (the controller's publications or query answers)."""
+        for sh in shares:
+            if isinstance(sh, Share) and sh.node == self.me:
+                self.adj[sh.epoch] = frozenset(sh.nbrs)
+                self.sorted_adj[sh.epoch] = tuple(sorted(sh.nbrs))
         for old in sorted(self.adj)[:-KEEP_EPOCHS]:
             del self.adj[old], self.sorted_adj[old]
 

@@ -36,9 +36,9 @@ from tartarus_py.backends.zenoh.accounts import account_id
 from tartarus_py.backends.zenoh.control import (
     Channels,
     Collect,
-    Epochs,
     Go,
     Quiesce,
+    Shares,
     Status,
     Stop,
 )
@@ -358,13 +358,13 @@ class NodeDriver:
     def _on_topo(self, frame: bytes) -> None:
         msg = self._control("topo", frame)
         if msg is not None:
-            self.links_.add(msg.epochs if isinstance(msg, Epochs) else [msg])
+            self.links_.add(msg.shares if isinstance(msg, Shares) else [msg])
 
     def _query_topology(self, timeout: float) -> None:
-        for frame in ask(self.session, self.keys.topo, None, timeout):
+        for frame in ask(self.session, self.keys.topo(self.me), None, timeout):
             msg = self._control("topo", frame)
-            if isinstance(msg, Epochs):
-                self.links_.add(msg.epochs)
+            if isinstance(msg, Shares):
+                self.links_.add(msg.shares)
 
     def _epoch(self) -> int:
         """The epoch to send in: the current one by the clock, or the newest known before it."""

@@ -33,7 +33,6 @@ from tartarus_py.backends.zenoh.control import (
     Channels,
     ControlEnvelope,
     Epoch,
-    Epochs,
     Go,
     Leave,
     Report,
@@ -59,6 +58,7 @@ from tartarus_py.backends.zenoh.record import run_record
 from tartarus_py.backends.zenoh.reports import ReportBook
 from tartarus_py.backends.zenoh.session import ZenohError, direct
 from tartarus_py.backends.zenoh.statuses import StatusBook
+from tartarus_py.backends.zenoh.topology import share_frames, shares_of
 from tartarus_py.backends.zenoh.watch import WATCH_S, snapshot
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.experiment import Experiment, build_topology
@@ -70,6 +70,7 @@ __all__ = ["ZenohRun"]
 _STOP_S = 5.0  # every child is joined or killed within this after a run ends
 _START_LEAD_S = 0.1
 BEAT_S = 0.5  # the controller's heartbeat on the control key
+_BLOCK = zenoh.CongestionControl.BLOCK
 PUMP_BUDGET = 5_000  # frames handled between two looks at the clock (a flood cannot stall us)
 QUEUE_MAX = 50_000  # frames waiting for the controller: more are dropped and counted
 STALL_S = 30.0  # past the cap, a node that shows no progress this long is waited for no more
@@ -148,9 +149,22 @@ class ZenohRun:
         return ep
 
     def _serve_topo(self, query: Any) -> None:
+        """A node asks for its shares of recent epochs, on its own key (zenoh thread)."""
+        asked = str(query.key_expr)
+        node = Keys.node_of(asked)
+        if node is None or node >= self.n:
+            return
         with self.lock:
             recent = [self.epochs[k] for k in sorted(self.epochs)[-(AHEAD + 2) :]]
-        query.reply(self.keys.topo, self._seal(Epochs(epochs=recent), "topo"))
+        query.reply(asked, self._seal(shares_of(node, recent), "topo"))
+
+    def _publish_epoch(self, ep: Epoch) -> None:
+        """Each node's share of epoch `ep` on its own key (topology.py)."""
+        for i, frame in share_frames(self.plane, ep.epoch, ep.adj):
+            try:
+                self.s.put(self.topo_keys[i], frame, congestion_control=_BLOCK)
+            except zenoh.ZError:  # no router at this moment: the node asks again
+                self.rejected["control-dropped"] += 1
 
     def _serve_spec(self, query: Any) -> None:
         spec = Spec(
@@ -184,11 +198,10 @@ class ZenohRun:
             self._add_epoch()
         block = zenoh.CongestionControl.BLOCK
         self.ctl_pub = s.declare_publisher(k.ctl, congestion_control=block)
-        self.topo_pub = s.declare_publisher(k.topo, congestion_control=block)
+        self.topo_keys = [zenoh.KeyExpr(k.topo(i)) for i in range(self.n)]
         self.decls += [
             self.ctl_pub,
-            self.topo_pub,
-            s.declare_queryable(k.topo, self._serve_topo),
+            s.declare_queryable(k.topo_all, self._serve_topo),
             s.declare_queryable(k.spec, self._serve_spec),
             s.declare_queryable(k.join, self._serve_join),
             s.declare_queryable(k.join_ids, self._serve_join),
@@ -294,7 +307,7 @@ class ZenohRun:
             # Epoch e starts at e·R; publish e+AHEAD when e starts, so that a node whose queue
             # lags still subscribes to its new neighbours before they send to it.
             while now >= (len(self.epochs) - AHEAD) * p.rewire_every:
-                self._put(self.topo_pub, self._add_epoch(), "topo")
+                self._publish_epoch(self._add_epoch())
             if now > p.iterations - 1 and not self.slots.over:
                 with self.lock:
                     self.slots.over = True  # a node back now would run no iteration
