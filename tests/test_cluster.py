@@ -64,6 +64,17 @@ def test_dask_takes_sim_runs_that_write_nothing_beside_the_results(extra, said):
         SweepConfig(executor="dask", **extra)
 
 
+def test_dask_not_installed_is_one_line_saying_what_to_install(monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    gone = lambda name, *a: None if name == "distributed" else real(name, *a)  # noqa: E731
+    monkeypatch.setattr(importlib.util, "find_spec", gone)
+    with pytest.raises(ConfigError, match=r"needs distributed, not installed here: pip install"):
+        SweepConfig(executor="dask")
+    assert SweepConfig(executor="pool").executor == "pool"
+
+
 def test_a_bad_executor_on_the_command_line_exits_2_with_one_line(tmp_path):
     proc = cli("emulate", "--executor", "dask=tcp://10.1.2.3:8786", "--out", str(tmp_path / "o"))
     _, err = proc.communicate(timeout=60)

@@ -61,15 +61,15 @@ def test_under_way_only_a_dead_kept_id_comes_back_and_only_so_often():
         answer = claim(node, dead)
         assert isinstance(answer, Refused) and why in answer.reason, (node, answer)
     assert book.answer(Join(node=-1, claim=False), alive, (3,)) == Slot(run="r1", node=-1)
-    assert claim(3, (3,)) == Slot(run="r1", node=3)
+    assert claim(3, (3,)) == Slot(run="r1", node=3, late=True)
     assert "being joined" in claim(3, (3,)).reason  # one claim at a time
     assert book.arrived(3) and not book.arrived(3)  # a rejoin, once
     for _ in range(MAX_REJOINS - 1):
         book.claims.clear()  # as if CLAIM_S had passed
-        assert claim(-1, (3,)) == Slot(run="r1", node=3)
+        assert claim(-1, (3,)) == Slot(run="r1", node=3, late=True)
     book.claims.clear()
     assert f"come back {MAX_REJOINS} times" in claim(3, (3,)).reason
-    assert claim(2, (2,)) == Slot(run="r1", node=2)
+    assert claim(2, (2,)) == Slot(run="r1", node=2, late=True)
     book.claims.clear()
     book.over = True
     assert "is ending" in claim(2, (2,)).reason

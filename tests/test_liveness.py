@@ -43,6 +43,11 @@ def test_a_robot_riding_out_a_bluetooth_stall_is_not_taken_for_gone():
     assert GONE_GRACE_S > GIVE_UP_S
     hb = _beats({0: 0.2, 1: 0.3, 2: 0.25, 9: GIVE_UP_S})
     assert _silent(hb, here={0, 1, 2}) == {}
+    # ... in the middle of a long iteration (a robot's evaluation of 3 s), on top of it.
+    slow = Heartbeats(period=3.0)
+    for node, silence in {0: 0.2, 1: 0.3, 2: 0.25, 9: GIVE_UP_S + 3.0}.items():
+        slow.beat(node, 100.0 - silence)
+    assert _silent(slow, here={0, 1, 2}) == {}
 
 
 def test_nodes_still_heard_keep_a_collect_waiting_and_silent_ones_do_not():

@@ -386,17 +386,25 @@ def test_the_acl_denies_by_default_and_binds_each_node_to_its_own_keys(tmp_path,
             # A node hears its own share of the topology, and no other node's (topology.py).
             heard: queue.SimpleQueue = queue.SimpleQueue()
             shares = [
-                node.declare_subscriber(
-                    f"tartarus/r1/topo/{i}", lambda x: heard.put(str(x.key_expr))
-                )
-                for i in (0, 1)
-            ]
+                node.declare_subscriber(key, lambda x: heard.put(str(x.key_expr)))
+                for key in ("tartarus/r1/topo/0", "tartarus/r1/topo/1", "tartarus/r1/topo/*",
+                            "tartarus/r1/**")
+            ]  # fmt: skip
+            answers = ctl.declare_queryable(
+                "tartarus/r1/topo/*", lambda q: q.reply(str(q.key_expr), b"share")
+            )
             time.sleep(0.3)
             for i in (0, 1):
                 ctl.put(f"tartarus/r1/topo/{i}", b"t")
             time.sleep(0.5)
-            assert [heard.get() for _ in range(heard.qsize())] == ["tartarus/r1/topo/1"]
-            for d in shares:
+            # (its own share reaches each of its subscriptions that match it; no other's does)
+            assert {heard.get() for _ in range(heard.qsize())} == {"tartarus/r1/topo/1"}
+            asked = {
+                i: [r for r in node.get(f"tartarus/r1/topo/{i}", timeout=0.5) if r.ok]
+                for i in (0, 1)
+            }
+            assert len(asked[1]) == 1 and asked[0] == []  # its own share only
+            for d in (*shares, answers):
                 d.undeclare()
             # A node cannot answer the run's queries, nor declare another node's token.
             forged = node.declare_queryable(

@@ -64,6 +64,17 @@ def parse_executor(text: str, flag: str = "--executor") -> Executor:
 def check_executor(text: str, backend: str, trace: bool, what: str = "runs") -> Executor:
     """The executor of a set of runs, refused in one line where it cannot take them."""
     ex = parse_executor(text)
+    if ex.kind == "dask":
+        import importlib.util
+
+        # A private cluster's TLS certificates are made with cryptography.
+        need = ("distributed", "cryptography") if not ex.address else ("distributed",)
+        missing = [m for m in need if importlib.util.find_spec(m) is None]
+        if missing:
+            raise ConfigError(
+                f"--executor {text} needs {' and '.join(missing)}, not installed here: "
+                "pip install 'tartarus-py[cluster]'"
+            )
     if ex.kind == "dask" and backend != "sim":
         raise ConfigError(
             "--executor dask takes sim runs: a zenoh run is a swarm of processes already "

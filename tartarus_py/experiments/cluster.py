@@ -176,13 +176,20 @@ def run_dask(
                 batch = finished.next_batch(block=False)
                 if not batch:
                     time.sleep(_POLL_S / 5)
+                lost: list[WorkerDied] = []  # said after the batch's good results are kept
                 for fut in batch:
                     pending.discard(fut)
                     try:
-                        text = fut.result()
+                        result = _decode(fut.result())
+                    except WorkerDied as exc:
+                        lost.append(exc)
+                        continue
                     except Exception as exc:  # noqa: BLE001 - KilledWorker, a lost scheduler
-                        raise WorkerDied(f"a run was lost on the cluster: {exc}") from None
-                    yield futures[fut], _decode(text)
+                        lost.append(WorkerDied(f"a run was lost on the cluster: {exc}"))
+                        continue
+                    yield futures[fut], result
+                if lost:
+                    raise lost[0]
                 if time.monotonic() - looked < _POLL_S:
                     continue
                 looked = time.monotonic()

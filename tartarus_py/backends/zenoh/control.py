@@ -163,10 +163,12 @@ class Join(msgspec.Struct, frozen=True, tag="join", forbid_unknown_fields=True):
 
 
 class Slot(msgspec.Struct, frozen=True, tag="slot", forbid_unknown_fields=True):
-    """The controller's answer to a join: the run, and the id granted (-1 for a probe)."""
+    """The controller's answer to a join: the run, and the id granted (-1 for a probe);
+    `late`: granted to a run under way, so the node comes back at the run's clock (lives.py)."""
 
     run: _Text
     node: Annotated[int, msgspec.Meta(ge=-1, le=2**31)]
+    late: bool = False
 
 
 class Refused(msgspec.Struct, frozen=True, tag="refused", forbid_unknown_fields=True):

@@ -108,13 +108,14 @@ def find_run(
     return runs[0]
 
 
-def claim_id(session: Any, swarm_key: bytes, keys: Keys, want: int, rejected: Counter[str]) -> int:
-    """The id the controller grants (`want`, or any free one for -1); refusals are errors."""
+def claim_id(session: Any, swarm_key: bytes, keys: Keys, want: int, rejected: Counter[str]) -> Slot:
+    """The slot the controller grants (`want`, or any free id for -1): its id, and whether
+    the run is under way (`late`); refusals are errors."""
     claim = Join(node=want, claim=True)
     key = keys.join_as(want) if want >= 0 else keys.join
     for m in _join(swarm_key, session, key, claim, 10.0, rejected):
         if isinstance(m, Slot) and m.node >= 0 and m.run == keys.run:
-            return m.node
+            return m
         if isinstance(m, Refused):
             raise ZenohError(m.reason)
     raise ZenohError(f"the controller of run {keys.run} did not answer the join")
@@ -178,6 +179,8 @@ class JoinSlots:
         """A Slot (granted, or -1 for a probe), a Refused, or None (a probe, nothing free).
         `alive`: the nodes whose readiness came; `dead`: those of them that died since."""
         run, now = self.run, time.monotonic()
+        # A claim that lapsed (no readiness within CLAIM_S) no longer stands for a return.
+        self.rejoining = {i for i in self.rejoining if now - self.claims.get(i, -CLAIM_S) < CLAIM_S}
         free = self._free(alive, dead, now)
         if not m.claim:
             return Slot(run=run, node=-1) if free else None
@@ -209,8 +212,9 @@ class JoinSlots:
         self.claims[node] = now
         if self.closed:
             self.rejoins[node] += 1
+        if node in dead:  # its node died or left: the one that claims it comes back
             self.rejoining.add(node)
-        return Slot(run=run, node=node)
+        return Slot(run=run, node=node, late=self.closed)
 
     def _free(self, alive: set[int], dead: Collection[int], now: float) -> list[int]:
         """Slots no node holds (none alive there, no recent claim); under way, only those
@@ -226,8 +230,8 @@ class JoinSlots:
         ]
 
     def arrived(self, node: int) -> bool:
-        """The node's readiness came: its claim is fulfilled. True if it comes back to a run
-        under way (a rejoin)."""
+        """The node's readiness came: its claim is fulfilled. True if it takes the place of
+        a node that died or left (a return)."""
         self.claims.pop(node, None)
         if node in self.rejoining:
             self.rejoining.discard(node)

@@ -14,10 +14,11 @@ from collections.abc import Callable, Collection, Iterator
 __all__ = ["GONE_GRACE_S", "HUNG_S", "PEERS", "RELATIVE", "Heartbeats"]
 
 GONE_GRACE_S = 20.0
-"""A node from elsewhere silent this long (router in reach, or 5 periods if longer) is dead.
-Longer than a robot's body takes to give up a silent brick (scenarios/nxt_body.py GIVE_UP_S,
-17.5 s), during which its node sends nothing: a Bluetooth stall it rides out is no death. A
-node that fails cleanly says so at once (lives.py `leave`)."""
+"""A node from elsewhere silent this long and two periods more (router in reach; or 5 periods
+if longer) is dead. Longer than a robot's body takes to give up a silent brick
+(scenarios/nxt_link.py GIVE_UP_S, 17.5 s) in the middle of an iteration, during which its node
+sends nothing: a Bluetooth stall it rides out is no death. A node that fails cleanly says so
+at once (lives.py `leave`)."""
 HUNG_S = 3.0  # a node started here silent this long (six heartbeats) is hung
 PEERS = 0.5  # ... and RELATIVE times longer than this quantile of its peers' silences
 RELATIVE = 4.0
@@ -29,6 +30,8 @@ class Heartbeats:
     def __init__(self, period: float, router_grace: float = 60.0) -> None:
         # An iteration (a robot's evaluation) may take a period: silence is judged against it.
         self.hung_s = max(HUNG_S, 5 * period)
+        # A robot is silent for an iteration and the body's retries on top of it.
+        self.gone_s = max(GONE_GRACE_S + 2 * period, self.hung_s)
         self.heard: dict[int, float] = {}
         self.router_grace = router_grace  # a router away this long is lost
         self.away_since: float | None = None
@@ -84,5 +87,5 @@ class Heartbeats:
                 # session.py); the run goes on without it.
                 if silence > self.hung_s:
                     yield i, True
-            elif silence > max(GONE_GRACE_S, self.hung_s):
+            elif silence > self.gone_s:
                 yield i, False

@@ -23,7 +23,9 @@ from tartarus_py.backends.zenoh.control import Leave, Status
 from tartarus_py.backends.zenoh.session import ZenohError
 from tartarus_py.core.node import StartsLate
 
-__all__ = ["Lives", "leave", "start_late"]
+__all__ = ["GO_AGAIN_S", "Lives", "leave", "start_late"]
+
+GO_AGAIN_S = 0.5  # a node back under way is sent go again this often until it has started
 
 
 class Lives:
@@ -34,6 +36,7 @@ class Lives:
         self.left: dict[int, str] = {}  # node -> the reason it gave when it last left
         self.rejoined: list[dict[str, Any]] = []  # {node, left_t, back_t, reason}, in order
         self.ipkts_lost = 0  # iPkts the dead held when they died
+        self.going: dict[int, float] = {}  # node back under way -> when it was last sent go
 
     def died(self, node: int, now: float, state: dict[int, Status], events: list[Any]) -> bool:
         """Book `node` dead at `now` (False if it was already): its last status no longer
@@ -58,9 +61,37 @@ class Lives:
         self.left[node] = reason
         self.died(node, now, state, events)
 
-    def back(self, node: int, now: float) -> None:
-        """`node`, dead, lives again from `now` (its readiness under a rejoin claim)."""
+    def heard(
+        self, node: int, msg: Status, first: bool, slots: Any, alive: set[int], now: Any, at: float
+    ) -> bool:
+        """A valid status of `node` (`first`: its first), heard at monotonic `at`, `now` the
+        run's clock (None before go), under the controller's lock. Books a readiness, and the
+        return of a node into the place of one that died or left: only on a readiness (a
+        status from before its go: not a former life's, late), and not once the run ends.
+        True when go is to be sent to it (again: until its statuses show it started)."""
+        ready = msg.t == 0 and msg.iterations == 0
+        if first or (ready and node in slots.rejoining):
+            alive.add(node)
+            if slots.arrived(node) and node in self.dead and not slots.over:
+                self.back(node, now)
+                if now is not None:
+                    self.going[node] = -GO_AGAIN_S
+        if node not in self.going:
+            return False
+        if not ready:
+            del self.going[node]  # it has started
+            return False
+        if at - self.going[node] < GO_AGAIN_S:
+            return False
+        self.going[node] = at
+        return True
+
+    def back(self, node: int, now: float | None) -> None:
+        """`node`, dead, lives again from `now` (None: before go, when nothing was missed)."""
         left_t = self.dead.pop(node)
+        if now is None:
+            self.left.pop(node, None)
+            return
         self.rejoined.append(
             {
                 "node": node,

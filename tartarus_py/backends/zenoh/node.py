@@ -53,6 +53,7 @@ from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_s
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter
+from tartarus_py.core.node import StartsLate
 from tartarus_py.core.record import NodeReport
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.trace import Recorder
@@ -81,6 +82,7 @@ class NodeDriver:
         self.t0: float | None = None
         self.period = 1.0
         self.quiesced = self.stopped = self.started = self.collect = False
+        self.late = False  # its id was granted to a run under way: it comes back (lives.py)
         self.reported: NodeReport | None = None  # the report, once made (it is made once)
         self.iterations = 0
         self.lag = 0.0
@@ -133,7 +135,8 @@ class NodeDriver:
         plan = self.experiment.plan
         if not a.launched:
             want = a.node if a.node >= 0 else account_id(a.zenoh, a.user)  # node-<i>: i
-            self.me = claim_id(s, key, self.keys, want, self.rejected)
+            slot = claim_id(s, key, self.keys, want, self.rejected)
+            self.me, self.late = slot.node, slot.late
             self.plane = Channels(self.run_key, self.me)
         if not 0 <= self.me < plan.nodes:
             raise ZenohError(f"node id {self.me} is not in run {run} (0..{plan.nodes - 1})")
@@ -144,6 +147,11 @@ class NodeDriver:
             self.node = self.experiment.build_node(self.me, seeds, a.local)
         except Exception as exc:  # noqa: BLE001 - a body that cannot start, say: one line
             raise ZenohError(f"node {self.me} cannot start: {exc}") from None
+        if self.late and not isinstance(self.node, StartsLate):
+            raise ZenohError(  # its iPkts, say, are launched as it is built: twice, now
+                f"run {run} is under way, and a node of experiment {spec.experiment} cannot "
+                "come back to it"
+            )
         self.timing = np.random.default_rng(seeds.timing[self.me])
         wire = self.experiment.wire
         self.acc = Accounting(plan.nodes, plan.counting, wire.kinds)
@@ -343,10 +351,10 @@ class NodeDriver:
             # step of the wall clock (NTP, a user) neither bursts nor stalls iterations.
             self.t0, self.period = time.monotonic() + (msg.t0 - time.time()), msg.period
             self.next_at = float(self.timing.random())  # start phase, as in the sim backend
-            if self.now() > 1.0:  # a node that comes back to a run under way (lives.py)
-                start_late(self, self.now())
             self.interp.active = True
             self.meter.start()
+            if self.late:  # it comes back to a run under way (lives.py)
+                start_late(self, max(0.0, self.now()))
         elif isinstance(msg, Quiesce):
             self.quiesced = True
             self.interp.active = False

@@ -310,7 +310,7 @@ class ZenohRun:
                 self._publish_epoch(self._add_epoch())
             if now > p.iterations - 1 and not self.slots.over:
                 with self.lock:
-                    self.slots.over = True  # a node back now would run no iteration
+                    self.slots.over = True  # a node back now would run at most an iteration
             self._pump(0.01)
             self._check_nodes()
             if self.beats.router_lost:  # nobody can be told or heard: the run is broken
@@ -365,14 +365,13 @@ class ZenohRun:
         if isinstance(msg, Status) and msg.t > self._now() + self.ahead:
             self.rejected["status-time"] += 1  # a time the run's clock has not reached
         elif isinstance(msg, Status) and msg.node == node:
-            if self.beats.beat(node, time.monotonic()) or node in self.slots.rejoining:
-                with self.lock:
-                    self.alive.add(node)
-                    back = self.slots.arrived(node) and node in self.dead
-                    if back:  # a node from elsewhere, come back under way (lives.py)
-                        self.lives.back(node, self._now())
-                if back:
-                    self._put(self.ctl_pub, Go(t0=self.t0, period=self.plan.period))
+            at = time.monotonic()
+            first = self.beats.beat(node, at)
+            now = self._now() if self.t0 is not None else None
+            with self.lock:  # a readiness, or a node back under way (lives.py)
+                go = self.lives.heard(node, msg, first, self.slots, self.alive, now, at)
+            if go:
+                self._put(self.ctl_pub, Go(t0=self.t0, period=self.plan.period))
             if msg.node not in self.dead:
                 self.statuses.take(msg, time.monotonic())
         elif isinstance(msg, Leave) and msg.node == node:
