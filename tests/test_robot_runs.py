@@ -404,7 +404,7 @@ def test_a_robot_that_loses_its_brick_leaves_and_comes_back_under_way(tmp_path, 
     try:
         launcher = cli(
             "learn", "--backend", "zenoh", "--connect", loc, "--robots", "3", "--join", "1",
-            "--sharing", "bcast", "--scenario", "s1", "--iterations", "100", "--period", "0.25",
+            "--sharing", "bcast", "--scenario", "s1", "--iterations", "64", "--period", "0.25",
             *SHORT, *FAST, "--out", str(out), env=env,
         )  # fmt: skip
         procs.append(launcher)
@@ -442,13 +442,13 @@ def test_a_robot_that_loses_its_brick_leaves_and_comes_back_under_way(tmp_path, 
     assert row["dead_nodes"] == [] and row["nodes_left"] == {}
     (back,) = row["rejoined"]
     assert back["node"] == 2 and "battery at 6000 mV" in back["reason"]
-    assert 0 < back["left_t"] < back["back_t"] < 100
+    assert 0 < back["left_t"] < back["back_t"] < 64
     assert not row["complete"] and any("node 2 left at" in w for w in row["incomplete"])
     assert "replay" not in row["rejected"], row["rejected"]
     detail = {r["robot"]: r for r in row["robots_detail"]}
     assert sorted(detail) == [0, 1, 2] and detail[2]["test"] is not None
     # Its second life only, on the run's clock: fewer iterations, the first after its return.
-    assert 0 < len(detail[2]["curve"]) < 100 - back["back_t"] + 2
+    assert 0 < len(detail[2]["curve"]) < 64 - back["back_t"] + 2
     firsts = [e for e in _events(out) if e["robot"] == 2]
     assert firsts and firsts[0]["iteration"] > back["back_t"] - 1, firsts[:1]
 

@@ -18,6 +18,7 @@ import json
 import logging
 import os
 import secrets
+import socket
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack
@@ -30,7 +31,7 @@ from tartarus_py.experiments.workers import WorkerDied
 
 __all__ = ["CONNECT_S", "NO_WORKER_S", "Probes", "run_dask"]
 
-CONNECT_S = 10.0  # a scheduler that does not answer within this is refused
+CONNECT_S = 5.0  # a scheduler that does not answer within this is refused (reached: a handshake)
 NO_WORKER_S = 60.0  # the sweep waits this long for a worker when it has none
 _POLL_S = 0.5
 _CLOSE_S = 10.0
@@ -95,6 +96,12 @@ def _connect(executor: Executor, jobs: int, stack: ExitStack) -> Any:
                 f"{where}: Dask's TLS settings give this client no {', '.join(unset)} "
                 f'({tls}*: docs/scaling.md, "Sweeps on a cluster")'
             )
+    host, _, port = executor.address.split("://", 1)[1].rpartition(":")
+    try:  # a port nobody listens on is said at once, where Dask retries until its timeout
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_S).close()
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        raise ConfigError(f"{where}: no Dask scheduler answers there ({why})") from None
     for name in ("distributed.client", "distributed.comm", "distributed.core"):
         logging.getLogger(name).setLevel(logging.CRITICAL)  # its own traceback: said in one line
     try:
