@@ -153,6 +153,23 @@ def cli(*args: str, env: dict[str, str] | None = None, **kw) -> subprocess.Popen
     )
 
 
+def ctrl_c_after_rows(
+    proc: subprocess.Popen, runs: Path, rows: int, wait: float, end: float
+) -> str:
+    """Ctrl-C a sweep (started with start_new_session) once `runs` holds `rows` lines, or
+    after `wait` s; its stderr once it has ended (killed past `end` s)."""
+    deadline = time.monotonic() + wait
+    while time.monotonic() < deadline and proc.poll() is None:
+        if runs.exists() and runs.read_bytes().count(b"\n") >= rows:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground group
+    try:
+        return proc.communicate(timeout=end)[1]
+    finally:
+        proc.kill()
+
+
 @pytest.fixture
 def marker():
     """(marker, env) for the processes a test starts; at its end none of them may be left

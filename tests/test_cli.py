@@ -6,7 +6,7 @@ import signal
 import time
 
 import pytest
-from conftest import cli, marked_env, marked_processes
+from conftest import cli, ctrl_c_after_rows, marked_env, marked_processes
 
 from tartarus_py.cli import main
 from tartarus_py.experiments.rows import comparable
@@ -191,16 +191,7 @@ def test_ctrl_c_leaves_complete_lines_and_the_same_command_resumes(tmp_path):
     args = [*LONG, "--out", str(out)]
     proc = cli(*args, env=env, start_new_session=True)
     runs = out / "runs.jsonl"
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and proc.poll() is None:
-        if runs.exists() and runs.read_bytes().count(b"\n") >= 3:
-            break
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground group
-    try:
-        _, err = proc.communicate(timeout=15)
-    finally:
-        proc.kill()
+    err = ctrl_c_after_rows(proc, runs, 3, wait=60, end=15)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "resume" in err
     data = runs.read_bytes()

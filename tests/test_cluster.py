@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import certificates, cli, marked_processes
+from conftest import certificates, cli, ctrl_c_after_rows, marked_processes
 
 from tartarus_py.config import ConfigError, SweepConfig
 from tartarus_py.config.executor import Executor, parse_executor
@@ -301,16 +301,7 @@ def test_ctrl_c_on_a_local_dask_cluster_leaves_complete_lines_and_no_process(tmp
     proc = cli("emulate", *args, "--runs", "20", "--quiet", "--out", str(out), env=env,
                start_new_session=True)  # fmt: skip
     runs = out / "runs.jsonl"
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and proc.poll() is None:
-        if runs.exists() and runs.read_bytes().count(b"\n") >= 3:
-            break
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does: the whole foreground group
-    try:
-        _, err = proc.communicate(timeout=30)
-    finally:
-        proc.kill()
+    err = ctrl_c_after_rows(proc, runs, 3, wait=90, end=30)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "resume" in err, err
     data = runs.read_bytes()
