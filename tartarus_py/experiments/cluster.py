@@ -68,7 +68,7 @@ def _probe(fn: Any, item: Any) -> str:
 def _connect(executor: Executor, jobs: int, stack: ExitStack) -> Any:
     from distributed import Client, LocalCluster
 
-    quiet = logging.ERROR
+    quiet = logging.CRITICAL  # its processes' logs (workers: cluster_worker.py)
     if not executor.address:
         n = jobs or os.cpu_count() or 1
         cluster = stack.enter_context(
@@ -80,7 +80,7 @@ def _connect(executor: Executor, jobs: int, stack: ExitStack) -> Any:
                 security=True,  # temporary certificates: a private cluster
                 dashboard_address=None,
                 silence_logs=quiet,
-                preload=["tartarus_py.experiments.cluster_worker"],  # Ctrl-C is the sweep's
+                preload=["tartarus_py.experiments.cluster_worker"],  # Ctrl-C, logs: the sweep's
             )
         )
         return stack.enter_context(Client(cluster, set_as_default=False))
