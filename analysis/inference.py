@@ -256,9 +256,24 @@ def versus_control(
 
 
 def _tau(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Kendall's τ of each resample (rows of x and y)."""
+    """Kendall's τ-b of each resample (rows of x and y), as scipy's `kendalltau` gives it, to
+    the bit: its pair counts are integers, taken here over sign matrices for many resamples at
+    once (one scipy call per resample was 2,000 calls per interval)."""
     x2, y2 = np.atleast_2d(x), np.atleast_2d(y)
-    return np.array([stats.kendalltau(u, v).statistic for u, v in zip(x2, y2, strict=True)])
+    out = np.empty(len(x2))
+    step = max(1, 2_000_000 // max(1, x2.shape[1] ** 2))  # resamples per block: a few MB
+    for at in range(0, len(x2), step):
+        sx = np.sign(x2[at : at + step, :, None] - x2[at : at + step, None, :]).astype(np.int8)
+        sy = np.sign(y2[at : at + step, :, None] - y2[at : at + step, None, :]).astype(np.int8)
+        # each unordered pair is counted twice (i, j) and (j, i): halve the exact sums
+        con_minus_dis = np.einsum("rij,rij->r", sx, sy, dtype=np.int64) // 2
+        untied_x = np.count_nonzero(sx, axis=(1, 2)) // 2  # scipy's tot - xtie
+        untied_y = np.count_nonzero(sy, axis=(1, 2)) // 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = con_minus_dis / np.sqrt(untied_x) / np.sqrt(untied_y)
+        tau = np.where((untied_x == 0) | (untied_y == 0), np.nan, np.clip(tau, -1.0, 1.0))
+        out[at : at + step] = tau
+    return out
 
 
 def trend(

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import stats
 
 from tartarus_py.analysis import inference
 
@@ -64,6 +65,21 @@ def test_a_trend_is_kendalls_tau():
     assert o.effect < -0.5 and o.p < 0.01
     assert inference.trend(xs, falling, "greater", boot=200).p > 0.5
     assert inference.trend([1, 1, 1], [1, 2, 3], "less").p is None  # one level: no trend
+
+
+ranks = st.lists(st.integers(0, 4).map(float), min_size=2, max_size=30)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(ranks, ranks), min_size=1, max_size=6))
+def test_the_resampled_tau_is_scipys_to_the_bit(pairs):
+    # a trend's CI takes τ over thousands of resamples at once; ties (the factor's few levels),
+    # all-tied rows (scipy's nan) and sizes 2 to 30 all give scipy's float exactly
+    n = min(min(len(x), len(y)) for x, y in pairs)
+    xs = np.array([x[:n] for x, _ in pairs])
+    ys = np.array([y[:n] for _, y in pairs])
+    want = [stats.kendalltau(x, y).statistic for x, y in zip(xs, ys, strict=True)]
+    assert np.array_equal(inference._tau(xs, ys), np.array(want), equal_nan=True)
 
 
 # --- Hodges–Lehmann intervals, the other direction, families ------------------------------------

@@ -164,6 +164,7 @@ def test_a_regular_file_is_not_a_brick(tmp_path):
         NxtBody.connect(str(f), timeout=0.3)
 
 
+@pytest.mark.slow  # waits out the body's real timeouts and retries
 def test_a_brick_that_stops_answering_mid_run_is_a_clear_error(emu):
     body = NxtBody.connect(emu.path, period=0.0, timeout=0.3)
     body.step(0.5, 0.5)
@@ -297,6 +298,7 @@ def test_a_controller_killed_mid_drive_leaves_wheels_that_stop_within_one_limit(
     assert rolled <= hold + 0.05 * scale, f"wheels turned {rolled / scale:.2f} s after the kill"
 
 
+@pytest.mark.slow  # two seconds of driving at the brick's pace
 def test_reversing_follows_the_command_at_once(emu):
     with NxtBody.connect(emu.path) as body:
         body.reset()
@@ -431,6 +433,7 @@ def test_a_sensor_map_moves_sensors_and_takes_a_colour_sensor_for_light():
             parse_sensors(bad)
 
 
+@pytest.mark.slow  # waits out the body's real timeouts and retries
 def test_a_bluetooth_stall_is_ridden_out_by_reopening_the_link(emu):
     """Before: one stall over the read timeout ended the robot's run. Now the body reopens its
     link after 0.5, 1 and 2 s (RETRY_S) and carries on; a brick that stays silent is still

@@ -43,6 +43,7 @@ def test_a_page_that_rebinds_its_name_to_loopback_cannot_read_the_state(server):
     assert _host_ok("robot-lab:8750", "robot-lab")  # the name it was told to serve on
 
 
+@pytest.mark.slow  # waits out idle connections' timeouts
 def test_connections_beyond_the_bound_are_closed_not_given_threads(server):
     port = server.server_address[1]
     idle = [socket.create_connection(("127.0.0.1", port)) for _ in range(CONNECTIONS)]
