@@ -15,7 +15,6 @@ import statistics
 import time
 
 import numpy as np
-
 from scipy import stats
 
 from tartarus_py.analysis import inference
