@@ -143,7 +143,8 @@ def test_hosts_run_a_sweep_through_chained_routers_and_extra_agents_are_refused(
         run = cli(
             "emulate", "--backend", "zenoh", "--connect", top, "--hosts", "2", "--nodes", "6",
             "--runs", "2", "--schemes", "bcast,ipkt", "--ipkts", "2", "--until", "cap",
-            "--iterations", "40", "--quiet", "--out", str(out), env=env,
+            "--iterations", "40", "--quiet", "--out", str(out),
+            "--nodes-per-process", "2", env=env,  # packed on the hosts: 0-1, 2 | 3-4, 5
         )  # fmt: skip
         h1.wait_for("taken by")
         h2.wait_for("taken by")
@@ -161,6 +162,7 @@ def test_hosts_run_a_sweep_through_chained_routers_and_extra_agents_are_refused(
         assert r["complete"] and r["sends"] == r["receives"] > 0, r["incomplete"]
         assert sorted(r["hosts"]) == ["h1", "h2"]
         assert sorted(i for ns in r["hosts"].values() for i in ns) == list(range(6))
+        assert r["processes"] == 4 and r["evaluations"] == 6 * 40
 
 
 @pytest.mark.skipif(netns_reason() is not None, reason=str(netns_reason()))

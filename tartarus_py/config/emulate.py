@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from tartarus_py.config.executor import check_executor
 from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
-from tartarus_py.config.zenoh import ZenohSettings
+from tartarus_py.config.zenoh import ZenohSettings, check_packing
 from tartarus_py.core import plugins
 
 __all__ = ["SCHEMES", "RunParams", "SweepConfig", "parse_ipkts", "resolve_ipkts"]
@@ -139,6 +139,7 @@ class SweepConfig:
     def __post_init__(self) -> None:
         check_fields(self)
         check_executor(self.executor, self.backend, self.trace)
+        check_packing(self.zenoh, self.backend, tuple(self.nodes), "--nodes")
         for spec in self.ipkts:
             parse_ipkts(spec)
         if not self.nodes or not self.schemes:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from tartarus_py.config.executor import check_executor
 from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
-from tartarus_py.config.zenoh import ZenohSettings
+from tartarus_py.config.zenoh import ZenohSettings, check_packing
 from tartarus_py.core import plugins
 
 _BT = re.compile(r"^[0-9A-Fa-f]{2}(:[0-9A-Fa-f]{2}){5}$")
@@ -340,6 +340,7 @@ class LearnConfig:
         what = "runs" if self.body == "sim" else "runs of simulated bodies (--body sim)"
         check_executor(self.executor, self.backend, self.trace, what)
         k, join = self.params.robots, self.zenoh.join
+        check_packing(self.zenoh, self.backend, (k,), "--robots")
         if join > k:
             raise ConfigError(f"--join: {join} joining robots for a swarm of {k}")
         if join and self.backend != "zenoh":

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from tartarus_py.config.fields import ConfigError, check_fields, param
 
-__all__ = ["ZenohSettings", "private_file"]
+__all__ = ["ZenohSettings", "check_packing", "private_file"]
 
 
 # A zenoh endpoint as these commands use it: protocol/host:port (an IPv6 host in brackets), or
@@ -138,6 +138,13 @@ class ZenohSettings:
         lo=0,
         hi=10_000,
     )
+    nodes_per_process: int = param(
+        1,
+        "zenoh backend: nodes each node process hosts, over one zenoh session (docs/scaling.md, "
+        "'Packed node processes'); 1, the default, is one OS process per node",
+        lo=1,
+        hi=1000,
+    )
     cpu_parts: str = param(
         "off",
         "'on': each node process splits its CPU into logic, codec, zenoh and loop (results' "
@@ -154,6 +161,17 @@ class ZenohSettings:
 
     def __post_init__(self) -> None:
         check_fields(self)
+        if self.nodes_per_process > 1 and self.join:
+            raise ConfigError(
+                f"--nodes-per-process {self.nodes_per_process} with --join {self.join}: a node "
+                "that joins from elsewhere is a process of its own; pack only launched nodes"
+            )
+        if self.nodes_per_process > 1 and self.connect and self.acl == "on" and not self.hosts:
+            raise ConfigError(  # that router holds node-<i> accounts only (tartarus router)
+                f"--nodes-per-process {self.nodes_per_process} with --connect and --acl on: the "
+                "router there has no accounts for packed processes; pack on this launcher's "
+                "own router, or on host agents (--hosts)"
+            )
         if self.hosts and not self.connect:
             raise ConfigError("--hosts needs --connect ENDPOINT: the router the host agents reach")
         if self.connect:
@@ -182,3 +200,21 @@ class ZenohSettings:
                 object.__setattr__(self, name, value)
             elif not getattr(self, name) and os.environ.get(env):
                 object.__setattr__(self, name, os.environ[env])
+
+
+def check_packing(z: ZenohSettings, backend: str, sizes: tuple[int, ...], flag: str) -> None:
+    """--nodes-per-process K: on the zenoh backend only, and at most the smallest run's nodes
+    (`sizes`, given by `flag`)."""
+    k = z.nodes_per_process
+    if k == 1:
+        return
+    if backend != "zenoh":
+        raise ConfigError(
+            f"--nodes-per-process {k} needs --backend zenoh (it packs node processes)"
+        )
+    small = min(sizes, default=0)
+    if k > small:
+        raise ConfigError(
+            f"--nodes-per-process {k} is above the {small} nodes of the smallest run "
+            f"({flag} {small})"
+        )

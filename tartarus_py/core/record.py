@@ -108,6 +108,7 @@ class RunRecord:
     # twice was not conserved (a compromised node forked or forged it)
     ipkts_held: dict[int, list[int]] = field(default_factory=dict)
     hosts: dict[str, list[int]] = field(default_factory=dict)  # host agent -> its nodes (zenoh)
+    processes: int = 0  # node OS processes (zenoh; packed: fewer than nodes); 0 in sim
     router_lost: bool = False  # the controller lost its router for good: the run was cut short
     ipkts_lost: int = 0  # iPkts held by nodes that died
     nodes_left: dict[int, str] = field(default_factory=dict)  # dead node -> why it left (zenoh)

@@ -95,6 +95,7 @@ def build_row(
         "dead_nodes": sorted(record.dead_nodes),
         "hung_nodes": sorted(record.hung_nodes),
         "hosts": record.hosts,
+        "processes": record.processes,
         "ipkts_lost": record.ipkts_lost,
         "nodes_left": {str(k): v for k, v in sorted(record.nodes_left.items())},
         "rejoined": record.rejoined,

@@ -255,9 +255,10 @@ def zenoh_runs(fn: RunFn, z: ZenohSettings) -> Runs:
         from tartarus_py.backends.zenoh.launcher import ZenohLauncher
         from tartarus_py.experiments import resolve
 
-        nodes = max((_nodes(spec) for spec in todo), default=0)
+        sizes = sorted({_nodes(spec) for spec in todo})
+        nodes = max(sizes, default=0)
         with ZenohLauncher(
-            z, resolve=resolve, preload=PRELOAD, notify=waiting, nodes=nodes
+            z, resolve=resolve, preload=PRELOAD, notify=waiting, nodes=nodes, sizes=sizes
         ) as launcher:
             for i, spec in enumerate(todo):
                 yield i, fn(spec, launcher.run)

@@ -19,12 +19,19 @@ __all__ = [
     "node_account",
     "node_acl",
     "node_password",
+    "pack_account",
 ]
 
 
 def node_account(z: ZenohSettings, node: int) -> str:
     """The zenoh user of node `node`: `<node-user>-<id>` (default `node-<id>`)."""
     return f"{z.node_user or 'node'}-{node}"
+
+
+def pack_account(z: ZenohSettings, first: int, last: int) -> str:
+    """The zenoh user of a packed process hosting ids first..last: `<node-user>-<first>..<last>`
+    (a lone node's account when it hosts one)."""
+    return node_account(z, first) if first == last else f"{z.node_user or 'node'}-{first}..{last}"
 
 
 def account_id(z: ZenohSettings, user: str) -> int:
@@ -42,6 +49,7 @@ def node_password(master: str, account: str) -> str:
 
 
 _ACCOUNT = re.compile(r"^(?P<prefix>.+)-(?P<id>[0-9]{1,9})$")
+_PACK = re.compile(r"^(?P<prefix>.+)-(?P<first>[0-9]{1,9})\.\.(?P<last>[0-9]{1,9})$")
 
 
 def _rule(rid: str, flow: str, messages: list[str], keys: list[str]) -> dict[str, Any]:
@@ -75,6 +83,25 @@ def _host_rules(name: str) -> list[dict[str, Any]]:
     ]
 
 
+def _own_rules(name: str, ids: range) -> list[dict[str, Any]]:
+    """What the account of node ids `ids` (one, or a packed process's) may do: put only as
+    those senders, hear only their inboxes and shares, declare only their tokens."""
+    t = "tartarus/*"
+    each = lambda *forms: [f.format(t=t, i=i) for f in forms for i in ids]  # noqa: E731
+    return [
+        _rule(f"n{name}-put", "ingress", ["put"],
+              each("{t}/node/*/rx/{i}", "{t}/node/*/now/{i}", "{t}/status/{i}",
+                   "{t}/report/{i}")),
+        _rule(f"n{name}-sub", "ingress", ["declare_subscriber"],
+              each("{t}/node/{i}/rx/*", "{t}/node/{i}/now/*", "{t}/topo/{i}")),
+        _rule(f"n{name}-topo", "ingress", ["query"], each("{t}/topo/{i}")),  # its own shares
+        _rule(f"n{name}-token", "ingress", ["liveliness_token"], each("{t}/alive/{i}")),
+        _rule(f"n{name}-join", "ingress", ["query"], each("{t}/join/{i}")),  # claims its own id
+        _rule(f"n{name}-inbox", "egress", ["put"],
+              each("{t}/node/{i}/rx/*", "{t}/node/{i}/now/*")),
+    ]  # fmt: skip
+
+
 def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, Any]:
     """A deny-by-default access control (docs/zenoh.md, "The router's rules").
 
@@ -82,7 +109,8 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
     anything. Node i (`<node_prefix>-<i>`) may put only on keys that name it as the sender
     (its frames in any inbox, its status, its report), listen only on its own inbox, its own
     share of the topology and control, declare only its own token, and ask the spec, its
-    own topology and the join queryables. A host agent (`host-<name>`) may only offer under
+    own topology and the join queryables; a packed process (`<node_prefix>-<first>..<last>`)
+    may do so for each id it hosts, and no other. A host agent (`host-<name>`) may only offer under
     its own name and hear what is said to it; a chained router (`router-<name>`) carries its
     clients' frames and is trusted as the controller is. Any other user may only listen to
     control, every node's topology and the controller's snapshots and ask those queryables
@@ -129,21 +157,17 @@ def node_acl(controller: str, users: list[str], node_prefix: str) -> dict[str, A
             ids = [r["id"] for r in _host_rules(host)]
             policies.append({"id": f"p-{user}", "rules": ids, "subjects": [f"s-{user}"]})
             continue
-        if not m or m.group("prefix") != node_prefix:
+        p = _PACK.match(user)
+        if p and p.group("prefix") == node_prefix and int(p["first"]) <= int(p["last"]):
+            ids = range(int(p["first"]), int(p["last"]) + 1)  # a packed process (pack.py)
+            name = f"{p['first']}-{p['last']}"
+        elif m and m.group("prefix") == node_prefix:
+            ids = range(int(m["id"]), int(m["id"]) + 1)
+            name = m["id"]
+        else:
             guests.append(user)
             continue
-        i = int(m.group("id"))
-        own = [
-            _rule(f"n{i}-put", "ingress", ["put"],
-                  [f"{t}/node/*/rx/{i}", f"{t}/node/*/now/{i}", f"{t}/status/{i}",
-                   f"{t}/report/{i}"]),
-            _rule(f"n{i}-sub", "ingress", ["declare_subscriber"],
-                  [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*", f"{t}/topo/{i}"]),
-            _rule(f"n{i}-topo", "ingress", ["query"], [f"{t}/topo/{i}"]),  # its own share
-            _rule(f"n{i}-token", "ingress", ["liveliness_token"], [f"{t}/alive/{i}"]),
-            _rule(f"n{i}-join", "ingress", ["query"], [f"{t}/join/{i}"]),  # claims its own id
-            _rule(f"n{i}-inbox", "egress", ["put"], [f"{t}/node/{i}/rx/*", f"{t}/node/{i}/now/*"]),
-        ]  # fmt: skip
+        own = _own_rules(name, ids)
         rules += own
         subjects.append({"id": f"s-{user}", "usernames": [user]})
         policies.append(

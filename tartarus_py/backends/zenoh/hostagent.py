@@ -155,22 +155,29 @@ class HostAgent:
             if len(msg.nodes) > self.slots:
                 self.rejected["host-too-many"] += 1
                 return None
-            for i in msg.nodes:
-                self._start(msg.run, i)
+            k = msg.per_process
+            for a in range(0, len(msg.nodes), k):
+                self._start(msg.run, msg.nodes[a : a + k])
             print(
                 f"tartarus host: {self.name} started {len(msg.nodes)} nodes of run {msg.run}",
                 flush=True,
             )
         return None
 
-    def _start(self, run: str, node: int) -> None:
-        z = self.z
+    def _start(self, run: str, nodes: list[int]) -> None:
+        """One process for `nodes` (packed when more than one: pack.py). Behind this host's
+        chained router, which holds node accounts but no rules (docs/zenoh.md), a packed
+        process logs in as its first node."""
+        z, node = self.z, nodes[0]
         user, password = z.node_user or z.user, z.password
         if z.node_password:
             user = node_account(z, node)
             password = node_password(z.node_password, user)
         node_z = without_secrets(z)
-        args = NodeArgs(z.connect, run, node, self.key, self.resolve, node_z, user, password)
+        pack = tuple(nodes) if len(nodes) > 1 else ()
+        args = NodeArgs(
+            z.connect, run, node, self.key, self.resolve, node_z, user, password, pack=pack
+        )
         proc = self.ctx.Process(target=node_main, args=(args,), daemon=True, name=f"node-{node}")
         proc.start()
         self.procs[(run, node)] = proc

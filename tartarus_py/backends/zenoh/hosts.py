@@ -88,10 +88,11 @@ class Taken(msgspec.Struct, frozen=True, tag="taken", forbid_unknown_fields=True
 
 
 class Assign(msgspec.Struct, frozen=True, tag="assign", forbid_unknown_fields=True):
-    """Start nodes `nodes` of run `run`."""
+    """Start nodes `nodes` of run `run`, `per_process` of them in each process."""
 
     run: _Text
     nodes: list[Annotated[int, msgspec.Meta(ge=0, le=2**31)]]
+    per_process: Annotated[int, msgspec.Meta(ge=1, le=1000)] = 1
 
 
 class Release(msgspec.Struct, frozen=True, tag="release", forbid_unknown_fields=True):

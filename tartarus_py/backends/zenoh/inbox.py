@@ -26,7 +26,7 @@ import zenoh
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.session import direct
 
-__all__ = ["CONTROL_QUEUE", "DATA_QUEUE", "PROMPT_QUEUE", "Inbox"]
+__all__ = ["CONTROL_QUEUE", "DATA_QUEUE", "PROMPT_QUEUE", "Inbox", "wait_any"]
 
 DATA_QUEUE = 20_000  # frames the FIFO channel holds before zenoh's reader waits for the node
 PROMPT_QUEUE = 5_000  # answered frames waiting: more are dropped and counted (queue-full)
@@ -35,15 +35,23 @@ CONTROL_QUEUE = 1_000  # control frames waiting: more are dropped and counted (q
 
 class Inbox:
     """Node `me`'s FIFO channel, its queue of answered frames, its control queue (`ctl` and
-    `topo` frames, tagged with `control`'s two names), and the event that wakes its loop."""
+    `topo` frames, tagged with `control`'s two names), and the event that wakes its loop
+    (`wake`: one the nodes of a packed process share, pack.py)."""
 
-    def __init__(self, session: Any, keys: Keys, me: int, control: tuple[str, str]) -> None:
+    def __init__(
+        self,
+        session: Any,
+        keys: Keys,
+        me: int,
+        control: tuple[str, str],
+        wake: threading.Event | None = None,
+    ) -> None:
         self.dropped: Counter[str] = Counter()  # written by zenoh threads, under `lock`
         self.lock = threading.Lock()
         self.cq: deque[tuple[str, bytes]] = deque()
         self.pq: deque[tuple[bytes, int]] = deque()
         self.asleep = False  # the loop is (about to be) waiting on `_event`
-        self._event = threading.Event()
+        self._event = wake if wake is not None else threading.Event()
         self.fifo = session.declare_subscriber(
             keys.inbox(me), zenoh.handlers.FifoChannel(DATA_QUEUE)
         )
@@ -76,13 +84,7 @@ class Inbox:
 
     def wait(self, seconds: float) -> None:
         """Sleep until a control or answered frame comes, or `seconds` have passed."""
-        if seconds <= 0.0:
-            return
-        self.asleep = True  # before looking at the queues: a callback after this wakes us
-        if not (self.cq or self.pq):
-            self._event.wait(seconds)
-        self.asleep = False
-        self._event.clear()
+        wait_any([self], self._event, seconds)
 
     def close(self) -> None:
         """Undeclare the subscribers (each on its own: the session may be going)."""
@@ -117,3 +119,17 @@ class Inbox:
                 self._event.set()
 
         return on_sample
+
+
+def wait_any(inboxes: list[Inbox], event: threading.Event, seconds: float) -> None:
+    """Sleep until a control or answered frame comes to any of `inboxes` (which all set
+    `event`), or `seconds` have passed."""
+    if seconds <= 0.0:
+        return
+    for box in inboxes:
+        box.asleep = True  # before looking at the queues: a callback after this wakes us
+    if not any(box.cq or box.pq for box in inboxes):
+        event.wait(seconds)
+    for box in inboxes:
+        box.asleep = False
+    event.clear()

@@ -31,8 +31,9 @@ from typing import Any
 
 import zenoh
 
-from tartarus_py.backends.zenoh.accounts import node_account, node_password
+from tartarus_py.backends.zenoh.accounts import node_password, pack_account
 from tartarus_py.backends.zenoh.hosts import Assign, HostPool
+from tartarus_py.backends.zenoh.pack import pack_ranges
 from tartarus_py.backends.zenoh.run import ZenohRun
 from tartarus_py.backends.zenoh.session import (
     ZenohError,
@@ -79,10 +80,14 @@ class ZenohLauncher:
         preload: Sequence[str] = (),
         notify: Notify | None = None,
         nodes: int = 0,
+        sizes: Sequence[int] = (),
     ) -> None:
-        """`nodes`: the most nodes a run of this launcher has (its router's node accounts)."""
+        """`nodes`: the most nodes a run of this launcher has (its router's node accounts);
+        `sizes`: the runs' sizes, for the accounts of packed processes (--nodes-per-process)."""
         self.z = z
         self.nodes = nodes
+        k = z.nodes_per_process
+        self.packs = sorted({r for n in sizes or (nodes,) for r in pack_ranges(n, k)})
         self.private_dir = ""
         self.resolve = resolve
         self.preload = [*_PRELOAD, *preload, _FREEZE]
@@ -170,7 +175,8 @@ class ZenohLauncher:
                 raise ZenohError(str(exc)) from None
             keys = {h: self.pool.agent_key(h) for h, ns in placed.items() if ns}
             frames = [
-                (k, self.pool.seal(k, Assign(run=run, nodes=placed[h]))) for h, k in keys.items()
+                (k, self.pool.seal(k, Assign(run, placed[h], self.z.nodes_per_process)))
+                for h, k in keys.items()
             ]
         for key, frame in frames:
             self.session.put(key, frame, congestion_control=zenoh.CongestionControl.BLOCK)
@@ -194,14 +200,16 @@ class ZenohLauncher:
         if changes:
             self.z = z = dataclasses.replace(z, **changes)
         self.accounts = bool(self.nodes and "acl" in changes)
-        self.session = open_session(router_config(z, self.nodes, self.private_dir))
+        packs = self.packs if z.nodes_per_process > 1 else ()
+        self.session = open_session(router_config(z, self.nodes, self.private_dir, packs))
         self.endpoint = self._local_endpoint(router_locators(self.session))
 
-    def credentials(self, node: int) -> tuple[str, str]:
-        """The zenoh user and password node `node`'s process logs in with."""
+    def credentials(self, node: int, last: int | None = None) -> tuple[str, str]:
+        """The zenoh user and password node `node`'s process logs in with (with `last`: the
+        process hosting nodes node..last)."""
         z = self.z
         if getattr(self, "accounts", False) or (z.connect and z.node_password and z.acl == "on"):
-            account = node_account(z, node)
+            account = pack_account(z, node, node if last is None else last)
             return account, node_password(z.node_password, account)
         user = z.node_user or z.user
         return user, z.node_password or (z.password if not z.node_user else "")

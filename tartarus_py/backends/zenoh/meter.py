@@ -21,10 +21,13 @@ _clock = time.thread_time
 
 
 class Meter:
-    """CPU seconds of one node process by part, from `start()` (its go) to `parts()`."""
+    """CPU seconds of one node process by part, from `start()` (its go) to `parts()`; with
+    `share` nodes in the process (packed), each is booked an equal share of the process's and
+    its main thread's CPU (the parts timed around its own calls are its own)."""
 
-    def __init__(self, split: bool) -> None:
+    def __init__(self, split: bool, share: int = 1) -> None:
         self.split = split
+        self.share = max(1, share)
         self.acc: Counter[str] = Counter()  # main-thread seconds: interp, codec, put, take
         self._go: tuple[float, float] | None = None
 
@@ -35,8 +38,8 @@ class Meter:
         """{'run', 'zenoh-threads'} and, when split, {'logic', 'codec', 'zenoh', 'loop'}."""
         if self._go is None:
             return {}
-        proc = time.process_time() - self._go[0]
-        main = _clock() - self._go[1]
+        proc = (time.process_time() - self._go[0]) / self.share
+        main = (_clock() - self._go[1]) / self.share
         out = {"run": proc, "zenoh-threads": max(0.0, proc - main)}
         if self.split:
             a = self.acc

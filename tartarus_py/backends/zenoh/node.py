@@ -71,8 +71,16 @@ CONTROLLER_GRACE_S = 10.0  # no valid controller frame this long (router in reac
 
 
 class NodeDriver:
-    def __init__(self, args: NodeArgs) -> None:
+    """One node's driver; given `session` and `wake`, one of `share` nodes of a packed process
+    (pack.py), which share that session, the event their inboxes set, and its CPU."""
+
+    def __init__(
+        self, args: NodeArgs, session: Any = None, share: int = 1, wake: Any = None
+    ) -> None:
         self.args = args
+        self.session = session
+        self.share = share
+        self.wake = wake
         self.me = args.node
         self.plane: Channels | None = None  # the run's control channels, once the spec is in
         self.inbox: Inbox | None = None
@@ -104,21 +112,30 @@ class NodeDriver:
         self.session = open_session(conf, joining=a.endpoint)
         try:
             self._setup()
-            self._loop()
+            while not self.stopped:
+                if not self.step():
+                    self.inbox.wait(self._wait())
         finally:
-            # Each on its own: a robot's body must stop even if zenoh refuses to undeclare.
-            for close in (
-                *(obj.undeclare for obj in reversed(self._closers)),
-                self.inbox.close if self.inbox is not None else None,
-                self.node.close if self.node is not None else None,
-                self.events.close if self.events is not None else None,
-                self.session.close,
-            ):
-                if close is not None:
-                    try:
-                        close()
-                    except Exception:  # noqa: BLE001 - closing the rest anyway
-                        pass
+            self.close()
+            self.session.close()
+
+    def close(self) -> None:
+        """Undeclare what it declared, close its node (a robot's body stops) and event log,
+        each on its own (a body stops even if zenoh refuses to undeclare). Idempotent."""
+        closers, self._closers = self._closers, []
+        for close in (
+            *(obj.undeclare for obj in reversed(closers)),
+            self.inbox.close if self.inbox is not None else None,
+            self.node.close if self.node is not None else None,
+            self.events.close if self.events is not None else None,
+        ):
+            if close is not None:
+                try:
+                    close()
+                except Exception:  # noqa: BLE001 - closing the rest anyway
+                    pass
+        self.inbox = self.events = None
+        self.stopped = True
 
     def _setup(self) -> None:
         a, s = self.args, self.session
@@ -155,7 +172,7 @@ class NodeDriver:
         self.timing = np.random.default_rng(seeds.timing[self.me])
         wire = self.experiment.wire
         self.acc = Accounting(plan.nodes, plan.counting, wire.kinds)
-        self.meter = m = Meter(a.zenoh.cpu_parts == "on")
+        self.meter = m = Meter(a.zenoh.cpu_parts == "on", self.share)
         codec = wire.codec(self.run_key)
         # --trace: the signed spec asks for this node's events, sent in its report (record.py)
         self.recorder = rec = Recorder(wire.kinds) if spec.trace else None
@@ -187,7 +204,7 @@ class NodeDriver:
 
     def _declare(self) -> None:
         s, k = self.session, self.keys
-        self.inbox = Inbox(s, k, self.me, (_CTL, _TOPO))
+        self.inbox = Inbox(s, k, self.me, (_CTL, _TOPO), self.wake)
         self.inbox.frame = self.meter.timed("take", self.inbox.frame)
         self.inbox.wait = self.meter.timed("take", self.inbox.wait)
         block = zenoh.CongestionControl.BLOCK
@@ -219,46 +236,46 @@ class NodeDriver:
 
     # --- the loop ------------------------------------------------------------------------------
 
-    def _loop(self) -> None:
+    def step(self) -> bool:
+        """One pass: control, data, due iterations and timers, status. False when nothing had
+        arrived: the caller may then sleep until `_wait()` or a control frame wakes it."""
         inbox, me, deliver, admit = self.inbox, self.me, self.interp.deliver, self._admit
-        while not self.stopped:
-            # Control and topology first: a node behind on data must not apply epochs late.
-            # A budget: a flood of (forged) control frames cannot stop the node's iterations.
-            for _ in range(CONTROL_BUDGET):
-                item = inbox.control()
-                if item is None:
-                    break
-                try:
-                    self._handle(*item)
-                except Exception:  # noqa: BLE001 - a signed frame no check refused
-                    self.rejected[f"{item[0]}-error"] += 1
-            if not inbox.cq:  # judged on what has come, never after our own long iteration
-                self._check_controller()
-            frame = inbox.frame()
-            if frame is None and not inbox.cq:
-                inbox.wait(self._wait())
-                frame = inbox.frame()
-            # Everything that has arrived goes to the node before its next iteration or timer
-            # (a robot's long iterations would otherwise meet frames of epochs it no longer
-            # knows). A budget keeps iterations going under a flood; control interrupts it.
-            handled = 0
-            while frame is not None:
-                try:
-                    deliver(frame[0], (me,), frame[1], admit)
-                except Exception:  # noqa: BLE001 - counted: no peer's frame may end this node
-                    self.rejected["handler-error"] += 1
-                handled += 1
-                if handled >= DATA_BUDGET or inbox.cq:
-                    break
-                frame = inbox.frame()
-            if self.collect and frame is None:
-                self.collect = False
-                send_report(self)
+        # Control and topology first: a node behind on data must not apply epochs late.
+        # A budget: a flood of (forged) control frames cannot stop the node's iterations.
+        for _ in range(CONTROL_BUDGET):
+            item = inbox.control()
+            if item is None:
+                break
             try:
-                self._due()
-            except Exception as exc:  # noqa: BLE001 - its own logic failed: it leaves the run
-                raise leave(self, exc) from None
-            self._publish_status()
+                self._handle(*item)
+            except Exception:  # noqa: BLE001 - a signed frame no check refused
+                self.rejected[f"{item[0]}-error"] += 1
+        if not inbox.cq:  # judged on what has come, never after our own long iteration
+            self._check_controller()
+        frame = inbox.frame()
+        busy = frame is not None or bool(inbox.cq)
+        # Everything that has arrived goes to the node before its next iteration or timer
+        # (a robot's long iterations would otherwise meet frames of epochs it no longer
+        # knows). A budget keeps iterations going under a flood; control interrupts it.
+        handled = 0
+        while frame is not None:
+            try:
+                deliver(frame[0], (me,), frame[1], admit)
+            except Exception:  # noqa: BLE001 - counted: no peer's frame may end this node
+                self.rejected["handler-error"] += 1
+            handled += 1
+            if handled >= DATA_BUDGET or inbox.cq:
+                break
+            frame = inbox.frame()
+        if self.collect and frame is None:
+            self.collect = False
+            send_report(self)
+        try:
+            self._due()
+        except Exception as exc:  # noqa: BLE001 - its own logic failed: it leaves the run
+            raise leave(self, exc) from None
+        self._publish_status()
+        return busy
 
     def _check_controller(self) -> None:
         """End the node when its controller is gone: no valid frame from it (it beats every

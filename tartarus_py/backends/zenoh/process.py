@@ -21,6 +21,7 @@ from typing import Any
 import zenoh
 
 from tartarus_py.backends.zenoh.node import NodeDriver
+from tartarus_py.backends.zenoh.pack import PackDriver
 from tartarus_py.backends.zenoh.session import ZenohError
 from tartarus_py.config import ZenohSettings
 
@@ -41,7 +42,8 @@ _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 class NodeArgs:
     """What a node process needs: where the router is, which run and id (run '' and node -1:
     ask the controller), the swarm key, how to resolve the spec's experiment, and `local`:
-    what only this process knows (a robot's body). `out`: a folder for its own event log."""
+    what only this process knows (a robot's body). `out`: a folder for its own event log.
+    `pack`: the ids a packed process hosts (pack.py), node i given `pack_local[i]`."""
 
     endpoint: str
     run: str
@@ -55,6 +57,8 @@ class NodeArgs:
     launched: bool = True
     out: str = ""
     spec_timeout: float = 10.0
+    pack: tuple[int, ...] = ()
+    pack_local: Mapping[int, Mapping[str, Any]] = field(default_factory=dict)
 
 
 def without_secrets(z: ZenohSettings) -> ZenohSettings:
@@ -116,14 +120,16 @@ def main(args: NodeArgs) -> int:
     if args.launched:
         _end_with_parent()
     try:
-        NodeDriver(args).run()
+        code = PackDriver(args).run() if args.pack else (NodeDriver(args).run() or 0)
     except (ZenohError, OSError, zenoh.ZError) as exc:
         who = f"node {args.node}" if args.node >= 0 else "node"
+        if args.pack:
+            who = f"nodes {args.pack[0]}..{args.pack[-1]}"
         print(f"tartarus {who}: error: {_one_line(exc)}", file=sys.stderr)
-        if args.launched:
-            sys.exit(2)
-        return 2
-    return 0
+        code = 2
+    if code and args.launched:
+        sys.exit(code)
+    return code
 
 
 def end_processes(procs: list[Any], seconds: float) -> None:

@@ -50,6 +50,8 @@ def run_record(run: Any, end_t: float, launch_s: float, wall_s: float) -> RunRec
         invalid_reports=dict(sorted(run.invalid.items())),
         ipkts_held=run.lives.held(run.state),
         hosts=run.placed,
+        processes=len(run.processes)
+        + sum(-(-len(ns) // run.l.z.nodes_per_process) for ns in run.placed.values()),
         router_lost=run.beats.router_lost,
         ipkts_lost=run.lives.ipkts_lost,
         nodes_left=dict(sorted(run.lives.left.items())),

@@ -95,7 +95,7 @@ def send_report(driver: Any) -> None:
             driver.acc,
             undeliverable=driver.interp.undeliverable[driver.me],
             rejected=dict(driver.interp.rejected + driver.rejected + dropped),
-            cpu_s=time.process_time(),
+            cpu_s=time.process_time() / driver.share,  # a packed node's share
             lag=driver.lag,
             cpu=driver.meter.parts(),
         )

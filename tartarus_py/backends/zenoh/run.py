@@ -47,6 +47,7 @@ from tartarus_py.backends.zenoh.join import JoinSlots, binds_ids, serve_join
 from tartarus_py.backends.zenoh.keys import Keys
 from tartarus_py.backends.zenoh.liveness import Heartbeats
 from tartarus_py.backends.zenoh.lives import Lives
+from tartarus_py.backends.zenoh.pack import pack_ranges
 from tartarus_py.backends.zenoh.process import (
     NodeArgs,
     check_rebuilds,
@@ -108,7 +109,8 @@ class ZenohRun:
         self.lock = threading.Lock()
         self.topology = build_topology(plan, RunSeeds(plan.run_seed, plan.nodes))
         self.epochs: dict[int, Epoch] = {}
-        self.procs: dict[int, Any] = {}
+        self.procs: dict[int, Any] = {}  # node -> its process (packed: one for several)
+        self.processes: list[Any] = []
         self.placed: dict[str, list[int]] = {}  # host agent -> the nodes it runs (hosts.py)
         self.decls: list[Any] = []
         self.alive: set[int] = set()  # nodes whose signed readiness has come
@@ -238,26 +240,33 @@ class ZenohRun:
         z, node_z = self.l.z, without_secrets(self.l.z)
         self.placed = self.l.place(self.run_id, self.n - self.join)
         remote = {i for nodes in self.placed.values() for i in nodes}
-        for i in (i for i in range(self.n - self.join) if i not in remote):
-            user, password = self.l.credentials(i)
+        here = 0 if remote else self.n - self.join  # with hosts, every node is on them
+        local = (lambda i: dict(self.local(i))) if self.local else (lambda i: {})
+        for first, last in pack_ranges(here, z.nodes_per_process):
+            user, password = self.l.credentials(first, last)
+            ids = tuple(range(first, last + 1))
             args = NodeArgs(
                 self.l.endpoint,
                 self.run_id,
-                i,
+                first,
                 self.key,
                 self.l.resolve,
                 node_z,
                 user,
                 password,
-                dict(self.local(i)) if self.local else {},
+                local(first),
+                pack=ids if len(ids) > 1 else (),
+                pack_local={i: local(i) for i in ids} if len(ids) > 1 else {},
             )
-            self.procs[i] = self.l.ctx.Process(
-                target=node_main, args=(args,), daemon=True, name=f"tartarus-node-{i}"
+            proc = self.l.ctx.Process(
+                target=node_main, args=(args,), daemon=True, name=f"tartarus-node-{first}"
             )
+            self.processes.append(proc)
+            self.procs.update(dict.fromkeys(ids, proc))
         # Each start() waits for the forkserver to report the new pid; a few at a time overlap
         # that wait with the forking (100 nodes: 1.4-1.7 s serially).
         with ThreadPoolExecutor(max_workers=4) as pool:
-            list(pool.map(lambda proc: proc.start(), self.procs.values()))
+            list(pool.map(lambda proc: proc.start(), self.processes))
         if self.join and self.l.notify is not None:
             self.l.notify(self.run_id, self.l.endpoint, self.join)
         deadline = time.monotonic() + z.launch_timeout
@@ -413,7 +422,7 @@ class ZenohRun:
                 self.ctl_pub.put(self._seal(Stop()))
         except Exception:  # noqa: BLE001 - the session may already be gone
             pass
-        end_processes(list(self.procs.values()), _STOP_S)
+        end_processes(self.processes, _STOP_S)
         for d in reversed(self.decls):
             try:
                 d.undeclare()

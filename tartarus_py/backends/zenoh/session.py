@@ -14,6 +14,7 @@ import json
 import os
 import re
 import socket
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,7 @@ from tartarus_py.backends.zenoh.accounts import (
     node_account,
     node_acl,
     node_password,
+    pack_account,
 )
 from tartarus_py.config import ConfigError, ZenohSettings
 from tartarus_py.config.zenoh import private_file
@@ -101,12 +103,18 @@ def _users(path: str) -> list[str]:
     return names
 
 
-def router_config(z: ZenohSettings, nodes: int = 0, users_dir: str = "") -> zenoh.Config:
+def router_config(
+    z: ZenohSettings,
+    nodes: int = 0,
+    users_dir: str = "",
+    packs: Sequence[tuple[int, int]] = (),
+) -> zenoh.Config:
     """A router listening on z.listen, with the authentication, TLS and ACL z asks for.
 
     With a node master password (--node-password) and `nodes`, the router also holds the
-    accounts `<node-user>-0` .. `-<nodes-1>`, their passwords derived from it (written, with
-    the users of --users-file, to a private file in `users_dir`)."""
+    accounts `<node-user>-0` .. `-<nodes-1>`, and one `<node-user>-<first>..<last>` for each
+    of `packs` (packed processes), their passwords derived from it (written, with the users
+    of --users-file, to a private file in `users_dir`)."""
     conf = _base("router")
     listen = z.listen
     if listen == "private":
@@ -131,8 +139,9 @@ def router_config(z: ZenohSettings, nodes: int = 0, users_dir: str = "") -> zeno
             raise ZenohError(f"--users-file {z.users_file!r} holds no user:password line")
         lines = [ln for ln in Path(users).read_text().splitlines() if ":" in ln]
     if nodes and z.node_password:
-        for i in range(nodes):
-            account = node_account(z, i)
+        accounts = [node_account(z, i) for i in range(nodes)]
+        accounts += [pack_account(z, a, b) for a, b in packs if a != b]
+        for account in accounts:
             lines.append(f"{account}:{node_password(z.node_password, account)}")
     if lines:
         if z.users_file and not (nodes and z.node_password):
