@@ -3,11 +3,11 @@ process (`--nodes-per-process K`) against one per node, in the same command, eac
 same run on the sim backend.
 
 Parts (`--parts`, comma-separated):
-- `k10`: 100 nodes b-cast at --period 0.02, K = 10 against K = 1 (alternating, `--pairs`):
+- `k10`: 100 nodes b-cast at --period 0.02 (`--period`), K = 10 against K = 1 (alternating, `--pairs`):
   CPU per node-iteration, launch to all alive, peak PSS, max lag, complete, gamma against sim;
 - `k50`: 1,000 nodes b-cast at --period 0.1 with K = 50: complete, gamma against sim, launch
   to all alive, peak PSS of every process of the run (the launcher's included).
-Run: .venv/bin/python bench/bench_packing.py [--parts k10,k50] [--pairs 2]
+Run: .venv/bin/python bench/bench_packing.py [--parts k10,k50] [--pairs 2] [--period 0.02]
 """
 
 from __future__ import annotations
@@ -68,12 +68,12 @@ def _say(label: str, r: dict) -> None:
     )
 
 
-def k10(pairs: int) -> None:
-    print("100 nodes, b-cast, --period 0.02, 300 iterations: K = 10 against K = 1")
+def k10(pairs: int, period: float) -> None:
+    print(f"100 nodes, b-cast, --period {period:g}, 300 iterations: K = 10 against K = 1")
     ratios = []
     for seed in range(pairs):
-        one = _run(100, 1, 0.02, 300, seed, pss=True)
-        ten = _run(100, 10, 0.02, 300, seed, pss=True)
+        one = _run(100, 1, period, 300, seed, pss=True)
+        ten = _run(100, 10, period, 300, seed, pss=True)
         _say(f"seed {seed} K=1 ", one)
         _say(f"seed {seed} K=10", ten)
         ratios.append(one["cpu_us_per_iteration"] / ten["cpu_us_per_iteration"])
@@ -92,10 +92,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--parts", default="k10,k50", help="k10,k50")
     ap.add_argument("--pairs", type=int, default=2, help="K=1/K=10 pairs in k10")
+    ap.add_argument("--period", type=float, default=0.02, help="k10's --period")
     args = ap.parse_args()
     parts = set(args.parts.split(","))
     if "k10" in parts:
-        k10(args.pairs)
+        k10(args.pairs, args.period)
     if "k50" in parts:
         k50()
 
