@@ -6,17 +6,29 @@ Parts (`--parts`, comma-separated):
 - `k10`: 100 nodes b-cast at --period 0.02 (`--period`), K = 10 against K = 1 (alternating, `--pairs`):
   CPU per node-iteration, launch to all alive, peak PSS, max lag, complete, gamma against sim;
 - `k50`: 1,000 nodes b-cast at --period 0.1 with K = 50: complete, gamma against sim, launch
-  to all alive, peak PSS of every process of the run (the launcher's included).
-Run: .venv/bin/python bench/bench_packing.py [--parts k10,k50] [--pairs 2] [--period 0.02]
+  to all alive, peak PSS of every process of the run (the launcher's included);
+- `hosts4`: 1,000 nodes b-cast at --period 0.2 over 4 host agents in network namespaces (each
+  with its own router, chained to the controller's over a veth link; needs root), K = 50
+  (`--hosts-period` sets the period):
+  complete, gamma against sim, wall time, and the controller's CPU per node-second (its load
+  from 1,000 nodes' statuses and reports).
+Run: .venv/bin/python bench/bench_packing.py [--parts k10,k50,hosts4] [--pairs 2] [--period 0.02]
+    [--hosts-period 0.2]
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
+import resource
 import statistics
+import sys
+import tempfile
 import threading
+import time
+from pathlib import Path
 
 from bench_zenoh import _descendants, _pss_kb
 
@@ -88,17 +100,70 @@ def k50() -> None:
     _say("K=50", _run(1000, 50, 0.1, 100, 0, pss=True))
 
 
+def hosts4(nodes: int = 1000, hosts: int = 4, k: int = 50, period: float = 0.2) -> None:
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    from netns import hosted, in_ns, netns_reason
+
+    iterations = 100
+    print(
+        f"{nodes:,} nodes, b-cast, --period {period:g}, {iterations} iterations, K = {k}, "
+        f"over {hosts} namespaced hosts"
+    )
+    why = netns_reason()
+    if why is not None:
+        print(f"  skipped ({why})")
+        return
+    p = RunParams(until="cap", iterations=iterations, period=period)
+    sim = run_one(RunSpec(nodes, "bcast", 0, 0, 0, run_seed(0, nodes, 0), p))
+    env = {**os.environ, "TARTARUS_SWARM_KEY": "5a" * 32}
+    slots = -(-nodes // hosts)
+    with tempfile.TemporaryDirectory() as out, hosted(hosts, slots, env) as (ctl, _, at, _):
+        args = [
+            "emulate", "--backend", "zenoh", "--connect", at, "--hosts", str(hosts),
+            "--nodes", str(nodes), "--nodes-per-process", str(k), "--period", str(period),
+            "--runs", "1", "--schemes", "bcast", "--until", "cap", "--iterations",
+            str(iterations), "--launch-timeout", "120", "--quiet", "--out", out,
+        ]  # fmt: skip
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        proc = in_ns(ctl, *args, env=env)
+        _, err = proc.communicate(timeout=900)
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        if proc.returncode != 0:
+            print(f"  failed (exit {proc.returncode}): {err.strip()[-2000:]}")
+            return
+        row = json.loads((Path(out) / "runs.jsonl").read_text().splitlines()[0])
+    # `ip netns exec` execs the controller, so the children's rusage is its CPU alone.
+    ctl_cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    run_s = iterations * period
+    g, gs = row["gamma"], sim["gamma"]
+    print(
+        f"  complete {row['complete']} {row['incomplete'] or ''}, processes {row['processes']}, "
+        f"hosts {sorted((h, len(ids)) for h, ids in row['hosts'].items())}, launch "
+        f"{row['launch_s']:.2f} s, max lag {row['max_lag']:.2f}, gamma {g} vs sim {gs} "
+        f"({(g - gs) / gs * 100 if g and gs else float('nan'):+.1f} %), sends {row['sends']} "
+        f"receives {row['receives']}; whole command {wall:.1f} s; controller CPU {ctl_cpu:.1f} "
+        f"s = {ctl_cpu / (nodes * run_s) * 1e6:.0f} us per node-second of the "
+        f"{run_s:.0f} s run",
+        flush=True,
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", default="k10,k50", help="k10,k50")
+    ap.add_argument("--parts", default="k10,k50", help="k10,k50,hosts4")
     ap.add_argument("--pairs", type=int, default=2, help="K=1/K=10 pairs in k10")
     ap.add_argument("--period", type=float, default=0.02, help="k10's --period")
+    ap.add_argument("--hosts-period", type=float, default=0.2, help="hosts4's --period")
     args = ap.parse_args()
     parts = set(args.parts.split(","))
     if "k10" in parts:
         k10(args.pairs, args.period)
     if "k50" in parts:
         k50()
+    if "hosts4" in parts:
+        hosts4(period=args.hosts_period)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ from netns import Lines, hosted, in_ns, ip, netns_reason, router_pids
 from test_zenoh import _rows, router
 
 from tartarus_py.backends.zenoh.hosts import (
+    HOST_GRACE_S,
     HostFrame,
     HostPool,
     Offer,
@@ -24,6 +25,7 @@ from tartarus_py.backends.zenoh.hosts import (
     Taken,
     offer_key,
 )
+from tartarus_py.backends.zenoh.liveness import GONE_GRACE_S
 from tartarus_py.config import RunParams
 from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
@@ -69,10 +71,39 @@ def test_the_pool_takes_the_first_names_places_by_slots_and_refuses_the_rest():
     assert [m for _, m in pool.on_offer(where, frame, 2.0)] == [Taken(pool.me)]
     assert pool.on_offer(where, frame, 10.0) == []
     assert pool.rejected["host-replay"] == 1
-    assert pool.gone(3.0) == [] and pool.gone(4.0) == ["b"] and pool.gone(10.0) == ["a", "b"]
+    # Both late together (8 and 10 s) is load, not death; past GONE_GRACE_S both are gone.
+    assert pool.gone(3.0) == pool.gone(10.0) == [] and pool.gone(22.5) == ["a", "b"]
     assert pool.on_offer(offer_key("a"), b"\x00" * 60, 0.0) == []
     assert pool.rejected["host-mac"] == 1
     assert [type(m) for _, m in pool.release()] == [Release, Release]
+
+
+def test_a_host_is_gone_when_silent_longer_than_its_peers_not_when_all_are_late():
+    key = bytes.fromhex(KEY)
+    pool = HostPool(key, 4)
+    signers = {n: Signer(key, f"agent-{n}", n) for n in "abcd"}
+    for s in signers.values():
+        pool.on_offer(*_offer(s, slots=10), 0.0)
+
+    def offers(at: float, names: str) -> None:
+        for n in names:
+            pool.on_offer(*_offer(signers[n], slots=10, taken_by=pool.me), at)
+
+    # Every host late together (a loaded machine): nobody is given up on before the outer
+    # bound, which the whole swarm's silence reaches at last.
+    assert pool.gone(15.0) == [] and pool.gone(GONE_GRACE_S + 0.5) == list("abcd")
+    # d killed at 6.5 while the others keep offering: gone once silent past HOST_GRACE_S.
+    offers(6.5, "abcd")
+    offers(9.0, "abc")
+    assert pool.gone(9.4) == []
+    offers(9.5, "abc")
+    assert pool.gone(6.5 + HOST_GRACE_S + 0.1) == ["d"]
+    # A lone host has no peers to be judged against: only the outer bound.
+    lone = HostPool(key, 1)
+    lone.on_offer(*_offer(signers["a"], slots=10), 0.0)
+    assert lone.gone(10.0) == [] and lone.gone(GONE_GRACE_S + 0.1) == ["a"]
+    # Checked: with the fixed 3 s bound of before, the first assertion fails (every host
+    # gone at 15 s).
 
 
 def test_host_frames_are_bound_to_their_host_by_the_node_master():
@@ -167,27 +198,30 @@ def test_hosts_run_a_sweep_through_chained_routers_and_extra_agents_are_refused(
 
 @pytest.mark.skipif(netns_reason() is not None, reason=str(netns_reason()))
 @pytest.mark.serial  # liveness under load: issue 21, point 9
-def test_sixty_nodes_over_three_namespaced_hosts_agree_with_sim_and_survive_a_dead_host(
+def test_sixty_nodes_over_four_namespaced_hosts_packed_agree_with_sim_and_survive_a_dead_host(
     tmp_path, marker
 ):
     _, env = marker
     env = {**env, "TARTARUS_SWARM_KEY": KEY}
     nodes, iterations = 60, 40
-    with hosted(3, 20, env) as (ctl, hosts, endpoint, agents):
+    with hosted(4, 15, env) as (ctl, hosts, endpoint, agents):
         common = [
             "emulate", "--backend", "zenoh", "--connect", endpoint, "--hosts",
-            "3", "--nodes", str(nodes), "--runs", "1", "--schemes", "bcast", "--until", "cap",
+            "4", "--nodes", str(nodes), "--runs", "1", "--schemes", "bcast", "--until", "cap",
             "--iterations", str(iterations), "--quiet",
         ]  # fmt: skip
         t0 = time.monotonic()
-        run = in_ns(ctl, *common, "--out", str(tmp_path / "whole"), env=env)
+        # Packed, 5 nodes a process (issue 23, point 4: the CI-sized 1,000-node test).
+        packed = [*common, "--nodes-per-process", "5"]
+        run = in_ns(ctl, *packed, "--out", str(tmp_path / "whole"), env=env)
         _, err = run.communicate(timeout=300)
         wall = time.monotonic() - t0
         assert run.returncode == 0, err
         (row,) = _rows(tmp_path / "whole")
         assert row["complete"] and row["sends"] == row["receives"] > 0, row["incomplete"]
         assert sorted(row["hosts"]) == sorted(hosts)
-        assert all(len(ns) == 20 for ns in row["hosts"].values())
+        assert all(len(ns) == 15 for ns in row["hosts"].values())
+        assert row["processes"] == 12 and row["evaluations"] == nodes * iterations
         sim = run_one(
             RunSpec(
                 nodes,
@@ -202,14 +236,15 @@ def test_sixty_nodes_over_three_namespaced_hosts_agree_with_sim_and_survive_a_de
         # The same seed on sim: the same topology and learners, timing aside.
         assert abs(row["gamma"] - sim["gamma"]) <= 0.10 * sim["gamma"], (row["gamma"], sim["gamma"])
         print(
-            f"60 nodes over 3 namespaced hosts: {wall:.1f} s wall, gamma {row['gamma']:.1f} "
+            f"60 nodes over 4 namespaced hosts, 5 a process: {wall:.1f} s wall, gamma {row['gamma']:.1f} "
             f"(sim {sim['gamma']:.1f})"
         )
-        # A second run, in which one host agent is killed once its nodes run.
+        # A second run, one node a process, in which one host agent is killed once its nodes
+        # run.
         run = in_ns(ctl, *common, "--iterations", "80", "--out", str(tmp_path / "cut"), env=env)
         victim = agents[1]
-        victim.wait_for("started 20 nodes", timeout=5)  # of the first run, read already
-        victim.wait_for("started 20 nodes", timeout=60)  # of this one
+        victim.wait_for("started 15 nodes", timeout=5)  # of the first run, read already
+        victim.wait_for("started 15 nodes", timeout=60)  # of this one
         time.sleep(2.0)
         victim.proc.send_signal(signal.SIGKILL)
         # Its nodes end with it, while the run goes on (80 iterations: 6 s more), not at the
@@ -227,8 +262,8 @@ def test_sixty_nodes_over_three_namespaced_hosts_agree_with_sim_and_survive_a_de
         assert run.returncode == 0, err
         (row,) = _rows(tmp_path / "cut")
         dead = row["hosts"][hosts[1]]
-        assert row["dead_nodes"] == dead and len(dead) == 20, row["dead_nodes"]
-        assert not row["complete"] and any("20 dead nodes" in w for w in row["incomplete"])
+        assert row["dead_nodes"] == dead and len(dead) == 15, row["dead_nodes"]
+        assert not row["complete"] and any("15 dead nodes" in w for w in row["incomplete"])
 
 
 def _ended(proc) -> None:

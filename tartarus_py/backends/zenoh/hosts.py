@@ -11,7 +11,7 @@ proportion to their slots), and it tells each host which nodes of which run to s
 (`Assign`). A host then starts them from its own forkserver, connected to its own router,
 and ends them by PID. A second agent under a name already taken, or a host beyond the M, is
 refused with a one-line reason, which the agent prints before it exits. A taken host that
-falls silent for HOST_GRACE_S is gone: the run records its nodes dead and completes.
+falls silent is gone (`HostPool.gone`): the run records its nodes dead and completes.
 
 Frames carry their sender (an agent's random id, or the controller's) and a number, and are
 replay-checked. Each host's frames, both ways, are signed with that host's own key
@@ -33,6 +33,7 @@ from typing import Annotated, Any
 
 import msgspec
 
+from tartarus_py.backends.zenoh.liveness import GONE_GRACE_S, PEERS, RELATIVE
 from tartarus_py.core.codec import Codec, Rejected
 
 __all__ = [
@@ -53,7 +54,7 @@ __all__ = [
 
 OFFER_S = 0.5  # a host agent offers (and so beats) this often
 FUTURE_US = 300 * 10**6  # a frame number may be ahead of our clock by 5 minutes of skew
-HOST_GRACE_S = 3.0  # a taken host silent this long is gone, and its nodes with it
+HOST_GRACE_S = 3.0  # a taken host silent this long, and longer than its peers, is gone
 _NAME = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 _Text = Annotated[str, msgspec.Meta(max_length=200)]
 _Agent = Annotated[str, msgspec.Meta(min_length=1, max_length=64)]
@@ -244,8 +245,23 @@ class HostPool:
         return out
 
     def gone(self, now: float) -> list[str]:
-        """Taken hosts silent for HOST_GRACE_S."""
-        return [n for n in self.hosts if now - self.heard.get(n, now) > HOST_GRACE_S]
+        """Taken hosts silent for HOST_GRACE_S and RELATIVE times longer than most of the
+        other hosts (their PEERS quantile), or for GONE_GRACE_S whatever the others do.
+
+        A loaded machine or router delays every agent's offers, and a fixed bound then gives
+        up on every host at once, and on all their nodes. Judged against its peers, as nodes
+        are (liveness.py), a killed host among live ones still goes after HOST_GRACE_S; a
+        lone host, or hosts all late together, after GONE_GRACE_S."""
+        silence = {n: now - self.heard.get(n, now) for n in self.hosts}
+        out = []
+        for name, quiet in silence.items():
+            if quiet <= HOST_GRACE_S:
+                continue
+            peers = sorted(q for n, q in silence.items() if n != name)
+            usual = peers[min(len(peers) - 1, int(PEERS * len(peers)))] if peers else quiet
+            if quiet > RELATIVE * usual or quiet > GONE_GRACE_S:
+                out.append(name)
+        return out
 
     def release(self) -> list[tuple[str, Any]]:
         """Every host let go (the controller ends)."""
