@@ -3,8 +3,9 @@ process (`--nodes-per-process K`) against one per node, in the same command, eac
 same run on the sim backend.
 
 Parts (`--parts`, comma-separated):
-- `k10`: 100 nodes b-cast at --period 0.02 (`--period`), K = 10 against K = 1 (alternating, `--pairs`):
-  CPU per node-iteration, launch to all alive, peak PSS, max lag, complete, gamma against sim;
+- `k10`: 100 nodes b-cast at --period 0.02 (`--period`), K = 10 against K = 1 (alternating,
+  `--pairs`): CPU per node-iteration, launch to all alive, peak PSS, max lag, complete, gamma
+  against sim;
 - `k50`: 1,000 nodes b-cast at --period 0.1 with K = 50: complete, gamma against sim, launch
   to all alive, peak PSS of every process of the run (the launcher's included);
 - `hosts4`: 1,000 nodes b-cast at --period 0.2 over 4 host agents in network namespaces (each

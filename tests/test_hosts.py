@@ -236,7 +236,8 @@ def test_sixty_nodes_over_four_namespaced_hosts_packed_agree_with_sim_and_surviv
         # The same seed on sim: the same topology and learners, timing aside.
         assert abs(row["gamma"] - sim["gamma"]) <= 0.10 * sim["gamma"], (row["gamma"], sim["gamma"])
         print(
-            f"60 nodes over 4 namespaced hosts, 5 a process: {wall:.1f} s wall, gamma {row['gamma']:.1f} "
+            f"60 nodes over 4 namespaced hosts, 5 a process: {wall:.1f} s wall, "
+            f"gamma {row['gamma']:.1f} "
             f"(sim {sim['gamma']:.1f})"
         )
         # A second run, one node a process, in which one host agent is killed once its nodes
