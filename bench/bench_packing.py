@@ -10,11 +10,11 @@ Parts (`--parts`, comma-separated):
   to all alive, peak PSS of every process of the run (the launcher's included);
 - `hosts4`: 1,000 nodes b-cast at --period 0.2 over 4 host agents in network namespaces (each
   with its own router, chained to the controller's over a veth link; needs root), K = 50
-  (`--hosts-period` sets the period):
+  (`--hosts-nodes`, `--hosts-k`, `--hosts-period`, `--hosts-iterations` change them):
   complete, gamma against sim, wall time, and the controller's CPU per node-second (its load
   from 1,000 nodes' statuses and reports).
 Run: .venv/bin/python bench/bench_packing.py [--parts k10,k50,hosts4] [--pairs 2] [--period 0.02]
-    [--hosts-period 0.2]
+    [--hosts-nodes 1000] [--hosts-k 50] [--hosts-period 0.2] [--hosts-iterations 100]
 """
 
 from __future__ import annotations
@@ -101,11 +101,12 @@ def k50() -> None:
     _say("K=50", _run(1000, 50, 0.1, 100, 0, pss=True))
 
 
-def hosts4(nodes: int = 1000, hosts: int = 4, k: int = 50, period: float = 0.2) -> None:
+def hosts4(
+    nodes: int = 1000, k: int = 50, period: float = 0.2, iterations: int = 100, hosts: int = 4
+) -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
     from netns import hosted, in_ns, netns_reason
 
-    iterations = 100
     print(
         f"{nodes:,} nodes, b-cast, --period {period:g}, {iterations} iterations, K = {k}, "
         f"over {hosts} namespaced hosts"
@@ -157,6 +158,9 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=2, help="K=1/K=10 pairs in k10")
     ap.add_argument("--period", type=float, default=0.02, help="k10's --period")
     ap.add_argument("--hosts-period", type=float, default=0.2, help="hosts4's --period")
+    ap.add_argument("--hosts-nodes", type=int, default=1000, help="hosts4's --nodes")
+    ap.add_argument("--hosts-k", type=int, default=50, help="hosts4's --nodes-per-process")
+    ap.add_argument("--hosts-iterations", type=int, default=100, help="hosts4's --iterations")
     args = ap.parse_args()
     parts = set(args.parts.split(","))
     if "k10" in parts:
@@ -164,7 +168,7 @@ def main() -> None:
     if "k50" in parts:
         k50()
     if "hosts4" in parts:
-        hosts4(period=args.hosts_period)
+        hosts4(args.hosts_nodes, args.hosts_k, args.hosts_period, args.hosts_iterations)
 
 
 if __name__ == "__main__":
