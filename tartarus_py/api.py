@@ -1,7 +1,8 @@
 """The Python API (docs/api.md): emulations and learning runs from a notebook, rows back.
 
 Every keyword is a parameter by its flag's name (`rewire_every` for `--rewire-every`), checked
-as the CLI checks it (a bad value raises `ConfigError` with the CLI's one-line message).
+as the CLI checks it: a bad value raises `ConfigError` with the CLI's one-line message, naming
+the keyword the caller wrote (`rewire_every: ...`, not `--rewire-every: ...`).
 `emulate` and `learn` make one run and return its runs.jsonl row (and, for learning, its
 event records); `sweep` and `learn_sweep` make a set of runs into a results folder, exactly as
 `tartarus emulate` and `tartarus learn` do, and return its rows. Nothing here draws unless
@@ -11,6 +12,7 @@ asked (`figures=True`), and drawing never switches matplotlib's backend.
 from __future__ import annotations
 
 import dataclasses
+import re
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -29,6 +31,30 @@ def _folder(out: str | Path | None) -> Iterator[Path]:
         yield Path(d) / "results"
 
 
+_FLAG = re.compile(r"(?<![\w-])--([a-z][a-z0-9-]*)")
+
+
+@contextmanager
+def _keywords(renames: dict[str, str] | None = None) -> Iterator[None]:
+    """A ConfigError from the parameters, naming the API keyword (`rewire_every`, or what
+    `renames` gives for a flag: emulate's `scheme` is the CLI's `--schemes`), not the flag."""
+    from tartarus_py.config import ConfigError
+
+    try:
+        yield
+    except ConfigError as exc:
+        names = renames or {}
+        msg = _FLAG.sub(lambda m: names.get(m[1], m[1].replace("-", "_")), str(exc))
+        raise ConfigError(msg) from None
+
+
+def _figures_need(out: str | Path | None, figures: bool) -> None:
+    from tartarus_py.config import ConfigError
+
+    if figures and out is None:  # a temporary folder's figures would be deleted unseen
+        raise ConfigError("figures=True needs out=: the folder to draw the figures into")
+
+
 def _known(kw: dict[str, Any], table: dict[str, Any]) -> dict[str, Any]:
     """`kw` if every name in it is a parameter, else the command line's ConfigError."""
     from tartarus_py.config import ConfigError
@@ -45,7 +71,9 @@ def sweep(out: str | Path | None = None, *, figures: bool = False, **config: Any
     from tartarus_py.config import EMULATE_TABLE, sweep_from_mapping
     from tartarus_py.experiments.orgate.runs import run_sweep
 
-    cfg = sweep_from_mapping(_known(config, EMULATE_TABLE))
+    _figures_need(out, figures)
+    with _keywords():
+        cfg = sweep_from_mapping(_known(config, EMULATE_TABLE))
     with _folder(out) as folder:
         rows = run_sweep(cfg, folder)
         if figures:
@@ -78,7 +106,8 @@ def emulate(
     from tartarus_py.experiments.orgate.runs import run_one
 
     values = {"nodes": (nodes,), "schemes": (scheme,), "ipkts": (str(ipkts),), "seed": seed}
-    cfg = sweep_from_mapping({**_known(params, EMULATE_TABLE), **values})
+    with _keywords({"schemes": "scheme"}):
+        cfg = sweep_from_mapping({**_known(params, EMULATE_TABLE), **values})
     x = ipkts if scheme == "ipkt" else 0
     programs = policy_programs(cfg.params.policy)
     spec = RunSpec(nodes, scheme, x, run, seed, run_seed(seed, nodes, run), cfg.params, programs)
@@ -98,7 +127,9 @@ def learn_sweep(
     from tartarus_py.config import LEARN_TABLE, learn_from_mapping
     from tartarus_py.experiments.robots.runs import run_learn_sweep
 
-    cfg = learn_from_mapping(_known(config, LEARN_TABLE))
+    _figures_need(out, figures)
+    with _keywords():
+        cfg = learn_from_mapping(_known(config, LEARN_TABLE))
     with _folder(out) as folder:
         rows, events = run_learn_sweep(cfg, folder)
         if figures:
@@ -125,8 +156,9 @@ def learn(
     from tartarus_py.experiments.robots.runs import Bodies, pace, run_learn
 
     if controller not in ("immune", "single"):
-        raise ConfigError(f"--controller: one run has one controller, not {controller!r}")
-    cfg = learn_from_mapping({**_known(params, LEARN_TABLE), "controller": controller})
+        raise ConfigError(f"controller: one run has one controller, not {controller!r}")
+    with _keywords():
+        cfg = learn_from_mapping({**_known(params, LEARN_TABLE), "controller": controller})
     p = dataclasses.replace(cfg.params, period=pace(cfg))
     rs = run_seed(seed, p.robots, run)
     spec = LearnSpec(resolve(p, controller), controller, run, seed, rs, robot_programs(p))

@@ -31,9 +31,17 @@ def test_a_sweep_and_a_learning_run_return_their_rows(tmp_path):
     assert row["robots"] == 2 and len(events) == 2 * 5
 
 
-def test_bad_parameters_raise_the_clis_one_line_error():
-    with pytest.raises(ConfigError, match="--rewire-every: 0.0 is out of range"):
+def test_bad_parameters_raise_the_clis_one_line_error_naming_the_keyword():
+    with pytest.raises(ConfigError, match="^rewire_every: 0.0 is out of range"):
         tartarus_py.emulate(rewire_every=0)
+    with pytest.raises(ConfigError, match="^scheme: unknown value 'ipkts'"):
+        tartarus_py.emulate(scheme="ipkts")  # the CLI's flag is --schemes
+    with pytest.raises(ConfigError, match="^schemes: unknown value 'ipkts'"):
+        tartarus_py.sweep(schemes=("ipkts",))
+    with pytest.raises(ConfigError, match="^robots: 0 is out of range"):
+        tartarus_py.learn_sweep(robots=0)
+    with pytest.raises(ConfigError, match="figures=True needs out="):
+        tartarus_py.sweep(figures=True)
     with pytest.raises(ConfigError, match="unknown parameter 'colour'"):
         tartarus_py.sweep(colour="red")
     with pytest.raises(ConfigError, match="one run has one controller"):
@@ -41,17 +49,79 @@ def test_bad_parameters_raise_the_clis_one_line_error():
 
 
 @pytest.mark.slow
-def test_importing_and_drawing_leave_matplotlibs_backend_alone():
+def test_importing_and_drawing_leave_matplotlibs_backend_alone(tmp_path):
     script = """
 import sys, matplotlib
 matplotlib.use("svg")
 import tartarus_py
 assert "matplotlib.pyplot" not in sys.modules
-tartarus_py.sweep(nodes=(8,), runs=1, jobs=1, figures=True)
-tartarus_py.learn_sweep(scenario="s1", runs=1, iterations=3, test_steps=10, figures=True)
+out = sys.argv[1]
+tartarus_py.sweep(out + "/e", nodes=(8,), runs=1, jobs=1, figures=True)
+tartarus_py.learn_sweep(
+    out + "/l", scenario="s1", runs=1, iterations=3, test_steps=10, figures=True
+)
 print(matplotlib.get_backend(), "matplotlib.pyplot" in sys.modules)
 """
     out = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=True
+        [sys.executable, "-c", script, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
     )
     assert out.stdout.split() == ["svg", "False"], out.stderr
+
+
+_SWEEP = """import tartarus_py
+rows = tartarus_py.sweep(nodes=(8,), runs=1, jobs=2)
+print(len(rows))
+"""
+
+
+@pytest.mark.slow
+def test_the_api_sweeps_in_a_script_without_a_main_guard_from_stdin_and_from_c(tmp_path):
+    # Before, each of the first two died: every worker ran the script (or '<stdin>') again.
+    (tmp_path / "plain.py").write_text(_SWEEP)
+    rows = str(len(tartarus_py.sweep(nodes=(8,), runs=1, jobs=1)))
+    for argv, stdin in (
+        ([str(tmp_path / "plain.py")], None),
+        (["-"], _SWEEP),
+        (["-c", _SWEEP], None),  # no __file__, as in a Jupyter kernel
+    ):
+        out = subprocess.run(
+            [sys.executable, *argv], input=stdin, capture_output=True, text=True, timeout=120
+        )
+        assert out.returncode == 0 and out.stdout.split() == [rows], (argv, out.stderr)
+        assert "Traceback" not in out.stderr, out.stderr
+
+
+_OWN = """
+from tartarus_py.experiments.workers import run_parallel
+
+def double(x):
+    return 2 * x
+
+{start}print(sorted(v for _, v in run_parallel(double, [1, 2, 3], 2)))
+"""
+
+
+@pytest.mark.slow
+def test_work_defined_in_the_script_runs_under_a_guard_and_says_why_without(tmp_path):
+    guarded = tmp_path / "guarded.py"
+    guarded.write_text(_OWN.format(start='if __name__ == "__main__":\n    '))
+    out = subprocess.run([sys.executable, str(guarded)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout.split() == ["[2,", "4,", "6]"], out.stderr
+    plain = tmp_path / "plain.py"
+    plain.write_text(_OWN.format(start=""))
+    out = subprocess.run([sys.executable, str(plain)], capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0 and 'if __name__ == "__main__":' in out.stderr, out.stderr
+
+
+def test_the_main_module_is_put_back_as_it_was():
+    from tartarus_py.experiments.workers import _main_hidden
+
+    main = sys.modules["__main__"]
+    before = (main.__dict__.get("__file__"), main.__spec__)
+    with _main_hidden(len) as runs_main:
+        assert not runs_main and "__file__" not in main.__dict__ and main.__spec__ is None
+    assert (main.__dict__.get("__file__"), main.__spec__) == before

@@ -5,15 +5,23 @@ result queue with a timeout and checks every worker's exit code, so a worker kil
 outside (OOM killer, SIGKILL) is reported instead of waited for. Workers ignore SIGINT: Ctrl-C
 reaches the parent, which terminates them (then kills any that linger) within a bounded time.
 Start method: forkserver with the emulator preloaded (spawn where forkserver is missing).
+
+A worker does not run the caller's main script unless the work needs it (`_main_hidden`):
+multiprocessing re-runs it in every new process, and a script without an
+`if __name__ == "__main__":` guard, or one read from standard input, would start its sweep
+again there and die (docs/api.md, "Where the API runs").
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import pickle
 import queue
 import signal
+import sys
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -34,6 +42,26 @@ def _context() -> Any:
         ctx.set_forkserver_preload(["tartarus_py.experiments.preload"])
         return ctx
     return mp.get_context("spawn")
+
+
+@contextmanager
+def _main_hidden(fn: Callable[[Any], Any]) -> Iterator[bool]:
+    """While processes start: the main module's name and path out of multiprocessing's
+    sight, so that neither the forkserver nor a worker runs it, unless `fn` refers to
+    something defined there (an experiment class of the caller's script, say), which a
+    worker can only find by running it. Yields whether the workers run it."""
+    main = sys.modules.get("__main__")
+    if main is None or b"__main__" in pickle.dumps(fn):
+        yield main is not None and hasattr(main, "__file__")
+        return
+    saved = {k: main.__dict__[k] for k in ("__file__", "__spec__") if k in main.__dict__}
+    main.__dict__.pop("__file__", None)
+    main.__spec__ = None
+    try:
+        yield False
+    finally:
+        main.__dict__.pop("__spec__", None)
+        main.__dict__.update(saved)
 
 
 def _work(fn: Callable[[Any], Any], tasks: Any, results: Any) -> None:
@@ -77,8 +105,16 @@ def run_parallel(
         tasks.put(None)
     procs = [ctx.Process(target=_work, args=(fn, tasks, results), daemon=True) for _ in range(n)]
     try:
-        for p in procs:
-            p.start()
+        with _main_hidden(fn) as runs_main:
+            for p in procs:
+                p.start()
+        # The caller's script, run again in each worker, may start its sweep there too.
+        guard = (
+            "; a script that gives the sweep its own classes must start it under `if __name__ "
+            '== "__main__":`, as the workers run the script to find them'
+            if runs_main
+            else ""
+        )
         left = len(items)
         while left:
             try:
@@ -88,7 +124,7 @@ def run_parallel(
                 if dead or all(p.exitcode == 0 for p in procs):
                     code = dead[0] if dead else 0
                     how = f"signal {-code}" if code < 0 else f"exit code {code}"
-                    raise WorkerDied(f"a worker process died ({how}) mid-sweep") from None
+                    raise WorkerDied(f"a worker process died ({how}) mid-sweep{guard}") from None
                 continue
             if error is not None:
                 raise WorkerDied(f"a run failed in a worker: {error}")
