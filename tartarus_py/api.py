@@ -5,8 +5,9 @@ as the CLI checks it: a bad value raises `ConfigError` with the CLI's one-line m
 the keyword the caller wrote (`rewire_every: ...`, not `--rewire-every: ...`).
 `emulate` and `learn` make one run and return its runs.jsonl row (and, for learning, its
 event records); `sweep` and `learn_sweep` make a set of runs into a results folder, exactly as
-`tartarus emulate` and `tartarus learn` do, and return its rows. Nothing here draws unless
-asked (`figures=True`), and drawing never switches matplotlib's backend.
+`tartarus emulate` and `tartarus learn` do, and return its rows; `load` reads any results
+folder back as a pandas DataFrame. Nothing here draws unless asked (`figures=True`), and
+drawing never switches matplotlib's backend.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-__all__ = ["emulate", "learn", "learn_sweep", "sweep"]
+__all__ = ["emulate", "learn", "learn_sweep", "load", "sweep"]
 
 
 @contextmanager
@@ -170,3 +171,12 @@ def learn(
         return run_learn(s, bodies, runner, cls)
 
     return _one(fn, spec, cfg.backend, cfg.zenoh)
+
+
+def load(path: str | Path) -> Any:
+    """The runs of a results folder, a study folder or a runs file as a pandas DataFrame: a
+    row per run, a column per field, nested measures as dotted columns (docs/results.md, "As
+    a DataFrame"). Needs pandas (`pip install 'tartarus-py[tables]'`)."""
+    from tartarus_py.analysis.frames import load as load_frame
+
+    return load_frame(path)
