@@ -59,10 +59,11 @@ def _figures_need(out: str | Path | None, figures: bool) -> None:
 def _known(kw: dict[str, Any], table: dict[str, Any]) -> dict[str, Any]:
     """`kw` if every name in it is a parameter, else the command line's ConfigError."""
     from tartarus_py.config import ConfigError
+    from tartarus_py.config.fields import did_you_mean
 
     unknown = sorted(set(kw) - set(table))
     if unknown:
-        raise ConfigError(f"unknown parameter {unknown[0]!r}")
+        raise ConfigError(f"unknown parameter {unknown[0]!r}{did_you_mean(unknown[0], table)}")
     return kw
 
 

@@ -71,15 +71,27 @@ def test_toml_round_trip(tmp_path):
     "text, message",
     [
         ("nodes = [20, 40", "is not valid TOML"),
-        ("colour = 'red'", "unknown key 'colour'"),
+        ("colour = 'red'", "unknown key 'colour'$"),  # nothing close: no guess
+        ("run = 3", "unknown key 'run'; did you mean 'runs'?"),
+        ("rewire_evry = 3", "unknown key 'rewire_evry'; did you mean 'rewire_every'?"),
         ("[extra]\nnodes = 1", "unknown table [extra]"),
     ],
 )
 def test_bad_toml(tmp_path, text, message):
     path = tmp_path / "c.toml"
     path.write_text(text)
-    with pytest.raises(ConfigError, match=message.replace("[", r"\[")):
+    with pytest.raises(ConfigError, match=message.replace("[", r"\[").replace("?", r"\?")):
         load_toml(path)
+
+
+def test_a_scalar_where_a_list_is_expected_is_a_list_of_one(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text("nodes = 60\n")
+    assert sweep_from_mapping(load_toml(path)).nodes == (60,)
+    assert sweep_from_mapping({"nodes": 60}).nodes == (60,)  # the API's nodes=60
+    path.write_text("nodes = true\n")  # a bool is no number of nodes
+    with pytest.raises(ConfigError, match="--nodes: expected a comma-separated list"):
+        sweep_from_mapping(load_toml(path))
 
 
 def test_toml_values_are_type_checked(tmp_path):

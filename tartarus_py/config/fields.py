@@ -161,6 +161,15 @@ def _scalar_type(f: dataclasses.Field) -> type:
     return type(default)
 
 
+def did_you_mean(key: str, known: Any) -> str:
+    """The end of an unknown name's one-line error: `; did you mean 'runs'?` when a name of
+    `known` is close to `key`, else nothing."""
+    import difflib
+
+    close = difflib.get_close_matches(key.replace("-", "_"), sorted(known), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
 def convert(name: str, raw: Any, table: dict[str, dataclasses.Field]) -> Any:
     """Turn a CLI string or a TOML value into the type of field `table[name]`, or raise
     ConfigError."""
@@ -170,6 +179,8 @@ def convert(name: str, raw: Any, table: dict[str, dataclasses.Field]) -> Any:
     typ = _scalar_type(f)
     if is_list:
         items = [s.strip() for s in raw.split(",")] if isinstance(raw, str) else raw
+        if isinstance(items, (int, float)) and not isinstance(items, bool):
+            items = [items]  # `nodes = 60` in a config file, `nodes=60` in the API: one value
         if not isinstance(items, (list, tuple)) or any(i == "" for i in items):
             raise ConfigError(f"{flag}: expected a comma-separated list, got {raw!r}")
         return tuple(_one(flag, typ, i) for i in items)

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from tartarus_py.config.emulate import RunParams, SweepConfig
-from tartarus_py.config.fields import ConfigError, convert
+from tartarus_py.config.fields import ConfigError, convert, did_you_mean
 from tartarus_py.config.learn import LearnConfig, LearnParams
 from tartarus_py.config.zenoh import ZenohSettings
 
@@ -60,7 +60,7 @@ def _from_mapping(cls: type, params_cls: type, values: dict[str, Any]) -> Any:
     for key, raw in values.items():
         name = key.replace("-", "_")
         if name not in table:
-            raise ConfigError(f"unknown parameter {key!r}")
+            raise ConfigError(f"unknown parameter {key!r}{did_you_mean(key, table)}")
         target = p_kw if name in params else z_kw if name in zenoh else kw
         target[name] = convert(name, raw, table)
     return cls(**kw, params=params_cls(**p_kw), zenoh=ZenohSettings(**z_kw))
@@ -126,5 +126,6 @@ def load_toml(path: str | Path, known: set[str] | None = None) -> dict[str, Any]
         if isinstance(value, dict):
             raise ConfigError(f"config file {str(path)!r}: unknown table [{key}]")
         if key.replace("-", "_") not in known:
-            raise ConfigError(f"config file {str(path)!r}: unknown key {key!r}")
+            hint = did_you_mean(key, known)
+            raise ConfigError(f"config file {str(path)!r}: unknown key {key!r}{hint}")
     return data
