@@ -102,7 +102,8 @@ def policy_source(name: str) -> str | None:
     if pinned is not None and pinned != digest(source):
         raise plugins.PluginError(
             f"iPkt program {name!r}: its source does not match the digest its plugin pinned "
-            f"(sha256 {digest(source)[:12]}..., pinned {str(pinned)[:12]}...)"
+            f"(pinned {str(pinned)[:64]!r}, the source's sha256 is {digest(source)!r}; "
+            f'once you have reviewed this source, pin sha256 = "{digest(source)}")'
         )
     try:
         register_policy(name, source)  # compiled now, and trusted in this process

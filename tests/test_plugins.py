@@ -157,3 +157,50 @@ def test_a_spec_carries_the_programs_source_and_digest_and_nodes_check_it():
     forged["programs"][0][1] = src + "\nimport os\n"  # another source under the same digest
     with pytest.raises(ValueError, match="does not match its digest"):
         OrGateSharing.decode(msgspec.msgpack.encode(forged))
+
+
+def test_tartarus_plugins_lists_without_importing_and_check_tries_each(
+    installed, tmp_path, monkeypatch, capsys
+):
+    from tartarus_py.cli import main
+    from tartarus_py.core import plugins
+
+    site = _fake(
+        tmp_path,
+        "broken",
+        "[tartarus.tasks]\nbroken = nowhere_at_all.tasks:Thing\nboom = boom_task:Boom\n\n"
+        "[tartarus.policies]\nrepinned = repinned_policy\n",
+        {
+            "repinned_policy": "source = 'def exchange(a, b): return None'\nsha256 = '0' * 64\n",
+            "boom_task": "class Boom:\n    def __init__(self, params):\n        1 / 0\n",
+        },
+    )
+    for path in (installed, site):
+        monkeypatch.syspath_prepend(str(path))
+    for mod in ("boom_task", "repinned_policy"):
+        monkeypatch.delitem(sys.modules, mod, raising=False)
+    plugins._points.cache_clear()
+    try:
+        assert main(["plugins"]) == 0
+        listed = capsys.readouterr().out
+        assert "boom_task" not in sys.modules and "repinned_policy" not in sys.modules
+        for name in ("oldest-first", "repinned", "xor", "boom", "broken", "hill-climber", "point"):
+            assert f"  {name} " in listed, listed
+        # --help names what is installed here.
+        with pytest.raises(SystemExit):
+            main(["emulate", "--help"])
+        helptext = " ".join(capsys.readouterr().out.split())
+        assert "here: or-gate, boom, broken, xor" in helptext, helptext
+        assert main(["plugins", "--check"]) == 2
+        lines = {ln.split()[0]: ln for ln in capsys.readouterr().out.splitlines() if "  " in ln}
+        from tartarus_example import oldest_first
+
+        good = digest(oldest_first.source)
+        assert f'ok, pinned: sha256 = "{good}"' in lines["oldest-first"], lines
+        bad = digest("def exchange(a, b): return None")
+        assert "FAILED" in lines["repinned"] and f'pin sha256 = "{bad}"' in lines["repinned"]
+        assert "FAILED" in lines["broken"] and "ModuleNotFoundError" in lines["broken"]
+        assert "FAILED" in lines["boom"] and "ZeroDivisionError" in lines["boom"]
+        assert "ok, built" in lines["xor"] and "ok, callable" in lines["point"], lines
+    finally:
+        plugins._points.cache_clear()

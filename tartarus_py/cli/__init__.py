@@ -2,7 +2,8 @@
 `emulate` (the sharing sweep), `learn` (learning runs), `node` and `router` (zenoh processes
 across machines), `plot` (redraw a results folder), `study` (a protocol's runs and claims),
 `nxt-emulator` (an emulated NXT brick), `replay` (animate a traced run), `watch` (a live
-dashboard of a zenoh run), `audit` (does a scenario's reward pay for its task?).
+dashboard of a zenoh run), `audit` (does a scenario's reward pay for its task?), `plugins`
+(what is installed, and does it work?).
 
 Every flag comes from `tartarus_py.config` (one definition per parameter); `--config
 FILE.toml` uses the same names, and flags override it. User errors (bad values, unknown keys,
@@ -17,7 +18,18 @@ import sys
 
 from tartarus_py._version import __version__
 from tartarus_py.analysis.store import ResultsError
-from tartarus_py.cli import audit, emulate, learn, node, nxt_check, plot, replay, study, watch
+from tartarus_py.cli import (
+    audit,
+    emulate,
+    learn,
+    node,
+    nxt_check,
+    plot,
+    plugins,
+    replay,
+    study,
+    watch,
+)
 from tartarus_py.cli.common import Parser
 from tartarus_py.config import ConfigError
 from tartarus_py.core.plugins import PluginError
@@ -51,6 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     watch.add_parser(sub)
     study.add_parser(sub)
     audit.add_parser(sub)
+    plugins.add_parser(sub)
     return parser
 
 

@@ -36,6 +36,8 @@ def _help(f: Any) -> str:
     if isinstance(default, tuple):
         default = ",".join(map(str, default))
     text = f.metadata["help"]
+    if callable(f.metadata.get("choices")):  # plugins: what is installed here, by name
+        text += f"; here: {', '.join(f.metadata['choices']())}"
     if default not in ("", None, False):
         text += f" (default: {default})"
     return text.replace("%", "%%").replace("%%%%", "%%")

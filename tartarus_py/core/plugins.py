@@ -16,7 +16,7 @@ import functools
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
-__all__ = ["GROUPS", "PluginError", "load", "names"]
+__all__ = ["GROUPS", "PluginError", "installed", "load", "names"]
 
 GROUPS = {
     "policies": "tartarus.policies",  # an iPkt program: its source (str), or an object with
@@ -42,6 +42,11 @@ def _points(kind: str) -> dict[str, EntryPoint]:
 def names(kind: str) -> tuple[str, ...]:
     """The plugins of `kind` installed here, by name (nothing is imported)."""
     return tuple(sorted(_points(kind)))
+
+
+def installed(kind: str) -> dict[str, str]:
+    """{name: what its entry point names (`module:attribute`)} of `kind`, nothing imported."""
+    return {name: ep.value for name, ep in sorted(_points(kind).items())}
 
 
 def load(kind: str, name: str) -> Any:
