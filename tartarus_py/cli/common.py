@@ -57,6 +57,27 @@ def add_fields(group: Any, fields: tuple) -> None:
         )
 
 
+# Who may talk to whom on a zenoh run: a sim user never needs these, so they get a section.
+_SECURITY = {
+    "swarm_key_file", "user", "password", "password_file", "node_user", "node_password",
+    "node_password_file", "users_file", "tls_root_ca", "tls_cert", "tls_key", "acl",
+}  # fmt: skip
+USAGE = "%(prog)s [-h] [--config FILE.toml] [options]  (sections below)"
+
+
+def add_zenoh_fields(parser: argparse.ArgumentParser, fields: tuple) -> None:
+    """The zenoh settings' flags in two sections after the sim ones: the backend's, then
+    its security (keys, accounts, TLS, the router's rules)."""
+    add_fields(
+        parser.add_argument_group("zenoh backend (docs/zenoh.md)"),
+        tuple(f for f in fields if f.name not in _SECURITY),
+    )
+    add_fields(
+        parser.add_argument_group('zenoh security (docs/zenoh.md, "Frames and identities")'),
+        tuple(f for f in fields if f.name in _SECURITY),
+    )
+
+
 def config_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--config",

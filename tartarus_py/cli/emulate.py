@@ -9,7 +9,9 @@ from pathlib import Path
 from typing import Any
 
 from tartarus_py.cli.common import (
+    USAGE,
     add_fields,
+    add_zenoh_fields,
     complete_only,
     config_flag,
     config_values,
@@ -32,6 +34,7 @@ __all__ = ["add_parser", "format_summary", "write_outputs"]
 def add_parser(sub: Any) -> None:
     emu = sub.add_parser(
         "emulate",
+        usage=USAGE,
         help="run the sharing emulator sweep",
         description="Run the sharing sweep: for each N, scheme and iPkt count, "
         "--runs runs; write config.toml, runs.jsonl, summary.csv and the figure.",
@@ -40,7 +43,7 @@ def add_parser(sub: Any) -> None:
     emu.add_argument("--quiet", action="store_true", help="no progress bar")
     add_fields(emu.add_argument_group("sweep"), SWEEP_FIELDS)
     add_fields(emu.add_argument_group("run parameters (docs/interpretations.md)"), RUN_FIELDS)
-    add_fields(emu.add_argument_group("zenoh backend (docs/zenoh.md)"), ZENOH_FIELDS)
+    add_zenoh_fields(emu, ZENOH_FIELDS)
     emu.set_defaults(func=run)
 
 

@@ -9,7 +9,9 @@ from pathlib import Path
 from typing import Any
 
 from tartarus_py.cli.common import (
+    USAGE,
     add_fields,
+    add_zenoh_fields,
     complete_only,
     config_flag,
     config_values,
@@ -32,6 +34,7 @@ __all__ = ["add_parser", "write_learn_outputs"]
 def add_parser(sub: Any) -> None:
     learn = sub.add_parser(
         "learn",
+        usage=USAGE,
         help="train the immune learner (or the single-controller baseline) on robots",
         description="Train robots on scenario S1, S2 or S3 for --runs runs, then test them, on "
         "the sim backend or as processes over zenoh, on simulated, emulated or real NXT "
@@ -42,7 +45,7 @@ def add_parser(sub: Any) -> None:
     learn.add_argument("--quiet", action="store_true", help="no progress bar")
     add_fields(learn.add_argument_group("runs"), LEARN_CONFIG_FIELDS)
     add_fields(learn.add_argument_group("run parameters (docs/immune.md)"), LEARN_FIELDS)
-    add_fields(learn.add_argument_group("zenoh backend (docs/zenoh.md)"), ZENOH_FIELDS)
+    add_zenoh_fields(learn, ZENOH_FIELDS)
     learn.set_defaults(func=run)
 
 
