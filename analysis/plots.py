@@ -1,6 +1,7 @@
 """The sharing figure in the paper's layout: per N a group of b-cast, (no sharing, if the sweep
 ran the control,) iPkt-x1, iPkt-x2, …; γ_avg bars on the left axis and η bars on the right
-axis, error bars = sd over runs, and the number of censored runs (η unknown) over their bar."""
+axis, error bars = sd over runs, and the number of censored runs (η unknown) over their bar.
+More than four sizes wrap into rows of four."""
 
 from __future__ import annotations
 
@@ -21,19 +22,16 @@ __all__ = ["draw_figure"]
 _GAMMA, _ETA = PALETTE[0], PALETTE[1]  # η's bars are hatched too: grayscale tells them apart
 
 
-@styled
-def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "") -> list[Path]:
-    """Draw the figure from runs.jsonl rows; write out_stem.png and out_stem.svg, and what
-    they draw in out_stem.csv (one line per bar pair)."""
-    summary = summarize(rows)
-    sizes = sorted({s["nodes"] for s in summary})
-    fig = Figure(figsize=(max(6.0, 1.1 * len(summary) + 1.5), 4.8), layout="constrained")
-    ax = fig.subplots()
-    ax2 = ax.twinx()
+_PER_ROW = 4  # sizes per row of the bar figure
+
+
+def _bars(ax: Any, ax2: Any, summary: list[dict[str, Any]]) -> float:
+    """One row of the figure: the bar pairs of these sizes, γ_avg on `ax`, η on `ax2`;
+    returns where its last pair stands."""
     width, gap = 0.38, 0.9
     x = 0.0
     ticks, ticklabels, group_mid = [], [], {}
-    for n in sizes:
+    for n in sorted({s["nodes"] for s in summary}):
         cells = [s for s in summary if s["nodes"] == n]
         start = x
         for s in cells:
@@ -92,6 +90,33 @@ def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "
     ax2.set_ylabel(r"$\eta$: convergence count (iterations, $t_{90} - t_{first}$)")
     ax.set_ylim(bottom=0)
     ax2.set_ylim(bottom=0, top=ax2.get_ylim()[1] * 1.15)
+    return x - gap - 1.0
+
+
+@styled
+def draw_figure(
+    rows: list[dict[str, Any]],
+    out_stem: str | Path,
+    title: str = "",
+    formats: tuple[str, ...] = ("png", "svg"),
+) -> list[Path]:
+    """Draw the figure from runs.jsonl rows; write out_stem.png and out_stem.svg (or the
+    `formats` given), and what they draw in out_stem.csv (one line per bar pair)."""
+    summary = summarize(rows)
+    sizes = sorted({s["nodes"] for s in summary})
+    # Many sizes wrap into rows of at most _PER_ROW groups, so the figure stays readable.
+    chunks = [sizes[i : i + _PER_ROW] for i in range(0, len(sizes), _PER_ROW)] or [[]]
+    widest = max(sum(1 for s in summary if s["nodes"] in c) for c in chunks)
+    fig = Figure(
+        figsize=(max(6.0, 1.1 * widest + 1.5), 4.2 * len(chunks) + 0.6), layout="constrained"
+    )
+    axes = fig.subplots(len(chunks), 1, squeeze=False)[:, 0]
+    ends = [
+        _bars(ax, ax.twinx(), [s for s in summary if s["nodes"] in chunk])
+        for ax, chunk in zip(axes, chunks, strict=True)
+    ]
+    for ax in axes:  # every row on the same scale: a short last row is not stretched
+        ax.set_xlim(-0.6, max(ends) + 0.6)
     runs = max((s["runs"] for s in summary), default=0)
     fig.legend(
         handles=[
@@ -106,9 +131,9 @@ def draw_figure(rows: list[dict[str, Any]], out_stem: str | Path, title: str = "
     )
     fig.suptitle(title or "Broadcast vs Intelligent Packet Migration", fontsize=11)
     out_stem = Path(out_stem)
-    paths = [out_stem.with_suffix(".png"), out_stem.with_suffix(".svg")]
-    save_figure(fig, paths[0], dpi=150)
-    save_figure(fig, paths[1])
+    paths = [out_stem.with_suffix(f".{f}") for f in formats]
+    for path in paths:
+        save_figure(fig, path, dpi=150 if path.suffix == ".png" else None)
     keys = ("nodes", "label", "runs", "gamma_mean", "gamma_sd", "eta_mean", "eta_sd", "censored")
     save_data([{k: s.get(k) for k in keys} for s in summary], out_stem.with_suffix(".csv"))
     return paths

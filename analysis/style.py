@@ -1,6 +1,7 @@
 """One look for every figure tartarus draws (docs/results.md, "Figures").
 
-Every figure is drawn inside `style()`: the same fonts, sizes and grid. Colours come from
+Every figure is drawn inside `style()`: the same fonts, sizes and grid, from the style file
+`STYLE_FILE` (tartarus.mplstyle), which users may apply to their own figures. Colours come from
 `PALETTE` (Okabe & Ito's, ordered so that neighbours differ in lightness as well as hue) and
 are always paired with a second cue — a marker, a hatch or a line style — so that a figure
 printed in grayscale still tells its series apart. Sequential data use `SEQUENTIAL`, whose
@@ -12,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import functools
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any, TypeVar
 
 import matplotlib
@@ -24,6 +26,7 @@ __all__ = [
     "PALETTE",
     "SEQUENTIAL",
     "SOLVED",
+    "STYLE_FILE",
     "series",
     "style",
     "styled",
@@ -39,21 +42,10 @@ SEQUENTIAL = "cividis"
 SOLVED = ("#e3e3e3", "#3a3a3a")  # a node: unsolved (light grey), solved (dark grey)
 PACKETS = PALETTE[:2] + PALETTE[3:]  # iPkts: every colour but black, which a solved node is
 
-_RC: dict[str, Any] = {
-    "font.size": 9,
-    "axes.titlesize": 10,
-    "axes.labelsize": 9,
-    "legend.fontsize": 8,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "axes.grid": True,
-    "grid.color": "0.88",
-    "grid.linewidth": 0.6,
-    "legend.frameon": False,
-    "image.cmap": SEQUENTIAL,
-    "savefig.bbox": "tight",
-    "axes.prop_cycle": matplotlib.cycler(color=PALETTE),
-}
+# The rc settings live in a matplotlib style file, so users can draw their own figures in
+# the same look: matplotlib.style.use(STYLE_FILE).
+STYLE_FILE = Path(__file__).with_name("tartarus.mplstyle")
+_RC = matplotlib.rc_params_from_file(str(STYLE_FILE), use_default_template=False)
 
 
 def series(i: int) -> tuple[str, str]:

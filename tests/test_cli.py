@@ -156,6 +156,33 @@ def test_plot_of_a_missing_folder(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
+def test_plot_draws_the_scaling_figure_and_one_figure_where_asked(tmp_path, capsys):
+    out = tmp_path / "o"
+    args = ["--nodes", "8,10", "--runs", "2", "--iterations", "40", "--quiet", "--jobs", "1"]
+    assert main(["emulate", *args, "--out", str(out)]) == 0
+    assert main(["plot", str(out), "--kind", "scaling", "--metric", "gamma,energy"]) == 0
+    assert (out / "scaling.png").read_bytes()[:4] == b"\x89PNG"
+    drawn = (out / "scaling.csv").read_text()
+    assert "iPkt 5%" in drawn and "energy" in drawn and "eta" not in drawn  # the config's specs
+    assert main(["plot", str(out), "--out", str(tmp_path / "bars.pdf")]) == 0
+    assert (tmp_path / "bars.pdf").read_bytes()[:4] == b"%PDF"
+    assert main(["plot", str(out), "--kind", "scaling", "--by", "policy",
+                 "--out", str(tmp_path / "s.svg")]) == 0  # fmt: skip
+    assert "conscientious" in (tmp_path / "s.svg").read_text()
+    capsys.readouterr()
+    for bad, message in (
+        (["--kind", "pie"], "--kind: unknown value 'pie'"),
+        (["--kind", "scaling", "--metric", "gama"], "--metric: unknown value 'gama'"),
+        (["--kind", "scaling", "--by", "colour"], "--by: unknown value 'colour'"),
+        (["--out", str(tmp_path / "x.gif")], "name a .png, .svg or .pdf file"),
+        (["--metric", "gamma"], "--metric and --by are for --kind scaling"),
+    ):
+        assert main(["plot", str(out), *bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and message in err, err
+    assert not (tmp_path / "x.gif").exists()
+
+
 def test_resume_refuses_a_different_sweep_and_keeps_the_results(tmp_path, capsys):
     out = tmp_path / "o"
     assert main(["emulate", *SMALL, "--out", str(out)]) == 0

@@ -50,11 +50,12 @@ def test_every_figure_has_its_data_beside_it_and_rounded_titles(tmp_path):
 def test_every_figure_is_drawn_in_one_style_and_tells_its_series_apart_in_grayscale():
     from matplotlib.colors import to_rgb
 
-    from tartarus_py.analysis import learn_plots, plots, study_plots
+    from tartarus_py.analysis import learn_plots, plots, scaling, study_plots
     from tartarus_py.analysis.style import PALETTE, series
 
-    figures = [plots.draw_figure, study_plots.effects_figure, study_plots.sensitivity_figure,
-               study_plots.sharing_figure, learn_plots.evolution_figure,
+    figures = [plots.draw_figure, scaling.draw_scaling, study_plots.effects_figure,
+               study_plots.sensitivity_figure, study_plots.sharing_figure,
+               learn_plots.evolution_figure,
                learn_plots.repertoire_figure, learn_plots.trajectory_figure]  # fmt: skip
     assert all(hasattr(f, "__wrapped__") for f in figures)  # each drawn inside style()
     looks = [series(i) for i in range(len(PALETTE))]
@@ -67,3 +68,64 @@ def test_every_figure_is_drawn_in_one_style_and_tells_its_series_apart_in_graysc
 
     # the sharing figure's two bars, γ and η: far apart in grayscale (and η is hatched)
     assert abs(grey(plots._GAMMA) - grey(plots._ETA)) > 0.2
+
+
+def test_the_style_file_is_the_house_style_and_its_palette():
+    import matplotlib
+
+    from tartarus_py.analysis.style import PALETTE, STYLE_FILE, style
+
+    rc = matplotlib.rc_params_from_file(str(STYLE_FILE), use_default_template=False)
+    assert [c.upper() for c in rc["axes.prop_cycle"].by_key()["color"]] == list(PALETTE)
+    with style():  # what every figure is drawn inside is what a user's style.use gives
+        assert all(matplotlib.rcParams[k] == v for k, v in rc.items())
+
+
+def _sweep(sizes, runs=3):
+    rows = []
+    for n in sizes:
+        for r in range(runs):
+            rows.append(run_one(spec(nodes=n, scheme="bcast", run=r, iterations=60)))
+            rows.append(run_one(spec(nodes=n, scheme="ipkt", ipkts=max(1, n // 10), run=r,
+                                     iterations=60)))  # fmt: skip
+    return rows
+
+
+def test_the_scaling_figure_draws_each_metrics_mean_and_ci_against_n(tmp_path):
+    import csv
+    import math
+    from statistics import fmean, stdev
+
+    from scipy.stats import t
+
+    from tartarus_py.analysis.scaling import draw_scaling
+
+    rows = _sweep((10, 20))
+    specs = {"10%": {10: 1, 20: 2}}  # one iPkt line across sizes, as the sweep's spec gives
+    png, data = draw_scaling(rows, tmp_path / "s.png", ("gamma", "bytes"), specs)
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    with open(data, newline="") as fh:
+        drawn = list(csv.DictReader(fh))
+    assert {(d["line"], d["nodes"], d["metric"]) for d in drawn} == {
+        (line, str(n), m) for line in ("b-cast", "iPkt 10%") for n in (10, 20)
+        for m in ("gamma", "bytes")
+    }  # fmt: skip
+    g = [r["gamma"] for r in rows if r["nodes"] == 20 and r["scheme"] == "ipkt"]
+    (cell,) = [d for d in drawn if d["line"] == "iPkt 10%" and d["nodes"] == "20"
+               and d["metric"] == "gamma"]  # fmt: skip
+    assert float(cell["mean"]) == fmean(g) and int(cell["runs"]) == 3
+    assert math.isclose(float(cell["ci95"]), t.ppf(0.975, 2) * stdev(g) / math.sqrt(3))
+    b = [r["bytes"] / 10 for r in rows if r["nodes"] == 10 and r["scheme"] == "bcast"]
+    (cell,) = [d for d in drawn if d["line"] == "b-cast" and d["nodes"] == "10"
+               and d["metric"] == "bytes"]  # fmt: skip
+    assert math.isclose(float(cell["mean"]), fmean(b))  # per node
+
+
+def test_many_sizes_wrap_the_bar_figure_into_rows(tmp_path):
+    from matplotlib.image import imread
+
+    few, many = _sweep((6, 8), 1), _sweep((6, 8, 10, 12, 14, 16), 1)
+    (a,) = draw_figure(few, tmp_path / "few", formats=("png",))
+    (b,) = draw_figure(many, tmp_path / "many", formats=("png",))
+    (ha, wa), (hb, wb) = imread(a).shape[:2], imread(b).shape[:2]
+    assert hb > 1.7 * ha and wb < 2.5 * wa, ((ha, wa), (hb, wb))  # two rows, not a strip

@@ -11,12 +11,75 @@ from tartarus_py.config import ConfigError
 __all__ = ["add_parser"]
 
 
+_FORMATS = ("png", "svg", "pdf")
+
+
 def add_parser(sub: Any) -> None:
-    plot = sub.add_parser("plot", help="redraw the figures of a results folder from its files")
+    plot = sub.add_parser(
+        "plot",
+        help="redraw the figures of a results folder from its files, or draw one of your choice",
+        description="Redraw a results folder's figures (and summary) from its files. For an "
+        "emulation sweep, --kind scaling draws each --metric against N instead, a line per "
+        "scheme (or per --by variant) with 95 %% confidence intervals; --out writes one "
+        "figure where you say, in the format its suffix names.",
+    )
     plot.add_argument(
         "dir", metavar="DIR", help="a results folder of `tartarus emulate` or `tartarus learn`"
     )
+    plot.add_argument(
+        "--kind",
+        default="bars",
+        help="emulation: 'bars' (the paper's figure: γ_avg and η per N and scheme) or "
+        "'scaling' (metrics against N) (default: bars)",
+    )
+    plot.add_argument(
+        "--metric",
+        help="--kind scaling: comma-separated, of gamma, eta, bytes, energy (default: gamma,eta)",
+    )
+    plot.add_argument(
+        "--by",
+        help="--kind scaling: a line per scheme (default), or per scheme and policy, "
+        "counting, task or learner",
+    )
+    plot.add_argument(
+        "--out",
+        metavar="FILE",
+        help="write this one figure (.png, .svg or .pdf) and what it draws (.csv beside it) "
+        "instead of DIR's figures",
+    )
     plot.set_defaults(func=run)
+
+
+def _choices(args: argparse.Namespace) -> tuple[str, tuple[str, ...], str, Path | None]:
+    """(--kind, --metric, --by, --out) checked, each refused in one line naming the flag."""
+    from tartarus_py.analysis.scaling import METRICS, VARIANTS
+
+    if args.kind not in ("bars", "scaling"):
+        raise ConfigError(f"--kind: unknown value {args.kind!r} (choose from bars, scaling)")
+    if args.kind == "bars" and (args.metric or args.by):
+        raise ConfigError("--metric and --by are for --kind scaling")
+    metrics = tuple(m.strip() for m in (args.metric or "gamma,eta").split(","))
+    for m in metrics:
+        if m not in METRICS:
+            raise ConfigError(f"--metric: unknown value {m!r} (choose from {', '.join(METRICS)})")
+    by = args.by or "scheme"
+    if by not in VARIANTS:
+        raise ConfigError(f"--by: unknown value {by!r} (choose from {', '.join(VARIANTS)})")
+    out = Path(args.out) if args.out else None
+    if out is not None and out.suffix[1:] not in _FORMATS:
+        raise ConfigError(f"--out {args.out!r}: name a .png, .svg or .pdf file")
+    return args.kind, metrics, by, out
+
+
+def _specs(folder: Path, rows: list[dict[str, Any]]) -> dict[str, dict[int, int]] | None:
+    """Each --ipkts spec of the sweep's config.toml -> its iPkt count at each size."""
+    from tartarus_py.config import load_toml, resolve_ipkts, sweep_from_mapping
+
+    if not (folder / "config.toml").is_file():
+        return None
+    cfg = sweep_from_mapping(load_toml(folder / "config.toml"))
+    sizes = sorted({r["nodes"] for r in rows})
+    return {s: {n: resolve_ipkts((s,), n)[0] for n in sizes} for s in cfg.ipkts}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,8 +90,12 @@ def run(args: argparse.Namespace) -> int:
     runs = out / "runs.jsonl"
     if not runs.is_file():
         raise ConfigError(f"{str(runs)!r} does not exist")
+    kind, metrics, by, target = _choices(args)
+    learning = (out / "events.jsonl").is_file()
+    if learning and (target is not None or kind != "bars"):
+        raise ConfigError("--kind, --metric, --by and --out are for an emulation folder")
     try:
-        if (out / "events.jsonl").is_file():  # a `tartarus learn` folder
+        if learning:  # a `tartarus learn` folder
             from tartarus_py.cli.learn import write_learn_outputs
             from tartarus_py.experiments.robots.runs import read_events
 
@@ -44,8 +111,22 @@ def run(args: argparse.Namespace) -> int:
         rows = complete_only(read_runs(runs), out)
         if not rows:
             raise ConfigError(f"{str(runs)!r} holds no complete run")
+        if kind == "scaling":
+            from tartarus_py.analysis.scaling import draw_scaling
+
+            dest = target or out / "scaling.png"
+            draw_scaling(rows, dest, metrics, _specs(out, rows), by)
+            print(f"figure: {dest} (and {dest.with_suffix('.csv')})")
+            return 0
+        if target is not None:
+            from tartarus_py.analysis.plots import draw_figure
+
+            draw_figure(rows, target, formats=(target.suffix[1:],))
+            print(f"figure: {target} (and {target.with_suffix('.csv')})")
+            return 0
         write_outputs(rows, out)
     except OSError as exc:
-        raise ConfigError(f"cannot write into {str(out)!r}: {exc.strerror}") from None
+        where = target or out
+        raise ConfigError(f"cannot write {str(where)!r}: {exc.strerror}") from None
     print(f"figure: {out / 'figure.png'}, {out / 'figure.svg'}")
     return 0
