@@ -13,8 +13,6 @@ from dataclasses import dataclass
 from statistics import fmean, stdev
 from typing import Any
 
-from scipy import stats
-
 __all__ = ["Claim", "check_claims", "group_rows", "label", "summarize"]
 
 Key = tuple[int, str, int]
@@ -109,6 +107,8 @@ def _eta(row: dict[str, Any]) -> float:
 def check_claims(rows: list[dict[str, Any]], alpha: float = 0.05) -> list[Claim]:
     """Claim 1: γ_avg(iPkt-x) < γ_avg(b-cast) for every x (one-sided Mann–Whitney).
     Claim 2: more iPkts -> lower η and higher γ_avg (one-sided Kendall τ trend over the runs)."""
+    from scipy import stats  # here: importing scipy.stats costs redrawing a figure a second
+
     groups = group_rows(rows)
     claims: list[Claim] = []
     for n in sorted({k[0] for k in groups}):
