@@ -16,6 +16,7 @@ from typing import Any
 # matplotlib's object API (Figure, not pyplot): drawing here never selects or switches the
 # backend of the program that imports us (a notebook keeps its own).
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
 from tartarus_py.analysis.store import save_data, save_figure
@@ -164,8 +165,9 @@ def trajectory_figure(
         path = t.get("path", [])
         if path:
             xs, ys = zip(*path, strict=True)
-            ax.scatter(xs, ys, c=range(len(xs)), cmap=SEQUENTIAL, s=3, zorder=2)
+            dots = ax.scatter(xs, ys, c=range(len(xs)), cmap=SEQUENTIAL, s=3, zorder=2)
             ax.plot(xs[:1], ys[:1], "o", color="black", ms=6, zorder=4)
+            fig.colorbar(dots, ax=ax, shrink=0.7, label="path: recorded point (in time order)")
         for x, y in t.get("pucks_start", []):
             ax.add_patch(Circle((x, y), 0.03, fill=False, color="#e09f3e"))
         for x, y in t.get("pucks_end", []):
@@ -173,11 +175,25 @@ def trajectory_figure(
         ax.set_xlim(-0.05, size + 0.05)
         ax.set_ylim(-0.05, size + 0.05)
         ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
         ax.set_title(
             f"light {cond}: near the light {t['near_light']:.0%}, "
             f"wall contacts {t['wall_contacts']:.3g}"
         )
-    fig.suptitle(title or "Testing phase (start: black dot; pucks hollow before, filled after)")
+    puck = "#e09f3e"
+    fig.legend(
+        handles=[
+            Line2D([], [], marker="o", color="black", ls="", ms=6, label="start"),
+            Line2D([], [], marker="*", color="#ffb703", ls="", ms=12, label="light (on)"),
+            Line2D([], [], marker="*", color="#6c757d", ls="", ms=12, label="light (off)"),
+            Line2D([], [], marker="o", mfc="none", mec=puck, ls="", ms=8, label="puck before"),
+            Line2D([], [], marker="o", color=puck, ls="", ms=8, label="puck after"),
+        ],
+        loc="outside lower center",
+        ncols=5,
+    )
+    fig.suptitle(title or "Testing phase")
     data = [
         {"light": cond, "what": what, "step": k, "x": x, "y": y}
         for cond in conds

@@ -25,6 +25,10 @@ h1 { font-size: 17px; margin: 0 0 8px; }
 #slider { width: 420px; }
 #status { font-variant-numeric: tabular-nums; }
 table { border-collapse: collapse; } td { padding: 1px 8px 1px 0; }
+#legend { margin: 8px 0; max-width: 520px; display: flex; flex-wrap: wrap; gap: 4px 16px;
+          font-size: 13px; }
+.key { display: inline-flex; align-items: center; gap: 5px; }
+.key svg { width: 14px; height: 14px; }
 """
 
 
@@ -43,7 +47,7 @@ def replay_page(scene: dict[str, Any]) -> str:
 <div id="controls"><button id="play">play</button>
 <input id="slider" type="range" min="0" max="{len(scene["frames"]) - 1}" value="0">
 <span id="status"></span></div>
-<div id="panes"><svg id="view"></svg><svg id="curve"></svg></div>
+<div id="panes"><div><svg id="view"></svg><div id="legend"></div></div><svg id="curve"></svg></div>
 <script id="scene" type="application/json">{scene_json(scene)}</script>
 <script>{script()}</script>
 <script>
@@ -80,6 +84,7 @@ document.getElementById("play").onclick = (ev) => {{
   }}, 80);
 }};
 slider.oninput = () => show(+slider.value);
+drawLegend(document.getElementById("legend"), sc);
 show(0);
 </script></body></html>
 """
@@ -92,7 +97,7 @@ def dashboard_page(poll_ms: int = 250) -> str:
 <style>{_CSS}</style></head><body>
 <h1 id="title">tartarus watch · waiting for a run</h1>
 <div id="status">connecting…</div>
-<div id="panes"><svg id="view"></svg>
+<div id="panes"><div><svg id="view"></svg><div id="legend"></div></div>
 <div><svg id="curve"></svg><svg id="rate"></svg><table id="facts"></table></div></div>
 <script>{script()}</script>
 <script>
@@ -112,6 +117,7 @@ async function tick() {{
   const f = st.frame;
   f.dead = st.dead;
   drawSwarm(view, st.scene, f);
+  drawLegend(document.getElementById("legend"), {{...st.scene, kind: "swarm"}});
   drawCurve(curve, st.curve, Math.max(st.cap, 1), 1, "iterations", "fraction solved");
   const top = Math.max(1, ...st.rates.map(([t, r]) => r));
   drawCurve(rate, st.rates, Math.max(st.cap, 1), top, "iterations", "messages per second");

@@ -108,3 +108,32 @@ function drawCurve(svg, points, xmax, ymax, xlabel, ylabel) {
                     stroke: PALETTE[0], "stroke-width": 2, class: "curve"}, svg);
   }
 }
+
+// The key of what drawSwarm and drawArena draw, as the GIF's legend has it: into a <div>.
+function drawLegend(div, sc) {
+  const key = (mark, text) => `<span class="key"><svg viewBox="-1 -1 2 2">${mark}</svg>${text}</span>`;
+  const dot = (fill, stroke) => `<circle r="0.6" fill="${fill}" stroke="${stroke}" stroke-width="0.15"/>`;
+  let keys;
+  if (sc.kind === "swarm") {
+    keys = [key(dot(SOLVED[1], "#555"), "solved"), key(dot(SOLVED[0], "#555"), "not solved"),
+      key(dot("none", "#D55E00"), "broadcast since the last frame"),
+      key(`<circle r="0.6" fill="${SOLVED[0]}" stroke="#D55E00" stroke-width="0.35"/>`, "dead"),
+      key(`<line x1="-0.9" y1="0" x2="0.9" y2="0" stroke="#bbb" stroke-width="0.2"/>`, "link")];
+    const ids = sc.ipkts.slice(0, 8);
+    ids.forEach((id, k) => keys.push(key(dot(PACKETS[k % PACKETS.length], "white"), `iPkt ${id}`)));
+    if (sc.ipkts.length) {
+      keys.push(key(`<line x1="-0.9" y1="0" x2="0.9" y2="0" stroke="${PACKETS[0]}" stroke-width="0.5"/>`,
+                    "iPkt migrating (hollow: on its way)"));
+    }
+    if (sc.ipkts.length > ids.length) keys.push(`<span class="key">and ${sc.ipkts.length - ids.length} more iPkts</span>`);
+  } else {
+    keys = [key(`<circle r="0.8" fill="${PALETTE[0]}" stroke="black" stroke-width="0.1"/>` +
+                `<line x1="0" y1="0" x2="0.8" y2="0" stroke="white" stroke-width="0.2"/>`,
+                "robot (white: its heading)"),
+      key(`<circle r="0.6" fill="#F0E442" stroke="#444" stroke-width="0.1"/>`, "light on"),
+      key(`<circle r="0.6" fill="#8c8c8c" stroke="#444" stroke-width="0.1"/>`, "light off"),
+      key(`<rect x="-0.5" y="-0.5" width="1" height="1" fill="#E69F00"/>`, "puck"),
+      key(`<line x1="-0.9" y1="0" x2="0.9" y2="0" stroke="#999" stroke-width="0.2"/>`, "path so far")];
+  }
+  div.innerHTML = keys.join("");
+}

@@ -213,6 +213,7 @@ def test_a_live_run_is_shown_in_the_browser_and_its_ipkts_move(tmp_path, marker)
             err = _end(watch, 20)
             _end(run, 60)
         assert watch.returncode == 0, err
+    assert all('<span class="key">' in d and "iPkt 3</span>" in d for d in doms)  # its key
     nodes = [re.findall(r'class="node" data-node="(\d+)"', d) for d in doms]
     assert [sorted(map(int, n)) for n in nodes] == [list(range(24))] * 2  # every node shown
     found = [re.findall(r'class="ipkt" data-ipkt="(\d+)" data-node="(\d+)"', d) for d in doms]
@@ -241,3 +242,7 @@ def test_the_replay_page_renders_in_the_browser(tmp_path):
     assert len(re.findall(r'class="node"', dom)) == 12
     assert len(re.findall(r'class="ipkt"', dom)) == 2
     assert 'data-frame="0"' in dom
+    # The key the GIF has: solved, not solved, broadcast, dead, link, each iPkt, migrating.
+    keys = re.findall(r'<span class="key">.*?</svg>([^<]+)</span>', dom)
+    assert keys[:5] == ["solved", "not solved", "broadcast since the last frame", "dead", "link"]
+    assert keys[5:7] == ["iPkt 0", "iPkt 1"] and "migrating" in keys[7], keys
