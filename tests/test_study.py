@@ -262,6 +262,7 @@ def test_a_study_interrupted_and_resumed_gives_the_same_claims(tmp_path, marker)
     report = (whole / "report.md").read_text()
     assert report.startswith("# Study: small")
     assert "A quick look" in report  # 2-3 runs: no paired test can pass, and it says so
+    assert not (whole / "sharing.csv").exists()  # no sharing conditions: no empty file
 
     cut = tmp_path / "cut"
     proc = cli("study", str(protocol), "--out", str(cut), "--quiet", "--jobs", "1", env=env)
@@ -423,3 +424,12 @@ def test_a_power_the_run_cap_cannot_reach_is_one_line_and_status_2(tmp_path):
     assert proc.returncode == 2, (out, err)
     assert err.count("\n") == 1 and "cannot reach power" in err and "'gamma'" in err, err
     assert (tmp_path / "o" / "power.csv").exists()  # what it found is written first
+
+
+def test_report_numbers_keep_three_significant_digits_never_rounding_to_an_integer():
+    from tartarus_py.study.report import _g
+
+    assert [_g(v) for v in (1.997, 0.5, 12.5, 2.0, 0.001234, 0.0, 150.4)] == [
+        "2.00", "0.500", "12.5", "2.00", "0.00123", "0", "150",
+    ]  # fmt: skip
+    assert _g(99.96) == "100" and _g(None) == "—" and _g(3) == "3"

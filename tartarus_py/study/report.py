@@ -30,9 +30,14 @@ def _g(v: Any) -> str:
     if v is None:
         return "—"
     if isinstance(v, float):
-        if v != 0 and (abs(v) < 0.001 or abs(v) >= 10000):
+        if v == 0:
+            return "0"
+        if abs(v) < 0.001 or abs(v) >= 10000:
             return f"{v:.2e}"
-        return f"{v:.3g}" if abs(v) < 100 else f"{v:.0f}"
+        if abs(v) >= 100:
+            return f"{v:.0f}"
+        # Three significant digits, trailing zeros kept: 1.997 is "2.00", never "2".
+        return f"{v:#.3g}".rstrip(".")
     return str(v)
 
 
@@ -206,11 +211,12 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
     )
     _write_runs(res, out / "runs.jsonl.gz")
     groups = _sharing_groups(table)
-    _write_csv(
-        out / "sharing.csv",
-        list(SHARING_COLUMNS),
-        [[g[k] for k in SHARING_COLUMNS] for g in groups],
-    )
+    if groups:  # a protocol without sharing conditions gets no empty file
+        _write_csv(
+            out / "sharing.csv",
+            list(SHARING_COLUMNS),
+            [[g[k] for k in SHARING_COLUMNS] for g in groups],
+        )
     figures = write_figures(res, groups, out)
 
     verdicts = Counter(
