@@ -433,3 +433,17 @@ def test_report_numbers_keep_three_significant_digits_never_rounding_to_an_integ
         "2.00", "0.500", "12.5", "2.00", "0.00123", "0", "150",
     ]  # fmt: skip
     assert _g(99.96) == "100" and _g(None) == "—" and _g(3) == "3"
+
+
+def test_the_console_shows_each_claims_effect_ci_and_p():
+    from tartarus_py.study.claims import ClaimRow
+    from tartarus_py.study.report import _console_line
+
+    r = ClaimRow("4-s2", "4", "s2", "holds", 0.412, 0.1, 0.73, 0.0123, 30, "3", "confirmatory",
+                 "evidence", "mann-whitney", "x", 1.0, 0.6, "h", p_holm=0.049)  # fmt: skip
+    assert _console_line(r) == (
+        "[holds] 4-s2 s2: effect 0.412 [0.100, 0.730], p 0.0123 (Holm 0.0490), 30 runs"
+    )
+    r = ClaimRow("exists", "4", "s3", "not reproduced", None, None, None, None, 9, "3",
+                 "exploratory", "control", "rate", "x", None, None, "h")  # fmt: skip
+    assert _console_line(r) == "[not reproduced] exists s3 (control): no effect measured, 9 runs"

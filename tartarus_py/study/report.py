@@ -362,11 +362,20 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
     lines += [f"![{p.stem}]({p.name})" for p in figures if p is not None]
     with atomic(out / "report.md") as tmp:
         tmp.write_text("\n".join(lines) + "\n")
-    return "\n".join(
-        f"[{r.verdict}] {r.claim} {r.condition}" + (f" ({r.role})" if r.role != "evidence" else "")
-        for r in res.rows
-        if r.seed == "pooled"
-    )
+    return "\n".join(_console_line(r) for r in res.rows if r.seed == "pooled")
+
+
+def _console_line(r: ClaimRow) -> str:
+    """A claim as the console shows it: verdict, claim, condition, and its effect with the
+    bootstrap CI, p (Holm-adjusted where it is confirmatory) and runs."""
+    role = f" ({r.role})" if r.role != "evidence" else ""
+    p = f", p {_g(r.p)}" if r.p is not None else ""
+    if r.p_holm is not None:
+        p += f" (Holm {_g(r.p_holm)})"
+    if r.effect is None:
+        return f"[{r.verdict}] {r.claim} {r.condition}{role}: no effect measured, {r.runs} runs"
+    numbers = f"effect {_g(r.effect)} {_interval(r.ci_low, r.ci_high)}{p}, {r.runs} runs"
+    return f"[{r.verdict}] {r.claim} {r.condition}{role}: {numbers}"
 
 
 POWER_COLUMNS = ("claim", "test", "dev_runs", "dev_effect", "alpha", "runs_per_seed", "power")
