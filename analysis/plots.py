@@ -111,12 +111,18 @@ def draw_figure(
         figsize=(max(6.0, 1.1 * widest + 1.5), 4.2 * len(chunks) + 0.6), layout="constrained"
     )
     axes = fig.subplots(len(chunks), 1, squeeze=False)[:, 0]
+    twins = [ax.twinx() for ax in axes]
     ends = [
-        _bars(ax, ax.twinx(), [s for s in summary if s["nodes"] in chunk])
-        for ax, chunk in zip(axes, chunks, strict=True)
+        _bars(ax, ax2, [s for s in summary if s["nodes"] in chunk])
+        for ax, ax2, chunk in zip(axes, twins, chunks, strict=True)
     ]
-    for ax in axes:  # every row on the same scale: a short last row is not stretched
+    # Every row on the same scales, so bars compare across rows and a short last row is not
+    # stretched.
+    tops = max(ax.get_ylim()[1] for ax in axes), max(ax2.get_ylim()[1] for ax2 in twins)
+    for ax, ax2 in zip(axes, twins, strict=True):
         ax.set_xlim(-0.6, max(ends) + 0.6)
+        ax.set_ylim(0, tops[0])
+        ax2.set_ylim(0, tops[1])
     runs = max((s["runs"] for s in summary), default=0)
     fig.legend(
         handles=[

@@ -56,7 +56,8 @@ def _line(row: dict[str, Any], specs: Specs | None, by: str) -> list[str]:
         names = [label("ipkt", row["ipkts"])]
     if by == "scheme" or (by == "policy" and row["scheme"] != "ipkt"):  # b-cast has no policy
         return names
-    return [f"{n}, {row.get(by)}" for n in names]
+    value = row[by] if by in row else f"no {by}"  # a row from before the field existed
+    return [f"{n}, {value}" for n in names]
 
 
 def points(
@@ -128,8 +129,14 @@ def draw_scaling(
         ax.set_ylabel(METRICS[m][2])
         ax.set_ylim(bottom=0)
     runs = max((p["runs"] for ps in pts.values() for p in ps), default=0)
+    # Every line once, whichever panel has it (a line with no η is in the γ panel only).
+    keyed: dict[str, Any] = {}
+    for ax in axes:
+        for handle, text in zip(*ax.get_legend_handles_labels(), strict=True):
+            keyed.setdefault(text, handle)
     fig.legend(
-        *axes[0].get_legend_handles_labels(),
+        [keyed[n] for n in names if n in keyed],
+        [n for n in names if n in keyed],
         loc="outside lower center",
         ncols=min(4, max(1, len(names))),
         title=f"mean and 95 % CI over up to {runs} runs"

@@ -29,6 +29,7 @@ __all__ = [
     "save_data",
     "save_figure",
     "complete_rows",
+    "one_per_run",
     "read_runs",
     "repair",
 ]
@@ -61,6 +62,17 @@ def read_runs(path: str | Path, required: tuple[str, ...] = REQUIRED) -> list[di
                 )
             rows.append(row)
     return rows
+
+
+def one_per_run(rows: list[dict[str, Any]], key: Any) -> list[dict[str, Any]]:
+    """One row per run (`key(row)` names it): its first complete row, else its last. A run
+    that did not complete as planned is made again on resume, and its old row stays."""
+    seen: dict[Any, dict[str, Any]] = {}
+    for row in rows:
+        old = seen.get(key(row))
+        if old is None or not old.get("complete", True):
+            seen[key(row)] = row
+    return list(seen.values())
 
 
 def complete_rows(rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], int]:

@@ -45,8 +45,11 @@ def _keywords(renames: dict[str, str] | None = None) -> Iterator[None]:
         yield
     except ConfigError as exc:
         names = renames or {}
-        msg = _FLAG.sub(lambda m: names.get(m[1], m[1].replace("-", "_")), str(exc))
-        raise ConfigError(msg) from None
+        # Flags outside quotes only: a value or a path the caller gave is quoted (`'--x'`).
+        parts = re.split(r"('(?:[^'\\]|\\.)*')", str(exc))
+        for k in range(0, len(parts), 2):
+            parts[k] = _FLAG.sub(lambda m: names.get(m[1], m[1].replace("-", "_")), parts[k])
+        raise ConfigError("".join(parts)) from None
 
 
 def _figures_need(out: str | Path | None, figures: bool) -> None:
@@ -54,6 +57,16 @@ def _figures_need(out: str | Path | None, figures: bool) -> None:
 
     if figures and out is None:  # a temporary folder's figures would be deleted unseen
         raise ConfigError("figures=True needs out=: the folder to draw the figures into")
+
+
+def _not_here(params: dict[str, Any], own: dict[str, str], what: str) -> None:
+    """A sweep's parameter that a one-run function sets from its own keyword is refused,
+    naming that keyword (it would be overridden without a word)."""
+    from tartarus_py.config import ConfigError
+
+    for name, instead in own.items():
+        if name in params:
+            raise ConfigError(f"{name}: {what}; give {instead}= instead")
 
 
 def _known(kw: dict[str, Any], table: dict[str, Any]) -> dict[str, Any]:
@@ -107,6 +120,7 @@ def emulate(
     from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
     from tartarus_py.experiments.orgate.runs import run_one
 
+    _not_here(params, {"schemes": "scheme", "runs": "run"}, "emulate makes one run")
     values = {"nodes": (nodes,), "schemes": (scheme,), "ipkts": (str(ipkts),), "seed": seed}
     with _keywords({"schemes": "scheme"}):
         cfg = sweep_from_mapping({**_known(params, EMULATE_TABLE), **values})
@@ -157,6 +171,7 @@ def learn(
     )
     from tartarus_py.experiments.robots.runs import Bodies, pace, run_learn
 
+    _not_here(params, {"runs": "run"}, "learn makes one run")
     if controller not in ("immune", "single"):
         raise ConfigError(f"controller: one run has one controller, not {controller!r}")
     with _keywords():

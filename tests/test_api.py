@@ -42,6 +42,12 @@ def test_bad_parameters_raise_the_clis_one_line_error_naming_the_keyword():
         tartarus_py.learn_sweep(robots=0)
     with pytest.raises(ConfigError, match="figures=True needs out="):
         tartarus_py.sweep(figures=True)
+    with pytest.raises(ConfigError, match="^executor '--dask' is not pool"):  # a value: kept
+        tartarus_py.sweep(executor="--dask")
+    with pytest.raises(ConfigError, match="^schemes: emulate makes one run; give scheme="):
+        tartarus_py.emulate(schemes=("bcast",))  # would be overridden without a word
+    with pytest.raises(ConfigError, match="^runs: learn makes one run; give run="):
+        tartarus_py.learn(runs=3)
     with pytest.raises(ConfigError, match="unknown parameter 'colour'"):
         tartarus_py.sweep(colour="red")
     with pytest.raises(ConfigError, match="one run has one controller"):
@@ -96,12 +102,23 @@ def test_the_api_sweeps_in_a_script_without_a_main_guard_from_stdin_and_from_c(t
 
 
 _OWN = """
+import dataclasses, functools, multiprocessing
 from tartarus_py.experiments.workers import run_parallel
 
 def double(x):
     return 2 * x
 
+@dataclasses.dataclass
+class P:
+    x: int
+
+def times(lock, x):
+    return 2 * x.x
+
 {start}print(sorted(v for _, v in run_parallel(double, [1, 2, 3], 2)))
+{start}print(sorted(run_parallel(repr, [P(1), P(2)], 2)))  # items of the script's own
+{start}lock = multiprocessing.get_context("forkserver").Lock()  # pickles only as processes start
+{start}print(sorted(v for _, v in run_parallel(functools.partial(times, lock), [P(3)], 2)))
 """
 
 
@@ -110,7 +127,10 @@ def test_work_defined_in_the_script_runs_under_a_guard_and_says_why_without(tmp_
     guarded = tmp_path / "guarded.py"
     guarded.write_text(_OWN.format(start='if __name__ == "__main__":\n    '))
     out = subprocess.run([sys.executable, str(guarded)], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0 and out.stdout.split() == ["[2,", "4,", "6]"], out.stderr
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines() == [
+        "[2, 4, 6]", "[(0, 'P(x=1)'), (1, 'P(x=2)')]", "[6]",
+    ], out.stdout  # fmt: skip
     plain = tmp_path / "plain.py"
     plain.write_text(_OWN.format(start=""))
     out = subprocess.run([sys.executable, str(plain)], capture_output=True, text=True, timeout=60)

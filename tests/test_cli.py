@@ -181,6 +181,14 @@ def test_plot_draws_the_scaling_figure_and_one_figure_where_asked(tmp_path, caps
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, err
     assert not (tmp_path / "x.gif").exists()
+    # Its .csv would replace the folder's own summary.csv: refused.
+    assert main(["plot", str(out), "--kind", "scaling", "--out", str(out / "summary.png")]) == 2
+    assert "would replace summary.csv" in capsys.readouterr().err
+    # Only --ipkts of config.toml is read: a policy this process does not know is no error.
+    cfg = out / "config.toml"
+    cfg.write_text(cfg.read_text().replace('policy = "conscientious"', 'policy = "mine"'))
+    assert main(["plot", str(out), "--kind", "scaling"]) == 0
+    assert "iPkt 5%" in (out / "scaling.csv").read_text()
 
 
 def test_resume_refuses_a_different_sweep_and_keeps_the_results(tmp_path, capsys):

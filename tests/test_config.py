@@ -89,6 +89,9 @@ def test_a_scalar_where_a_list_is_expected_is_a_list_of_one(tmp_path):
     path.write_text("nodes = 60\n")
     assert sweep_from_mapping(load_toml(path)).nodes == (60,)
     assert sweep_from_mapping({"nodes": 60}).nodes == (60,)  # the API's nodes=60
+    import numpy as np
+
+    assert sweep_from_mapping({"nodes": np.int64(8)}).nodes == (8,)  # a numpy scalar too
     path.write_text("nodes = true\n")  # a bool is no number of nodes
     with pytest.raises(ConfigError, match="--nodes: expected a comma-separated list"):
         sweep_from_mapping(load_toml(path))

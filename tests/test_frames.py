@@ -84,6 +84,23 @@ def test_what_is_not_results_is_one_line_naming_it(tmp_path, sweep, monkeypatch)
     (tmp_path / "bad.jsonl.gz").write_bytes(b"not gzip\n")
     with pytest.raises(ResultsError, match="cannot be read"):
         tartarus_py.load(tmp_path / "bad.jsonl.gz")
+    good = bytearray(gzip.compress((out / "runs.jsonl").read_bytes()))
+    good[30:200] = bytes(b ^ 0xFF for b in good[30:200])  # a gzip file, its deflate corrupt
+    (tmp_path / "corrupt.jsonl.gz").write_bytes(bytes(good))
+    with pytest.raises(ResultsError, match="cannot be read"):
+        tartarus_py.load(tmp_path / "corrupt.jsonl.gz")
     monkeypatch.setitem(sys.modules, "pandas", None)  # as where pandas is not installed
     with pytest.raises(ModuleNotFoundError, match=r"pip install 'tartarus-py\[tables\]'"):
         tartarus_py.load(out)
+
+
+def test_a_run_made_again_on_resume_is_one_row_as_the_sweep_reads_it(sweep, tmp_path):
+    out, rows = sweep
+    folder = tmp_path / "resumed"
+    folder.mkdir()
+    stale = {**rows[0], "complete": False, "gamma": -1.0}  # its first row, then the good one
+    lines = [stale, *rows]
+    (folder / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in lines))
+    df = tartarus_py.load(folder)
+    assert len(df) == len(rows) and -1.0 not in set(df["gamma"])
+    assert list(df["gamma"]) == [r["gamma"] for r in rows]

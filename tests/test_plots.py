@@ -129,3 +129,15 @@ def test_many_sizes_wrap_the_bar_figure_into_rows(tmp_path):
     (b,) = draw_figure(many, tmp_path / "many", formats=("png",))
     (ha, wa), (hb, wb) = imread(a).shape[:2], imread(b).shape[:2]
     assert hb > 1.7 * ha and wb < 2.5 * wa, ((ha, wa), (hb, wb))  # two rows, not a strip
+
+
+def test_a_line_missing_from_the_first_panel_is_still_in_the_legend(tmp_path):
+    from tartarus_py.analysis.scaling import draw_scaling
+
+    rows = _sweep((10, 20), 2)
+    for r in rows:
+        if r["scheme"] == "ipkt":
+            r["censored"] = True  # no η for iPkts: its line is in the γ panel only
+    svg, _ = draw_scaling(rows, tmp_path / "s.svg", ("eta", "gamma"))
+    text = svg.read_text()
+    assert "iPkt-1" in text and "iPkt-2" in text, "the iPkt lines lost their legend entries"

@@ -169,7 +169,7 @@ def test_tartarus_plugins_lists_without_importing_and_check_tries_each(
         tmp_path,
         "broken",
         "[tartarus.tasks]\nbroken = nowhere_at_all.tasks:Thing\nboom = boom_task:Boom\n\n"
-        "[tartarus.policies]\nrepinned = repinned_policy\n",
+        "[tartarus.policies]\nrepinned = repinned_policy\nrandom = repinned_policy\n",
         {
             "repinned_policy": "source = 'def exchange(a, b): return None'\nsha256 = '0' * 64\n",
             "boom_task": "class Boom:\n    def __init__(self, params):\n        1 / 0\n",
@@ -202,5 +202,6 @@ def test_tartarus_plugins_lists_without_importing_and_check_tries_each(
         assert "FAILED" in lines["broken"] and "ModuleNotFoundError" in lines["broken"]
         assert "FAILED" in lines["boom"] and "ZeroDivisionError" in lines["boom"]
         assert "ok, built" in lines["xor"] and "ok, callable" in lines["point"], lines
+        assert "FAILED" in lines["random"] and "shadowed by the built-in" in lines["random"]
     finally:
         plugins._points.cache_clear()

@@ -12,6 +12,7 @@ __all__ = ["add_parser"]
 
 
 _FORMATS = ("png", "svg", "pdf")
+_OWN = ("summary", "runs", "config", "events", "figure")  # results files of a folder
 
 
 def add_parser(sub: Any) -> None:
@@ -68,18 +69,25 @@ def _choices(args: argparse.Namespace) -> tuple[str, tuple[str, ...], str, Path 
     out = Path(args.out) if args.out else None
     if out is not None and out.suffix[1:] not in _FORMATS:
         raise ConfigError(f"--out {args.out!r}: name a .png, .svg or .pdf file")
+    # Its .csv goes beside it: never over a results file of DIR.
+    if out is not None and out.stem in _OWN and out.resolve().parent == Path(args.dir).resolve():
+        raise ConfigError(f"--out {args.out!r} would replace {out.stem}.csv of {args.dir!r}")
     return args.kind, metrics, by, out
 
 
 def _specs(folder: Path, rows: list[dict[str, Any]]) -> dict[str, dict[int, int]] | None:
     """Each --ipkts spec of the sweep's config.toml -> its iPkt count at each size."""
-    from tartarus_py.config import load_toml, resolve_ipkts, sweep_from_mapping
+    from tartarus_py.config import EMULATE_TABLE, convert, load_toml, resolve_ipkts
 
-    if not (folder / "config.toml").is_file():
+    # Only --ipkts is read: the rest of the file (a policy registered in the sweep's own
+    # process, a plugin gone since) need not be valid here. Without it, a line per count.
+    try:
+        raw = load_toml(folder / "config.toml").get("ipkts")
+        specs = convert("ipkts", raw, EMULATE_TABLE) if raw is not None else ()
+        sizes = sorted({r["nodes"] for r in rows})
+        return {s: {n: resolve_ipkts((s,), n)[0] for n in sizes} for s in specs} or None
+    except ConfigError:
         return None
-    cfg = sweep_from_mapping(load_toml(folder / "config.toml"))
-    sizes = sorted({r["nodes"] for r in rows})
-    return {s: {n: resolve_ipkts((s,), n)[0] for n in sizes} for s in cfg.ipkts}
 
 
 def run(args: argparse.Namespace) -> int:

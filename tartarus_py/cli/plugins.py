@@ -28,10 +28,12 @@ def add_parser(sub: Any) -> None:
 
 
 def _policy(name: str) -> str:
-    from tartarus_py.ipm.registry import digest, policy_source
+    from tartarus_py.ipm.registry import PROGRAM_PARTS, digest, policy_source
 
+    if name in PROGRAM_PARTS:  # a run takes the built-in program of that name, never this
+        raise plugins.PluginError(f"policy plugin {name!r} is shadowed by the built-in program")
     source = policy_source(name)  # compiled, and its pin checked: PluginError if not
-    assert source is not None  # a plugin is never a built-in program
+    assert source is not None
     obj = plugins.load("policies", name)
     pinned = None if isinstance(obj, str) else getattr(obj, "sha256", None)
     line = f'sha256 = "{digest(source)}"'

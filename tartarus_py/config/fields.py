@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import field
 from typing import Any
@@ -179,7 +180,7 @@ def convert(name: str, raw: Any, table: dict[str, dataclasses.Field]) -> Any:
     typ = _scalar_type(f)
     if is_list:
         items = [s.strip() for s in raw.split(",")] if isinstance(raw, str) else raw
-        if isinstance(items, (int, float)) and not isinstance(items, bool):
+        if isinstance(items, numbers.Real) and not isinstance(items, bool):
             items = [items]  # `nodes = 60` in a config file, `nodes=60` in the API: one value
         if not isinstance(items, (list, tuple)) or any(i == "" for i in items):
             raise ConfigError(f"{flag}: expected a comma-separated list, got {raw!r}")

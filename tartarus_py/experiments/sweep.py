@@ -24,7 +24,14 @@ from typing import Any
 
 import tomli_w
 
-from tartarus_py.analysis.store import RunWriter, atomic, inside, open_append, read_runs
+from tartarus_py.analysis.store import (
+    RunWriter,
+    atomic,
+    inside,
+    one_per_run,
+    open_append,
+    read_runs,
+)
 from tartarus_py.config import ENVIRONMENT, ConfigError, ZenohSettings
 from tartarus_py.experiments.workers import run_all
 
@@ -141,13 +148,9 @@ class Results:
     def rows(self) -> list[dict[str, Any]]:
         """One row per run: its first complete one, else its last (a run that did not complete
         as planned is made again on resume, and its old row stays in the file)."""
-        seen: dict[tuple, dict[str, Any]] = {}
-        if self.runs.exists():
-            for row in read_runs(self.runs, self.required):
-                old = seen.get(self.key(row))
-                if old is None or not old.get("complete", True):
-                    seen[self.key(row)] = row
-        return list(seen.values())
+        if not self.runs.exists():
+            return []
+        return one_per_run(read_runs(self.runs, self.required), self.key)
 
     def done(self) -> set[tuple]:
         """The runs that completed as planned."""

@@ -20,6 +20,7 @@ import pickle
 import queue
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
@@ -44,24 +45,38 @@ def _context() -> Any:
     return mp.get_context("spawn")
 
 
+_HIDING = threading.RLock()  # one sweep at a time hides and restores the main module
+
+
+def _refers_to_main(work: Any) -> bool:
+    """Whether `work` (the function and its items) names something of the main script,
+    which a worker can only find by running it; True when that cannot be told here (a lock
+    or a queue pickles only as a process starts)."""
+    try:
+        return b"__main__" in pickle.dumps(work)
+    except Exception:  # noqa: BLE001 - whatever pickling refuses: keep multiprocessing's way
+        return True
+
+
 @contextmanager
-def _main_hidden(fn: Callable[[Any], Any]) -> Iterator[bool]:
+def _main_hidden(fn: Callable[[Any], Any], items: Sequence[Any] = ()) -> Iterator[bool]:
     """While processes start: the main module's name and path out of multiprocessing's
-    sight, so that neither the forkserver nor a worker runs it, unless `fn` refers to
+    sight, so that neither the forkserver nor a worker runs it, unless the work refers to
     something defined there (an experiment class of the caller's script, say), which a
     worker can only find by running it. Yields whether the workers run it."""
-    main = sys.modules.get("__main__")
-    if main is None or b"__main__" in pickle.dumps(fn):
-        yield main is not None and hasattr(main, "__file__")
-        return
-    saved = {k: main.__dict__[k] for k in ("__file__", "__spec__") if k in main.__dict__}
-    main.__dict__.pop("__file__", None)
-    main.__spec__ = None
-    try:
-        yield False
-    finally:
-        main.__dict__.pop("__spec__", None)
-        main.__dict__.update(saved)
+    with _HIDING:
+        main = sys.modules.get("__main__")
+        if main is None or _refers_to_main((fn, list(items))):
+            yield main is not None and getattr(main, "__file__", "<stdin>") != "<stdin>"
+            return
+        saved = {k: main.__dict__[k] for k in ("__file__", "__spec__") if k in main.__dict__}
+        main.__dict__.pop("__file__", None)
+        main.__spec__ = None
+        try:
+            yield False
+        finally:
+            main.__dict__.pop("__spec__", None)
+            main.__dict__.update(saved)
 
 
 def _work(fn: Callable[[Any], Any], tasks: Any, results: Any) -> None:
@@ -105,7 +120,7 @@ def run_parallel(
         tasks.put(None)
     procs = [ctx.Process(target=_work, args=(fn, tasks, results), daemon=True) for _ in range(n)]
     try:
-        with _main_hidden(fn) as runs_main:
+        with _main_hidden(fn, items) as runs_main:
             for p in procs:
                 p.start()
         # The caller's script, run again in each worker, may start its sweep there too.
