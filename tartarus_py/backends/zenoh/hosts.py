@@ -33,7 +33,7 @@ from typing import Annotated, Any
 
 import msgspec
 
-from tartarus_py.backends.zenoh.liveness import GONE_GRACE_S, PEERS, RELATIVE
+from tartarus_py.backends.zenoh.liveness import GONE_GRACE_S, RELATIVE, usual
 from tartarus_py.core.codec import Codec, Rejected
 
 __all__ = [
@@ -257,9 +257,9 @@ class HostPool:
         for name, quiet in silence.items():
             if quiet <= HOST_GRACE_S:
                 continue
-            peers = sorted(q for n, q in silence.items() if n != name)
-            usual = peers[min(len(peers) - 1, int(PEERS * len(peers)))] if peers else quiet
-            if quiet > RELATIVE * usual or quiet > GONE_GRACE_S:
+            peers = [q for n, q in silence.items() if n != name]
+            typical = usual(peers) if peers else quiet
+            if quiet > RELATIVE * typical or quiet > GONE_GRACE_S:
                 out.append(name)
         return out
 

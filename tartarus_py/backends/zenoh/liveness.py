@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Collection, Iterator
 
-__all__ = ["GONE_GRACE_S", "HUNG_S", "PEERS", "RELATIVE", "Heartbeats"]
+__all__ = ["GONE_GRACE_S", "HUNG_S", "PEERS", "RELATIVE", "Heartbeats", "usual"]
 
 GONE_GRACE_S = 20.0
 """A node from elsewhere silent this long and two periods more (router in reach; or 5 periods
@@ -22,6 +22,13 @@ at once (lives.py `leave`)."""
 HUNG_S = 3.0  # a node started here silent this long (six heartbeats) is hung
 PEERS = 0.5  # ... and RELATIVE times longer than this quantile of its peers' silences
 RELATIVE = 4.0
+
+
+def usual(silences: list[float]) -> float:
+    """The swarm's usual silence: the PEERS quantile of `silences` (not empty). A silence
+    RELATIVE times longer than this is one's own, not the machine's load."""
+    quiet = sorted(silences)
+    return quiet[min(len(quiet) - 1, int(PEERS * len(quiet)))]
 
 
 class Heartbeats:
@@ -76,10 +83,9 @@ class Heartbeats:
         judged = [(i, at - since) for i, since in self.heard.items() if not (i in gone or busy(i))]
         if not judged:
             return
-        quiet = sorted(s for _, s in judged)
-        usual = quiet[min(len(quiet) - 1, int(PEERS * len(quiet)))]
+        typical = usual([s for _, s in judged])
         for i, silence in judged:
-            if silence <= RELATIVE * usual:
+            if silence <= RELATIVE * typical:
                 continue
             if i in started_here:
                 # Its process lives (an exit is seen first) but says nothing. The router has
