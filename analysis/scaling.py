@@ -17,7 +17,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from tartarus_py.analysis.stats import label
+from tartarus_py.analysis.stats import AXES, label, variant
 from tartarus_py.analysis.store import save_data, save_figure
 from tartarus_py.analysis.style import LINES, series, styled
 
@@ -30,7 +30,7 @@ METRICS: dict[str, tuple[str, bool, str]] = {
     "bytes": ("bytes", True, "bytes sent per node"),
     "energy": ("energy_j", True, "radio energy per node (J)"),
 }
-VARIANTS = ("scheme", "policy", "counting", "task", "learner")  # what --by may split lines by
+VARIANTS = ("scheme", *AXES)  # what --by may split lines by
 
 
 def _ci95(values: list[float]) -> float:
@@ -45,8 +45,9 @@ def _ci95(values: list[float]) -> float:
 Specs = dict[str, dict[int, int]]  # an --ipkts spec ("10%") -> {N: its iPkt count at N}
 
 
-def _line(row: dict[str, Any], specs: Specs | None, by: str) -> list[str]:
-    """The lines a row is a point of (two specs may give the same count at a size)."""
+def _line(row: dict[str, Any], specs: Specs | None, axes: list[str]) -> list[str]:
+    """The lines a row is a point of (two specs may give the same count at a size), named
+    with its values of `axes` (a policy only on iPkt lines: b-cast moves none)."""
     if row["scheme"] != "ipkt":
         names = [label(row["scheme"], row["ipkts"])]
     elif specs:
@@ -54,10 +55,19 @@ def _line(row: dict[str, Any], specs: Specs | None, by: str) -> list[str]:
         names = [f"iPkt {s}" for s, counts in specs.items() if counts.get(n) == x]
     else:
         names = [label("ipkt", row["ipkts"])]
-    if by == "scheme" or (by == "policy" and row["scheme"] != "ipkt"):  # b-cast has no policy
-        return names
-    value = row[by] if by in row else f"no {by}"  # a row from before the field existed
-    return [f"{n}, {value}" for n in names]
+    values = [
+        str(row[a]) if a in row else f"no {a}"  # a row from before the field existed
+        for a in axes
+        if a != "policy" or row["scheme"] == "ipkt"
+    ]
+    return [", ".join((n, *values)) for n in names]
+
+
+def line_axes(rows: list[dict[str, Any]], by: str = "scheme") -> list[str]:
+    """The axes that name lines: every one the rows vary in (a sweep's variants: lines of
+    different policies are never pooled), and `by`."""
+    varied = {a for a in AXES if len({variant(r)[AXES.index(a)] for r in rows} - {""}) > 1}
+    return [a for a in AXES if a in varied or a == by]
 
 
 def points(
@@ -65,6 +75,7 @@ def points(
 ) -> list[dict[str, Any]]:
     """One point per (line, N): the metric's mean over the runs, its 95 % CI, how many runs."""
     field, per_node, _ = METRICS[metric]
+    axes = line_axes(rows, by)
     cells: dict[tuple[str, int], list[float]] = defaultdict(list)
     for r in rows:
         if metric == "eta" and r["censored"]:
@@ -72,7 +83,7 @@ def points(
         v = r[field]
         if v is None:
             continue
-        for name in _line(r, specs, by):
+        for name in _line(r, specs, axes):
             cells[(name, r["nodes"])].append(v / r["nodes"] if per_node else v)
     return [
         {"line": name, "nodes": n, "metric": metric, "mean": fmean(vs), "ci95": _ci95(vs),

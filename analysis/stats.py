@@ -13,28 +13,55 @@ from dataclasses import dataclass
 from statistics import fmean, stdev
 from typing import Any
 
-__all__ = ["Claim", "check_claims", "group_rows", "label", "summarize"]
+__all__ = ["AXES", "Claim", "check_claims", "group_rows", "label", "summarize", "variant"]
 
-Key = tuple[int, str, int]
+Key = tuple[int, str, int, tuple[str, ...]]
 
+AXES = ("counting", "policy", "task", "learner")
+"""Run parameters a sweep may take several values of (config's AXES, in its order): a cell of
+the summary, the figure and the claims is one value of each."""
 
 _ORDER = {"bcast": 0, "none": 1, "ipkt": 2}
 
 
+def variant(row: dict[str, Any]) -> tuple[str, ...]:
+    """The axes' values a row's run depends on: b-cast and the control move no iPkt, so their
+    policy is ''."""
+    return tuple(
+        "" if a == "policy" and row["scheme"] != "ipkt" else str(row.get(a, "")) for a in AXES
+    )
+
+
 def group_rows(rows: list[dict[str, Any]]) -> dict[Key, list[dict[str, Any]]]:
-    """Rows by (nodes, scheme, ipkts): bcast, then the no-sharing control, then ipkt with iPkt
-    counts ascending."""
+    """Rows by (nodes, scheme, ipkts, variant): per N bcast, then the no-sharing control, then
+    ipkt, variants in the order the rows first show them, iPkt counts ascending."""
     groups: dict[Key, list[dict[str, Any]]] = defaultdict(list)
     for row in rows:
-        groups[(row["nodes"], row["scheme"], row["ipkts"])].append(row)
-    order = sorted(groups, key=lambda k: (k[0], _ORDER.get(k[1], len(_ORDER)), k[1], k[2]))
+        groups[(row["nodes"], row["scheme"], row["ipkts"], variant(row))].append(row)
+    first = {k: i for i, k in reversed(list(enumerate(k[3] for k in groups)))}  # sweep order
+    order = sorted(
+        groups, key=lambda k: (k[0], _ORDER.get(k[1], len(_ORDER)), k[1], first[k[3]], k[2])
+    )
     return {k: sorted(groups[k], key=lambda r: r["run"]) for k in order}
 
 
-def label(scheme: str, ipkts: int) -> str:
+def _varied(keys: Any) -> list[int]:
+    """Which axes take more than one value among these cells (their values go in labels)."""
+    seen: list[set[str]] = [set() for _ in AXES]
+    for k in keys:
+        for i, v in enumerate(k[3]):
+            if v:
+                seen[i].add(v)
+    return [i for i, vs in enumerate(seen) if len(vs) > 1]
+
+
+def label(scheme: str, ipkts: int, values: tuple[str, ...] = ()) -> str:
+    """'b-cast', 'no sharing' or 'iPkt-2', then the variant's values given (`random`)."""
     if scheme == "bcast":
-        return "b-cast"
-    return "no sharing" if scheme == "none" else f"iPkt-{ipkts}"
+        head = "b-cast"
+    else:
+        head = "no sharing" if scheme == "none" else f"iPkt-{ipkts}"
+    return " ".join((head, *(v for v in values if v)))
 
 
 def _mean_sd(values: list[float]) -> tuple[float | None, float | None]:
@@ -44,10 +71,13 @@ def _mean_sd(values: list[float]) -> tuple[float | None, float | None]:
 
 
 def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (N, scheme, iPkts): means and sds over runs; η over uncensored runs only, next
-    to t90 (from the run's start) and η through sharing (over the rows that carry lineage)."""
+    """One row per (N, scheme, iPkts, variant): means and sds over runs; η over uncensored
+    runs only, next to t90 (from the run's start) and η through sharing (over the rows that
+    carry lineage)."""
     out = []
-    for (n, scheme, x), rs in group_rows(rows).items():
+    groups = group_rows(rows)
+    varied = _varied(groups)
+    for (n, scheme, x, values), rs in groups.items():
         gamma, gamma_sd = _mean_sd([r["gamma"] for r in rs])
         etas = [r["eta"] for r in rs if not r["censored"]]
         eta, eta_sd = _mean_sd(etas)
@@ -62,7 +92,8 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "nodes": n,
                 "scheme": scheme,
                 "ipkts": x,
-                "label": label(scheme, x),
+                **{a: v for a, v in zip(AXES, values, strict=True)},
+                "label": label(scheme, x, tuple(values[i] for i in varied)),
                 "runs": len(rs),
                 "gamma_mean": gamma,
                 "gamma_sd": gamma_sd,
@@ -104,33 +135,50 @@ def _eta(row: dict[str, Any]) -> float:
     return math.inf if row["censored"] else row["eta"]
 
 
+def _but_policy(values: tuple[str, ...]) -> tuple[str, ...]:
+    return tuple(v for a, v in zip(AXES, values, strict=True) if a != "policy")
+
+
 def check_claims(rows: list[dict[str, Any]], alpha: float = 0.05) -> list[Claim]:
     """Claim 1: γ_avg(iPkt-x) < γ_avg(b-cast) for every x (one-sided Mann–Whitney).
     Claim 2: more iPkts -> lower η and higher γ_avg (one-sided Kendall τ trend over the runs)."""
     from scipy import stats  # here: importing scipy.stats costs redrawing a figure a second
 
     groups = group_rows(rows)
+    varied = _varied(groups)
     claims: list[Claim] = []
+
+    def named(x: int, values: tuple[str, ...], scheme: str = "ipkt") -> str:
+        return label(scheme, x, tuple(values[i] for i in varied))
+
     for n in sorted({k[0] for k in groups}):
-        bcast = groups.get((n, "bcast", 0), [])
-        ipkt = {k[2]: rs for k, rs in groups.items() if k[0] == n and k[1] == "ipkt"}
-        if bcast:
-            for x, rs in ipkt.items():
+        cells = {k: rs for k, rs in groups.items() if k[0] == n}
+        # per variant of the runs b-cast makes (every axis but the policy) ...
+        for base in dict.fromkeys(k[3] for k in cells if k[1] == "bcast"):
+            bcast = cells[(n, "bcast", 0, base)]
+            for (_, scheme, x, values), rs in cells.items():
+                if scheme != "ipkt" or _but_policy(values) != _but_policy(base):
+                    continue
                 p = stats.mannwhitneyu(
                     [r["gamma"] for r in rs], [r["gamma"] for r in bcast], alternative="less"
                 ).pvalue
                 claims.append(
                     Claim(
                         n,
-                        f"gamma(iPkt-{x}) < gamma(b-cast)",
+                        f"gamma({named(x, values)}) < gamma({named(0, base, 'bcast')})",
                         "Mann-Whitney, 1-sided",
                         float(p),
                         bool(p < alpha),
                     )
                 )
-        if len(ipkt) >= 2:
+        # ... and over the iPkt counts of each variant of the iPkt runs
+        for values in dict.fromkeys(k[3] for k in cells if k[1] == "ipkt"):
+            ipkt = {k[2]: rs for k, rs in cells.items() if k[1] == "ipkt" and k[3] == values}
+            if len(ipkt) < 2:
+                continue
             xs = [x for x, rs in ipkt.items() for _ in rs]
-            for name, values, alt in (
+            which = " ".join(values[i] for i in varied if values[i])
+            for name, vals, alt in (
                 ("eta falls as iPkts grow", [_eta(r) for rs in ipkt.values() for r in rs], "less"),
                 (
                     "gamma rises as iPkts grow",
@@ -138,10 +186,11 @@ def check_claims(rows: list[dict[str, Any]], alpha: float = 0.05) -> list[Claim]
                     "greater",
                 ),
             ):
-                finite = [v for v in values if math.isfinite(v)]
+                finite = [v for v in vals if math.isfinite(v)]
                 top = (max(finite) if finite else 0.0) + 1.0
-                values = [v if math.isfinite(v) else top for v in values]
-                p = stats.kendalltau(xs, values, alternative=alt).pvalue
+                vals = [v if math.isfinite(v) else top for v in vals]
+                p = stats.kendalltau(xs, vals, alternative=alt).pvalue
                 p = 1.0 if math.isnan(p) else float(p)
-                claims.append(Claim(n, name, "Kendall tau trend, 1-sided", p, bool(p < alpha)))
+                text = f"{name} ({which})" if which else name
+                claims.append(Claim(n, text, "Kendall tau trend, 1-sided", p, bool(p < alpha)))
     return claims

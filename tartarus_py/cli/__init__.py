@@ -1,9 +1,9 @@
 """The `tartarus` command (docs/architecture.md, "Front door"), one module per topic:
 `emulate` (the sharing sweep), `learn` (learning runs), `node` and `router` (zenoh processes
-across machines), `plot` (redraw a results folder), `study` (a protocol's runs and claims),
-`nxt-emulator` (an emulated NXT brick), `replay` (animate a traced run), `watch` (a live
-dashboard of a zenoh run), `audit` (does a scenario's reward pay for its task?), `plugins`
-(what is installed, and does it work?).
+across machines), `plot` (redraw a results folder), `merge` (results folders into one),
+`study` (a protocol's runs and claims), `nxt-emulator` (an emulated NXT brick), `replay`
+(animate a traced run), `watch` (a live dashboard of a zenoh run), `audit` (does a
+scenario's reward pay for its task?), `plugins` (what is installed, and does it work?).
 
 Every flag comes from `tartarus_py.config` (one definition per parameter); `--config
 FILE.toml` uses the same names, and flags override it. User errors (bad values, unknown keys,
@@ -22,6 +22,7 @@ from tartarus_py.cli import (
     audit,
     emulate,
     learn,
+    merge,
     node,
     nxt_check,
     plot,
@@ -59,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     emu_nxt.set_defaults(func=None)
     nxt_check.add_parser(sub)
     plot.add_parser(sub)
+    merge.add_parser(sub)
     replay.add_parser(sub)
     watch.add_parser(sub)
     study.add_parser(sub)

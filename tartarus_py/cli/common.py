@@ -38,6 +38,8 @@ def _help(f: Any) -> str:
     text = f.metadata["help"]
     if callable(f.metadata.get("choices")):  # plugins: what is installed here, by name
         text += f"; here: {', '.join(f.metadata['choices']())}"
+    if f.metadata.get("axis"):
+        text += "; comma-separated: every run under each, a variant axis of the sweep"
     if default not in ("", None, False):
         text += f" (default: {default})"
     return text.replace("%", "%%").replace("%%%%", "%%")

@@ -96,7 +96,7 @@ def write_outputs(rows: list[dict[str, Any]], out: Path) -> list[dict[str, Any]]
         writer = csv.DictWriter(fh, fieldnames=list(summary[0]))
         writer.writeheader()
         writer.writerows(summary)
-    counting = rows[0].get("counting", "unicast")
+    counting = " and ".join(dict.fromkeys(r.get("counting", "unicast") for r in rows))
     draw_figure(
         rows,
         out / "figure",

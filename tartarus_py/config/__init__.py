@@ -2,7 +2,14 @@
 is defined; `emulate`, `learn` and `zenoh` hold the parameters by topic; `files` reads and
 writes config files. Everything is re-exported here."""
 
-from tartarus_py.config.emulate import SCHEMES, RunParams, SweepConfig, parse_ipkts, resolve_ipkts
+from tartarus_py.config.emulate import (
+    AXES,
+    SCHEMES,
+    RunParams,
+    SweepConfig,
+    parse_ipkts,
+    resolve_ipkts,
+)
 from tartarus_py.config.fields import ConfigError, convert
 from tartarus_py.config.files import (
     EMULATE_TABLE,
@@ -24,6 +31,7 @@ from tartarus_py.config.learn import BODIES, SCENARIO_NAMES, SHARINGS, LearnConf
 from tartarus_py.config.zenoh import ZenohSettings
 
 __all__ = [
+    "AXES",
     "BODIES",
     "EMULATE_TABLE",
     "ENVIRONMENT",

@@ -6,6 +6,8 @@ adds what chooses the set of runs (sizes, schemes, iPkt counts, repetitions) and
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -14,7 +16,7 @@ from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings, check_packing
 from tartarus_py.core import plugins
 
-__all__ = ["SCHEMES", "RunParams", "SweepConfig", "parse_ipkts", "resolve_ipkts"]
+__all__ = ["AXES", "SCHEMES", "RunParams", "SweepConfig", "parse_ipkts", "resolve_ipkts"]
 
 SCHEMES = ("bcast", "ipkt", "none")
 """Sharing schemes: broadcast, iPkts, and `none`, the no-sharing control (encapsulated learning,
@@ -37,17 +39,19 @@ class RunParams:
     rewire: str = SHARED["rewire"]()
     rewire_fraction: float = SHARED["rewire_fraction"]()
     max_degree: int = SHARED["max_degree"]()
-    counting: str = SHARED["counting"]()
-    policy: str = SHARED["policy"]()
+    counting: str = SHARED["counting"](axis=True)
+    policy: str = SHARED["policy"](axis=True)
     task: str = param(
         "or-gate",
         "what nodes learn: 'or-gate', or a task plugin's name (docs/extending.md)",
         choices=lambda: ("or-gate", *plugins.names("tasks")),
+        axis=True,
     )
     learner: str = param(
         "es",
         "each node's learner: 'es', the (1+1)-online ES, or a learner plugin's name",
         choices=lambda: ("es", *plugins.names("learners")),
+        axis=True,
     )
     tolerance: float = param(
         0.1, "OR gate solved when every |output - target| < tolerance", lo=0, hi=1, lo_open=True
@@ -135,9 +139,13 @@ class SweepConfig:
     )
     params: RunParams = field(default_factory=RunParams, metadata={"help": ""})
     zenoh: ZenohSettings = field(default_factory=ZenohSettings, metadata={"help": ""})
+    # The run parameters swept like --nodes (`--policy a,b`): (name, values), each of AXES
+    # at most once, in AXES' order; `params` holds every axis' first value.
+    variants: tuple[tuple[str, tuple[str, ...]], ...] = field(default=(), metadata={})
 
     def __post_init__(self) -> None:
         check_fields(self)
+        self._check_variants()
         check_executor(self.executor, self.backend, self.trace)
         check_packing(self.zenoh, self.backend, tuple(self.nodes), "--nodes")
         for spec in self.ipkts:
@@ -149,6 +157,33 @@ class SweepConfig:
                 raise ConfigError("--ipkts needs at least one value with the ipkt scheme")
             for n in self.nodes:
                 resolve_ipkts(self.ipkts, n)
+
+    def _check_variants(self) -> None:
+        names = [name for name, _ in self.variants]
+        if names != [a for a in AXES if a in names]:
+            raise ConfigError(f"variants: {names} are not distinct names of {', '.join(AXES)}")
+        for name, values in self.variants:
+            flag = "--" + name
+            if len(values) < 2 or len(set(values)) != len(values):
+                raise ConfigError(f"{flag}: a variant axis needs distinct values, got {values}")
+            if values[0] != getattr(self.params, name):
+                raise ConfigError(f"{flag}: params.{name} must be the first of {values}")
+            for v in values[1:]:
+                dataclasses.replace(self.params, **{name: v})  # each value checked as one
+
+    def variant_params(self) -> list[RunParams]:
+        """The run parameters of each variant: every combination of the axes' values, the
+        first axis slowest; [params] when nothing is swept."""
+        names = [name for name, _ in self.variants]
+        combos = itertools.product(*(values for _, values in self.variants))
+        return [
+            dataclasses.replace(self.params, **dict(zip(names, c, strict=True))) for c in combos
+        ]
+
+
+AXES = tuple(f.name for f in dataclasses.fields(RunParams) if f.metadata.get("axis"))
+"""Run parameters a sweep may take several values of, each run made under each (--policy,
+--counting, --task, --learner); every row carries its value, and summaries split by it."""
 
 
 def parse_ipkts(spec: str) -> tuple[str, float]:

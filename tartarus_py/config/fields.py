@@ -36,9 +36,11 @@ def param(
     choices: tuple[str, ...] | Callable[[], tuple[str, ...]] | None = None,
     secret: bool = False,
     typ: type | None = None,
+    axis: bool = False,
 ) -> Any:
     """A parameter field. `choices` may be a function (values registered at run time);
-    `typ` gives the type of a parameter whose default is None ("the scenario's value")."""
+    `typ` gives the type of a parameter whose default is None ("the scenario's value");
+    `axis`: a sweep may take several values of it, each a variant of every run."""
     meta = {
         "help": help,
         "lo": lo,
@@ -47,6 +49,7 @@ def param(
         "choices": choices,
         "secret": secret,
         "type": typ,
+        "axis": axis,
     }
     # A secret never shows in a repr (a log line, a traceback, a notebook cell).
     if isinstance(default, (list, tuple)):
@@ -70,17 +73,19 @@ SHARED: dict[str, Any] = {
     "max_degree": lambda: param(
         5, "maximum node degree; degree targets are uniform on 0..max", lo=0, hi=10_000
     ),
-    "counting": lambda: param(
+    "counting": lambda axis=False: param(
         "unicast",
         "'unicast': a broadcast to k neighbours is k sends; 'radio': "
         "it is 1 send (receives are k either way)",
         choices=("unicast", "radio"),
+        axis=axis,
     ),
-    "policy": lambda: param(
+    "policy": lambda axis=False: param(
         "conscientious",
         "iPkt migration program: conscientious, least-recent, random, fitness-triggered, or "
         "one registered with tartarus_py.ipm.registry.register_policy (docs/extending.md)",
         choices=policies,
+        axis=axis,
     ),
     "latency": lambda: param(0.01, "message latency, in iterations", lo=0),
     "jitter": lambda: param(

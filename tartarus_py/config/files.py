@@ -36,7 +36,8 @@ __all__ = [
 
 
 def _top(cls: type) -> tuple[dataclasses.Field, ...]:
-    return tuple(f for f in dataclasses.fields(cls) if f.name not in ("params", "zenoh"))
+    nested = ("params", "zenoh", "variants")
+    return tuple(f for f in dataclasses.fields(cls) if f.name not in nested)
 
 
 # config.toml's table of the machine that wrote a results folder (experiments/sweep.py's
@@ -56,14 +57,36 @@ def _from_mapping(cls: type, params_cls: type, values: dict[str, Any]) -> Any:
     table = {f.name: f for f in dataclasses.fields(params_cls) + _top(cls) + ZENOH_FIELDS}
     params = {f.name for f in dataclasses.fields(params_cls)}
     zenoh = {f.name for f in ZENOH_FIELDS}
-    p_kw, z_kw, kw = {}, {}, {}
+    swept = "variants" in {f.name for f in dataclasses.fields(cls)}
+    p_kw, z_kw, kw, variants = {}, {}, {}, {}
     for key, raw in values.items():
         name = key.replace("-", "_")
         if name not in table:
             raise ConfigError(f"unknown parameter {key!r}{did_you_mean(key, table)}")
+        if swept and table[name].metadata.get("axis"):
+            many = _axis_values(name, raw, table)
+            p_kw[name] = many[0]
+            if len(many) > 1:
+                variants[name] = many
+            continue
         target = p_kw if name in params else z_kw if name in zenoh else kw
         target[name] = convert(name, raw, table)
+    if swept:
+        order = [f.name for f in dataclasses.fields(params_cls) if f.name in variants]
+        kw["variants"] = tuple((name, variants[name]) for name in order)
     return cls(**kw, params=params_cls(**p_kw), zenoh=ZenohSettings(**z_kw))
+
+
+def _axis_values(name: str, raw: Any, table: dict[str, dataclasses.Field]) -> tuple[Any, ...]:
+    """A sweep axis' values (`--policy a,b`, `policy = ["a", "b"]` or one value), each
+    converted as the one-value parameter is; repeats are dropped."""
+    items = [s.strip() for s in raw.split(",")] if isinstance(raw, str) else raw
+    if not isinstance(items, (list, tuple)):
+        items = [items]
+    if not items or any(i == "" for i in items):
+        flag = "--" + name.replace("_", "-")
+        raise ConfigError(f"{flag}: expected a value or a comma-separated list, got {raw!r}")
+    return tuple(dict.fromkeys(convert(name, i, table) for i in items))
 
 
 def sweep_from_mapping(values: dict[str, Any]) -> SweepConfig:
@@ -87,9 +110,12 @@ def _to_mapping(cfg: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
     parts = [(cfg, _top(type(cfg))), (cfg.params, dataclasses.fields(cfg.params))]
     parts.append((cfg.zenoh, [f for f in ZENOH_FIELDS if not f.metadata["secret"]]))
+    swept = dict(cfg.variants) if isinstance(cfg, SweepConfig) else {}  # axes' lists
     for obj, fields in parts:
         for f in fields:
             v = getattr(obj, f.name)
+            if obj is cfg.params and f.name in swept:
+                v = swept[f.name]
             if v is not None:  # None: "the scenario's value", resolved in each row
                 out[f.name.replace("_", "-")] = list(v) if isinstance(v, tuple) else v
     return out

@@ -21,7 +21,7 @@ from typing import Any
 from tartarus_py.analysis.store import LEARN_REQUIRED, REQUIRED, RunWriter, complete_rows
 from tartarus_py.config import learn_to_toml_mapping, to_toml_mapping
 from tartarus_py.config.executor import Executor
-from tartarus_py.experiments.orgate.runs import plan, probe_run, run_one
+from tartarus_py.experiments.orgate.runs import plan, probe_run, row_key, run_one
 from tartarus_py.experiments.robots.runs import plan_learn, probe_learn, read_events, run_learn
 from tartarus_py.experiments.sweep import Results, locked, open_results
 from tartarus_py.experiments.workers import run_all
@@ -91,10 +91,6 @@ def _learn_key(row: dict[str, Any]) -> tuple:
     return (row["controller"], row["run"])
 
 
-def _emulate_key(row: dict[str, Any]) -> tuple:
-    return (row["nodes"], row["scheme"], row["ipkts"], row["run"])
-
-
 def prepare(conditions: list[Condition], seeds: tuple[int, ...], out: Path) -> list[Unit]:
     """Open (or reopen) the folder of every condition at every seed."""
     units = []
@@ -109,7 +105,7 @@ def prepare(conditions: list[Condition], seeds: tuple[int, ...], out: Path) -> l
             else:
                 specs = plan(cfg)
                 open_results(folder, to_toml_mapping(cfg), _SHAPE_ONLY)
-                results = Results(folder, REQUIRED, _emulate_key)
+                results = Results(folder, REQUIRED, row_key)
             units.append(Unit(cond, seed, folder, specs, results))
     return units
 

@@ -19,7 +19,8 @@ import numpy as np
 from tartarus_py.agents.es import OnlineES
 from tartarus_py.agents.social import Learner
 from tartarus_py.analysis.metrics import needed
-from tartarus_py.config import SCHEMES, RunParams
+from tartarus_py.analysis.stats import variant
+from tartarus_py.config import AXES, SCHEMES, RunParams
 from tartarus_py.core import plugins
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.wire import Wire
@@ -53,8 +54,13 @@ class RunSpec:
             raise ValueError(f"not a run: {self.ipkts} iPkts, run seed {self.run_seed}")
 
     @property
-    def key(self) -> tuple[int, str, int, int]:
-        return (self.nodes, self.scheme, self.ipkts, self.run)
+    def key(self) -> tuple:
+        return (self.nodes, self.scheme, self.ipkts, self.run, *self.variant)
+
+    @property
+    def variant(self) -> tuple[str, ...]:
+        """The sweep axes' values this run depends on (analysis/stats.py `variant`)."""
+        return variant({"scheme": self.scheme, **{a: getattr(self.params, a) for a in AXES}})
 
 
 def ipkt_hosts(spec: RunSpec, seeds: RunSeeds) -> list[int]:

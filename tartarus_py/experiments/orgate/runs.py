@@ -14,9 +14,17 @@ from typing import Any
 import numpy as np
 
 from tartarus_py.analysis.metrics import convergence, lineage
+from tartarus_py.analysis.stats import variant
 from tartarus_py.analysis.store import REQUIRED
 from tartarus_py.backends.sim import SimBackend
-from tartarus_py.config import ZENOH_FIELDS, SweepConfig, resolve_ipkts, to_toml_mapping
+from tartarus_py.config import (
+    AXES,
+    ZENOH_FIELDS,
+    RunParams,
+    SweepConfig,
+    resolve_ipkts,
+    to_toml_mapping,
+)
 from tartarus_py.config.executor import parse_executor
 from tartarus_py.core import plugins
 from tartarus_py.core.interpreter import Trace
@@ -35,10 +43,12 @@ from tartarus_py.experiments.sweep import (
 
 __all__ = [
     "LINEAGE_KEYS",
+    "SHAPE_ONLY",
     "lineage_measures",
     "orgate_row",
     "plan",
     "probe_run",
+    "row_key",
     "run_one",
     "run_sweep",
 ]
@@ -55,7 +65,7 @@ LINEAGE_KEYS = (
 """The lineage measures of a row (docs/results.md), after t_first, t90, eta and censored."""
 
 # What a results folder must agree on to be resumed: everything that changes a run's outcome.
-_SHAPE_ONLY = (
+SHAPE_ONLY = (
     "nodes",
     "schemes",
     "ipkts",
@@ -64,6 +74,7 @@ _SHAPE_ONLY = (
     "executor",
     "out",
     "trace",
+    *AXES,  # a variant added or left out runs or keeps its own runs (rows say their variant)
     *(f.name.replace("_", "-") for f in ZENOH_FIELDS),
 )
 
@@ -115,7 +126,11 @@ def run_one(
         record = runner(experiment)
     row = orgate_row(spec, record)
     if traces is not None and record.trace is not None:
-        name = f"{spec.nodes}-{spec.scheme}-{spec.ipkts}-{spec.run}.npz"
+        # A variant's values name it too, those that are not the default (20-ipkt-2-3-random)
+        usual = RunSpec(spec.nodes, spec.scheme, spec.ipkts, 0, 0, 0, RunParams()).variant
+        extra = [v for v, d in zip(spec.variant, usual, strict=True) if v != d]
+        name = "-".join(map(str, (spec.nodes, spec.scheme, spec.ipkts, spec.run, *extra)))
+        name += ".npz"
         hosts = ipkt_hosts(spec, RunSeeds(spec.run_seed, spec.nodes))
         meta = {
             "experiment": "orgate",
@@ -147,16 +162,22 @@ def check_plugins(p: Any) -> None:
 def plan(cfg: SweepConfig) -> list[RunSpec]:
     """Every run of the sweep, in the order rows are written. Plugins it names are imported
     here first, so one that fails stops the sweep before any run (core/plugins.py)."""
-    programs = policy_programs(cfg.params.policy)
-    check_plugins(cfg.params)
-    specs = []
-    for n in cfg.nodes:
-        for scheme in cfg.schemes:
-            counts = resolve_ipkts(cfg.ipkts, n) if scheme == "ipkt" else (0,)
-            for x in counts:
-                for r in range(cfg.runs):
-                    rs = run_seed(cfg.seed, n, r)
-                    specs.append(RunSpec(n, scheme, x, r, cfg.seed, rs, cfg.params, programs))
+    variants = cfg.variant_params()
+    programs = {p.policy: policy_programs(p.policy) for p in variants}
+    for p in {(p.task, p.learner): p for p in variants}.values():
+        check_plugins(p)
+    specs, seen = [], set()
+    for p in variants:  # a variant's runs share the run seeds of the others (paired runs)
+        for n in cfg.nodes:
+            for scheme in cfg.schemes:
+                counts = resolve_ipkts(cfg.ipkts, n) if scheme == "ipkt" else (0,)
+                for x in counts:
+                    for r in range(cfg.runs):
+                        rs = run_seed(cfg.seed, n, r)
+                        spec = RunSpec(n, scheme, x, r, cfg.seed, rs, p, programs[p.policy])
+                        if spec.key not in seen:  # b-cast's runs are one for every policy
+                            seen.add(spec.key)
+                            specs.append(spec)
     return specs
 
 
@@ -181,8 +202,9 @@ def probe_run(spec: RunSpec) -> None:
     OrGateSharing(spec).build_node(0, RunSeeds(spec.run_seed, spec.nodes), {})
 
 
-def _key(row: dict[str, Any]) -> tuple:
-    return (row["nodes"], row["scheme"], row["ipkts"], row["run"])
+def row_key(row: dict[str, Any]) -> tuple:
+    """The run a row is of, as `RunSpec.key` names it (resume, merge and studies match them)."""
+    return (row["nodes"], row["scheme"], row["ipkts"], row["run"], *variant(row))
 
 
 def run_sweep(
@@ -190,8 +212,8 @@ def run_sweep(
 ) -> list[dict[str, Any]]:
     """Run what is missing from `out` and return every row of the sweep (old and new)."""
     specs = plan(cfg)  # its plugins first: one that fails leaves no results folder
-    open_results(out, to_toml_mapping(cfg), _SHAPE_ONLY)
-    results = Results(out, REQUIRED, _key)
+    open_results(out, to_toml_mapping(cfg), SHAPE_ONLY)
+    results = Results(out, REQUIRED, row_key)
     fn = _Run(out / "traces" if cfg.trace else None)
     if cfg.backend == "zenoh":
         rows, _ = execute(results, specs, zenoh_runs(fn, cfg.zenoh), progress)

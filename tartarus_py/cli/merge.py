@@ -1,0 +1,53 @@
+"""`tartarus merge A B ... --out C`: emulation results folders of one sweep's parameters into
+one (experiments/merge.py), with C's summary, figure and claims as `tartarus emulate` gives."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from tartarus_py.config import ConfigError
+
+__all__ = ["add_parser"]
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser(
+        "merge",
+        help="merge emulation results folders made under the same parameters into a new one",
+        description="Merge `tartarus emulate` results folders that differ only in sizes, "
+        "schemes, iPkt counts, runs or variants (--policy, --counting, --task, --learner) "
+        "into a new folder: its runs, config.toml (the union), summary.csv, figure and "
+        "claims. A run in several folders is kept from the first named.",
+    )
+    p.add_argument("dirs", nargs="+", metavar="DIR", help="results folders to merge (two or more)")
+    p.add_argument("--out", required=True, metavar="DIR", help="the new folder to write")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from tartarus_py.analysis.stats import check_claims
+    from tartarus_py.cli.common import complete_only
+    from tartarus_py.cli.emulate import format_summary, write_outputs
+    from tartarus_py.experiments.merge import merge
+
+    out = Path(args.out)
+    done = merge([Path(d) for d in args.dirs], out)
+    for src, read, taken, twice, outside in done.sources:
+        notes = [f"{taken} taken"]
+        if twice:
+            notes.append(f"{twice} already taken from a folder named before it")
+        if outside:
+            notes.append(f"{outside} outside its own config.toml (an older sweep's) left out")
+        print(f"{src}: {read} runs: " + ", ".join(notes))
+    if done.traces_missing:
+        print(f"traces not copied (missing or not a plain file): {done.traces_missing}")
+    rows = complete_only(done.rows, out)
+    if not rows:
+        raise ConfigError(f"the folders {', '.join(args.dirs)} hold no complete run to merge")
+    print(format_summary(write_outputs(rows, out)))
+    for c in check_claims(rows):
+        print("  " + c.line())
+    print(f"\nresults: {out}/  (config.toml, runs.jsonl, summary.csv, figure.png, figure.svg)")
+    return 0
