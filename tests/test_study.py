@@ -447,3 +447,51 @@ def test_the_console_shows_each_claims_effect_ci_and_p():
     r = ClaimRow("exists", "4", "s3", "not reproduced", None, None, None, None, 9, "3",
                  "exploratory", "control", "rate", "x", None, None, "h")  # fmt: skip
     assert _console_line(r) == "[not reproduced] exists s3 (control): no effect measured, 9 runs"
+
+
+def test_claims_picks_claims_their_conditions_and_their_sensitivity_and_names_a_wrong_id(
+    tmp_path,
+):
+    protocol = load_protocol(_toml(SMALL, tmp_path))
+    only = protocol.only(("gamma",))
+    assert [c.id for c in only.claims] == ["gamma"]
+    assert set(only.conditions) == {"b", "i"} and [s.claims for s in only.sensitivity] == [
+        ("gamma",)
+    ]
+    assert protocol.only(("kinds",)).sensitivity == ()
+    with pytest.raises(ConfigError, match=r"^--claims: the protocol has no claim 'gama'; did"):
+        protocol.only(("gama",))
+
+
+def test_seeds_of_ones_own_or_a_subset_of_claims_are_exploratory_and_say_why(tmp_path, capsys):
+    from tartarus_py.cli import main
+
+    text = SMALL.replace("runs = 3", "runs = 2")
+    protocol = str(_toml(text, tmp_path))
+    base = ["study", protocol, "--quiet", "--jobs", "1"]
+    assert main([*base, "--claims", "gamma", "--seeds", "5,6", "--out", str(tmp_path / "a")]) == 0
+    out = capsys.readouterr().out
+    first = out.splitlines()[0]
+    assert first.startswith("Every result is exploratory: only claims gamma were tested")
+    assert "seeds 5, 6, not the protocol's confirmation seeds" in first
+    assert "[" in out.splitlines()[1] and "gamma" in out and "kinds" not in out
+    report = (tmp_path / "a" / "report.md").read_text()
+    assert "given (--seeds) base seeds 5, 6" in report and "## Confirmatory claims" not in report
+    folders = sorted(p.name for p in (tmp_path / "a" / "runs").iterdir())
+    assert folders == [  # no run of the learning conditions only `kinds` reads
+        f"{c}{v}@{s}" for c in ("b", "i") for v in (".tolerance=0.3", "") for s in (5, 6)
+    ]
+    # the protocol's own confirmation seed, a subset of claims: exploratory all the same
+    assert main([*base, "--claims", "gamma", "--out", str(tmp_path / "b")]) == 0
+    assert capsys.readouterr().out.startswith("Every result is exploratory: only claims gamma")
+    for bad, says in (
+        (["--seeds", "5,x"], "--seeds: expected confirmation, development or seeds like"),
+        (["--seeds", "-1"], "--seeds: expected"),
+        (["--claims", "gamma,"], "--claims: expected claim ids"),
+        (["--claims", "nope"], "--claims: the protocol has no claim 'nope'"),
+        (["--plan-runs", "--seeds", "5"], "--seeds: --plan-runs runs the development seeds"),
+    ):
+        assert main([*base, *bad, "--out", str(tmp_path / "c")]) == 2
+        err = capsys.readouterr().err
+        assert says in err and err.count("\n") == 1
+    assert not (tmp_path / "c").exists()

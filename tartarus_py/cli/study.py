@@ -26,6 +26,23 @@ def _plan(protocol: Any, res: Any, out: Path) -> int:
     return 0
 
 
+def _seeds(raw: str) -> str | tuple[int, ...]:
+    """--seeds: a name of the protocol's seeds, or seeds given (comma-separated)."""
+    from tartarus_py.config import ConfigError
+
+    if raw in ("confirmation", "development"):
+        return raw
+    try:
+        seeds = tuple(dict.fromkeys(int(s) for s in raw.split(",")))
+    except ValueError:
+        seeds = ()
+    if not seeds or not all(0 <= s < 2**63 for s in seeds):
+        raise ConfigError(
+            f"--seeds: expected confirmation, development or seeds like 4242,777, got {raw!r}"
+        )
+    return seeds
+
+
 def add_parser(sub: Any) -> None:
     study = sub.add_parser(
         "study",
@@ -50,10 +67,16 @@ def add_parser(sub: Any) -> None:
     )
     study.add_argument(
         "--seeds",
-        choices=("confirmation", "development"),
         default="confirmation",
-        help="the protocol's confirmation seeds (default) or its development seeds (every "
-        "result is then exploratory: for tuning, never for confirming)",
+        help="the protocol's 'confirmation' seeds (default), its 'development' seeds, or "
+        "seeds of your own, comma-separated (4242,777); every result is exploratory unless "
+        "they are the protocol's confirmation seeds",
+    )
+    study.add_argument(
+        "--claims",
+        metavar="ID,...",
+        help="only these claims (and the conditions they read); their results are "
+        "exploratory, since the protocol's correction is over all its claims",
     )
     study.add_argument(
         "--plan-runs",
@@ -79,6 +102,16 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--runs and --jobs must be >= 0")
     executor = parse_executor(args.executor)
     protocol = load_protocol(args.protocol or preset(args.preset))
+    seeds = _seeds(args.seeds)
+    why = ""
+    if args.claims is not None:
+        if args.plan_runs:
+            raise ConfigError("--claims: --plan-runs sizes the protocol's whole family")
+        ids = tuple(dict.fromkeys(i.strip() for i in args.claims.split(",")))
+        if not all(ids):
+            raise ConfigError(f"--claims: expected claim ids, comma-separated, got {args.claims!r}")
+        protocol = protocol.only(ids)
+        why = f"only claims {', '.join(ids)} were tested (the protocol corrects over all of its)"
     if args.runs:
         # A quick look: N runs per condition on the first confirmation seed, without the
         # sensitivity grid; it reads effects, not verdicts (its folders are the full study's)
@@ -91,7 +124,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else default_out("study-")
     t0 = time.monotonic()
     bar = progress(f"study {protocol.name}", args.quiet)
-    seeds = "development" if args.plan_runs else args.seeds
+    if args.plan_runs and seeds != "confirmation":
+        raise ConfigError("--seeds: --plan-runs runs the development seeds, no others")
+    seeds = "development" if args.plan_runs else seeds
     todo = protocol
     if args.plan_runs:  # only what sizing needs: the confirmatory family and its conditions
         from tartarus_py.study.power import family
@@ -101,12 +136,17 @@ def run(args: argparse.Namespace) -> int:
         conds = {k: v for k, v in protocol.conditions.items() if k in used}
         todo = dataclasses.replace(protocol, claims=tuple(fam), conditions=conds, sensitivity=())
     code, res = resumable(
-        lambda: run_study(todo, out, args.jobs, bar, seeds, executor), out / "runs", out
+        lambda: run_study(todo, out, args.jobs, bar, seeds, executor, why), out / "runs", out
     )
     if code:
         return code
     if args.plan_runs:
         return _plan(protocol, res, out)
     print(write_report(res, out, time.monotonic() - t0))
-    print(f"\nresults: {out}/  (report.md, claims.csv, conditions.csv, sharing.csv, figures)")
+    files = [
+        f
+        for f in ("report.md", "claims.csv", "conditions.csv", "sharing.csv")
+        if (out / f).exists()
+    ]
+    print(f"\nresults: {out}/  ({', '.join(files)}, figures)")
     return 0

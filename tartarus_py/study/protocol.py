@@ -18,6 +18,7 @@ from typing import Any
 
 from tartarus_py.analysis.measures import measure
 from tartarus_py.config import ConfigError, learn_from_mapping, sweep_from_mapping
+from tartarus_py.config.fields import did_you_mean
 
 __all__ = ["Claim", "Condition", "Protocol", "Sensitivity", "load_protocol", "preset"]
 
@@ -109,6 +110,24 @@ class Protocol:
     power_target: float = 0.8  # `--plan-runs`: the power each confirmatory claim must reach
     max_runs: int = 200  # `--plan-runs`: more runs per seed than this is refused
     power_sims: int = 400  # `--plan-runs`: simulated studies per run count
+
+    def only(self, ids: tuple[str, ...]) -> Protocol:
+        """`--claims A,B`: these claims, the conditions they read and the sensitivity rows
+        that re-test them; an id the protocol lacks is a one-line error."""
+        known = {c.id for c in self.claims}
+        for i in ids:
+            if i not in known:
+                hint = did_you_mean(i, known)
+                raise ConfigError(f"--claims: the protocol has no claim {i!r}{hint}")
+        claims = tuple(c for c in self.claims if c.id in ids)
+        used = {n for c in claims for n in c.uses()}
+        sens = tuple(
+            dataclasses.replace(s, claims=tuple(c for c in s.claims if c in ids))
+            for s in self.sensitivity
+            if set(s.claims) & set(ids)
+        )
+        conds = {k: v for k, v in self.conditions.items() if k in used}
+        return dataclasses.replace(self, claims=claims, conditions=conds, sensitivity=sens)
 
     def with_runs(self, runs: int) -> Protocol:
         """`--runs N`: every condition (and sensitivity) with N runs, for a quick look."""

@@ -188,6 +188,14 @@ def _subtasks(res: StudyResult) -> list[str]:
     return [*out, "", *_table(header, rows)]
 
 
+def _which_seeds(res: StudyResult) -> str:
+    pr = res.protocol
+    for name, seeds in (("confirmation", pr.confirmation), ("development", pr.development)):
+        if tuple(res.seeds) == tuple(seeds):
+            return name
+    return "given (--seeds)"
+
+
 def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> str:
     """Write the study's files into `out`; return the lines to print (the verdicts)."""
 
@@ -227,7 +235,7 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         "",
         pr.description,
         "",
-        f"- Seeds: {'development' if res.exploratory_seeds else 'confirmation'} base seeds "
+        f"- Seeds: {_which_seeds(res)} base seeds "
         f"{', '.join(map(str, res.seeds))} (development seeds: "
         f"{', '.join(map(str, pr.development))}; confirmation seeds: "
         f"{', '.join(map(str, pr.confirmation))}).",
@@ -254,10 +262,8 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
             f"p < {pr.alpha} (the smallest one-sided Wilcoxon p with n pairs is 2⁻ⁿ = "
             f"{floor:.3g}), so its verdicts say little; read the effects and their CIs."
         )
-    if res.exploratory_seeds:
-        lines.append(
-            "- **Every result here is exploratory**: this study ran on the development seeds."
-        )
+    if res.exploratory:
+        lines.append(f"- **Every result here is exploratory**: {res.exploratory}.")
     total = sum(c["wall_s"] for c in table)
     made = f"this command: {wall_s:.0f} s, {res.ran} runs made; " if wall_s is not None else ""
     lines.append(f"- Time: {made}the study's runs took {total:.0f} s of their own, summed.")
@@ -272,8 +278,9 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
         lines += ["", f"## {status.capitalize()} claims", ""]
         if status == "exploratory":
             lines.append(
-                "Exploratory: not fixed by the paper's claims, or run on development "
-                "seeds; a reader should treat them as hypotheses for the next study."
+                "Exploratory: not fixed by the paper's claims, or run where the protocol did "
+                "not fix (development or other seeds, a subset of its claims); a reader should "
+                "treat them as hypotheses for the next study."
             )
             lines.append("")
         lines.append(
@@ -362,7 +369,8 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
     lines += [f"![{p.stem}]({p.name})" for p in figures if p is not None]
     with atomic(out / "report.md") as tmp:
         tmp.write_text("\n".join(lines) + "\n")
-    return "\n".join(_console_line(r) for r in res.rows if r.seed == "pooled")
+    head = [f"Every result is exploratory: {res.exploratory}."] if res.exploratory else []
+    return "\n".join(head + [_console_line(r) for r in res.rows if r.seed == "pooled"])
 
 
 def _console_line(r: ClaimRow) -> str:

@@ -28,7 +28,7 @@ __all__ = ["StudyResult", "run_study"]
 class StudyResult:
     protocol: Protocol
     seeds: tuple[int, ...]
-    exploratory_seeds: bool
+    exploratory: str  # why every result is exploratory ('' when the protocol's seeds ran)
     rows: list[ClaimRow]
     sensitivity: list[tuple[str, str, Any, ClaimRow]]  # (param, claim, value, row)
     units: dict[str, list[Unit]]  # condition name -> its units, one per seed
@@ -85,12 +85,28 @@ def run_study(
     out: Path,
     jobs: int = 0,
     progress: Callable[[int, int], Any] | None = None,
-    seeds: str = "confirmation",
+    seeds: str | tuple[int, ...] = "confirmation",
     executor: Executor | None = None,
+    exploratory: str = "",
 ) -> StudyResult:
     """Run what is missing in `out` (on `executor`: the pool by default) and test every
-    claim."""
-    base_seeds = protocol.confirmation if seeds == "confirmation" else protocol.development
+    claim. `seeds`: the protocol's 'confirmation' or 'development' seeds, or seeds given;
+    every result is exploratory (`exploratory` says why) unless they are its confirmation
+    seeds."""
+    if isinstance(seeds, tuple):
+        base_seeds = seeds
+        # the protocol's seed rule, as far as these seeds can meet it
+        agree = min(protocol.seeds_agree, len(seeds))
+        protocol = dataclasses.replace(protocol, seeds_agree=agree)
+        if set(seeds) != set(protocol.confirmation):
+            other = f"it ran on seeds {', '.join(map(str, seeds))}, not the protocol's"
+            exploratory = "; ".join(filter(None, (exploratory, other + " confirmation seeds")))
+    elif seeds == "confirmation":
+        base_seeds = protocol.confirmation
+    else:
+        base_seeds = protocol.development
+        dev = "this study ran on the development seeds"
+        exploratory = "; ".join(filter(None, (exploratory, dev)))
     conds = _all_conditions(protocol)
     for c in conds.values():
         if dict(c.params).get("controller") == "both":
@@ -132,7 +148,7 @@ def run_study(
     def factor_of(name: str, claim: Any) -> Any:
         return dict(conds[name].params).get(claim.factor)
 
-    status = None if seeds == "confirmation" else "exploratory"
+    status = "exploratory" if exploratory else None
     rows: list[ClaimRow] = []
     for claim in protocol.claims:
         look = lookup(claim.metric)
@@ -168,7 +184,7 @@ def run_study(
     return StudyResult(
         protocol,
         base_seeds,
-        seeds != "confirmation",
+        exploratory,
         rows,
         sens,
         by_name,
