@@ -193,3 +193,20 @@ def test_an_endpoint_zenoh_would_refuse_is_one_line_before_zenoh_sees_it(argv, c
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "is not an endpoint" in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_watch_is_a_port_a_bare_flag_means_8750_and_a_sim_sweep_refuses_it():
+    from tartarus_py.cli import build_parser
+    from tartarus_py.config import learn_from_mapping
+
+    for command in ("emulate", "learn"):
+        args = build_parser().parse_args([command, "--watch"])
+        assert args.watch == "8750"
+        assert build_parser().parse_args([command, "--watch", "0"]).watch == "0"
+    assert sweep_from_mapping({"backend": "zenoh", "watch": "8750"}).watch == 8750
+    assert sweep_from_mapping({"backend": "zenoh"}).watch is None
+    for make in (sweep_from_mapping, learn_from_mapping):
+        with pytest.raises(ConfigError, match=r"^--watch needs --backend zenoh"):
+            make({"watch": 0})
+        with pytest.raises(ConfigError, match=r"^--watch: 70000 is out of range"):
+            make({"backend": "zenoh", "watch": 70000})

@@ -227,6 +227,63 @@ def test_a_live_run_is_shown_in_the_browser_and_its_ipkts_move(tmp_path, marker)
     assert (shots[0] != shots[1]).mean() > 0.001  # the picture changes as the run goes
 
 
+def test_the_readmes_watched_run_serves_its_page_and_another_terminal_watches_it(tmp_path, marker):
+    """The README's `--watch` line as written (only `--watch 0`: a free port, and --out):
+    the launcher serves the page, prints a `tartarus watch` command with an observer account
+    of its own router, that command shows the same run, and the observer cannot publish."""
+    import shlex
+
+    _, env = marker
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    (line,) = [
+        ln for ln in readme.splitlines() if ln.startswith("tartarus emulate") and "--watch" in ln
+    ]
+    args = shlex.split(line.split("#", 1)[0])[1:]
+    assert args[-1] == "--watch"
+    sweep = cli(*args, "0", "--quiet", "--out", str(tmp_path / "o"), env=env)
+    watch = None
+    try:
+        said = [sweep.stderr.readline(), sweep.stderr.readline()]
+        page = re.match(
+            r"tartarus: the live page of these runs: (http://127\.0\.0\.1:\d+/)$", said[0].strip()
+        )
+        again = re.match(r"tartarus: from another terminal: (tartarus watch .*)$", said[1].strip())
+        assert page and again, "".join(said) + sweep.stderr.read()
+        command = shlex.split(again.group(1))
+        assert "--user" in command and "--password-file" in command
+        deadline = time.monotonic() + 60
+        while not _state(page.group(1)).get("runs"):
+            assert time.monotonic() < deadline and sweep.poll() is None, "no run on the page"
+            time.sleep(0.2)
+        watch = cli(*command[1:], env=env)
+        m = re.match(r"tartarus watch: (http://127\.0\.0\.1:\d+/) ", watch.stdout.readline())
+        assert m, watch.stderr.read()
+        while not _state(m.group(1)).get("runs"):
+            assert time.monotonic() < deadline and sweep.poll() is None, "not seen from afar"
+            time.sleep(0.2)
+        # the observer's account may listen, never publish
+        arg = dict(zip(command[2::2], command[3::2], strict=False))
+        password = Path(arg["--password-file"]).read_text()
+        conf = client_config(
+            ZenohSettings(), arg["--connect"], user=arg["--user"], password=password
+        )
+        with open_session(conf, joining=arg["--connect"]) as session:
+            snap = msgspec.json.encode(Snapshot(**_snap(run="forged-run", nodes=20, adj=[])))
+            for _ in range(5):
+                session.put("tartarus/forged-run/watch", snap)
+                time.sleep(0.05)
+        time.sleep(0.5)
+        assert "forged-run" not in _state(page.group(1))["runs"]
+        assert _state(page.group(1))["run"] in _state(m.group(1))["runs"]
+    finally:
+        if watch is not None:
+            err = _end(watch, 20)
+            assert watch.returncode == 0, err
+        _, err = sweep.communicate(timeout=180)
+    assert sweep.returncode == 0, err
+    assert (tmp_path / "o" / "runs.jsonl").read_text().count("\n") == 4
+
+
 def test_the_replay_page_renders_in_the_browser(tmp_path):
     if CHROMIUM is None:
         pytest.skip("Chromium is not installed (.ci/run installs it)")

@@ -50,12 +50,19 @@ def add_fields(group: Any, fields: tuple) -> None:
     field whose default is False is a switch: the bare flag turns it on."""
     for f in fields:
         switch = f.default is False
+        const = f.metadata.get("const")
+        if switch:
+            shape: dict[str, Any] = {"action": "store_const", "const": True}
+        elif const is not None:  # `--watch` alone, or `--watch 9000`
+            shape = {"nargs": "?", "const": str(const), "metavar": f.name.upper()}
+        else:
+            shape = {"metavar": f.name.upper()}
         group.add_argument(
             "--" + f.name.replace("_", "-"),
             dest=f.name,
             default=argparse.SUPPRESS,
             help=_help(f),
-            **({"action": "store_const", "const": True} if switch else {"metavar": f.name.upper()}),
+            **shape,
         )
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 from tartarus_py.config.executor import check_executor
 from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
-from tartarus_py.config.zenoh import ZenohSettings, check_packing
+from tartarus_py.config.zenoh import ZenohSettings, check_packing, check_watch
 from tartarus_py.core import plugins
 
 __all__ = ["AXES", "SCHEMES", "RunParams", "SweepConfig", "parse_ipkts", "resolve_ipkts"]
@@ -133,6 +133,7 @@ class SweepConfig:
     )
     jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
     executor: str = SHARED["executor"]()
+    watch: int | None = SHARED["watch"]()
     out: str = param("", "results folder (default: a new timestamped folder under results/)")
     trace: bool = param(
         False, "write each run's trace to traces/ in the results folder (docs/traces.md)"
@@ -148,6 +149,7 @@ class SweepConfig:
         self._check_variants()
         check_executor(self.executor, self.backend, self.trace)
         check_packing(self.zenoh, self.backend, tuple(self.nodes), "--nodes")
+        check_watch(self.watch, self.backend)
         for spec in self.ipkts:
             parse_ipkts(spec)
         if not self.nodes or not self.schemes:

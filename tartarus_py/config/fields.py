@@ -37,10 +37,12 @@ def param(
     secret: bool = False,
     typ: type | None = None,
     axis: bool = False,
+    const: Any = None,
 ) -> Any:
     """A parameter field. `choices` may be a function (values registered at run time);
     `typ` gives the type of a parameter whose default is None ("the scenario's value");
-    `axis`: a sweep may take several values of it, each a variant of every run."""
+    `axis`: a sweep may take several values of it, each a variant of every run; `const`: the
+    value of the bare flag (`--watch` alone), which may also be given a value."""
     meta = {
         "help": help,
         "lo": lo,
@@ -50,6 +52,7 @@ def param(
         "secret": secret,
         "type": typ,
         "axis": axis,
+        "const": const,
     }
     # A secret never shows in a repr (a log line, a traceback, a notebook cell).
     if isinstance(default, (list, tuple)):
@@ -114,6 +117,15 @@ SHARED: dict[str, Any] = {
     "weight_bound": lambda: param(4.0, "genes are clipped to [-bound, bound]", lo=0, lo_open=True),
     "init_range": lambda: param(1.0, "initial weights uniform on [-range, range]", lo=0),
     "dwell": lambda: param(1, "host iterations an iPkt stays before it moves", lo=1, hi=1_000_000),
+    "watch": lambda: param(
+        None,
+        "zenoh backend: serve the live page of the runs on http://127.0.0.1:PORT/ (bare "
+        "--watch: 8750; 0: a free port, printed) and print how another terminal watches them",
+        typ=int,
+        lo=0,
+        hi=65535,
+        const=8750,
+    ),
     "executor": lambda: param(
         "pool",
         "where runs go: 'pool' (worker processes here), 'dask' (a Dask cluster started here), "

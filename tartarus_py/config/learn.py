@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from tartarus_py.config.executor import check_executor
 from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
-from tartarus_py.config.zenoh import ZenohSettings, check_packing
+from tartarus_py.config.zenoh import ZenohSettings, check_packing, check_watch
 from tartarus_py.core import plugins
 
 _BT = re.compile(r"^[0-9A-Fa-f]{2}(:[0-9A-Fa-f]{2}){5}$")
@@ -280,6 +280,7 @@ class LearnConfig:
     )
     jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
     executor: str = SHARED["executor"]()
+    watch: int | None = SHARED["watch"]()
     out: str = param("", "results folder (default: a new timestamped folder under results/)")
     trace: bool = param(
         False, "write each run's trace to traces/ in the results folder (docs/traces.md)"
@@ -341,6 +342,7 @@ class LearnConfig:
         check_executor(self.executor, self.backend, self.trace, what)
         k, join = self.params.robots, self.zenoh.join
         check_packing(self.zenoh, self.backend, (k,), "--robots")
+        check_watch(self.watch, self.backend)
         if join > k:
             raise ConfigError(f"--join: {join} joining robots for a swarm of {k}")
         if join and self.backend != "zenoh":

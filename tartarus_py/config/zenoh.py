@@ -11,7 +11,7 @@ from pathlib import Path
 
 from tartarus_py.config.fields import ConfigError, check_fields, param
 
-__all__ = ["ZenohSettings", "check_packing", "private_file"]
+__all__ = ["ZenohSettings", "check_packing", "check_watch", "private_file"]
 
 
 # A zenoh endpoint as these commands use it: protocol/host:port (an IPv6 host in brackets), or
@@ -200,6 +200,15 @@ class ZenohSettings:
                 object.__setattr__(self, name, value)
             elif not getattr(self, name) and os.environ.get(env):
                 object.__setattr__(self, name, os.environ[env])
+
+
+def check_watch(port: int | None, backend: str) -> None:
+    """--watch: the live page of zenoh runs (a sim sweep has no live run to watch)."""
+    if port is not None and backend != "zenoh":
+        raise ConfigError(
+            "--watch needs --backend zenoh (sim runs in virtual time; see a sim run with "
+            "--trace and tartarus replay)"
+        )
 
 
 def check_packing(z: ZenohSettings, backend: str, sizes: tuple[int, ...], flag: str) -> None:

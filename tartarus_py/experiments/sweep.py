@@ -250,9 +250,9 @@ def _nodes(spec: Any) -> int:
     return int(nodes)
 
 
-def zenoh_runs(fn: RunFn, z: ZenohSettings) -> Runs:
+def zenoh_runs(fn: RunFn, z: ZenohSettings, watch: int | None = None) -> Runs:
     """Run specs one after another on one zenoh launcher (each run is N processes already):
-    `fn(spec, launcher.run)`."""
+    `fn(spec, launcher.run)`; with `watch` (a port) the launcher serves their live page."""
 
     def runs(todo: list[Any]) -> Iterator[tuple[int, tuple[dict, list]]]:
         from tartarus_py.backends.zenoh.launcher import ZenohLauncher
@@ -261,7 +261,13 @@ def zenoh_runs(fn: RunFn, z: ZenohSettings) -> Runs:
         sizes = sorted({_nodes(spec) for spec in todo})
         nodes = max(sizes, default=0)
         with ZenohLauncher(
-            z, resolve=resolve, preload=PRELOAD, notify=waiting, nodes=nodes, sizes=sizes
+            z,
+            resolve=resolve,
+            preload=PRELOAD,
+            notify=waiting,
+            nodes=nodes,
+            sizes=sizes,
+            watch=watch,
         ) as launcher:
             for i, spec in enumerate(todo):
                 yield i, fn(spec, launcher.run)

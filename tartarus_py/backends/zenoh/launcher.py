@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing as mp
+import os
 import secrets
 import shutil
 import tempfile
@@ -81,10 +82,16 @@ class ZenohLauncher:
         notify: Notify | None = None,
         nodes: int = 0,
         sizes: Sequence[int] = (),
+        watch: int | None = None,
     ) -> None:
         """`nodes`: the most nodes a run of this launcher has (its router's node accounts);
-        `sizes`: the runs' sizes, for the accounts of packed processes (--nodes-per-process)."""
+        `sizes`: the runs' sizes, for the accounts of packed processes (--nodes-per-process);
+        `watch`: a port to serve the runs' live page on (livepage.py), with an observer
+        account on its own router for `tartarus watch` from another terminal."""
         self.z = z
+        self.watch = watch
+        self.page: Any = None
+        self.observer: tuple[str, str] | None = None
         self.nodes = nodes
         k = z.nodes_per_process
         self.packs = sorted({r for n in sizes or (nodes,) for r in pack_ranges(n, k)})
@@ -118,13 +125,38 @@ class ZenohLauncher:
             except BaseException:
                 shutil.rmtree(self.private_dir, ignore_errors=True)
                 raise
-        if self.z.hosts:
+        if self.z.hosts or self.watch is not None:
             try:
-                self._gather_hosts()
+                if self.z.hosts:
+                    self._gather_hosts()
+                if self.watch is not None:
+                    self._serve_page()
             except BaseException:
                 self.__exit__()
                 raise
         return self
+
+    def _serve_page(self) -> None:
+        """--watch: the live page from this session, and how another terminal joins it."""
+        import sys
+
+        from tartarus_py.backends.zenoh.livepage import LivePage
+
+        self.page = LivePage(self.session, port=self.watch)
+        say = lambda text: print(f"tartarus: {text}", file=sys.stderr, flush=True)  # noqa: E731
+        say(f"the live page of these runs: {self.page.url}")
+        if self.observer is not None:
+            user, password = self.observer
+            path = f"{self.private_dir}/{user}.password"
+            # mode 600 in the launcher's private folder (700), as --password-file asks
+            with os.fdopen(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600), "w") as fh:
+                fh.write(password)
+            say(
+                f"from another terminal: tartarus watch --connect {self.endpoint} --user {user} "
+                f"--password-file {path} --http-port 0"
+            )
+        else:
+            say(f"from another terminal: tartarus watch --connect {self.endpoint}")
 
     # --- host agents (hosts.py) --------------------------------------------------------------
 
@@ -201,7 +233,12 @@ class ZenohLauncher:
             self.z = z = dataclasses.replace(z, **changes)
         self.accounts = bool(self.nodes and "acl" in changes)
         packs = self.packs if z.nodes_per_process > 1 else ()
-        self.session = open_session(router_config(z, self.nodes, self.private_dir, packs))
+        if self.watch is not None and self.accounts:  # an account that may only listen
+            self.observer = ("observer", secrets.token_hex(16))
+        observers = [self.observer] if self.observer else []
+        self.session = open_session(
+            router_config(z, self.nodes, self.private_dir, packs, observers)
+        )
         self.endpoint = self._local_endpoint(router_locators(self.session))
 
     def credentials(self, node: int, last: int | None = None) -> tuple[str, str]:
@@ -225,6 +262,9 @@ class ZenohLauncher:
         return locators[0]
 
     def __exit__(self, *exc: object) -> None:
+        if self.page is not None:
+            self.page.close()
+            self.page = None
         if getattr(self, "_host_sub", None) is not None:
             try:
                 self._host_sub.undeclare()

@@ -108,8 +108,10 @@ def router_config(
     nodes: int = 0,
     users_dir: str = "",
     packs: Sequence[tuple[int, int]] = (),
+    observers: Sequence[tuple[str, str]] = (),
 ) -> zenoh.Config:
-    """A router listening on z.listen, with the authentication, TLS and ACL z asks for.
+    """A router listening on z.listen, with the authentication, TLS and ACL z asks for;
+    `observers`: (user, password) accounts that may only listen (`--watch`).
 
     With a node master password (--node-password) and `nodes`, the router also holds the
     accounts `<node-user>-0` .. `-<nodes-1>`, and one `<node-user>-<first>..<last>` for each
@@ -143,6 +145,7 @@ def router_config(
         accounts += [pack_account(z, a, b) for a, b in packs if a != b]
         for account in accounts:
             lines.append(f"{account}:{node_password(z.node_password, account)}")
+        lines += [f"{user}:{password}" for user, password in observers]
     if lines:
         if z.users_file and not (nodes and z.node_password):
             dictionary = str(Path(z.users_file).resolve())

@@ -74,6 +74,7 @@ SHAPE_ONLY = (
     "executor",
     "out",
     "trace",
+    "watch",
     *AXES,  # a variant added or left out runs or keeps its own runs (rows say their variant)
     *(f.name.replace("_", "-") for f in ZENOH_FIELDS),
 )
@@ -216,7 +217,7 @@ def run_sweep(
     results = Results(out, REQUIRED, row_key)
     fn = _Run(out / "traces" if cfg.trace else None)
     if cfg.backend == "zenoh":
-        rows, _ = execute(results, specs, zenoh_runs(fn, cfg.zenoh), progress)
+        rows, _ = execute(results, specs, zenoh_runs(fn, cfg.zenoh, cfg.watch), progress)
     else:
         rows, _ = execute(results, specs, (fn, cfg.jobs, parse_executor(cfg.executor)), progress)
     return rows

@@ -61,6 +61,7 @@ _SHAPE_ONLY = (
     "executor",
     "out",
     "trace",
+    "watch",
     *(f.name.replace("_", "-") for f in ZENOH_FIELDS),
 )
 
@@ -268,7 +269,7 @@ def run_learn_sweep(
     results = Results(out, LEARN_REQUIRED, _key, events=True)
     fn = _Run(Bodies.of(cfg), out / "traces" if cfg.trace else None)
     if cfg.backend == "zenoh":
-        runs: Any = zenoh_runs(fn, cfg.zenoh)
+        runs: Any = zenoh_runs(fn, cfg.zenoh, cfg.watch)
     else:
         # A brick serves one robot at a time: runs on bricks go one after another, here.
         runs = (fn, cfg.jobs if cfg.body == "sim" else 1, parse_executor(cfg.executor))

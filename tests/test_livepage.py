@@ -1,5 +1,5 @@
-"""cli/watch.py's HTTP server, in-process: it answers only requests that name it by address,
-and a flood of connections gets no thread each (issue 21: DNS rebinding read /state, and one
+"""backends/zenoh/livepage.py's HTTP server, in-process: it answers only requests that name
+it by address, and a flood of connections gets no thread each (issue 21: DNS rebinding read /state, and one
 thread per connection had no limit)."""
 
 import http.client
@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from tartarus_py.cli.watch import CONNECTIONS, _host_ok, _Server
+from tartarus_py.backends.zenoh.livepage import CONNECTIONS, _host_ok, _Server
 
 
 @pytest.fixture
