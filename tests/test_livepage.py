@@ -1,6 +1,6 @@
 """backends/zenoh/livepage.py's HTTP server, in-process: it answers only requests that name
-it by address, and a flood of connections gets no thread each (issue 21: DNS rebinding read /state, and one
-thread per connection had no limit)."""
+it by address, and a flood of connections gets no thread each (issue 21: DNS rebinding read
+/state, and one thread per connection had no limit)."""
 
 import http.client
 import socket
