@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from tartarus_py.analysis.tracefile import TraceFile
+from tartarus_py.core.errors import UserError
 
 __all__ = [
     "FORMATS",
@@ -34,7 +35,7 @@ __all__ = [
 FORMATS = (".mp4", ".gif", ".html")
 
 
-class ReplayError(ValueError):
+class ReplayError(UserError):
     """A replay that cannot be made as asked (one line for the user)."""
 
 

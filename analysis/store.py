@@ -18,6 +18,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
+from tartarus_py.core.errors import UserError
+
 __all__ = [
     "LEARN_REQUIRED",
     "REQUIRED",
@@ -35,7 +37,7 @@ __all__ = [
 ]
 
 
-class ResultsError(ValueError):
+class ResultsError(UserError):
     """A results file that cannot be read or written as it should (one line for the user)."""
 
 

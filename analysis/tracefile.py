@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from tartarus_py.analysis.store import atomic
+from tartarus_py.core.errors import UserError
 from tartarus_py.core.trace import (
     FLOAT_COLUMNS,
     FORMAT,
@@ -37,7 +38,7 @@ _SMALL = {"send_kind": np.int8, "recv_kind": np.int8, "solved_state": np.int8,
           "puck_i": np.int16}  # fmt: skip
 
 
-class TraceError(ValueError):
+class TraceError(UserError):
     """A trace file that cannot be read (one line for the user)."""
 
 

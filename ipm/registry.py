@@ -21,6 +21,7 @@ from types import SimpleNamespace
 from typing import Any
 
 from tartarus_py.core import plugins
+from tartarus_py.core.errors import TartarusError
 from tartarus_py.ipm.ipkt import Program
 
 __all__ = [
@@ -45,7 +46,7 @@ PROGRAM_PARTS: dict[str, tuple[str, ...]] = {
 }
 
 
-class Untrusted(Exception):
+class Untrusted(TartarusError):
     """An iPkt's program is not in the trusted registry, or its digest does not match."""
 
 

@@ -29,6 +29,7 @@ from collections import Counter
 from collections.abc import Callable
 from typing import Any
 
+from tartarus_py.core.errors import TartarusError
 from tartarus_py.scenarios.body import LS_MAX, US_MAX, Reading, check_commands
 from tartarus_py.scenarios.nxt_link import (
     GIVE_UP_S,
@@ -70,7 +71,7 @@ WHEEL_DIAMETER = 0.056  # m
 KEEP_ALIVE_S = 60.0  # brick seconds between keep-alives; the shortest sleep setting is 2 min
 
 
-class BrickError(RuntimeError):
+class BrickError(TartarusError, RuntimeError):
     """The brick cannot be reached or stopped answering (one-line message)."""
 
 

@@ -16,6 +16,8 @@ import struct
 import termios
 from typing import Any
 
+from tartarus_py.core.errors import TartarusError, one_line
+
 __all__ = [
     "GIVE_UP_S",
     "READ_TIMEOUT_S",
@@ -118,7 +120,7 @@ def read_timeout(brick: Any, seconds: float) -> None:
         pass
 
 
-class LinkError(RuntimeError):
+class LinkError(TartarusError, RuntimeError):
     """No brick could be opened there (one-line message)."""
 
 
@@ -153,8 +155,7 @@ def open_brick(device: str | None, timeout: float) -> Any:
             "port or the path `tartarus nxt-emulator` prints)"
         ) from None
     except Exception as exc:  # noqa: BLE001 - nxt-python raises many kinds
-        text = (str(exc) or type(exc).__name__).splitlines()[0]
-        raise LinkError(f"no NXT brick at {where or device}: {text}") from None
+        raise LinkError(f"no NXT brick at {where or device}: {one_line(exc)}") from None
     read_timeout(brick, timeout)
     return brick
 

@@ -146,3 +146,10 @@ def test_merge_copies_plain_traces_and_never_reads_through_a_link(tmp_path):
     rows = [json.loads(x) for x in (tmp_path / "c" / "runs.jsonl").read_text().splitlines()]
     assert sum(r["trace"] is None for r in rows) == 1
     assert all((tmp_path / "c" / r["trace"]).is_file() for r in rows if r["trace"])
+
+
+def test_the_config_and_the_analysis_name_the_same_axes_in_the_same_order():
+    from tartarus_py.analysis import stats
+    from tartarus_py.config import AXES
+
+    assert AXES == stats.AXES == ("counting", "policy", "task", "learner")

@@ -17,7 +17,6 @@ import os
 import sys
 
 from tartarus_py._version import __version__
-from tartarus_py.analysis.store import ResultsError
 from tartarus_py.cli import (
     audit,
     emulate,
@@ -32,8 +31,7 @@ from tartarus_py.cli import (
     watch,
 )
 from tartarus_py.cli.common import Parser
-from tartarus_py.config import ConfigError
-from tartarus_py.core.plugins import PluginError
+from tartarus_py.core.errors import UserError
 
 __all__ = ["build_parser", "main"]
 
@@ -79,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         return args.func(args)
-    except (ConfigError, ResultsError, PluginError) as exc:
+    except UserError as exc:  # a flag, a key, a file, a plugin, a router: one line (core/errors)
         print(f"tartarus: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -89,3 +87,9 @@ def main(argv: list[str] | None = None) -> int:
         # The reader of our output went away (`tartarus emulate | head`): not an error of ours.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    finally:
+        # The forkserver workers and node processes came from: ended and reaped here, so the
+        # command leaves no process behind when it returns (backends/reaper.py).
+        from tartarus_py.backends.reaper import stop_forkserver
+
+        stop_forkserver()

@@ -17,12 +17,13 @@ from collections.abc import Callable
 from dataclasses import field
 from typing import Any
 
+from tartarus_py.core.errors import UserError
 from tartarus_py.ipm.registry import policies
 
 __all__ = ["SHARED", "ConfigError", "check_fields", "convert", "param"]
 
 
-class ConfigError(ValueError):
+class ConfigError(UserError):
     """A parameter value or config file the user gave is not valid (one-line message)."""
 
 

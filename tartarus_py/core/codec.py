@@ -21,6 +21,8 @@ from typing import Any
 
 import msgspec
 
+from tartarus_py.core.errors import TartarusError
+
 __all__ = ["MAC_SIZE", "MAX_FRAME", "Codec", "Rejected", "run_key"]
 
 MAC_SIZE = 32
@@ -38,7 +40,7 @@ def run_key(swarm_key: bytes, run: str, nonce: bytes) -> bytes:
     return hmac.digest(swarm_key, label, "sha256")
 
 
-class Rejected(Exception):
+class Rejected(TartarusError):
     """A frame from the network was refused; `reason` is one of short, size, mac, schema
     (anything the parser raised on a frame whose MAC held)."""
 

@@ -16,6 +16,8 @@ import functools
 from importlib.metadata import EntryPoint, entry_points
 from typing import Any
 
+from tartarus_py.core.errors import UserError, one_line
+
 __all__ = ["GROUPS", "PluginError", "installed", "load", "names"]
 
 GROUPS = {
@@ -30,7 +32,7 @@ GROUPS = {
 _ONE = {"policies": "policy", "tasks": "task", "learners": "learner", "bodies": "body"}
 
 
-class PluginError(ValueError):
+class PluginError(UserError):
     """A plugin that cannot be used (one line naming it)."""
 
 
@@ -58,7 +60,7 @@ def load(kind: str, name: str) -> Any:
     try:
         return ep.load()
     except (Exception, SystemExit) as exc:  # noqa: BLE001 - whatever its import raised
-        detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        detail = one_line(exc)
         raise PluginError(
             f"plugin {name!r} ({GROUPS[kind]}: {ep.value}) failed to import: "
             f"{type(exc).__name__}: {detail}"

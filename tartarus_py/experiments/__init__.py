@@ -13,6 +13,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from tartarus_py.core.errors import UserError
+
 __all__ = ["EXPERIMENTS", "UnknownExperiment", "experiment_class", "register", "resolve"]
 
 EXPERIMENTS: dict[str, str] = {
@@ -21,7 +23,7 @@ EXPERIMENTS: dict[str, str] = {
 }
 
 
-class UnknownExperiment(ValueError):
+class UnknownExperiment(UserError):
     """A spec names an experiment this installation does not have."""
 
 

@@ -27,6 +27,7 @@ from typing import Any, Protocol, runtime_checkable
 from tartarus_py._version import __version__
 from tartarus_py.config import ConfigError
 from tartarus_py.config.executor import Executor
+from tartarus_py.core.errors import one_line
 from tartarus_py.experiments.workers import WorkerDied
 
 __all__ = ["CONNECT_S", "NO_WORKER_S", "Probes", "run_dask"]
@@ -107,7 +108,7 @@ def _connect(executor: Executor, jobs: int, stack: ExitStack) -> Any:
     try:
         client = Client(executor.address, timeout=CONNECT_S, set_as_default=False)
     except Exception as exc:  # noqa: BLE001 - refused, timed out, a TLS handshake: one line
-        why = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        why = one_line(exc)
         raise ConfigError(f"{where}: no Dask scheduler answers there ({why[:200]})") from None
     return stack.enter_context(client)
 

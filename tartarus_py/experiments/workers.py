@@ -25,6 +25,9 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+from tartarus_py.backends.reaper import end
+from tartarus_py.core.errors import TartarusError
+
 if TYPE_CHECKING:
     from tartarus_py.config.executor import Executor
 
@@ -33,7 +36,7 @@ __all__ = ["WorkerDied", "run_all", "run_parallel"]
 _JOIN_S = 5.0
 
 
-class WorkerDied(RuntimeError):
+class WorkerDied(TartarusError, RuntimeError):
     """A worker process ended without returning its run."""
 
 
@@ -146,16 +149,7 @@ def run_parallel(
             left -= 1
             yield index, value
     finally:
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-        for p in procs:
-            if p.pid is None:  # never started (the start itself failed)
-                continue
-            p.join(_JOIN_S)
-            if p.is_alive():
-                p.kill()
-                p.join(1.0)
+        end(procs, _JOIN_S, terminate=True)  # a process never started is skipped
         for q in (tasks, results):
             q.cancel_join_thread()
             q.close()

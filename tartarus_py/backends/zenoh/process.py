@@ -13,17 +13,18 @@ import multiprocessing.forkserver
 import os
 import signal
 import sys
-import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import zenoh
 
+from tartarus_py.backends.reaper import end
 from tartarus_py.backends.zenoh.node import NodeDriver
 from tartarus_py.backends.zenoh.pack import PackDriver
 from tartarus_py.backends.zenoh.session import ZenohError
 from tartarus_py.config import ZenohSettings
+from tartarus_py.core.errors import one_line
 
 __all__ = ["NodeArgs", "check_rebuilds", "end_processes", "main", "without_secrets"]
 
@@ -67,13 +68,6 @@ def without_secrets(z: ZenohSettings) -> ZenohSettings:
     return dataclasses.replace(
         z, password="", password_file="", node_password="", node_password_file=""
     )
-
-
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    if isinstance(exc, OSError) and exc.strerror:
-        return f"{exc.strerror}: {exc.filename}" if exc.filename else exc.strerror
-    return text[0] if text else type(exc).__name__
 
 
 def _end_with_parent() -> None:
@@ -125,7 +119,7 @@ def main(args: NodeArgs) -> int:
         who = f"node {args.node}" if args.node >= 0 else "node"
         if args.pack:
             who = f"nodes {args.pack[0]}..{args.pack[-1]}"
-        print(f"tartarus {who}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"tartarus {who}: error: {one_line(exc)}", file=sys.stderr)
         code = 2
     if code and args.launched:
         sys.exit(code)
@@ -134,19 +128,8 @@ def main(args: NodeArgs) -> int:
 
 def end_processes(procs: list[Any], seconds: float) -> None:
     """Join every started process within `seconds`, then SIGTERM, then SIGKILL what is left
-    (a second each): no node outlives its run by more than that."""
-    started = [proc for proc in procs if proc.pid is not None]
-    deadline = time.monotonic() + seconds
-    for proc in started:
-        proc.join(max(0.0, deadline - time.monotonic()))
-    for proc in started:
-        if proc.is_alive():
-            proc.terminate()
-    for proc in started:
-        proc.join(1.0)
-        if proc.is_alive():
-            proc.kill()
-            proc.join(1.0)
+    (a second each): no node outlives its run by more than that (backends/reaper.py)."""
+    end(procs, seconds)
 
 
 def check_rebuilds(experiment: Any, spec: bytes, resolve: Callable[[str, bytes], Any]) -> None:

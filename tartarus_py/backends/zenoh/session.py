@@ -29,6 +29,7 @@ from tartarus_py.backends.zenoh.accounts import (
 )
 from tartarus_py.config import ConfigError, ZenohSettings
 from tartarus_py.config.zenoh import private_file
+from tartarus_py.core.errors import UserError, one_line
 
 __all__ = [
     "ZenohError",
@@ -43,7 +44,7 @@ __all__ = [
 WAIT_CLOSE_US = 500_000
 
 
-class ZenohError(Exception):
+class ZenohError(UserError):
     """A zenoh session could not be opened or used; the message is one line for the user."""
 
 
@@ -243,7 +244,7 @@ def open_session(conf: zenoh.Config, *, joining: str = "") -> zenoh.Session:
     try:
         return zenoh.open(conf)
     except Exception as exc:  # zenoh raises ZError, sometimes other exceptions from the config
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        first = one_line(exc)
         first = re.sub(r" at /\S+", "", first)  # zenoh appends its Rust source locations
         if joining:
             raise ZenohError(_join_problem(joining, first)) from None

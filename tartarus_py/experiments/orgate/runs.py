@@ -27,6 +27,7 @@ from tartarus_py.config import (
 )
 from tartarus_py.config.executor import parse_executor
 from tartarus_py.core import plugins
+from tartarus_py.core.errors import one_line
 from tartarus_py.core.interpreter import Trace
 from tartarus_py.core.record import RunRecord
 from tartarus_py.core.seeds import RunSeeds, run_seed
@@ -156,7 +157,7 @@ def check_plugins(p: Any) -> None:
     except Exception as exc:  # noqa: BLE001 - a plugin's own error, in one line
         which = f"task {p.task!r}" if p.task != "or-gate" else f"learner {p.learner!r}"
         raise plugins.PluginError(
-            f"the {which} plugin fails: {type(exc).__name__}: {exc}".splitlines()[0]
+            f"the {which} plugin fails: {type(exc).__name__}: {one_line(exc)}"
         ) from None
 
 

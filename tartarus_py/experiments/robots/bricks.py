@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import select
-import signal
 import subprocess
 import sys
 import tempfile
@@ -21,6 +20,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import IO
 
+from tartarus_py.backends.reaper import end
 from tartarus_py.config import ConfigError
 
 __all__ = ["emulated_bricks"]
@@ -45,16 +45,8 @@ def _first_line(proc: subprocess.Popen, errors: IO[str], timeout: float) -> str:
 
 
 def _end(procs: list[subprocess.Popen]) -> None:
+    end(procs, _JOIN_S, terminate=True)  # SIGTERM: each emulator closes its terminal
     for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    deadline = time.monotonic() + _JOIN_S
-    for p in procs:
-        try:
-            p.wait(max(0.1, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait(1.0)
         if p.stdout is not None:
             p.stdout.close()
 

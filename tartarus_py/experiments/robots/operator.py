@@ -11,10 +11,12 @@ from __future__ import annotations
 import sys
 from typing import IO, Protocol
 
+from tartarus_py.core.errors import TartarusError
+
 __all__ = ["NoOperator", "Operator", "TerminalOperator"]
 
 
-class NoOperator(RuntimeError):
+class NoOperator(TartarusError, RuntimeError):
     """Nobody answered (the input ended): the run cannot go on as planned (one line)."""
 
 
