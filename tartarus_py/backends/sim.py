@@ -21,6 +21,7 @@ import simpy
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.experiment import Experiment, build_topology
 from tartarus_py.core.interpreter import Interpreter, Trace
+from tartarus_py.core.node import Traced, ipkt_host
 from tartarus_py.core.record import RunRecord, node_report
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.trace import Recorder, RunTrace
@@ -59,7 +60,7 @@ class SimBackend:
             rec.epoch(0.0, self.topology.adj)
             for node in self.nodes:
                 # A robot's trainer reports each control step (experiments/robots/node.py).
-                if hasattr(node, "record_to"):
+                if isinstance(node, Traced):
                     node.record_to(rec)
         self.codec = wire.codec(seeds.swarm_key())
         self.acc = Accounting(plan.nodes, plan.counting, wire.kinds)
@@ -200,7 +201,7 @@ class SimBackend:
             ipkts_held={
                 n.id: list(host.hosted_ids)
                 for n in self.nodes
-                if (host := getattr(n, "host", None)) is not None and host.hosted_ids
+                if (host := ipkt_host(n)) is not None and host.hosted_ids
             },
             started=started,
             launch_s=self.launch_s,

@@ -13,7 +13,16 @@ from typing import Any, Protocol, runtime_checkable
 
 from tartarus_py.core.actions import Action
 
-__all__ = ["COUNTERS", "NodeBase", "NodeLogic", "StartsLate"]
+__all__ = [
+    "COUNTERS",
+    "Hosting",
+    "Logged",
+    "NodeBase",
+    "NodeLogic",
+    "StartsLate",
+    "Traced",
+    "ipkt_host",
+]
 
 COUNTERS = ("evaluations", "migrations", "hello_rounds")
 """What every node counts for its results row, whatever the experiment."""
@@ -65,6 +74,35 @@ class StartsLate(Protocol):
     clock (a light schedule) stays in step with the other nodes."""
 
     def start_late(self, iterations: int) -> None: ...
+
+
+@runtime_checkable
+class Traced(Protocol):
+    """Node logic that reports more than its messages to a trace (core/trace.py): a robot's
+    trainer, each control step's pose (`--trace`)."""
+
+    def record_to(self, rec: Any) -> None: ...
+
+
+@runtime_checkable
+class Logged(Protocol):
+    """Node logic that keeps event records (a robot's per-iteration log): `drain()` gives
+    those logged since the last call, for a node process to write as it goes."""
+
+    def drain(self) -> list[dict[str, Any]]: ...
+
+
+@runtime_checkable
+class Hosting(Protocol):
+    """Node logic that hosts iPkts (ipm/host.py's `IPktHost`): its status names them, and
+    its frames' replay window admits the host's door."""
+
+    host: Any
+
+
+def ipkt_host(node: Any) -> Any:
+    """The iPkt host of node logic that has one (`Hosting`, its `host` set), else None."""
+    return node.host if isinstance(node, Hosting) else None
 
 
 class NodeBase:

@@ -53,7 +53,7 @@ from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_s
 from tartarus_py.core.accounting import Accounting
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter
-from tartarus_py.core.node import StartsLate
+from tartarus_py.core.node import Logged, StartsLate, Traced, ipkt_host
 from tartarus_py.core.record import NodeReport
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.trace import Recorder
@@ -176,7 +176,7 @@ class NodeDriver:
         codec = wire.codec(self.run_key)
         # --trace: the signed spec asks for this node's events, sent in its report (record.py)
         self.recorder = rec = Recorder(wire.kinds) if spec.trace else None
-        if rec is not None and hasattr(self.node, "record_to"):
+        if rec is not None and isinstance(self.node, Traced):
             self.node.record_to(rec)
         self.interp = Interpreter(
             {self.me: self.node},
@@ -194,7 +194,7 @@ class NodeDriver:
             Path(a.out).mkdir(parents=True, exist_ok=True)
             self.events = open_append(Path(a.out) / "events.jsonl")  # never through a link
         self.links_ = Links(
-            s, self.keys, self.me, getattr(getattr(self.node, "host", None), "door", None)
+            s, self.keys, self.me, host.door if (host := ipkt_host(self.node)) is not None else None
         )
         self._put = m.timed("put", self.links_.put)
         self._declare()
@@ -334,10 +334,9 @@ class NodeDriver:
             self._query_topology(0.5)
 
     def _log_events(self) -> None:
-        drain = getattr(self.node, "drain", None)
-        if self.events is None or drain is None:
+        if self.events is None or not isinstance(self.node, Logged):
             return
-        for rec in drain():
+        for rec in self.node.drain():
             self.events.write(json.dumps({"robot": self.me, **rec}) + "\n")
         self.events.flush()
 
@@ -398,7 +397,7 @@ class NodeDriver:
     def _publish_status(self, testing: bool = False) -> None:
         """The node's status when it changes, and every STATUS_EVERY_S: before go it says the
         node is ready, after it is the heartbeat the controller judges hung nodes by."""
-        host = getattr(self.node, "host", None)  # an iPkt host (ipm/host.py), if it is one
+        host = ipkt_host(self.node)  # an iPkt host (ipm/host.py), if it is one
         state = (
             self.node.solved,
             self.node.hosted,

@@ -15,7 +15,7 @@ from typing import Any
 
 from tartarus_py.core import plugins
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
-from tartarus_py.scenarios.body import Reading
+from tartarus_py.scenarios.body import Reading, Wrapper
 from tartarus_py.scenarios.sim_body import SimBody
 
 __all__ = ["Paced", "check_bricks", "make_body"]
@@ -52,12 +52,12 @@ def make_body(local: Mapping[str, Any], arena: ArenaConfig) -> tuple[Any, str]:
     return body, "sim"
 
 
-class Paced:
+class Paced(Wrapper):
     """A simulated body held to a control period in wall-clock time, as a robot is."""
 
     def __init__(self, body: SimBody, period: float) -> None:
-        self.body, self.period = body, period
-        self.arena = body.arena
+        super().__init__(body)
+        self.period = period
         self._last = time.monotonic()
 
     def reset(self, seed: int | None = None) -> Reading:
@@ -70,23 +70,3 @@ class Paced:
             time.sleep(wait)
         self._last = time.monotonic()
         return self.body.step(left, right)
-
-    @property
-    def pose(self) -> Any:
-        return self.body.pose
-
-    @pose.setter
-    def pose(self, value: Any) -> None:
-        self.body.pose = value
-
-    def stop(self) -> None:
-        self.body.stop()
-
-    def close(self) -> None:
-        self.body.close()
-
-    def __enter__(self) -> Paced:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()

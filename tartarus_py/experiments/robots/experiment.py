@@ -35,6 +35,7 @@ from tartarus_py.ipm.host import IPktHost, max_hops
 from tartarus_py.ipm.messages import MESSAGES
 from tartarus_py.ipm.sharing import AntibodySharing
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
+from tartarus_py.scenarios.body import arena_of
 from tartarus_py.scenarios.tasks import SCENARIOS, LightSchedule
 
 __all__ = [
@@ -208,8 +209,8 @@ class LearningRobots(SpecExperiment):
         body, kind = self.body(local)
         try:
             pose = p.start_pose()
-            if pose is not None and hasattr(body, "pose"):
-                body.pose = pose
+            if pose is not None and (sim := arena_of(body)) is not None:
+                sim.pose = pose  # a real robot starts where it is put
             light = LightSchedule(kind=p.light, seed=int(seeds.run.generate_state(1)[0]))
             trainer = Trainer(body, learner, sc, light, self.light_threshold, reset=p.reset_every())
             if local.get("operator"):  # a person beside a real robot (operator.py)

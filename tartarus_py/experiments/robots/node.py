@@ -22,7 +22,7 @@ from tartarus_py.core.actions import Action, Broadcast
 from tartarus_py.core.node import NodeBase
 from tartarus_py.ipm.host import IPktHost, answer_hello
 from tartarus_py.ipm.ipkt import Payload
-from tartarus_py.scenarios.body import Body, Reading, ReportsHealth
+from tartarus_py.scenarios.body import Body, Reading, ReportsHealth, arena_of
 from tartarus_py.scenarios.tasks import LightSchedule, Scenario
 
 __all__ = ["Antibodies", "RobotNode", "Trainer"]
@@ -36,8 +36,9 @@ class Antibodies(msgspec.Struct, frozen=True, tag="abs", forbid_unknown_fields=T
 
 
 class Trainer:
-    """One robot's training loop, body-agnostic. With a simulated body (it has `.arena`),
-    `light` switches the arena's light per iteration; a real robot's light is the room's."""
+    """One robot's training loop, body-agnostic. With a simulated body (`InArena`,
+    scenarios/body.py) `light` switches the arena's light per iteration; a real robot's light
+    is the room's."""
 
     def __init__(
         self,
@@ -62,10 +63,10 @@ class Trainer:
         self.operator: Any = None  # a person beside a real robot (operator.py)
 
     def _apply_light(self) -> None:
-        arena = getattr(self.body, "arena", None)
+        sim = arena_of(self.body)
         on = self.light.on(self.learner.iteration + 1)
-        if arena is not None:
-            arena.light_on = on
+        if sim is not None:
+            sim.arena.light_on = on
         elif self.operator is not None and (not self.light_log or self.light_log[-1] != on):
             self.operator.lamp(on, self.learner.iteration + 1)  # a real lamp, by hand
         self.light_log.append(on)
@@ -209,10 +210,10 @@ class RobotNode(NodeBase):
         and the antibody in control. Only a simulated body (an arena's robot) has a pose: a
         real robot's trace holds its messages, not its steps (docs/traces.md)."""
         trainer, learner, me = self.trainer, self.learner, self.id
-        arena = getattr(trainer.body, "arena", None)
-        k = getattr(trainer.body, "index", 0)
-        if arena is None:
+        sim = arena_of(trainer.body)
+        if sim is None:
             return
+        arena, k = sim.arena, sim.index
 
         def track() -> None:
             best = getattr(learner, "best", None)

@@ -16,7 +16,7 @@ from typing import Any
 
 from tartarus_py.config import LearnParams
 from tartarus_py.scenarios.arena import Arena
-from tartarus_py.scenarios.body import CS_PUCK
+from tartarus_py.scenarios.body import CS_PUCK, arena_of
 from tartarus_py.scenarios.tasks import Scenario
 
 __all__ = ["GROUND_TRUTH", "mean_measures", "test_phase"]
@@ -39,7 +39,7 @@ def test_phase(trainer: Any, seed: int, p: LearnParams, sc: Scenario) -> dict[st
     """{condition: measures} of the trained robot (module docstring)."""
     conditions = {"on": True, "off": False} if sc.switching else {"on": True}
     out = {}
-    by_hand = getattr(trainer.body, "arena", None) is None and trainer.operator is not None
+    by_hand = arena_of(trainer.body) is None and trainer.operator is not None
     lamp = trainer.light_log[-1] if trainer.light_log else True  # as training left it
     for j, (name, on) in enumerate(conditions.items()):
         eps = []
@@ -75,9 +75,10 @@ def mean_measures(tests: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _test_once(trainer: Any, seed: int, p: LearnParams, sc: Scenario, on: bool) -> dict:
-    arena = getattr(trainer.body, "arena", None)
-    if arena is None:
+    sim = arena_of(trainer.body)
+    if sim is None:
         return _sensed_only(trainer, seed, p, sc)
+    arena = sim.arena
     body = trainer.body
     reading = body.reset(seed)
     arena.light_on = on
