@@ -63,10 +63,17 @@ def save_trace(path: Path, record: Any, row: dict[str, Any], meta: dict[str, Any
     return f"{path.parent.name}/{path.name}"
 
 
-def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]) -> None:
+def open_results(
+    out: Path,
+    mapping: dict[str, Any],
+    shape_only: tuple[str, ...],
+    defaults: dict[str, Any] | None = None,
+) -> None:
     """Create or reopen a results folder for the config `mapping` (flat, flag names): a folder
     holding another config (other than in `shape_only` keys) is refused, so results of
-    different runs never mix."""
+    different runs never mix. A key the folder's config.toml lacks is no difference when
+    `mapping` holds its value in `defaults`: the folder was written before that parameter
+    existed, and a new parameter's default is the behaviour from before it."""
     try:
         out.mkdir(parents=True, exist_ok=True)
         # A new file of a random name (O_EXCL): a planted link is never written through.
@@ -90,6 +97,10 @@ def open_results(out: Path, mapping: dict[str, Any], shape_only: tuple[str, ...]
         skip = (*shape_only, ENVIRONMENT)
         mine = {k: v for k, v in mapping.items() if k not in skip}
         theirs = {k: v for k, v in (old or {}).items() if k not in skip}
+        if old is not None:
+            for k, v in (defaults or {}).items():
+                if k not in theirs and mine.get(k) == v:
+                    theirs[k] = v
         if old is None or mine != theirs:
             diff = sorted(k for k in set(mine) | set(theirs) if mine.get(k) != theirs.get(k))
             raise ConfigError(

@@ -19,7 +19,13 @@ from pathlib import Path
 from typing import Any
 
 from tartarus_py.analysis.store import LEARN_REQUIRED, REQUIRED, RunWriter, complete_rows
-from tartarus_py.config import learn_to_toml_mapping, to_toml_mapping
+from tartarus_py.config import (
+    ZENOH_FIELDS,
+    LearnConfig,
+    SweepConfig,
+    learn_to_toml_mapping,
+    to_toml_mapping,
+)
 from tartarus_py.config.executor import Executor
 from tartarus_py.experiments.orgate.runs import plan, probe_run, row_key, run_one
 from tartarus_py.experiments.robots.runs import plan_learn, probe_learn, read_events, run_learn
@@ -29,7 +35,20 @@ from tartarus_py.study.protocol import Condition, check_condition
 
 __all__ = ["Unit", "prepare", "run_units"]
 
-_SHAPE_ONLY = ("runs", "jobs", "executor", "out")  # --runs N: fewer runs of the same folders
+# What a folder written before a parameter existed is taken to hold (sweep.open_results).
+EMULATE_DEFAULTS = to_toml_mapping(SweepConfig())
+LEARN_DEFAULTS = learn_to_toml_mapping(LearnConfig())
+
+# --runs N: fewer runs of the same folders. Studies run on sim, which the zenoh settings do not
+# touch: a folder written before one of them existed (--nodes-per-process) resumes.
+_SHAPE_ONLY = (
+    "runs",
+    "jobs",
+    "executor",
+    "out",
+    "watch",
+    *(f.name.replace("_", "-") for f in ZENOH_FIELDS),
+)
 
 
 @dataclass
@@ -100,11 +119,11 @@ def prepare(conditions: list[Condition], seeds: tuple[int, ...], out: Path) -> l
             folder = out / "runs" / folder_name(cond.name, seed)
             if cond.experiment == "learn":
                 specs: list[Any] = plan_learn(cfg)
-                open_results(folder, learn_to_toml_mapping(cfg), _SHAPE_ONLY)
+                open_results(folder, learn_to_toml_mapping(cfg), _SHAPE_ONLY, LEARN_DEFAULTS)
                 results = Results(folder, LEARN_REQUIRED, _learn_key, events=True)
             else:
                 specs = plan(cfg)
-                open_results(folder, to_toml_mapping(cfg), _SHAPE_ONLY)
+                open_results(folder, to_toml_mapping(cfg), _SHAPE_ONLY, EMULATE_DEFAULTS)
                 results = Results(folder, REQUIRED, row_key)
             units.append(Unit(cond, seed, folder, specs, results))
     return units

@@ -214,7 +214,7 @@ def run_sweep(
 ) -> list[dict[str, Any]]:
     """Run what is missing from `out` and return every row of the sweep (old and new)."""
     specs = plan(cfg)  # its plugins first: one that fails leaves no results folder
-    open_results(out, to_toml_mapping(cfg), SHAPE_ONLY)
+    open_results(out, to_toml_mapping(cfg), SHAPE_ONLY, to_toml_mapping(SweepConfig()))
     results = Results(out, REQUIRED, row_key)
     fn = _Run(out / "traces" if cfg.trace else None)
     if cfg.backend == "zenoh":

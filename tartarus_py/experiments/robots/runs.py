@@ -265,7 +265,7 @@ def run_learn_sweep(
         plugins.load("bodies", cfg.body)  # a body plugin that fails stops the set here
     if cfg.body == "nxt":
         check_bricks(cfg.devices()[: cfg.params.robots - cfg.zenoh.join], cfg.nxt_sensors)
-    open_results(out, learn_to_toml_mapping(cfg), _SHAPE_ONLY)
+    open_results(out, learn_to_toml_mapping(cfg), _SHAPE_ONLY, learn_to_toml_mapping(LearnConfig()))
     results = Results(out, LEARN_REQUIRED, _key, events=True)
     fn = _Run(Bodies.of(cfg), out / "traces" if cfg.trace else None)
     if cfg.backend == "zenoh":
