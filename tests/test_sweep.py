@@ -25,3 +25,19 @@ def test_a_folder_from_before_a_parameter_resumes_at_its_default_and_not_off_it(
     with pytest.raises(ConfigError, match=r"holds a different sweep \(differs in: max-dwell\)"):
         run_sweep(sweep_from_mapping({**SMALL, "out": str(out), "max_dwell": 3}), out)
     assert (out / "runs.jsonl").read_text().count("\n") == len(rows)
+
+
+def test_each_experiments_spec_says_its_key_nodes_kind_and_cost_and_its_row_names_it():
+    from tartarus_py.config import learn_from_mapping
+    from tartarus_py.experiments.orgate.runs import plan, row_key, run_one
+    from tartarus_py.experiments.robots.experiment import row_key as learn_row_key
+    from tartarus_py.experiments.robots.runs import plan_learn, run_learn
+
+    (emu,) = [s for s in plan(sweep_from_mapping(SMALL)) if s.scheme == "ipkt" and s.run == 1]
+    assert (emu.nodes, emu.kind) == (8, "orgate") and emu.cost > 0
+    assert row_key(run_one(emu)) == emu.key
+    cfg = learn_from_mapping({"runs": 1, "robots": 2, "iterations": 3, "test_steps": 20})
+    (learn,) = plan_learn(cfg)
+    assert (learn.nodes, learn.kind) == (2, "robots") and learn.cost > emu.cost / 100
+    row, _ = run_learn(learn)
+    assert learn_row_key(row) == learn.key

@@ -21,7 +21,7 @@ from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.topology import Topology
 from tartarus_py.core.wire import Wire
 
-__all__ = ["ChecksResults", "Experiment", "Plan", "build_topology", "result_problem"]
+__all__ = ["ChecksResults", "Experiment", "Plan", "Spec", "build_topology", "result_problem"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,22 @@ def build_topology(plan: Plan, seeds: RunSeeds) -> Topology:
         rewire=plan.rewire,
         fraction=plan.rewire_fraction,
     )
+
+
+class Spec(Protocol):
+    """One run of a set, as sweeps, studies and results folders read it, whatever the
+    experiment: `key` names it (a row of it has the same `row_key`), `nodes` is how many
+    node processes it starts (a zenoh router's node accounts), `kind` its experiment's name,
+    `cost` a rough relative cost (the long ones start first)."""
+
+    @property
+    def key(self) -> tuple: ...
+    @property
+    def nodes(self) -> int: ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def cost(self) -> float: ...
 
 
 @runtime_checkable

@@ -252,15 +252,6 @@ def waiting(run: str, endpoint: str, count: int) -> None:
     )
 
 
-def _nodes(spec: Any) -> int:
-    """How many nodes a run spec's run has (an emulation's nodes, a learning run's robots):
-    the launcher's router holds that many node accounts."""
-    nodes = getattr(spec, "nodes", None)
-    if nodes is None:
-        nodes = getattr(getattr(spec, "params", None), "robots", 0)
-    return int(nodes)
-
-
 def zenoh_runs(fn: RunFn, z: ZenohSettings, watch: int | None = None) -> Runs:
     """Run specs one after another on one zenoh launcher (each run is N processes already):
     `fn(spec, launcher.run)`; with `watch` (a port) the launcher serves their live page."""
@@ -269,7 +260,7 @@ def zenoh_runs(fn: RunFn, z: ZenohSettings, watch: int | None = None) -> Runs:
         from tartarus_py.backends.zenoh.launcher import ZenohLauncher
         from tartarus_py.experiments import resolve
 
-        sizes = sorted({_nodes(spec) for spec in todo})
+        sizes = sorted({spec.nodes for spec in todo})  # core/experiment.py `Spec`
         nodes = max(sizes, default=0)
         with ZenohLauncher(
             z,

@@ -28,6 +28,7 @@ from tartarus_py.config import (
 )
 from tartarus_py.config.executor import Executor
 from tartarus_py.experiments.orgate.runs import plan, probe_run, row_key, run_one
+from tartarus_py.experiments.robots.experiment import row_key as learn_row_key
 from tartarus_py.experiments.robots.runs import plan_learn, probe_learn, read_events, run_learn
 from tartarus_py.experiments.sweep import Results, locked, open_results
 from tartarus_py.experiments.workers import run_all
@@ -106,10 +107,6 @@ def folder_name(name: str, seed: int) -> str:
     return f"{safe}@{seed}"
 
 
-def _learn_key(row: dict[str, Any]) -> tuple:
-    return (row["controller"], row["run"])
-
-
 def prepare(conditions: list[Condition], seeds: tuple[int, ...], out: Path) -> list[Unit]:
     """Open (or reopen) the folder of every condition at every seed."""
     units = []
@@ -120,21 +117,13 @@ def prepare(conditions: list[Condition], seeds: tuple[int, ...], out: Path) -> l
             if cond.experiment == "learn":
                 specs: list[Any] = plan_learn(cfg)
                 open_results(folder, learn_to_toml_mapping(cfg), _SHAPE_ONLY, LEARN_DEFAULTS)
-                results = Results(folder, LEARN_REQUIRED, _learn_key, events=True)
+                results = Results(folder, LEARN_REQUIRED, learn_row_key, events=True)
             else:
                 specs = plan(cfg)
                 open_results(folder, to_toml_mapping(cfg), _SHAPE_ONLY, EMULATE_DEFAULTS)
                 results = Results(folder, REQUIRED, row_key)
             units.append(Unit(cond, seed, folder, specs, results))
     return units
-
-
-def _cost(spec: Any) -> float:
-    """A run's rough cost, to start the long ones first."""
-    p = spec.params
-    if hasattr(spec, "controller"):
-        return p.robots * (p.step_budget / 100 if p.step_budget else p.iterations) * 110
-    return spec.nodes * 50.0
 
 
 class _Run:
@@ -168,7 +157,7 @@ def run_units(
     executor: Executor | None = None,
 ) -> int:
     """Run every missing run (on `executor`: the pool by default); return how many ran."""
-    todo = sorted(missing(units), key=lambda t: -_cost(t[1]))
+    todo = sorted(missing(units), key=lambda t: -t[1].cost)  # the long ones first (`Spec`)
     total = sum(len(u.specs) for u in units)
     bar = progress(total, total - len(todo)) if progress else None
     items = [("learn" if units[i].learn else "emulate", spec) for i, spec in todo]

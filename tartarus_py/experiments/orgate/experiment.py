@@ -57,6 +57,13 @@ class RunSpec:
     def key(self) -> tuple:
         return (self.nodes, self.scheme, self.ipkts, self.run, *self.variant)
 
+    kind: ClassVar[str] = "orgate"
+
+    @property
+    def cost(self) -> float:
+        """Relative cost (core/experiment.py `Spec`): a node-iteration's work times N."""
+        return self.nodes * 50.0
+
     @property
     def variant(self) -> tuple[str, ...]:
         """The sweep axes' values this run depends on (analysis/stats.py `variant`)."""

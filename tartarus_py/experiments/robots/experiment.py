@@ -45,6 +45,7 @@ __all__ = [
     "check_start",
     "resolve",
     "robot_programs",
+    "row_key",
 ]
 
 # Learner parameters handed to the learners, by the names config.py defines them under.
@@ -88,9 +89,27 @@ class LearnSpec:
         if not 0 <= self.run_seed < 2**63:
             raise ValueError(f"not a run seed: {self.run_seed}")
 
+    kind: ClassVar[str] = "robots"
+
     @property
     def key(self) -> tuple[str, int]:
         return (self.controller, self.run)
+
+    @property
+    def nodes(self) -> int:
+        """Its robots: a node process each on zenoh (core/experiment.py `Spec`)."""
+        return self.params.robots
+
+    @property
+    def cost(self) -> float:
+        """Relative cost: robots times control steps (or iterations), in the OR-gate scale."""
+        p = self.params
+        return p.robots * (p.step_budget / 100 if p.step_budget else p.iterations) * 110
+
+
+def row_key(row: dict[str, Any]) -> tuple:
+    """The run a learning row is of, as `LearnSpec.key` names it."""
+    return (row["controller"], row["run"])
 
 
 def resolve(p: LearnParams, controller: str) -> LearnParams:

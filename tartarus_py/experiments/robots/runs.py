@@ -33,6 +33,7 @@ from tartarus_py.experiments.robots.experiment import (
     arena_config,
     resolve,
     robot_programs,
+    row_key,
 )
 from tartarus_py.experiments.robots.testing import mean_measures
 from tartarus_py.experiments.rows import build_row
@@ -252,10 +253,6 @@ def probe_learn(spec: LearnSpec, bodies: Bodies = Bodies()) -> None:  # noqa: B0
         exp.build_node(0, RunSeeds(spec.run_seed, spec.params.robots), local(0)).close()
 
 
-def _key(row: dict[str, Any]) -> tuple:
-    return (row["controller"], row["run"])
-
-
 def run_learn_sweep(
     cfg: LearnConfig, out: Path, progress: Callable[[int, int], Any] | None = None
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
@@ -266,7 +263,7 @@ def run_learn_sweep(
     if cfg.body == "nxt":
         check_bricks(cfg.devices()[: cfg.params.robots - cfg.zenoh.join], cfg.nxt_sensors)
     open_results(out, learn_to_toml_mapping(cfg), _SHAPE_ONLY, learn_to_toml_mapping(LearnConfig()))
-    results = Results(out, LEARN_REQUIRED, _key, events=True)
+    results = Results(out, LEARN_REQUIRED, row_key, events=True)
     fn = _Run(Bodies.of(cfg), out / "traces" if cfg.trace else None)
     if cfg.backend == "zenoh":
         runs: Any = zenoh_runs(fn, cfg.zenoh, cfg.watch)
