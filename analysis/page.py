@@ -8,12 +8,11 @@ page asks its server for the swarm's state (tartarus_py/cli/watch.py, docs/trace
 from __future__ import annotations
 
 import html
+import json
 from importlib import resources
 from typing import Any
 
-from tartarus_py.analysis.scenes import scene_json
-
-__all__ = ["dashboard_page", "replay_page", "script"]
+__all__ = ["dashboard_page", "replay_page", "scene_json", "script"]
 
 _CSS = """
 body { font: 14px system-ui, sans-serif; margin: 16px; color: #222; }
@@ -135,3 +134,10 @@ setInterval(tick, {poll_ms});
 tick();
 </script></body></html>
 """
+
+
+def scene_json(sc: dict[str, Any]) -> str:
+    """A scene as compact JSON, safe inside an HTML <script> element: no `<` at all (`</script>`
+    ends the element, `<!--<script>` makes the parser swallow the rest of the page); in JSON a
+    `<` occurs only inside strings, where \\u003c means the same."""
+    return json.dumps(sc, separators=(",", ":")).replace("<", "\\u003c")

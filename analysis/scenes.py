@@ -11,7 +11,6 @@ page with a slider (analysis/page.py), by the suffix of its path.
 
 from __future__ import annotations
 
-import json
 import math
 import shutil
 from pathlib import Path
@@ -198,10 +197,3 @@ def render(
 
     animate(sc, out, fps)
     return out
-
-
-def scene_json(sc: dict[str, Any]) -> str:
-    """A scene as compact JSON, safe inside an HTML <script> element: no `<` at all (`</script>`
-    ends the element, `<!--<script>` makes the parser swallow the rest of the page); in JSON a
-    `<` occurs only inside strings, where \\u003c means the same."""
-    return json.dumps(sc, separators=(",", ":")).replace("<", "\\u003c")

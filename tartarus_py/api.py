@@ -92,7 +92,7 @@ def sweep(out: str | Path | None = None, *, figures: bool = False, **config: Any
     with _folder(out) as folder:
         rows = run_sweep(cfg, folder)
         if figures:
-            from tartarus_py.cli.emulate import write_outputs
+            from tartarus_py.experiments.orgate.outputs import write_outputs
 
             write_outputs(rows, folder)
     return rows
@@ -149,7 +149,7 @@ def learn_sweep(
     with _folder(out) as folder:
         rows, events = run_learn_sweep(cfg, folder)
         if figures:
-            from tartarus_py.cli.learn import write_learn_outputs
+            from tartarus_py.experiments.robots.outputs import write_learn_outputs
 
             write_learn_outputs(rows, events, folder)
     return rows, events

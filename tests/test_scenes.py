@@ -158,7 +158,7 @@ def test_a_learning_run_replays_its_robot_in_the_arena(tmp_path, capsys):
 
 
 def test_scene_json_cannot_end_or_swallow_its_script_element():
-    from tartarus_py.analysis.scenes import scene_json
+    from tartarus_py.analysis.page import scene_json
 
     sc = {"meta": {"label": "<!--<script>", "x": "</script><b>"}, "n": [1, 2]}
     text = scene_json(sc)

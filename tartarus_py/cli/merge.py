@@ -29,8 +29,8 @@ def add_parser(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from tartarus_py.analysis.stats import check_claims
     from tartarus_py.cli.common import complete_only
-    from tartarus_py.cli.emulate import format_summary, write_outputs
     from tartarus_py.experiments.merge import merge
+    from tartarus_py.experiments.orgate.outputs import format_summary, write_outputs
 
     out = Path(args.out)
     done = merge([Path(d) for d in args.dirs], out)

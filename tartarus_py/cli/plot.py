@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--kind, --metric, --by and --out are for an emulation folder")
     try:
         if learning:  # a `tartarus learn` folder
-            from tartarus_py.cli.learn import write_learn_outputs
+            from tartarus_py.experiments.robots.outputs import write_learn_outputs
             from tartarus_py.experiments.robots.runs import read_events
 
             rows = complete_only(read_runs(runs, LEARN_REQUIRED), out)
@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
             write_learn_outputs(rows, read_events(out / "events.jsonl"), out, figures)
             print(f"figures: {out}/" + ", ".join(f"{f}.png" for f in figures))
             return 0
-        from tartarus_py.cli.emulate import write_outputs
+        from tartarus_py.experiments.orgate.outputs import write_outputs
 
         rows = complete_only(read_runs(runs), out)
         if not rows:

@@ -197,11 +197,20 @@ def _which_seeds(res: StudyResult) -> str:
 
 
 def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> str:
-    """Write the study's files into `out`; return the lines to print (the verdicts)."""
+    """Write the study's files into `out` (its CSVs, its figures, report.md); return the lines
+    to print (the verdicts)."""
+    table, groups = write_tables(res, out)
+    figures = write_figures(res, groups, out)
+    with atomic(out / "report.md") as tmp:
+        tmp.write_text("\n".join(report_lines(res, table, figures, wall_s)) + "\n")
+    head = [f"Every result is exploratory: {res.exploratory}."] if res.exploratory else []
+    return "\n".join(head + [_console_line(r) for r in res.rows if r.seed == "pooled"])
 
-    pr = res.protocol
-    sens_rows = [r for _, _, _, r in res.sensitivity]
-    all_rows = res.rows + sens_rows
+
+def write_tables(res: StudyResult, out: Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """claims.csv, conditions.csv, runs.jsonl.gz and (with sharing conditions) sharing.csv;
+    returns the conditions' table and the sharing groups the report and figures read."""
+    all_rows = res.rows + [r for _, _, _, r in res.sensitivity]
     _write_csv(
         out / "claims.csv",
         list(COLUMNS),
@@ -225,7 +234,17 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
             list(SHARING_COLUMNS),
             [[g[k] for k in SHARING_COLUMNS] for g in groups],
         )
-    figures = write_figures(res, groups, out)
+    return table, groups
+
+
+def report_lines(
+    res: StudyResult,
+    table: list[dict[str, Any]],
+    figures: list[Any],
+    wall_s: float | None = None,
+) -> list[str]:
+    """report.md, line by line."""
+    pr = res.protocol
 
     verdicts = Counter(
         r.verdict for r in res.rows if "control" not in r.role and r.seed == "pooled"
@@ -367,10 +386,7 @@ def write_report(res: StudyResult, out: Path, wall_s: float | None = None) -> st
             )
     lines += ["", "## Figures", ""]
     lines += [f"![{p.stem}]({p.name})" for p in figures if p is not None]
-    with atomic(out / "report.md") as tmp:
-        tmp.write_text("\n".join(lines) + "\n")
-    head = [f"Every result is exploratory: {res.exploratory}."] if res.exploratory else []
-    return "\n".join(head + [_console_line(r) for r in res.rows if r.seed == "pooled"])
+    return lines
 
 
 def _console_line(r: ClaimRow) -> str:

@@ -1,8 +1,9 @@
 """The body a robot node drives, from what its process knows (docs/nxt.md).
 
 `local` settings (`tartarus_py.core.experiment.Experiment.build_node`): `body` 'sim' (an arena
-of its own; the default) or 'nxt' (a brick over nxt-python at `device`, found over USB or
-Bluetooth when empty), and `time_scale` (arena seconds per wall-clock second). A simulated
+of its own; the default), 'nxt' (a brick over nxt-python at `device`, found over USB or
+Bluetooth when empty, its sensors on the ports `sensors` names) or a body plugin's name
+(core/plugins.py), and `time_scale` (arena seconds per wall-clock second). A simulated
 body runs as fast as the machine allows unless a time scale is given; an NXT's control period
 is the arena's step divided by the time scale (an emulated brick runs faster than real time).
 """

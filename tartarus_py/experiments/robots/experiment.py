@@ -48,7 +48,7 @@ __all__ = [
     "row_key",
 ]
 
-# Learner parameters handed to the learners, by the names config.py defines them under.
+# Learner parameters handed to the learners, by the names config/learn.py defines them under.
 LEARNER_KEYS = (
     "tau",
     "recovery",
