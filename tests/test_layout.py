@@ -125,6 +125,17 @@ def test_the_layers_import_each_other_without_a_cycle():
         assert set(g.successors(lower)) <= {"core", "agents"}, (lower, list(g.successors(lower)))
 
 
+def test_config_stands_below_what_it_configures():
+    """Parameters are read before anything runs: config imports the core, and no backend,
+    experiment, analysis, study or front door. Two arrows stay: ipm for the names of the
+    migration policies (a registry filled at run time), scenarios for the NXT sensor map
+    --nxt-sensors is parsed with."""
+    g = _graph()
+    assert set(g.successors("config")) <= {"core", "ipm", "scenarios"}, [
+        (x, g.edges["config", x]["where"]) for x in g.successors("config")
+    ]
+
+
 def test_the_cycle_check_sees_a_cycle():
     g = nx.DiGraph([("core", "experiments"), ("experiments", "core")])
     assert list(nx.simple_cycles(g))
