@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import json
+import os
 import pstats
 import statistics
 import subprocess
@@ -48,8 +49,10 @@ def bare_evaluation_us(k: int = 20000) -> float:
 
 
 def cli(tree: Path, *args: str) -> tuple[float, list[dict]]:
-    """`python -m tartarus_py emulate ARGS` run from `tree` (whose tartarus_py it imports):
-    (wall seconds of the command, its rows)."""
+    """`python -m tartarus_py emulate ARGS` of `tree` (ROOT, this checkout; or a folder a
+    baseline was installed into, imported first through PYTHONPATH): (wall seconds of the
+    command, its rows)."""
+    env = None if tree == ROOT else {**os.environ, "PYTHONPATH": str(tree)}
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "o"
         t = time.perf_counter()
@@ -58,6 +61,7 @@ def cli(tree: Path, *args: str) -> tuple[float, list[dict]]:
             check=True,
             stdout=subprocess.DEVNULL,
             cwd=tree,
+            env=env,
         )
         wall = time.perf_counter() - t
         return wall, [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
@@ -87,8 +91,17 @@ def against_baseline(rev: str, repeat: int, sweep: bool) -> None:
             cwd=ROOT,
             capture_output=True,
         )
+        # Installed, not run from its checkout: the package's folders (analysis, agents, ...)
+        # map into tartarus_py only once installed, and this checkout's editable install
+        # would otherwise lend the baseline its own.
+        site = Path(d) / "site"
+        subprocess.run(
+            [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+             "--no-build-isolation", "--target", str(site), str(base)],
+            check=True,
+        )  # fmt: skip
         try:
-            trees = {"this tree": ROOT, rev: base}
+            trees = {"this tree": ROOT, rev: site}
             print(f"this tree against {rev} (medians of {repeat}, alternating):")
             if sweep:
                 walls: dict[str, list[float]] = {k: [] for k in trees}
