@@ -287,6 +287,11 @@ def test_a_killed_worker_is_reported_in_one_line_and_finished_runs_are_kept(tmp_
         (["--connect", "tcp/127.0.0.1:1", "--run", "a/b"], "is not a run id"),
         (["--connect", "tcp/127.0.0.1:1", "--id", "-4"], "--id -4 must be 0 or more"),
         (["--connect", "tcp/127.0.0.1:1"], "a node needs the swarm key"),
+        # its body flags are `tartarus learn`'s, checked by the same definitions
+        (["--connect", "tcp/127.0.0.1:1", "--body", "hovercraft"], "--body: unknown value"),
+        (["--connect", "tcp/127.0.0.1:1", "--time-scale", "0"], "--time-scale: 0.0 is out of"),
+        (["--connect", "tcp/127.0.0.1:1", "--nxt-speed", "300"], "--nxt-speed is for --body nxt"),
+        (["--connect", "tcp/127.0.0.1:1", "--body", "emulated-nxt"], "a node that joins drives"),
     ],
 )
 def test_bad_node_flags_exit_2_with_one_line(args, message, capsys, monkeypatch):
@@ -294,3 +299,19 @@ def test_bad_node_flags_exit_2_with_one_line(args, message, capsys, monkeypatch)
     assert main(["node", *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
+
+
+def test_a_node_offers_the_bodies_learn_offers_plugins_included(monkeypatch):
+    import argparse
+
+    from tartarus_py.cli import build_parser, node
+    from tartarus_py.core import plugins
+
+    real = plugins.names
+    monkeypatch.setattr(
+        plugins, "names", lambda kind: ("hover",) if kind == "bodies" else real(kind)
+    )
+    text = build_parser()._subparsers._group_actions[0].choices["node"].format_help()
+    assert "here: sim, emulated-nxt, nxt, hover" in " ".join(text.split())
+    # a body plugin's name passes the node's checks (it only offered sim and nxt before)
+    assert node._body(argparse.Namespace(body="hover")).body == "hover"

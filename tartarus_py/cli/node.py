@@ -14,11 +14,17 @@ import threading
 from typing import Any
 
 from tartarus_py.cli.common import add_fields, config_flag, config_values
-from tartarus_py.config import ZENOH_FIELDS, ConfigError, zenoh_from_mapping
+from tartarus_py.config import LEARN_CONFIG_FIELDS, ZENOH_FIELDS, ConfigError, zenoh_from_mapping
 
 __all__ = ["add_parsers"]
 
 _ZENOH_TABLE = {f.name: f for f in ZENOH_FIELDS}
+_BODY = tuple(
+    f
+    for f in LEARN_CONFIG_FIELDS
+    if f.name in ("body", "nxt_device", "nxt_sensors", "nxt_speed", "time_scale")
+)
+_NODE_TABLE = {**_ZENOH_TABLE, **{f.name: f for f in _BODY}}  # a node's flags and TOML keys
 
 
 def add_parsers(sub: Any) -> None:
@@ -35,37 +41,9 @@ def add_parsers(sub: Any) -> None:
     node.add_argument(
         "--id", type=int, default=-1, help="this node's id (default: the controller's choice)"
     )
-    body = node.add_argument_group("a learning robot's body (tartarus learn runs)")
-    body.add_argument(
-        "--body",
-        choices=("sim", "nxt"),
-        default="sim",
-        help="'nxt': a LEGO NXT through nxt-python; 'sim': an arena of its own (default)",
-    )
-    body.add_argument(
-        "--nxt-device",
-        default="",
-        help="the brick's device file (/dev/rfcomm0, or the path `tartarus nxt-emulator` "
-        "prints); default: find one over USB or Bluetooth",
-    )
-    body.add_argument(
-        "--nxt-sensors",
-        default="",
-        help="which port holds which sensor: us=S1,light-left=S2,light-right=S3,colour=S4 "
-        "(the default); a light input on an NXT 2.0 colour sensor: light-left=S2:colour",
-    )
-    body.add_argument(
-        "--nxt-speed",
-        type=float,
-        default=None,
-        help="a wheel's degrees per second at the power cap, as tartarus nxt-check measures it",
-    )
-    body.add_argument(
-        "--time-scale",
-        type=float,
-        default=None,
-        help="arena seconds per wall-clock second (a simulated body, or an emulated brick)",
-    )
+    # A joining robot's body, by the fields `tartarus learn` defines it with (one definition:
+    # a body plugin installed here is a --body choice as it is for learn).
+    add_fields(node.add_argument_group("a learning robot's body (tartarus learn runs)"), _BODY)
     node.add_argument(
         "--out", default="", help="also write this node's events.jsonl and result.json here"
     )
@@ -122,6 +100,20 @@ def _swarm_key(z: Any, who: str) -> bytes:
     return key
 
 
+def _body(args: argparse.Namespace) -> Any:
+    """The body flags given (and --config's), checked as `tartarus learn` checks them."""
+    from tartarus_py.config import learn_from_mapping
+
+    given = config_values(args, _NODE_TABLE)
+    cfg = learn_from_mapping({f.name: given[f.name] for f in _BODY if f.name in given})
+    if cfg.body == "emulated-nxt":
+        raise ConfigError(
+            "--body emulated-nxt: a node that joins drives its own arena (sim), a brick (nxt: "
+            "start `tartarus nxt-emulator` and give --nxt-device PATH) or a body plugin"
+        )
+    return cfg
+
+
 def run_node(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.accounts import node_account, node_password
     from tartarus_py.backends.zenoh.keys import valid_run_id
@@ -129,7 +121,7 @@ def run_node(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.process import main as node_main
     from tartarus_py.experiments import resolve
 
-    z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
+    z = zenoh_from_mapping(config_values(args, _NODE_TABLE))
     if not z.connect:
         raise ConfigError(
             "tartarus node needs --connect ENDPOINT (the router of the run to join); to train "
@@ -139,20 +131,12 @@ def run_node(args: argparse.Namespace) -> int:
         raise ConfigError(f"--run {args.run!r} is not a run id")
     if args.id < -1:
         raise ConfigError(f"--id {args.id} must be 0 or more")
-    if args.time_scale is not None and not 0 < args.time_scale <= 1000:
-        raise ConfigError(f"--time-scale {args.time_scale} must be in (0, 1000]")
-    if args.body != "nxt" and args.nxt_device:
-        raise ConfigError("--nxt-device is for --body nxt")
+    body = _body(args)
     key = _swarm_key(z, "a node")
-    from tartarus_py.config.learn import check_nxt_sensors
-
-    check_nxt_sensors(args.nxt_sensors, args.body)
-    local = {"body": args.body, "device": args.nxt_device, "time_scale": args.time_scale}
-    local["sensors"] = args.nxt_sensors
-    if args.nxt_speed is not None:
-        if args.body != "nxt" or not 0 < args.nxt_speed <= 10_000:
-            raise ConfigError(f"--nxt-speed {args.nxt_speed}: for --body nxt, in (0, 10000]")
-        local["speed"] = args.nxt_speed
+    local = {"body": body.body, "device": body.nxt_device, "time_scale": body.time_scale}
+    local["sensors"] = body.nxt_sensors
+    if body.nxt_speed is not None:
+        local["speed"] = body.nxt_speed
     user, password = z.user, z.password
     if not user and z.node_password and args.id >= 0:
         # Its own account from the node master password (a machine trusted with it).

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 from tartarus_py.config.executor import check_executor
-from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
+from tartarus_py.config.fields import PERIOD_MAX_S, SHARED, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings, check_packing, check_watch
 from tartarus_py.core import plugins
 
@@ -93,7 +93,9 @@ class RunParams:
     )
     # 0.1 s is the paper's 10 Hz control loop; at 0.05 s delivery through two processes and the
     # router is a tenth of an iteration and slows broadcast spreading measurably (docs).
-    period: float = param(0.1, "zenoh backend: wall-clock seconds per iteration", lo=0.001, hi=60)
+    period: float = param(
+        0.1, "zenoh backend: wall-clock seconds per iteration", lo=0.001, hi=PERIOD_MAX_S
+    )
 
     def __post_init__(self) -> None:
         check_fields(self)

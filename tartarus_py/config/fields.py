@@ -61,6 +61,8 @@ def param(
     return field(default=default, metadata=meta, repr=not secret)
 
 
+PERIOD_MAX_S = 3600.0  # the longest wall-clock iteration of a zenoh run, emulation or robots
+
 SHARED: dict[str, Any] = {
     "rewire_every": lambda: param(
         5.0, "iterations between topology rewirings (R)", lo=0, lo_open=True

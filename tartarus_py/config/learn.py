@@ -11,7 +11,7 @@ import re
 from dataclasses import dataclass, field
 
 from tartarus_py.config.executor import check_executor
-from tartarus_py.config.fields import SHARED, ConfigError, check_fields, param
+from tartarus_py.config.fields import PERIOD_MAX_S, SHARED, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings, check_packing, check_watch
 from tartarus_py.core import plugins
 
@@ -225,7 +225,7 @@ class LearnParams:
         "zenoh backend: wall-clock seconds per iteration (default: as short as this machine "
         "and the robots' bodies keep up with; docs/zenoh.md, 'Period')",
         lo=0.001,
-        hi=3600,
+        hi=PERIOD_MAX_S,
         typ=float,
     )
 
