@@ -153,3 +153,15 @@ def test_the_config_and_the_analysis_name_the_same_axes_in_the_same_order():
     from tartarus_py.config import AXES
 
     assert AXES == stats.AXES == ("counting", "policy", "task", "learner")
+
+
+def test_merge_leaves_out_a_row_naming_no_run_and_takes_an_older_folder_at_its_defaults(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    rows_a = _sweep(a)
+    _sweep(b, nodes="10")
+    with open(b / "runs.jsonl", "a") as fh:  # a hand-edited row whose size is a list
+        fh.write(json.dumps({**rows_a[0], "nodes": [8]}) + "\n")
+    lines = (a / "config.toml").read_text().splitlines()  # a folder from before --max-dwell
+    (a / "config.toml").write_text("\n".join(x for x in lines if not x.startswith("max-dwell")))
+    done = merge([a, b], tmp_path / "c")
+    assert [s[1:] for s in done.sources] == [(4, 4, 0, 0), (5, 4, 0, 1)]

@@ -18,7 +18,14 @@ from pathlib import Path
 from typing import Any
 
 from tartarus_py.analysis.store import REQUIRED, atomic, inside, one_per_run, read_runs
-from tartarus_py.config import ENVIRONMENT, ConfigError, load_toml, sweep_from_mapping
+from tartarus_py.config import (
+    ENVIRONMENT,
+    ConfigError,
+    SweepConfig,
+    load_toml,
+    sweep_from_mapping,
+    to_toml_mapping,
+)
 from tartarus_py.experiments.orgate.runs import SHAPE_ONLY, plan, row_key
 from tartarus_py.experiments.sweep import locked, open_results
 
@@ -62,6 +69,9 @@ def _union(values: list[Any]) -> Any:
 
 def merged_config(configs: list[tuple[Path, dict[str, Any]]]) -> dict[str, Any]:
     """The flat config of the merged folder, or a ConfigError naming the keys folders differ in."""
+    # A folder written before a parameter existed holds its default (sweep.open_results).
+    usual = to_toml_mapping(SweepConfig())
+    configs = [(f, {**{k: v for k, v in usual.items() if k not in c}, **c}) for f, c in configs]
     (first, base), rest = configs[0], configs[1:]
     for folder, cfg in rest:
         mine = {k: v for k, v in base.items() if k not in SHAPE_ONLY}
@@ -104,9 +114,13 @@ def merge(sources: list[Path], out: Path) -> Merged:
     kept: dict[tuple, tuple[dict[str, Any], Path]] = {}
     counts = []
     for src, cfg_of in configs:
-        rows = one_per_run(read_runs(inside(src / "runs.jsonl"), REQUIRED), row_key)
+        read = read_runs(inside(src / "runs.jsonl"), REQUIRED)
+        keyed = [r for r in read if _keyed(r)]
+        rows = one_per_run(keyed, row_key)
         own = {s.key for s in plan(sweep_from_mapping(dict(cfg_of)))}
-        taken = twice = outside = 0
+        taken = twice = 0
+        unnamed = len(read) - len(keyed)  # rows naming no run (edited by hand)
+        outside = unnamed
         for row in rows:
             key = row_key(row)
             if key not in own or key not in wanted:
@@ -116,7 +130,7 @@ def merge(sources: list[Path], out: Path) -> Merged:
             else:
                 kept[key] = (row, src)
                 taken += 1
-        counts.append((src, len(rows), taken, twice, outside))
+        counts.append((src, len(rows) + unnamed, taken, twice, outside))
     ordered = sorted(kept.items(), key=lambda kv: wanted[kv[0]])
     open_results(out, mapping, SHAPE_ONLY)
     missing = 0
@@ -131,6 +145,15 @@ def merge(sources: list[Path], out: Path) -> Merged:
         with atomic(out / "runs.jsonl") as tmp:
             tmp.write_text("".join(_line(r) for r in rows))
     return Merged(rows, counts, missing)
+
+
+def _keyed(row: dict[str, Any]) -> bool:
+    """Whether a row names a run at all (its key's values are plain, hashable values)."""
+    try:
+        hash(row_key(row))
+    except TypeError:
+        return False
+    return True
 
 
 def _copy_trace(src: Path, out: Path, name: Any) -> tuple[str | None, int]:
