@@ -1,3 +1,5 @@
+import re
+
 import pytest
 
 from tartarus_py.config import (
@@ -210,3 +212,33 @@ def test_watch_is_a_port_a_bare_flag_means_8750_and_a_sim_sweep_refuses_it():
             make({"watch": 0})
         with pytest.raises(ConfigError, match=r"^--watch: 70000 is out of range"):
             make({"backend": "zenoh", "watch": 70000})
+
+
+@pytest.mark.parametrize(
+    "argv, says",
+    [
+        (["study", "--preset", "paper", "--jobs", "-1"], r"^--jobs: -1 is out of range"),
+        (["study", "--preset", "paper", "--runs", "x"], r"^--runs: expected a whole number"),
+        (["watch", "--connect", "tcp/127.0.0.1:1", "--http-port", "70000"], r"^--http-port: 70000"),
+        (["replay", ".", "--fps", "0"], r"^--fps: 0 is out of range"),
+    ],
+)
+def test_study_watch_and_replay_flags_are_checked_by_their_one_definition(argv, says, capsys):
+    from tartarus_py.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.removeprefix("tartarus: error: ")
+    assert err.count("\n") == 1 and re.search(says, err), err
+
+
+def test_every_field_of_the_commands_configs_is_a_flag_of_its_command():
+    import dataclasses
+
+    from tartarus_py.cli import build_parser
+    from tartarus_py.config.commands import ReplayConfig, StudyConfig, WatchConfig
+
+    subs = build_parser()._subparsers._group_actions[0].choices
+    for command, cls in (("replay", ReplayConfig), ("watch", WatchConfig), ("study", StudyConfig)):
+        flags = {o for a in subs[command]._actions for o in a.option_strings}
+        for f in dataclasses.fields(cls):
+            assert "--" + f.name.replace("_", "-") in flags, (command, f.name)

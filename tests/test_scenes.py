@@ -92,9 +92,10 @@ def test_without_ffmpeg_the_default_is_a_gif_and_an_mp4_is_refused(traced, tmp_p
     "args, message",
     [
         (["--run", "7"], "--run 7: .* holds runs 0..1"),
-        (["--run", "-1"], "--run -1:"),
+        (["--run", "-1"], r"--run: -1 is out of range \(must be >= 0\)"),
         (["--run", "0", "--out", "x.avi"], "choose a .mp4, .gif or .html"),
-        (["--run", "0", "--frames", "1"], "--frames must be at least 2"),
+        (["--run", "0", "--frames", "1"], r"--frames: 1 is out of range \(must be >= 2\)"),
+        (["--run", "0", "--fps", "x"], "--fps: expected a whole number, got 'x'"),
         (["--run", "0", "--out", "no/such/dir/x.html"], "the folder 'no/such/dir' does not exist"),
         (["--run", "1", "--robot", "0", "--out", "x.html"], None),
     ],

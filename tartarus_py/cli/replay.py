@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
 
+from tartarus_py.cli.common import add_fields, config_values
 from tartarus_py.config import ConfigError
+from tartarus_py.config.commands import ReplayConfig, from_values
 
 __all__ = ["add_parser", "traced_runs"]
+
+_TABLE = {f.name: f for f in dataclasses.fields(ReplayConfig)}
 
 
 def add_parser(sub: Any) -> None:
@@ -22,18 +27,7 @@ def add_parser(sub: Any) -> None:
         "otherwise, or a self-contained HTML page with a slider (--out FILE.html).",
     )
     rep.add_argument("dir", metavar="DIR", help="a results folder written with --trace")
-    rep.add_argument(
-        "--run", type=int, default=None, metavar="K",
-        help="the run: its line in runs.jsonl, counted from 0 (omit to list the traced runs)",
-    )  # fmt: skip
-    rep.add_argument(
-        "--out", metavar="FILE",
-        help="FILE.mp4, FILE.gif or FILE.html (default: DIR/replay-K.mp4 with ffmpeg, "
-        ".gif without)",
-    )  # fmt: skip
-    rep.add_argument("--robot", type=int, default=0, help="learning run: the robot shown")
-    rep.add_argument("--frames", type=int, default=200, help="frames in the animation")
-    rep.add_argument("--fps", type=int, default=12, help="frames per second of an MP4 or GIF")
+    add_fields(rep, dataclasses.fields(ReplayConfig))
     rep.set_defaults(func=run)
 
 
@@ -61,25 +55,24 @@ def run(args: argparse.Namespace) -> int:
     from tartarus_py.analysis.scenes import ReplayError, default_suffix, render
     from tartarus_py.analysis.tracefile import TraceError, read_trace
 
+    cfg = from_values(ReplayConfig, config_values(args, _TABLE))
     out = Path(args.dir)
     rows = traced_runs(out)
     listing = "; ".join(_label(k, r) for k, r in enumerate(rows)) or "none"
-    if args.run is None:
+    if cfg.run is None:
         print("runs (--run K):\n  " + "\n  ".join(_label(k, r) for k, r in enumerate(rows)))
         return 0
-    if not 0 <= args.run < len(rows):
-        raise ConfigError(f"--run {args.run}: {out} holds runs 0..{len(rows) - 1} ({listing})")
-    row = rows[args.run]
+    if not 0 <= cfg.run < len(rows):
+        raise ConfigError(f"--run {cfg.run}: {out} holds runs 0..{len(rows) - 1} ({listing})")
+    row = rows[cfg.run]
     if not row.get("trace"):
         raise ConfigError(
-            f"--run {args.run} has no trace: make its results with --trace ({listing})"
+            f"--run {cfg.run} has no trace: make its results with --trace ({listing})"
         )
-    if args.frames < 2 or args.fps < 1:
-        raise ConfigError("--frames must be at least 2 and --fps at least 1")
-    target = Path(args.out) if args.out else out / f"replay-{args.run}{default_suffix()}"
+    target = Path(cfg.out) if cfg.out else out / f"replay-{cfg.run}{default_suffix()}"
     try:
         trace = read_trace(out / row["trace"])
-        written = render(trace, target, robot=args.robot, frames=args.frames, fps=args.fps)
+        written = render(trace, target, robot=cfg.robot, frames=cfg.frames, fps=cfg.fps)
     except (TraceError, ReplayError) as exc:
         raise ConfigError(str(exc)) from None
     except OSError as exc:

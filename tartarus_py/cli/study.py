@@ -8,10 +8,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.cli.common import default_out, progress, resumable
-from tartarus_py.config.fields import SHARED
+from tartarus_py.cli.common import add_fields, config_values, default_out, progress, resumable
+from tartarus_py.config.commands import StudyConfig, from_values
 
 __all__ = ["add_parser"]
+
+_TABLE = {f.name: f for f in dataclasses.fields(StudyConfig)}
 
 
 def _plan(protocol: Any, res: Any, out: Path) -> int:
@@ -54,38 +56,7 @@ def add_parser(sub: Any) -> None:
         "sharing.csv, report.md and its figures.",
     )
     study.add_argument("protocol", nargs="?", help="the protocol file (or --preset)")
-    study.add_argument("--preset", help="a protocol shipped with tartarus-py: paper")
-    study.add_argument("--out", default="", help="results folder (default: a new one)")
-    study.add_argument("--jobs", type=int, default=0, help="worker processes (0: one per core)")
-    study.add_argument("--executor", default="pool", help=SHARED["executor"]().metadata["help"])
-    study.add_argument(
-        "--runs",
-        type=int,
-        default=0,
-        help="a quick look: this many runs per condition on the first confirmation seed, "
-        "without the sensitivity grid (the full study then runs nothing twice)",
-    )
-    study.add_argument(
-        "--seeds",
-        default="confirmation",
-        help="the protocol's 'confirmation' seeds (default), its 'development' seeds, or "
-        "seeds of your own, comma-separated (4242,777); every result is exploratory unless "
-        "they are the protocol's confirmation seeds",
-    )
-    study.add_argument(
-        "--claims",
-        metavar="ID,...",
-        help="only these claims (and the conditions they read); their results are "
-        "exploratory, since the protocol's correction is over all its claims",
-    )
-    study.add_argument(
-        "--plan-runs",
-        action="store_true",
-        help="run the protocol on its development seeds and work out, for each confirmatory "
-        "claim, the runs per confirmation seed that reach the protocol's power target after "
-        "correction (writes power.csv; docs/study.md, 'Power')",
-    )
-    study.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_fields(study, dataclasses.fields(StudyConfig))
     study.set_defaults(func=run)
 
 
@@ -96,39 +67,38 @@ def run(args: argparse.Namespace) -> int:
     from tartarus_py.study.report import write_report
     from tartarus_py.study.run import run_study
 
-    if bool(args.protocol) == bool(args.preset):
+    a = from_values(StudyConfig, config_values(args, _TABLE))
+    if bool(args.protocol) == bool(a.preset):
         raise ConfigError("give a protocol file or --preset NAME (one of them)")
-    if args.runs < 0 or args.jobs < 0:
-        raise ConfigError("--runs and --jobs must be >= 0")
-    executor = parse_executor(args.executor)
-    protocol = load_protocol(args.protocol or preset(args.preset))
-    seeds = _seeds(args.seeds)
+    executor = parse_executor(a.executor)
+    protocol = load_protocol(args.protocol or preset(a.preset))
+    seeds = _seeds(a.seeds)
     why = ""
-    if args.claims is not None:
-        if args.plan_runs:
+    if a.claims:
+        if a.plan_runs:
             raise ConfigError("--claims: --plan-runs sizes the protocol's whole family")
-        ids = tuple(dict.fromkeys(i.strip() for i in args.claims.split(",")))
+        ids = tuple(dict.fromkeys(i.strip() for i in a.claims.split(",")))
         if not all(ids):
-            raise ConfigError(f"--claims: expected claim ids, comma-separated, got {args.claims!r}")
+            raise ConfigError(f"--claims: expected claim ids, comma-separated, got {a.claims!r}")
         protocol = protocol.only(ids)
         why = f"only claims {', '.join(ids)} were tested (the protocol corrects over all of its)"
-    if args.runs:
+    if a.runs:
         # A quick look: N runs per condition on the first confirmation seed, without the
         # sensitivity grid; it reads effects, not verdicts (its folders are the full study's)
         protocol = dataclasses.replace(
-            protocol.with_runs(args.runs),
+            protocol.with_runs(a.runs),
             confirmation=protocol.confirmation[:1],
             sensitivity=(),
             seeds_agree=1,
         )
-    out = Path(args.out) if args.out else default_out("study-")
+    out = Path(a.out) if a.out else default_out("study-")
     t0 = time.monotonic()
-    bar = progress(f"study {protocol.name}", args.quiet)
-    if args.plan_runs and seeds != "confirmation":
+    bar = progress(f"study {protocol.name}", a.quiet)
+    if a.plan_runs and seeds != "confirmation":
         raise ConfigError("--seeds: --plan-runs runs the development seeds, no others")
-    seeds = "development" if args.plan_runs else seeds
+    seeds = "development" if a.plan_runs else seeds
     todo = protocol
-    if args.plan_runs:  # only what sizing needs: the confirmatory family and its conditions
+    if a.plan_runs:  # only what sizing needs: the confirmatory family and its conditions
         from tartarus_py.study.power import family
 
         fam = family(protocol)
@@ -136,11 +106,11 @@ def run(args: argparse.Namespace) -> int:
         conds = {k: v for k, v in protocol.conditions.items() if k in used}
         todo = dataclasses.replace(protocol, claims=tuple(fam), conditions=conds, sensitivity=())
     code, res = resumable(
-        lambda: run_study(todo, out, args.jobs, bar, seeds, executor, why), out / "runs", out
+        lambda: run_study(todo, out, a.jobs, bar, seeds, executor, why), out / "runs", out
     )
     if code:
         return code
-    if args.plan_runs:
+    if a.plan_runs:
         return _plan(protocol, res, out)
     print(write_report(res, out, time.monotonic() - t0))
     files = [

@@ -9,16 +9,19 @@ SIGTERM. It only listens: it declares no publisher, no queryable, no token.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import signal
 import threading
 from typing import Any
 
 from tartarus_py.cli.common import add_fields, config_flag, config_values
 from tartarus_py.config import ZENOH_FIELDS, ConfigError, zenoh_from_mapping
+from tartarus_py.config.commands import WatchConfig, from_values
 
 __all__ = ["add_parser"]
 
-_ZENOH_TABLE = {f.name: f for f in ZENOH_FIELDS}
+_OWN = {f.name: f for f in dataclasses.fields(WatchConfig)}
+_TABLE = {**{f.name: f for f in ZENOH_FIELDS}, **_OWN}  # its flags and --config's keys
 
 
 def add_parser(sub: Any) -> None:
@@ -29,9 +32,7 @@ def add_parser(sub: Any) -> None:
         "of the run it carries (topology, iPkts, fraction solved, messages per second, dead "
         "and hung nodes, progress) on http://--http-host:--http-port/, until Ctrl-C.",
     )
-    w.add_argument("--run", default="", help="follow only this run id (default: the latest)")
-    w.add_argument("--http-host", default="127.0.0.1", help="where the page is served")
-    w.add_argument("--http-port", type=int, default=8750, help="its port (0: a free one, printed)")
+    add_fields(w, dataclasses.fields(WatchConfig))
     config_flag(w)
     add_fields(w.add_argument_group("zenoh"), ZENOH_FIELDS)
     w.set_defaults(func=run)
@@ -41,11 +42,12 @@ def run(args: argparse.Namespace) -> int:
     from tartarus_py.backends.zenoh.livepage import LivePage
     from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 
-    z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
+    z = zenoh_from_mapping(config_values(args, _TABLE))
+    w = from_values(
+        WatchConfig, {k: v for k, v in config_values(args, _TABLE).items() if k in _OWN}
+    )
     if not z.connect:
         raise ConfigError("tartarus watch needs --connect ENDPOINT (the router of the run)")
-    if not 0 <= args.http_port <= 65535:
-        raise ConfigError(f"--http-port {args.http_port} is not a port (0..65535)")
     stop = threading.Event()
     previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
@@ -57,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         except ZenohError as exc:
             raise ConfigError(str(exc)) from None
         try:
-            page = LivePage(session, args.http_host, args.http_port, args.run)
+            page = LivePage(session, w.http_host, w.http_port, w.run)
             print(f"tartarus watch: {page.url} (Ctrl-C ends)", flush=True)
             try:
                 while not stop.wait(0.2):
