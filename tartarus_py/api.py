@@ -115,8 +115,6 @@ def emulate(
     """One emulation run: run `run` of size `nodes` of the sweep seeded `seed`; its row.
     `experiment`: a class derived from OrGateSharing to run instead (docs/extending.md)."""
     from tartarus_py.config import EMULATE_TABLE, sweep_from_mapping
-    from tartarus_py.core.seeds import run_seed
-    from tartarus_py.experiments.base import policy_programs
     from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
     from tartarus_py.experiments.orgate.runs import run_one
 
@@ -124,9 +122,7 @@ def emulate(
     values = {"nodes": (nodes,), "schemes": (scheme,), "ipkts": (str(ipkts),), "seed": seed}
     with _keywords({"schemes": "scheme"}):
         cfg = sweep_from_mapping({**_known(params, EMULATE_TABLE), **values})
-    x = ipkts if scheme == "ipkt" else 0
-    programs = policy_programs(cfg.params.policy)
-    spec = RunSpec(nodes, scheme, x, run, seed, run_seed(seed, nodes, run), cfg.params, programs)
+    spec = RunSpec.make(nodes, scheme, ipkts, run=run, seed=seed, params=cfg.params)
 
     cls = experiment or OrGateSharing
 
@@ -162,12 +158,9 @@ def learn(
     """One learning run: run `run` of the set seeded `seed`; (its row, its event records).
     `experiment`: a class derived from LearningRobots to run instead (docs/extending.md)."""
     from tartarus_py.config import LEARN_TABLE, ConfigError, learn_from_mapping
-    from tartarus_py.core.seeds import run_seed
     from tartarus_py.experiments.robots.experiment import (
         LearningRobots,
         LearnSpec,
-        resolve,
-        robot_programs,
     )
     from tartarus_py.experiments.robots.runs import Bodies, pace, run_learn
 
@@ -177,8 +170,7 @@ def learn(
     with _keywords():
         cfg = learn_from_mapping({**_known(params, LEARN_TABLE), "controller": controller})
     p = dataclasses.replace(cfg.params, period=pace(cfg))
-    rs = run_seed(seed, p.robots, run)
-    spec = LearnSpec(resolve(p, controller), controller, run, seed, rs, robot_programs(p))
+    spec = LearnSpec.make(p, controller, run=run, seed=seed)
     bodies = Bodies.of(cfg)
 
     cls = experiment or LearningRobots

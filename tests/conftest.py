@@ -15,7 +15,6 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 from tartarus_py.config import RunParams
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
 
 # --- test tiers -----------------------------------------------------------------------------
@@ -194,15 +193,7 @@ def _no_leftover_children():
 def spec(
     nodes: int = 20, scheme: str = "ipkt", ipkts: int = 2, run: int = 0, seed: int = 0, **params
 ) -> RunSpec:
-    return RunSpec(
-        nodes,
-        scheme,
-        ipkts if scheme == "ipkt" else 0,
-        run,
-        seed,
-        run_seed(seed, nodes, run),
-        RunParams(**params),
-    )
+    return RunSpec.make(nodes, scheme, ipkts, run=run, seed=seed, params=RunParams(**params))
 
 
 def certificates(tmp_path):

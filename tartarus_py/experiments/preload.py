@@ -6,22 +6,22 @@ machinery, the iPkt program sources, an arena. A zenoh launcher imports its own 
 after this one, which ends with `gc.freeze()` (tartarus_py/backends/zenoh/warm.py).
 """
 
-from tartarus_py.config import LearnParams, RunParams
+from tartarus_py.config import LearnParams
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
 from tartarus_py.experiments.orgate.runs import run_one  # noqa: F401 - what workers run
-from tartarus_py.experiments.robots.experiment import LearningRobots, LearnSpec, resolve
+from tartarus_py.experiments.robots.experiment import LearningRobots, LearnSpec
 from tartarus_py.experiments.robots.runs import run_learn  # noqa: F401 - what workers run
 from tartarus_py.ipm.messages import Hello
 
 
 def _warm() -> None:
-    exp = OrGateSharing(RunSpec(2, "ipkt", 1, 0, 0, 1, RunParams()))
+    exp = OrGateSharing(RunSpec.make(2, "ipkt", 1, programs=()))
     exp = OrGateSharing.decode(exp.encode())
     codec = exp.wire.codec(b"w" * 32)
     exp.build_node(0, RunSeeds(1, 2), {})
-    params = resolve(LearnParams(robots=2, sharing="ipkt"), "immune")
-    robots = LearningRobots.decode(LearningRobots(LearnSpec(params, "immune", 0, 0, 1)).encode())
+    spec = LearnSpec.make(LearnParams(robots=2, sharing="ipkt"))
+    robots = LearningRobots.decode(LearningRobots(spec).encode())
     robots.build_node(0, RunSeeds(1, 2), {}).close()
     codec.decode(codec.encode(0, Hello(seq=1)))
 

@@ -23,8 +23,9 @@ from tartarus_py.analysis.stats import variant
 from tartarus_py.config import AXES, SCHEMES, RunParams
 from tartarus_py.core import plugins
 from tartarus_py.core.seeds import RunSeeds
+from tartarus_py.core.seeds import run_seed as derived_seed
 from tartarus_py.core.wire import Wire
-from tartarus_py.experiments.base import SpecExperiment, make_plan
+from tartarus_py.experiments.base import SpecExperiment, make_plan, policy_programs
 from tartarus_py.experiments.orgate.nodes import BroadcastNode, Controller, IPMNode, OrGateResult
 from tartarus_py.ipm.host import IPktHost, max_hops
 from tartarus_py.ipm.messages import MESSAGES
@@ -58,6 +59,27 @@ class RunSpec:
         return (self.nodes, self.scheme, self.ipkts, self.run, *self.variant)
 
     kind: ClassVar[str] = "orgate"
+
+    @classmethod
+    def make(
+        cls,
+        nodes: int,
+        scheme: str,
+        ipkts: int = 0,
+        *,
+        run: int = 0,
+        seed: int = 0,
+        params: RunParams | None = None,
+        programs: tuple[tuple[str, str, str], ...] | None = None,
+    ) -> RunSpec:
+        """Run `run` of size `nodes` in the sweep seeded `seed`: its run seed derived as every
+        sweep derives it (core/seeds.py), and the programs its policy needs carried (given
+        `programs`, those: a plan computes them once per policy)."""
+        p = RunParams() if params is None else params
+        if programs is None:
+            programs = policy_programs(p.policy)
+        x = ipkts if scheme == "ipkt" else 0
+        return cls(nodes, scheme, x, run, seed, derived_seed(seed, nodes, run), p, programs)
 
     @property
     def cost(self) -> float:

@@ -20,7 +20,6 @@ from tartarus_py.backends.sim import SimBackend
 from tartarus_py.config import (
     AXES,
     ZENOH_FIELDS,
-    RunParams,
     SweepConfig,
     resolve_ipkts,
     to_toml_mapping,
@@ -30,7 +29,7 @@ from tartarus_py.core import plugins
 from tartarus_py.core.errors import one_line
 from tartarus_py.core.interpreter import Trace
 from tartarus_py.core.record import RunRecord
-from tartarus_py.core.seeds import RunSeeds, run_seed
+from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.experiments.base import policy_programs
 from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec, ipkt_hosts
 from tartarus_py.experiments.rows import build_row
@@ -129,7 +128,7 @@ def run_one(
     row = orgate_row(spec, record)
     if traces is not None and record.trace is not None:
         # A variant's values name it too, those that are not the default (20-ipkt-2-3-random)
-        usual = RunSpec(spec.nodes, spec.scheme, spec.ipkts, 0, 0, 0, RunParams()).variant
+        usual = RunSpec.make(spec.nodes, spec.scheme, spec.ipkts, programs=()).variant
         extra = [v for v, d in zip(spec.variant, usual, strict=True) if v != d]
         name = "-".join(map(str, (spec.nodes, spec.scheme, spec.ipkts, spec.run, *extra)))
         name += ".npz"
@@ -148,7 +147,7 @@ def check_plugins(p: Any) -> None:
     run: a PluginError names one that fails (not a traceback from a worker)."""
     if p.task == "or-gate" and p.learner == "es":
         return
-    spec = RunSpec(1, "bcast", 0, 0, 0, 0, p)
+    spec = RunSpec.make(1, "bcast", params=p, programs=())
     try:
         exp = OrGateSharing(spec)
         exp.learner(np.random.default_rng(0), exp.task(), social=True)
@@ -175,8 +174,15 @@ def plan(cfg: SweepConfig) -> list[RunSpec]:
                 counts = resolve_ipkts(cfg.ipkts, n) if scheme == "ipkt" else (0,)
                 for x in counts:
                     for r in range(cfg.runs):
-                        rs = run_seed(cfg.seed, n, r)
-                        spec = RunSpec(n, scheme, x, r, cfg.seed, rs, p, programs[p.policy])
+                        spec = RunSpec.make(
+                            n,
+                            scheme,
+                            x,
+                            run=r,
+                            seed=cfg.seed,
+                            params=p,
+                            programs=programs[p.policy],
+                        )
                         if spec.key not in seen:  # b-cast's runs are one for every policy
                             seen.add(spec.key)
                             specs.append(spec)

@@ -24,6 +24,7 @@ from tartarus_py.agents.immune import ImmuneLearner
 from tartarus_py.agents.single import SingleLearner
 from tartarus_py.config import ConfigError, LearnParams
 from tartarus_py.core.seeds import RunSeeds
+from tartarus_py.core.seeds import run_seed as derived_seed
 from tartarus_py.core.wire import Wire
 from tartarus_py.experiments.base import SpecExperiment, make_plan, policy_programs
 from tartarus_py.experiments.robots.bodies import make_body
@@ -90,6 +91,15 @@ class LearnSpec:
             raise ValueError(f"not a run seed: {self.run_seed}")
 
     kind: ClassVar[str] = "robots"
+
+    @classmethod
+    def make(
+        cls, params: LearnParams, controller: str = "immune", *, run: int = 0, seed: int = 0
+    ) -> LearnSpec:
+        """Run `run` of `controller` in the set seeded `seed`: the parameters resolved for it
+        (`resolve`), its run seed derived as every set derives it, its policy's programs."""
+        rs = derived_seed(seed, params.robots, run)
+        return cls(resolve(params, controller), controller, run, seed, rs, robot_programs(params))
 
     @property
     def key(self) -> tuple[str, int]:

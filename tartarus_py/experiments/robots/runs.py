@@ -24,15 +24,13 @@ from tartarus_py.config import BODIES, ZENOH_FIELDS, LearnConfig, learn_to_toml_
 from tartarus_py.config.executor import parse_executor
 from tartarus_py.core import plugins
 from tartarus_py.core.record import RunRecord
-from tartarus_py.core.seeds import RunSeeds, run_seed
+from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.experiments.robots.bodies import check_bricks
 from tartarus_py.experiments.robots.bricks import emulated_bricks
 from tartarus_py.experiments.robots.experiment import (
     LearningRobots,
     LearnSpec,
     arena_config,
-    resolve,
-    robot_programs,
     row_key,
 )
 from tartarus_py.experiments.robots.testing import mean_measures
@@ -212,11 +210,8 @@ def plan_learn(cfg: LearnConfig) -> list[LearnSpec]:
     """Runs 0..R-1, for one controller or (--controller both) the two, paired by seed."""
     p = dataclasses.replace(cfg.params, period=pace(cfg))
     controllers = ("immune", "single") if p.controller == "both" else (p.controller,)
-    programs = robot_programs(p)
     return [
-        LearnSpec(resolve(p, c), c, r, cfg.seed, run_seed(cfg.seed, p.robots, r), programs)
-        for r in range(cfg.runs)
-        for c in controllers
+        LearnSpec.make(p, c, run=r, seed=cfg.seed) for r in range(cfg.runs) for c in controllers
     ]
 
 
