@@ -19,6 +19,7 @@ import numpy as np
 import simpy
 
 from tartarus_py.core.accounting import Accounting
+from tartarus_py.core.clock import IterationClock
 from tartarus_py.core.experiment import Experiment, build_topology
 from tartarus_py.core.interpreter import Interpreter, Trace
 from tartarus_py.core.node import Traced, ipkt_host
@@ -147,13 +148,14 @@ class SimBackend:
             self.end_time = self.env.now
 
     def _node(self, i: int):
-        env, rng, j, interp = self.env, self.timing[i], self.plan.jitter, self.interp
-        yield env.timeout(rng.random())
+        env, interp = self.env, self.interp
+        clock = IterationClock(self.timing[i], self.plan.jitter, self.plan.iterations)
+        yield env.timeout(clock.phase)
         if self.quiesced:
             return
         interp.start(i)
         for _ in range(self.plan.iterations):
-            yield env.timeout(1.0 + j * (2.0 * rng.random() - 1.0) if j else 1.0)
+            yield env.timeout(clock.interval())  # waited here: simpy keeps the time
             if self.quiesced:
                 return
             interp.iterate(i)

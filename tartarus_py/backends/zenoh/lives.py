@@ -128,8 +128,7 @@ def start_late(driver: Any, now: float) -> None:
     counts the iterations it missed as done, starts at once, numbers its frames above any its
     former life used (peers' replay windows remember those), and tells its node logic."""
     missed = min(math.floor(now), driver.plan.iterations)
-    driver.iterations = missed
-    driver.next_at = now
+    driver.clock.resume_at(now, missed)
     driver.interp.seq[driver.me] = time.time_ns() // 1000  # as Channels numbers control frames
     if isinstance(driver.node, StartsLate):
         driver.node.start_late(missed)

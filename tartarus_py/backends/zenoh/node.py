@@ -20,7 +20,6 @@ while the router is in reach ends the node.
 
 from __future__ import annotations
 
-import heapq
 import json
 import math
 import time
@@ -51,6 +50,7 @@ from tartarus_py.backends.zenoh.meter import Meter, TimedCodec
 from tartarus_py.backends.zenoh.reports import send_report
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.core.accounting import Accounting
+from tartarus_py.core.clock import IterationClock
 from tartarus_py.core.codec import run_key
 from tartarus_py.core.interpreter import Interpreter
 from tartarus_py.core.node import Logged, StartsLate, Traced, ipkt_host
@@ -84,15 +84,13 @@ class NodeDriver:
         self.me = args.node
         self.plane: Channels | None = None  # the run's control channels, once the spec is in
         self.inbox: Inbox | None = None
-        self.timers: list[tuple[float, int, Any]] = []
-        self.timer_seq = 0
+        self.clock: IterationClock | None = None  # its schedule, from `go` (core/clock.py)
         self.rejected: Counter[str] = Counter()  # control frames refused, sends dropped
         self.t0: float | None = None
         self.period = 1.0
-        self.quiesced = self.stopped = self.started = self.collect = False
+        self.quiesced = self.stopped = self.collect = False
         self.late = False  # its id was granted to a run under way: it comes back (lives.py)
         self.reported: NodeReport | None = None  # the report, once made (it is made once)
-        self.iterations = 0
         self.lag = 0.0
         self.last_status: tuple | None = None
         self.status_at = 0.0
@@ -231,8 +229,7 @@ class NodeDriver:
         self.rejected["send-dropped"] += self._put(dsts, frame, prompt)
 
     def set_timer(self, node: int, delay: float, event: Any) -> None:
-        self.timer_seq += 1
-        heapq.heappush(self.timers, (self.now() + delay, self.timer_seq, event))
+        self.clock.set_timer(self.now() + delay, event)
 
     # --- the loop ------------------------------------------------------------------------------
 
@@ -291,38 +288,29 @@ class NodeDriver:
             self.stopped = True  # nobody will collect or stop us
 
     def _wait(self) -> float:
-        if self.t0 is None or self.quiesced:
+        if self.t0 is None or self.quiesced or (due := self.clock.next_due()) is None:
             return 0.2
-        due = [] if self.iterations >= self.plan.iterations else [self.next_at]
-        if self.timers:
-            due.append(self.timers[0][0])
-        if not due:
-            return 0.2
-        return min(0.2, max(0.0, (self.t0 + min(due) * self.period) - time.monotonic()))
+        return min(0.2, max(0.0, (self.t0 + due * self.period) - time.monotonic()))
 
     def _due(self) -> None:
         if self.t0 is None or self.quiesced:
             return
-        now = self.now()
+        now, clock = self.now(), self.clock
         interp, me = self.interp, self.me
-        if self.iterations < self.plan.iterations and now >= self.next_at:
+        if not clock.finished and now >= clock.next_at:
             # How far behind its schedule the node is: more than an iteration means the
             # machine cannot run the swarm at this period (the row's max_lag says so).
-            self.lag = max(self.lag, now - self.next_at)
-            if not self.started:
-                self.started = True
+            self.lag = max(self.lag, now - clock.next_at)
+            what = clock.tick()
+            if what == "start":
                 interp.start(me)
             else:
-                self.iterations += 1
                 interp.iterate(me)
                 self._log_events()
-                if self.iterations == self.plan.iterations:
+                if what == "last":
                     self._publish_status(testing=True)  # the controller waits for it
                     interp.done(me)  # e.g. a robot's testing phase
-            j = self.plan.jitter
-            self.next_at += 1.0 + j * (2.0 * self.timing.random() - 1.0) if j else 1.0
-        while self.timers and self.timers[0][0] <= now and not self.quiesced:
-            _, _, event = heapq.heappop(self.timers)
+        while not self.quiesced and (event := clock.pop_timer(now)) is not None:
             interp.timer(me, event)
         # Epochs are published ahead of the clock; a node that knows none beyond it lost
         # their publications (the router went away, say) and asks the controller for them.
@@ -366,7 +354,8 @@ class NodeDriver:
             # The controller's wall-clock start, on this process's monotonic clock: a later
             # step of the wall clock (NTP, a user) neither bursts nor stalls iterations.
             self.t0, self.period = time.monotonic() + (msg.t0 - time.time()), msg.period
-            self.next_at = float(self.timing.random())  # start phase, as in the sim backend
+            p = self.plan  # the start phase is drawn now, as in the sim backend
+            self.clock = IterationClock(self.timing, p.jitter, p.iterations)
             self.interp.active = True
             self.meter.start()
             if self.late:  # it comes back to a run under way (lives.py)
@@ -402,7 +391,7 @@ class NodeDriver:
             self.node.solved,
             self.node.hosted,
             host.hosted_ids if host is not None else (),
-            self.iterations >= self.plan.iterations and not testing,
+            self.clock is not None and self.clock.finished and not testing,
             self.quiesced,
             testing,
         )
@@ -416,7 +405,7 @@ class NodeDriver:
                 residents=state[1],
                 done=state[3],
                 quiesced=state[4],
-                iterations=self.iterations,
+                iterations=self.clock.iterations if self.clock else 0,
                 testing=testing,
                 ipkts=list(state[2]),
                 sends=sum(s[self.me] for s in self.acc.sends.values()),
