@@ -21,6 +21,7 @@ from types import SimpleNamespace
 from typing import Any
 
 from tartarus_py.core import plugins
+from tartarus_py.core import policies as policy_names
 from tartarus_py.core.errors import TartarusError
 from tartarus_py.ipm.ipkt import Program
 
@@ -79,12 +80,12 @@ def register_policy(name: str, source: str) -> None:
         raise ValueError(f"policy name {name!r} is empty, too long or built in")
     _compile(name, source)  # fails now, not in the middle of a run
     _USER[name] = source
+    policy_names.registered(name)  # a --policy choice now (core/policies.py)
 
 
 def policies() -> tuple[str, ...]:
-    """Every policy a run may use here: the built-in ones, the registered ones, then the
-    plugins installed (entry points `tartarus.policies`, core/plugins.py)."""
-    return (*PROGRAM_PARTS, *_USER, *(p for p in plugins.names("policies") if p not in _USER))
+    """Every policy a run may use here (core/policies.py `names`)."""
+    return policy_names.names()
 
 
 def policy_source(name: str) -> str | None:

@@ -126,12 +126,12 @@ def test_the_layers_import_each_other_without_a_cycle():
 
 
 def test_config_stands_below_what_it_configures():
-    """Parameters are read before anything runs: config imports the core, and no backend,
-    experiment, analysis, study or front door. Two arrows stay: ipm for the names of the
-    migration policies (a registry filled at run time), scenarios for the NXT sensor map
-    --nxt-sensors is parsed with."""
+    """Parameters are read before anything runs: config imports the core (the policies'
+    names included, core/policies.py), and no backend, experiment, analysis, study, iPkt
+    or front door. One arrow stays: scenarios, for the NXT sensor map --nxt-sensors is
+    parsed with."""
     g = _graph()
-    assert set(g.successors("config")) <= {"core", "ipm", "scenarios"}, [
+    assert set(g.successors("config")) <= {"core", "scenarios"}, [
         (x, g.edges["config", x]["where"]) for x in g.successors("config")
     ]
 

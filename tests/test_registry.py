@@ -63,3 +63,10 @@ def test_fitness_triggered_waits_for_fitness_or_max_dwell():
     assert code.ready(1, 3.7, params)
     assert code.ready(10, 0.0, params)
     assert not code.ready(0, 4.0, params)
+
+
+def test_the_policy_names_config_offers_are_the_programs_the_registry_holds():
+    from tartarus_py.core import policies
+    from tartarus_py.ipm.registry import PROGRAM_PARTS
+
+    assert policies.BUILT_IN == tuple(PROGRAM_PARTS)

@@ -17,8 +17,8 @@ from collections.abc import Callable
 from dataclasses import field
 from typing import Any
 
+from tartarus_py.core import policies as policy_names
 from tartarus_py.core.errors import UserError
-from tartarus_py.ipm.registry import policies
 
 __all__ = ["SHARED", "ConfigError", "check_fields", "convert", "param"]
 
@@ -90,7 +90,7 @@ SHARED: dict[str, Any] = {
         "conscientious",
         "iPkt migration program: conscientious, least-recent, random, fitness-triggered, or "
         "one registered with tartarus_py.ipm.registry.register_policy (docs/extending.md)",
-        choices=policies,
+        choices=policy_names.names,
         axis=axis,
     ),
     "latency": lambda: param(0.01, "message latency, in iterations", lo=0),
