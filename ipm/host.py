@@ -89,6 +89,9 @@ class IPktHost:
         self.awaiting: int | None = None
         self.replies: set[int] = set()
         self.hellos = 0
+        # Replies that came after their round closed: 0 in the sim backend (latency is far
+        # under --hello-timeout); on zenoh, a machine too loaded to answer in time.
+        self.late_replies = 0
         self.migrations = 0
         self.launched = 0
         self._leaving: dict[int, int] = {}  # iPkt id -> dwell when it left (to restore on failure)
@@ -243,6 +246,8 @@ class IPktHost:
     def on_reply(self, src: int, seq: int) -> None:
         if seq == self.awaiting:
             self.replies.add(src)
+        elif 0 < seq <= self.seq:  # a round of ours, closed (a seq never sent is not counted)
+            self.late_replies += 1
 
     def on_timeout(self, event: HelloTimeout) -> list[Action]:
         """The reply window closed: every ready iPkt migrates to the neighbour its program picks."""

@@ -41,6 +41,22 @@ def test_one_migration_is_hello_replies_then_one_move():
     assert len(h.nodes[move[1]].host.residents) == 1
 
 
+def test_a_reply_after_its_round_closed_is_counted_late_and_not_a_candidate():
+    a, b, c = ipm_node(0), ipm_node(1), ipm_node(2)
+    h = Harness([a, b, c], [(0, 1), (0, 2)])
+    a.host.launch(0, "conscientious", 0.0)
+    h.iterate(0)
+    h.fire_timers()  # the window closes before any reply is delivered
+    assert a.host.late_replies == 0 and len(a.host.residents) == 1
+    h.pump()  # both replies come late: counted, and they move nothing
+    assert a.host.late_replies == 2 and len(a.host.residents) == 1
+    assert not any(isinstance(m, Migrate) for _, _, m in h.sent)
+    a.host.on_reply(1, a.host.seq + 1)  # a round never opened: not ours, not counted
+    a.host.on_reply(1, 0)
+    assert a.host.late_replies == 2
+    assert a.counters()["late_replies"] == 2
+
+
 def test_only_hosts_send_hellos():
     nodes = [ipm_node(i) for i in range(4)]
     h = Harness(nodes, [(0, 1), (1, 2), (2, 3)])

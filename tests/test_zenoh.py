@@ -110,13 +110,11 @@ def _wait_alive(session, count, timeout=30.0):
 # --- agreement with the sim backend -------------------------------------------------------
 
 
-def test_zenoh_agrees_with_sim_on_gamma_and_eta(tmp_path, marker):
+@pytest.mark.serial  # iPkt hello replies must make a 10 ms window: a known load (see below)
+def test_zenoh_agrees_with_sim_on_gamma(tmp_path, marker):
     _, env = marker
     cap = ["--nodes", "20", "--runs", "3", "--ipkts", "2", "--until", "cap", "--iterations", "40"]
     rc, err = _emulate(env, tmp_path / "cap", *cap)
-    assert rc == 0, err
-    conv = ["--nodes", "20", "--runs", "5", "--ipkts", "2"]
-    rc, err = _emulate(env, tmp_path / "conv", *conv)
     assert rc == 0, err
     for scheme, x in (("bcast", 0), ("ipkt", 2)):
         zen = [r for r in _rows(tmp_path / "cap") if r["scheme"] == scheme]
@@ -125,10 +123,15 @@ def test_zenoh_agrees_with_sim_on_gamma_and_eta(tmp_path, marker):
         assert all(r["sends"] == r["receives"] for r in zen)  # unicast, nothing lost
         p = RunParams(until="cap", iterations=40)
         sim = [run_one(RunSpec(20, scheme, x, r, 0, run_seed(0, 20, r), p)) for r in range(10)]
+        # In the sim every reply makes its window (latency 0.01, timeout 0.1 iteration).
+        assert all(r["late_replies"] == 0 for r in sim)
         g_zen, g_sim = fmean(r["gamma"] for r in zen), fmean(r["gamma"] for r in sim)
         # 10 % as the issue asks for b-cast (the mean of 3 runs varies by 3 % in sim). For
         # iPkts the mean of 3 runs itself varies by 6.4 % (iPkt placement and topology), so a
         # 10 % band would fail by chance about one time in six; 15 % keeps it about 1 in 50.
+        # The test runs alone: with a loaded machine (three CPU hogs beside it) hello replies
+        # miss their window, fewer iPkts move and iPkt γ fell 19 % (docs/zenoh.md, "A machine
+        # too small"); the rows' late_replies count them.
         tolerance = 0.10 if scheme == "bcast" else 0.15
         assert abs(g_zen - g_sim) <= tolerance * g_sim, (scheme, g_zen, g_sim)
         # One row builder: the same keys, with the same meanings (docs/results.md); e.g.
@@ -140,8 +143,15 @@ def test_zenoh_agrees_with_sim_on_gamma_and_eta(tmp_path, marker):
         e_zen, e_sim = fmean(r["end_time"] for r in zen), fmean(r["end_time"] for r in sim)
         assert abs(e_zen - e_sim) <= 0.1 * e_sim, (e_zen, e_sim)
 
+
+def test_zenoh_agrees_with_sim_on_eta(tmp_path, marker):
+    _, env = marker
+    conv = ["--nodes", "20", "--runs", "5", "--ipkts", "2"]
+    rc, err = _emulate(env, tmp_path / "conv", *conv)
+    assert rc == 0, err
+    for scheme, x in (("bcast", 0), ("ipkt", 2)):
         zen = [r for r in _rows(tmp_path / "conv") if r["scheme"] == scheme]
-        assert not any(r["censored"] for r in zen)
+        assert len(zen) == 5 and not any(r["censored"] for r in zen)
         sim = [
             run_one(RunSpec(20, scheme, x, r, 0, run_seed(0, 20, r), RunParams()))
             for r in range(10)

@@ -49,6 +49,7 @@ class NodeReport(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     ipkts_launched: _Count = 0
     ipkts_held: _Count = 0
     hops_held: _Count = 0
+    late_replies: _Count = 0  # hello replies that came after their round closed (ipm/host.py)
 
 
 def node_report(
@@ -84,6 +85,7 @@ def node_report(
         ipkts_launched=c.get("ipkts_launched", 0),
         ipkts_held=c.get("ipkts_held", 0),
         hops_held=c.get("hops_held", 0),
+        late_replies=c.get("late_replies", 0),
     )
 
 

@@ -89,6 +89,7 @@ def build_row(
         "epochs": record.epochs,
         "migrations": migrations,
         "hello_rounds": hellos,
+        "late_replies": sum(r.late_replies for r in record.reports.values()),
         "undeliverable": undeliverable,
         "rejected": dict(sorted(rejected.items())),
         "solved_final": record.solved_final,

@@ -124,6 +124,7 @@ class IPMNode(_Node):
             "evaluations": self.learner.evaluations,
             "migrations": h.migrations,
             "hello_rounds": h.hellos,
+            "late_replies": h.late_replies,
             **h.ledger(),
         }
 

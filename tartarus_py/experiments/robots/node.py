@@ -163,6 +163,7 @@ class RobotNode(NodeBase):
             "evaluations": self.learner.evaluations,
             "migrations": h.migrations if h else 0,
             "hello_rounds": h.hellos if h else 0,
+            "late_replies": h.late_replies if h else 0,
             **(h.ledger() if h else {}),
         }
 
