@@ -221,9 +221,16 @@ def test_watch_is_a_port_a_bare_flag_means_8750_and_a_sim_sweep_refuses_it():
         (["study", "--preset", "paper", "--runs", "x"], r"^--runs: expected a whole number"),
         (["watch", "--connect", "tcp/127.0.0.1:1", "--http-port", "70000"], r"^--http-port: 70000"),
         (["replay", ".", "--fps", "0"], r"^--fps: 0 is out of range"),
+        (["plot", ".", "--kind", "pie"], r"^--kind: unknown value 'pie'"),
+        (["merge", "a", "b"], r"^--out: name the new folder"),
+        (["node", "--connect", "tcp/127.0.0.1:1", "--id", "-2"], r"^--id: -2 is out of range"),
+        (["node", "--connect", "tcp/127.0.0.1:1", "--id", "x"], r"^--id: expected a whole"),
+        (["router", "--node-accounts", "-1"], r"^--node-accounts: -1 is out of range"),
+        (["host", "--connect", "tcp/127.0.0.1:1", "--slots", "-1"], r"^--slots: -1 is out"),
+        (["nxt-emulator", "--pucks", "5000"], r"^--pucks: 5000 is out of range"),
     ],
 )
-def test_study_watch_and_replay_flags_are_checked_by_their_one_definition(argv, says, capsys):
+def test_the_commands_flags_are_checked_by_their_one_definition(argv, says, capsys):
     from tartarus_py.cli import main
 
     assert main(argv) == 2
@@ -235,10 +242,15 @@ def test_every_field_of_the_commands_configs_is_a_flag_of_its_command():
     import dataclasses
 
     from tartarus_py.cli import build_parser
-    from tartarus_py.config.commands import ReplayConfig, StudyConfig, WatchConfig
+    from tartarus_py.config import commands as c
 
     subs = build_parser()._subparsers._group_actions[0].choices
-    for command, cls in (("replay", ReplayConfig), ("watch", WatchConfig), ("study", StudyConfig)):
+    configs = [("replay", c.ReplayConfig), ("watch", c.WatchConfig), ("study", c.StudyConfig)]
+    configs += [("plot", c.PlotConfig), ("merge", c.MergeConfig), ("node", c.NodeConfig)]
+    configs += [("router", c.RouterConfig), ("host", c.HostConfig)]
+    configs += [("nxt-emulator", c.EmulatorConfig)]
+    assert {cls.__name__ for _, cls in configs} == set(c.__all__) - {"from_values"}
+    for command, cls in configs:
         flags = {o for a in subs[command]._actions for o in a.option_strings}
         for f in dataclasses.fields(cls):
             assert "--" + f.name.replace("_", "-") in flags, (command, f.name)

@@ -203,19 +203,22 @@ def test_the_emulators_world_is_the_runs_and_a_bad_one_is_one_line():
 @pytest.mark.parametrize(
     "flags, said",
     [
-        (["--battery-mv", "-5"], "--battery-mv -5: must be between 0 and 65535"),
-        (["--battery-mv", "70000"], "--battery-mv 70000"),
-        (["--battery-drain", "nan"], "--battery-drain nan: must be finite"),
-        (["--pucks", "-1"], "--pucks -1"),
-        (["--time-scale", "0"], "--time-scale 0.0: must be > 0"),
-        (["--seed", "-3"], "--seed -3"),
-        (["--latency-ms", "-1"], "--latency-ms -1.0: must be between 0 and 2000"),
-        (["--sleep-minutes", "-1"], "--sleep-minutes -1"),
+        (["--battery-mv", "-5"], "--battery-mv: -5 is out of range (must be >= 0)"),
+        (["--battery-mv", "70000"], "--battery-mv: 70000"),
+        (["--battery-drain", "nan"], "--battery-drain: expected a finite number, got nan"),
+        (["--pucks", "-1"], "--pucks: -1"),
+        (["--time-scale", "0"], "--time-scale: 0.0 is out of range (must be > 0)"),
+        (["--seed", "-3"], "--seed: -3"),
+        (["--latency-ms", "-1"], "--latency-ms: -1.0 is out of range (must be >= 0)"),
+        (["--sleep-minutes", "-1"], "--sleep-minutes: -1"),
+        (["--firmware", "1.2"], "--firmware: unknown value '1.2'"),
+        (["--start", "1,x"], "--start '1,x'"),
+        (["--start", "1,2,3,4"], "--start '1,2,3,4'"),
     ],
 )
 def test_emulator_flags_out_of_range_are_one_line_and_status_2(flags, said, capsys):
-    from tartarus_py.cli.nxt_emulator import main
+    from tartarus_py.cli import main
 
-    assert main(flags) == 2
+    assert main(["nxt-emulator", *flags]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and said in err, err

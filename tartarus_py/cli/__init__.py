@@ -24,6 +24,7 @@ from tartarus_py.cli import (
     merge,
     node,
     nxt_check,
+    nxt_emulator,
     plot,
     plugins,
     replay,
@@ -47,15 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     emulate.add_parser(sub)
     learn.add_parser(sub)
     node.add_parsers(sub)
-    emu_nxt = sub.add_parser(
-        "nxt-emulator",
-        help="an emulated NXT brick on a pseudo-terminal, for nxt-python's devfile backend",
-        description="Serve the NXT direct-command protocol on a new pseudo-terminal, backed by "
-        "the arena simulator; print the device path to give nxt-python (or --nxt-device), then "
-        "serve until Ctrl-C or SIGTERM.",
-        add_help=False,
-    )
-    emu_nxt.set_defaults(func=None)
+    nxt_emulator.add_parser(sub)
     nxt_check.add_parser(sub)
     plot.add_parser(sub)
     merge.add_parser(sub)
@@ -69,10 +62,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["nxt-emulator"]:  # its own small argparse (cli/nxt_emulator.py)
-        from tartarus_py.cli.nxt_emulator import main as emulator_main
-
-        return emulator_main(argv[1:])
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

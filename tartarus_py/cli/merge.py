@@ -4,12 +4,17 @@ one (experiments/merge.py), with C's summary, figure and claims as `tartarus emu
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 from typing import Any
 
+from tartarus_py.cli.common import add_fields, config_values
 from tartarus_py.config import ConfigError
+from tartarus_py.config.commands import MergeConfig, from_values
 
 __all__ = ["add_parser"]
+
+_TABLE = {f.name: f for f in dataclasses.fields(MergeConfig)}
 
 
 def add_parser(sub: Any) -> None:
@@ -22,7 +27,7 @@ def add_parser(sub: Any) -> None:
         "claims. A run in several folders is kept from the first named.",
     )
     p.add_argument("dirs", nargs="+", metavar="DIR", help="results folders to merge (two or more)")
-    p.add_argument("--out", required=True, metavar="DIR", help="the new folder to write")
+    add_fields(p, dataclasses.fields(MergeConfig))
     p.set_defaults(func=run)
 
 
@@ -32,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from tartarus_py.experiments.merge import merge
     from tartarus_py.experiments.orgate.outputs import format_summary, write_outputs
 
-    out = Path(args.out)
+    out = Path(from_values(MergeConfig, config_values(args, _TABLE)).out)
     done = merge([Path(d) for d in args.dirs], out)
     for src, read, taken, twice, outside in done.sources:
         notes = [f"{taken} taken"]

@@ -6,6 +6,8 @@ controller run with --hosts assigns to it: tartarus_py/backends/zenoh/hostagent.
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import os
 import shutil
 import signal
 import socket
@@ -15,6 +17,7 @@ from typing import Any
 
 from tartarus_py.cli.common import add_fields, config_flag, config_values
 from tartarus_py.config import LEARN_CONFIG_FIELDS, ZENOH_FIELDS, ConfigError, zenoh_from_mapping
+from tartarus_py.config.commands import HostConfig, NodeConfig, RouterConfig, from_values
 
 __all__ = ["add_parsers"]
 
@@ -24,7 +27,18 @@ _BODY = tuple(
     for f in LEARN_CONFIG_FIELDS
     if f.name in ("body", "nxt_device", "nxt_sensors", "nxt_speed", "time_scale")
 )
-_NODE_TABLE = {**_ZENOH_TABLE, **{f.name: f for f in _BODY}}  # a node's flags and TOML keys
+_NODE = dataclasses.fields(NodeConfig)
+# Each command's flags and TOML keys: its own fields, a node's body, the zenoh settings.
+_NODE_TABLE = {**_ZENOH_TABLE, **{f.name: f for f in (*_BODY, *_NODE)}}
+_ROUTER_TABLE = {**_ZENOH_TABLE, **{f.name: f for f in dataclasses.fields(RouterConfig)}}
+_HOST_TABLE = {**_ZENOH_TABLE, **{f.name: f for f in dataclasses.fields(HostConfig)}}
+
+
+def _own(cls: type, args: argparse.Namespace, table: dict[str, Any]) -> Any:
+    """The command's own parameters (`cls`), from --config's file and the flags given."""
+    given = config_values(args, table)
+    mine = {f.name for f in dataclasses.fields(cls)}
+    return from_values(cls, {k: v for k, v in given.items() if k in mine})
 
 
 def add_parsers(sub: Any) -> None:
@@ -37,16 +51,10 @@ def add_parsers(sub: Any) -> None:
         "joins the one run that waits for nodes. Needs the swarm key (--swarm-key-file or "
         "$TARTARUS_SWARM_KEY).",
     )
-    node.add_argument("--run", default="", help="the run id (as the launcher prints it)")
-    node.add_argument(
-        "--id", type=int, default=-1, help="this node's id (default: the controller's choice)"
-    )
+    add_fields(node, _NODE)
     # A joining robot's body, by the fields `tartarus learn` defines it with (one definition:
     # a body plugin installed here is a --body choice as it is for learn).
     add_fields(node.add_argument_group("a learning robot's body (tartarus learn runs)"), _BODY)
-    node.add_argument(
-        "--out", default="", help="also write this node's events.jsonl and result.json here"
-    )
     config_flag(node)
     add_fields(node.add_argument_group("zenoh"), ZENOH_FIELDS)
     node.set_defaults(func=run_node)
@@ -59,14 +67,7 @@ def add_parsers(sub: Any) -> None:
     )
     config_flag(router)
     add_fields(router.add_argument_group("zenoh"), ZENOH_FIELDS)
-    router.add_argument(
-        "--node-accounts",
-        type=int,
-        default=0,
-        metavar="N",
-        help="hold the accounts <node-user>-0 .. -(N-1), each password derived from "
-        "--node-password (with --acl on, node i may put only on its own keys)",
-    )
+    add_fields(router, dataclasses.fields(RouterConfig))
     router.set_defaults(func=run_router)
 
     host = sub.add_parser(
@@ -78,10 +79,7 @@ def add_parsers(sub: Any) -> None:
         "assigns, run after run, until Ctrl-C or SIGTERM. Needs the swarm key "
         "(--swarm-key-file or $TARTARUS_SWARM_KEY).",
     )
-    host.add_argument("--slots", type=int, required=True, help="node processes it may run")
-    host.add_argument(
-        "--name", default="", help="this host's name in the results (default: the hostname)"
-    )
+    add_fields(host, dataclasses.fields(HostConfig))
     config_flag(host)
     add_fields(host.add_argument_group("zenoh"), ZENOH_FIELDS)
     host.set_defaults(func=run_host)
@@ -122,15 +120,14 @@ def run_node(args: argparse.Namespace) -> int:
     from tartarus_py.experiments import resolve
 
     z = zenoh_from_mapping(config_values(args, _NODE_TABLE))
+    me = _own(NodeConfig, args, _NODE_TABLE)
     if not z.connect:
         raise ConfigError(
             "tartarus node needs --connect ENDPOINT (the router of the run to join); to train "
             "one robot on its own: tartarus learn --body nxt --nxt-device PATH"
         )
-    if args.run and not valid_run_id(args.run):
-        raise ConfigError(f"--run {args.run!r} is not a run id")
-    if args.id < -1:
-        raise ConfigError(f"--id {args.id} must be 0 or more")
+    if me.run and not valid_run_id(me.run):
+        raise ConfigError(f"--run {me.run!r} is not a run id")
     body = _body(args)
     key = _swarm_key(z, "a node")
     local = {"body": body.body, "device": body.nxt_device, "time_scale": body.time_scale}
@@ -138,15 +135,15 @@ def run_node(args: argparse.Namespace) -> int:
     if body.nxt_speed is not None:
         local["speed"] = body.nxt_speed
     user, password = z.user, z.password
-    if not user and z.node_password and args.id >= 0:
+    if not user and z.node_password and me.id >= 0:
         # Its own account from the node master password (a machine trusted with it).
-        user = node_account(z, args.id)
+        user = node_account(z, me.id)
         password = node_password(z.node_password, user)
     return node_main(
         NodeArgs(
             z.connect,
-            args.run,
-            args.id,
+            me.run,
+            me.id,
             key,
             resolve,
             z,
@@ -154,7 +151,7 @@ def run_node(args: argparse.Namespace) -> int:
             password,
             local,
             launched=False,
-            out=args.out,
+            out=me.out,
         )
     )
 
@@ -167,14 +164,13 @@ def run_router(args: argparse.Namespace) -> int:
         router_locators,
     )
 
-    z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
-    if not 0 <= args.node_accounts <= 1_000_000:
-        raise ConfigError(f"--node-accounts {args.node_accounts} must be in 0..1000000")
-    if args.node_accounts and not z.node_password:
+    z = zenoh_from_mapping(config_values(args, _ROUTER_TABLE))
+    accounts = _own(RouterConfig, args, _ROUTER_TABLE).node_accounts
+    if accounts and not z.node_password:
         raise ConfigError("--node-accounts needs --node-password (or --node-password-file)")
     private = tempfile.mkdtemp(prefix="tartarus-router-")  # mode 700: the users file
     try:
-        session = open_session(router_config(z, args.node_accounts, private))
+        session = open_session(router_config(z, accounts, private))
     except ZenohError as exc:
         shutil.rmtree(private, ignore_errors=True)
         raise ConfigError(str(exc)) from None
@@ -201,16 +197,16 @@ def run_host(args: argparse.Namespace) -> int:
     from tartarus_py.experiments import resolve
     from tartarus_py.experiments.sweep import PRELOAD
 
-    z = zenoh_from_mapping(config_values(args, _ZENOH_TABLE))
+    z = zenoh_from_mapping(config_values(args, _HOST_TABLE))
+    me = _own(HostConfig, args, _HOST_TABLE)
     if not z.connect:
         raise ConfigError("tartarus host needs --connect ENDPOINT (this machine's router)")
-    if not 1 <= args.slots <= 100_000:
-        raise ConfigError(f"--slots {args.slots} must be in 1..100000")
-    name = args.name or socket.gethostname().split(".")[0]
+    slots = me.slots or os.cpu_count() or 1
+    name = me.name or socket.gethostname().split(".")[0]
     if not valid_host_name(name):
         raise ConfigError(f"--name {name!r}: 1-64 letters, digits, '.', '_' or '-'")
     key = _swarm_key(z, "a host")
     try:
-        return HostAgent(z, name, args.slots, key, resolve, PRELOAD).serve()
+        return HostAgent(z, name, slots, key, resolve, PRELOAD).serve()
     except ZenohError as exc:
         raise ConfigError(str(exc)) from None

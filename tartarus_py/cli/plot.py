@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 from typing import Any
 
+from tartarus_py.cli.common import add_fields, config_values
 from tartarus_py.config import ConfigError
+from tartarus_py.config.commands import PlotConfig, from_values
 
 __all__ = ["add_parser"]
 
 
 _FORMATS = ("png", "svg", "pdf")
 _OWN = ("summary", "runs", "config", "events", "figure")  # results files of a folder
+_TABLE = {f.name: f for f in dataclasses.fields(PlotConfig)}
 
 
 def add_parser(sub: Any) -> None:
@@ -27,27 +31,7 @@ def add_parser(sub: Any) -> None:
     plot.add_argument(
         "dir", metavar="DIR", help="a results folder of `tartarus emulate` or `tartarus learn`"
     )
-    plot.add_argument(
-        "--kind",
-        default="bars",
-        help="emulation: 'bars' (the paper's figure: γ_avg and η per N and scheme) or "
-        "'scaling' (metrics against N) (default: bars)",
-    )
-    plot.add_argument(
-        "--metric",
-        help="--kind scaling: comma-separated, of gamma, eta, bytes, energy (default: gamma,eta)",
-    )
-    plot.add_argument(
-        "--by",
-        help="--kind scaling: a line per scheme (default), or per scheme and policy, "
-        "counting, task or learner",
-    )
-    plot.add_argument(
-        "--out",
-        metavar="FILE",
-        help="write this one figure (.png, .svg or .pdf) and what it draws (.csv beside it) "
-        "instead of DIR's figures",
-    )
+    add_fields(plot, dataclasses.fields(PlotConfig))
     plot.set_defaults(func=run)
 
 
@@ -55,24 +39,23 @@ def _choices(args: argparse.Namespace) -> tuple[str, tuple[str, ...], str, Path 
     """(--kind, --metric, --by, --out) checked, each refused in one line naming the flag."""
     from tartarus_py.analysis.scaling import METRICS, VARIANTS
 
-    if args.kind not in ("bars", "scaling"):
-        raise ConfigError(f"--kind: unknown value {args.kind!r} (choose from bars, scaling)")
-    if args.kind == "bars" and (args.metric or args.by):
+    cfg = from_values(PlotConfig, config_values(args, _TABLE))
+    if cfg.kind == "bars" and (cfg.metric or cfg.by):
         raise ConfigError("--metric and --by are for --kind scaling")
-    metrics = tuple(m.strip() for m in (args.metric or "gamma,eta").split(","))
+    metrics = tuple(m.strip() for m in (cfg.metric or "gamma,eta").split(","))
     for m in metrics:
         if m not in METRICS:
             raise ConfigError(f"--metric: unknown value {m!r} (choose from {', '.join(METRICS)})")
-    by = args.by or "scheme"
+    by = cfg.by or "scheme"
     if by not in VARIANTS:
         raise ConfigError(f"--by: unknown value {by!r} (choose from {', '.join(VARIANTS)})")
-    out = Path(args.out) if args.out else None
+    out = Path(cfg.out) if cfg.out else None
     if out is not None and out.suffix[1:] not in _FORMATS:
-        raise ConfigError(f"--out {args.out!r}: name a .png, .svg or .pdf file")
+        raise ConfigError(f"--out {cfg.out!r}: name a .png, .svg or .pdf file")
     # Its .csv goes beside it: never over a results file of DIR.
     if out is not None and out.stem in _OWN and out.resolve().parent == Path(args.dir).resolve():
-        raise ConfigError(f"--out {args.out!r} would replace {out.stem}.csv of {args.dir!r}")
-    return args.kind, metrics, by, out
+        raise ConfigError(f"--out {cfg.out!r} would replace {out.stem}.csv of {args.dir!r}")
+    return cfg.kind, metrics, by, out
 
 
 def _specs(folder: Path, rows: list[dict[str, Any]]) -> dict[str, dict[int, int]] | None:
@@ -91,14 +74,14 @@ def _specs(folder: Path, rows: list[dict[str, Any]]) -> dict[str, dict[int, int]
 
 
 def run(args: argparse.Namespace) -> int:
-    from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
     from tartarus_py.cli.common import complete_only
+    from tartarus_py.results.store import LEARN_REQUIRED, read_runs
 
+    kind, metrics, by, target = _choices(args)  # the flags first: no folder is read for them
     out = Path(args.dir)
     runs = out / "runs.jsonl"
     if not runs.is_file():
         raise ConfigError(f"{str(runs)!r} does not exist")
-    kind, metrics, by, target = _choices(args)
     learning = (out / "events.jsonl").is_file()
     if learning and (target is not None or kind != "bars"):
         raise ConfigError("--kind, --metric, --by and --out are for an emulation folder")

@@ -11,8 +11,9 @@ import itertools
 import math
 from dataclasses import dataclass, field
 
+from tartarus_py.config.common import RunsConfig, SharingParams, counting_param, policy_param
 from tartarus_py.config.executor import check_executor
-from tartarus_py.config.fields import PERIOD_MAX_S, SHARED, ConfigError, check_fields, param
+from tartarus_py.config.fields import PERIOD_MAX_S, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings, check_packing, check_watch
 from tartarus_py.core import plugins
 
@@ -25,7 +26,7 @@ DEFAULT_SCHEMES = ("bcast", "ipkt")  # the default sweep (README's table) compar
 
 
 @dataclass(frozen=True)
-class RunParams:
+class RunParams(SharingParams):
     """Parameters of one emulation run; every runs.jsonl row carries them (docs/results.md)."""
 
     iterations: int = param(2000, "iteration cap per node", lo=1, hi=10_000_000)
@@ -35,12 +36,8 @@ class RunParams:
         "or only at the iteration cap ('cap')",
         choices=("converged", "cap"),
     )
-    rewire_every: float = SHARED["rewire_every"]()
-    rewire: str = SHARED["rewire"]()
-    rewire_fraction: float = SHARED["rewire_fraction"]()
-    max_degree: int = SHARED["max_degree"]()
-    counting: str = SHARED["counting"](axis=True)
-    policy: str = SHARED["policy"](axis=True)
+    counting: str = counting_param(axis=True)  # swept: declared again, in its place
+    policy: str = policy_param(axis=True)
     task: str = param(
         "or-gate",
         "what nodes learn: 'or-gate', or a task plugin's name (docs/extending.md)",
@@ -59,16 +56,8 @@ class RunParams:
     solved_share: float = param(
         0.9, "share of nodes that must hold a solution for t90", lo=0, hi=1, lo_open=True
     )
-    latency: float = SHARED["latency"]()
-    jitter: float = SHARED["jitter"]()
     # 0.1 iterations = 10 ms at the zenoh default period: a reply crosses two processes and
     # the router, and a narrow window loses replies there (docs/interpretations.md).
-    hello_timeout: float = SHARED["hello_timeout"]()
-    distance_m: float = SHARED["distance_m"]()
-    e_elec: float = SHARED["e_elec"]()
-    e_amp: float = SHARED["e_amp"]()
-    p_reeval: float = SHARED["p_reeval"]()
-    reeval: str = SHARED["reeval"]()
     p_social: float = param(
         0.3, "bcast: probability of a social step (challenger from the inbox)", lo=0, hi=1
     )
@@ -76,12 +65,6 @@ class RunParams:
         0.3, "bcast: send the champion when fitness/max exceeds this", lo=0, hi=1
     )
     inbox_size: int = param(20, "bcast: controllers kept in the inbox", lo=1, hi=100_000)
-    sigma0: float = SHARED["sigma0"]()
-    sigma_min: float = SHARED["sigma_min"]()
-    sigma_max: float = SHARED["sigma_max"]()
-    weight_bound: float = SHARED["weight_bound"]()
-    init_range: float = SHARED["init_range"]()
-    dwell: int = SHARED["dwell"]()
     trigger_fitness: float = param(
         0.9, "fitness-triggered policy: move once the carried fitness/max reaches this", lo=0, hi=1
     )
@@ -104,7 +87,7 @@ class RunParams:
 
 
 @dataclass(frozen=True)
-class SweepConfig:
+class SweepConfig(RunsConfig):
     """Which runs `tartarus emulate` makes, and where their results go."""
 
     nodes: tuple[int, ...] = param(
@@ -132,13 +115,6 @@ class SweepConfig:
         "'sim': embedded discrete-event backend (simpy, deterministic); "
         "'zenoh': one OS process per node over Eclipse Zenoh",
         choices=("sim", "zenoh"),
-    )
-    jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
-    executor: str = SHARED["executor"]()
-    watch: int | None = SHARED["watch"]()
-    out: str = param("", "results folder (default: a new timestamped folder under results/)")
-    trace: bool = param(
-        False, "write each run's trace to traces/ in the results folder (docs/traces.md)"
     )
     params: RunParams = field(default_factory=RunParams, metadata={"help": ""})
     zenoh: ZenohSettings = field(default_factory=ZenohSettings, metadata={"help": ""})

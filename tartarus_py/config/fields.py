@@ -17,10 +17,9 @@ from collections.abc import Callable
 from dataclasses import field
 from typing import Any
 
-from tartarus_py.core import policies as policy_names
 from tartarus_py.core.errors import UserError
 
-__all__ = ["SHARED", "ConfigError", "check_fields", "convert", "param"]
+__all__ = ["PERIOD_MAX_S", "ConfigError", "check_fields", "convert", "param"]
 
 
 class ConfigError(UserError):
@@ -62,79 +61,6 @@ def param(
 
 
 PERIOD_MAX_S = 3600.0  # the longest wall-clock iteration of a zenoh run, emulation or robots
-
-SHARED: dict[str, Any] = {
-    "rewire_every": lambda: param(
-        5.0, "iterations between topology rewirings (R)", lo=0, lo_open=True
-    ),
-    "rewire": lambda: param(
-        "global",
-        "'global': a fresh random graph every R iterations; 'per-node': "
-        "every R iterations each node rewires with probability --rewire-fraction",
-        choices=("global", "per-node"),
-    ),
-    "rewire_fraction": lambda: param(
-        0.2, "share of nodes rewired per epoch with --rewire per-node", lo=0, hi=1
-    ),
-    "max_degree": lambda: param(
-        5, "maximum node degree; degree targets are uniform on 0..max", lo=0, hi=10_000
-    ),
-    "counting": lambda axis=False: param(
-        "unicast",
-        "'unicast': a broadcast to k neighbours is k sends; 'radio': "
-        "it is 1 send (receives are k either way)",
-        choices=("unicast", "radio"),
-        axis=axis,
-    ),
-    "policy": lambda axis=False: param(
-        "conscientious",
-        "iPkt migration program: conscientious, least-recent, random, fitness-triggered, or "
-        "one registered with tartarus_py.ipm.registry.register_policy (docs/extending.md)",
-        choices=policy_names.names,
-        axis=axis,
-    ),
-    "latency": lambda: param(0.01, "message latency, in iterations", lo=0),
-    "jitter": lambda: param(
-        0.1, "an iteration lasts 1 +/- jitter (uniform, drawn per iteration)", lo=0, hi=0.99
-    ),
-    "hello_timeout": lambda: param(
-        0.1, "how long an iPkt host waits for hello replies, in iterations", lo=0, lo_open=True
-    ),
-    "distance_m": lambda: param(
-        10.0, "radio distance d of the first-order energy model, metres", lo=0
-    ),
-    "e_elec": lambda: param(50e-9, "radio electronics energy, J/bit", lo=0),
-    "e_amp": lambda: param(100e-12, "radio amplifier energy, J/bit/m^2", lo=0),
-    "p_reeval": lambda: param(
-        0.2, "probability that an evaluation re-evaluates the champion", lo=0, hi=1
-    ),
-    "reeval": lambda: param(
-        "replace",
-        "re-evaluated fitness replaces the old one ('replace') or is "
-        "blended 0.8*old + 0.2*new ('blend')",
-        choices=("replace", "blend"),
-    ),
-    "sigma0": lambda: param(1.0, "initial ES mutation step", lo=0, lo_open=True),
-    "sigma_min": lambda: param(0.01, "ES step after a successful challenger", lo=0, lo_open=True),
-    "sigma_max": lambda: param(4.0, "largest ES step", lo=0, lo_open=True),
-    "weight_bound": lambda: param(4.0, "genes are clipped to [-bound, bound]", lo=0, lo_open=True),
-    "init_range": lambda: param(1.0, "initial weights uniform on [-range, range]", lo=0),
-    "dwell": lambda: param(1, "host iterations an iPkt stays before it moves", lo=1, hi=1_000_000),
-    "watch": lambda: param(
-        None,
-        "zenoh backend: serve the live page of the runs on http://127.0.0.1:PORT/ (bare "
-        "--watch: 8750; 0: a free port, printed) and print how another terminal watches them",
-        typ=int,
-        lo=0,
-        hi=65535,
-        const=8750,
-    ),
-    "executor": lambda: param(
-        "pool",
-        "where runs go: 'pool' (worker processes here), 'dask' (a Dask cluster started here), "
-        "'dask=tls://HOST:PORT' (a running Dask scheduler; tcp:// on loopback only)",
-    ),
-}
 
 
 def check_fields(obj: Any) -> None:

@@ -35,19 +35,30 @@ __all__ = [
 ]
 
 
+def _own_first(cls: type) -> tuple[dataclasses.Field, ...]:
+    """`cls`'s fields, those it declares first and then its shared base's (config/common.py):
+    a command's help and config.toml open with what is its own (`--nodes` before `--jobs`)."""
+    shared = {f.name for base in cls.__mro__[1:] if dataclasses.is_dataclass(base)
+              for f in dataclasses.fields(base)}  # fmt: skip
+    fields = dataclasses.fields(cls)
+    return tuple(f for f in fields if f.name not in shared) + tuple(
+        f for f in fields if f.name in shared
+    )
+
+
 def _top(cls: type) -> tuple[dataclasses.Field, ...]:
     nested = ("params", "zenoh", "variants")
-    return tuple(f for f in dataclasses.fields(cls) if f.name not in nested)
+    return tuple(f for f in _own_first(cls) if f.name not in nested)
 
 
 # config.toml's table of the machine that wrote a results folder (experiments/sweep.py's
 # `environment`): not a parameter, so a config file may hold it and it is ignored.
 ENVIRONMENT = "environment"
 
-RUN_FIELDS = tuple(dataclasses.fields(RunParams))
+RUN_FIELDS = _own_first(RunParams)
 ZENOH_FIELDS = tuple(dataclasses.fields(ZenohSettings))
 SWEEP_FIELDS = _top(SweepConfig)
-LEARN_FIELDS = tuple(dataclasses.fields(LearnParams))
+LEARN_FIELDS = _own_first(LearnParams)
 LEARN_CONFIG_FIELDS = _top(LearnConfig)
 EMULATE_TABLE = {f.name: f for f in RUN_FIELDS + SWEEP_FIELDS + ZENOH_FIELDS}
 LEARN_TABLE = {f.name: f for f in LEARN_FIELDS + LEARN_CONFIG_FIELDS + ZENOH_FIELDS}
@@ -108,7 +119,7 @@ def zenoh_from_mapping(values: dict[str, Any]) -> ZenohSettings:
 
 def _to_mapping(cfg: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
-    parts = [(cfg, _top(type(cfg))), (cfg.params, dataclasses.fields(cfg.params))]
+    parts = [(cfg, _top(type(cfg))), (cfg.params, _own_first(type(cfg.params)))]
     parts.append((cfg.zenoh, [f for f in ZENOH_FIELDS if not f.metadata["secret"]]))
     swept = dict(cfg.variants) if isinstance(cfg, SweepConfig) else {}  # axes' lists
     for obj, fields in parts:

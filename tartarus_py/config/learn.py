@@ -10,8 +10,9 @@ import math
 import re
 from dataclasses import dataclass, field
 
+from tartarus_py.config.common import RunsConfig, SharingParams
 from tartarus_py.config.executor import check_executor
-from tartarus_py.config.fields import PERIOD_MAX_S, SHARED, ConfigError, check_fields, param
+from tartarus_py.config.fields import PERIOD_MAX_S, ConfigError, check_fields, param
 from tartarus_py.config.zenoh import ZenohSettings, check_packing, check_watch
 from tartarus_py.core import plugins
 
@@ -53,7 +54,7 @@ BODIES = ("sim", "emulated-nxt", "nxt")
 
 
 @dataclass(frozen=True)
-class LearnParams:
+class LearnParams(SharingParams):
     """Parameters of one learning run (docs/immune.md); every runs.jsonl row carries them.
 
     None means the scenario's value (ε 0.5, tuned by the paper's rule; 200 iterations in S1,
@@ -200,26 +201,6 @@ class LearnParams:
         "none", "how robots share antibodies: none, bcast or ipkt", choices=SHARINGS
     )
     ipkts: int = param(1, "--sharing ipkt: iPkts in the swarm", lo=1, hi=100_000)
-    rewire_every: float = SHARED["rewire_every"]()
-    rewire: str = SHARED["rewire"]()
-    rewire_fraction: float = SHARED["rewire_fraction"]()
-    max_degree: int = SHARED["max_degree"]()
-    counting: str = SHARED["counting"]()
-    policy: str = SHARED["policy"]()
-    latency: float = SHARED["latency"]()
-    jitter: float = SHARED["jitter"]()
-    hello_timeout: float = SHARED["hello_timeout"]()
-    distance_m: float = SHARED["distance_m"]()
-    e_elec: float = SHARED["e_elec"]()
-    e_amp: float = SHARED["e_amp"]()
-    p_reeval: float = SHARED["p_reeval"]()
-    reeval: str = SHARED["reeval"]()
-    sigma0: float = SHARED["sigma0"]()
-    sigma_min: float = SHARED["sigma_min"]()
-    sigma_max: float = SHARED["sigma_max"]()
-    weight_bound: float = SHARED["weight_bound"]()
-    init_range: float = SHARED["init_range"]()
-    dwell: int = SHARED["dwell"]()
     period: float | None = param(
         None,
         "zenoh backend: wall-clock seconds per iteration (default: as short as this machine "
@@ -271,19 +252,12 @@ class LearnParams:
 
 
 @dataclass(frozen=True)
-class LearnConfig:
+class LearnConfig(RunsConfig):
     """Which runs `tartarus learn` makes, on which backend and bodies, and where results go."""
 
     runs: int = param(10, "independent runs (the paper made 10 per scenario)", lo=1, hi=1_000_000)
     seed: int = param(
         0, "seed; run r uses the same derived seed for both controllers", lo=0, hi=2**63 - 1
-    )
-    jobs: int = param(0, "parallel worker processes (0: one per core)", lo=0, hi=4096)
-    executor: str = SHARED["executor"]()
-    watch: int | None = SHARED["watch"]()
-    out: str = param("", "results folder (default: a new timestamped folder under results/)")
-    trace: bool = param(
-        False, "write each run's trace to traces/ in the results folder (docs/traces.md)"
     )
     operator: bool = param(
         False,
