@@ -1,3 +1,3 @@
-"""Results and what readers make of them: the results store (runs.jsonl, trace files) and the
-metrics the runtime computes rows with; statistics, measures, figures, the replay and the
-live dashboard. Imports only the core and the agents (tests/test_layout.py)."""
+"""What readers make of results: summaries and the claims' statistics, measures, figures, the
+replay and the live dashboard. It reads through the results layer (`tartarus_py.results`) and
+imports only that, the core and the agents (tests/test_layout.py)."""

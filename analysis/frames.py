@@ -13,7 +13,7 @@ import zlib
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.analysis.store import ResultsError, one_per_run, read_runs
+from tartarus_py.results.store import ResultsError, one_per_run, read_runs
 
 __all__ = ["load", "rows_of"]
 

@@ -19,8 +19,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
-from tartarus_py.analysis.store import save_data, save_figure
 from tartarus_py.analysis.style import PALETTE, SEQUENTIAL, series, styled
+from tartarus_py.results.store import save_data, save_figure
 
 __all__ = ["evolution_figure", "repertoire_figure", "trajectory_figure"]
 

@@ -14,8 +14,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
 from tartarus_py.analysis.stats import summarize
-from tartarus_py.analysis.store import save_data, save_figure
 from tartarus_py.analysis.style import PALETTE, styled
+from tartarus_py.results.store import save_data, save_figure
 
 __all__ = ["draw_figure"]
 

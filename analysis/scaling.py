@@ -17,9 +17,10 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from tartarus_py.analysis.stats import AXES, label, variant
-from tartarus_py.analysis.store import save_data, save_figure
+from tartarus_py.analysis.stats import label
 from tartarus_py.analysis.style import LINES, series, styled
+from tartarus_py.results.store import save_data, save_figure
+from tartarus_py.results.variants import AXES, variant
 
 __all__ = ["METRICS", "VARIANTS", "draw_scaling"]
 

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from tartarus_py.analysis.tracefile import TraceFile
 from tartarus_py.core.errors import UserError
+from tartarus_py.results.tracefile import TraceFile
 
 __all__ = [
     "FORMATS",
@@ -188,7 +188,7 @@ def render(
     sc = scene(trace, robot, frames)
     if suffix == ".html":
         from tartarus_py.analysis.page import replay_page
-        from tartarus_py.analysis.store import atomic
+        from tartarus_py.results.store import atomic
 
         with atomic(out) as tmp:
             tmp.write_text(replay_page(sc))

@@ -13,23 +13,13 @@ from dataclasses import dataclass
 from statistics import fmean, stdev
 from typing import Any
 
+from tartarus_py.results.variants import AXES, variant
+
 __all__ = ["AXES", "Claim", "check_claims", "group_rows", "label", "summarize", "variant"]
 
 Key = tuple[int, str, int, tuple[str, ...]]
 
-AXES = ("counting", "policy", "task", "learner")
-"""Run parameters a sweep may take several values of (config's AXES, in its order): a cell of
-the summary, the figure and the claims is one value of each."""
-
 _ORDER = {"bcast": 0, "none": 1, "ipkt": 2}
-
-
-def variant(row: dict[str, Any]) -> tuple[str, ...]:
-    """The axes' values a row's run depends on: b-cast and the control move no iPkt, so their
-    policy is ''."""
-    return tuple(
-        "" if a == "policy" and row["scheme"] != "ipkt" else str(row.get(a, "")) for a in AXES
-    )
 
 
 def group_rows(rows: list[dict[str, Any]]) -> dict[Key, list[dict[str, Any]]]:

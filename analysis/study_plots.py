@@ -10,8 +10,8 @@ from typing import Any
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
-from tartarus_py.analysis.store import save_data, save_figure
 from tartarus_py.analysis.style import styled
+from tartarus_py.results.store import save_data, save_figure
 
 __all__ = [
     "effects_figure",

@@ -31,7 +31,6 @@ from types import SimpleNamespace
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.config import LearnParams, RunParams
 from tartarus_py.core.experiment import result_problem
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
 from tartarus_py.experiments.robots.experiment import LearningRobots, LearnSpec, resolve
 from tartarus_py.experiments.rows import counter_problems, hop_problems
@@ -52,15 +51,7 @@ def _reports(exp, record, repeat=20):
 
 
 def orgate(nodes=80, ipkts=16, iterations=200):
-    spec = RunSpec(
-        nodes,
-        "ipkt",
-        ipkts,
-        0,
-        0,
-        run_seed(0, nodes, 0),
-        RunParams(until="cap", iterations=iterations),
-    )
+    spec = RunSpec.make(nodes, "ipkt", ipkts, params=RunParams(until="cap", iterations=iterations))
     exp = OrGateSharing(spec)
     record, cpu = _run(exp)
     # A host with the run's conservation rules that holds no iPkt, so the check runs in full
@@ -97,7 +88,7 @@ def robots(scenario="s2", robots=3, iterations=60):
         LearnParams(scenario=scenario, robots=robots, sharing="ipkt", iterations=iterations),
         "immune",
     )
-    exp = LearningRobots(LearnSpec(p, "immune", 0, 0, run_seed(0, robots, 0)))
+    exp = LearningRobots(LearnSpec.make(p, "immune"))
     record, cpu = _run(exp)
     checks = _reports(exp, record, repeat=5)
     print(

@@ -31,7 +31,6 @@ from pathlib import Path
 import numpy as np
 
 from tartarus_py.config import RunParams
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
 from tartarus_py.scenarios.orgate import N_WEIGHTS, OrGate
@@ -131,14 +130,14 @@ def against_baseline(rev: str, repeat: int, sweep: bool) -> None:
 
 
 def one_run(n: int, scheme: str, x: int, **params) -> tuple[float, dict]:
-    spec = RunSpec(n, scheme, x, 0, 0, run_seed(0, n, 0), RunParams(**params))
+    spec = RunSpec.make(n, scheme, x, params=RunParams(**params))
     t = time.perf_counter()
     row = run_one(spec)
     return time.perf_counter() - t, row
 
 
 def profile_by_module(n: int) -> list[tuple[str, float]]:
-    spec = RunSpec(n, "bcast", 0, 0, 0, run_seed(0, n, 0), RunParams())
+    spec = RunSpec.make(n, "bcast")
     prof = cProfile.Profile()
     prof.runcall(run_one, spec)
     st = pstats.Stats(prof)

@@ -36,7 +36,6 @@ from pathlib import Path
 import numpy as np
 
 from tartarus_py.config import LearnParams
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.robots.experiment import LearnSpec, resolve
 from tartarus_py.experiments.robots.runs import run_learn
 from tartarus_py.scenarios.arena import Arena, ArenaConfig
@@ -133,7 +132,7 @@ def irsim(robots: int, size: float, pucks: int, seconds: float) -> float | None:
 def one_run(scenario: str) -> float:
     p = resolve(LearnParams(scenario=scenario), "immune")
     t0 = time.perf_counter()
-    run_learn(LearnSpec(p, "immune", 0, 0, run_seed(0, 1, 0)))
+    run_learn(LearnSpec.make(p, "immune"))
     return time.perf_counter() - t0
 
 
@@ -154,7 +153,7 @@ def timed_run(scenario: str, run: int) -> dict[str, float]:
     experiment.test_phase = test_phase
     p = resolve(LearnParams(scenario=scenario), "immune")
     t0 = time.perf_counter()
-    row, _ = run_learn(LearnSpec(p, "immune", run, 0, run_seed(0, 1, run)))
+    row, _ = run_learn(LearnSpec.make(p, "immune", run=run))
     wall = time.perf_counter() - t0
     steps = row["robots_detail"][0]["steps"] + p.test_steps * p.test_episodes * len(row["test"])
     return {"run": wall, "test": spent[0], "steps": steps, "per_step": wall / steps}

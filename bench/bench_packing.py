@@ -34,7 +34,6 @@ from pathlib import Path
 from bench_zenoh import _descendants, _pss_kb
 
 from tartarus_py.config import RunParams, ZenohSettings
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments import resolve
 from tartarus_py.experiments.orgate.experiment import RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
@@ -54,7 +53,7 @@ def _run(n: int, k: int, period: float, iterations: int, seed: int, pss: bool) -
 
     z = dataclasses.replace(ZenohSettings(), nodes_per_process=k, launch_timeout=120.0)
     p = RunParams(until="cap", iterations=iterations, period=period)
-    spec = RunSpec(n, "bcast", 0, seed, 0, run_seed(0, n, seed), p)
+    spec = RunSpec.make(n, "bcast", run=seed, params=p)
     peak = {"kb": 0}
     stop = threading.Event()
     watcher = threading.Thread(target=_peak_pss, args=(stop, peak), daemon=True)
@@ -116,7 +115,7 @@ def hosts4(
         print(f"  skipped ({why})")
         return
     p = RunParams(until="cap", iterations=iterations, period=period)
-    sim = run_one(RunSpec(nodes, "bcast", 0, 0, 0, run_seed(0, nodes, 0), p))
+    sim = run_one(RunSpec.make(nodes, "bcast", params=p))
     env = {**os.environ, "TARTARUS_SWARM_KEY": "5a" * 32}
     slots = -(-nodes // hosts)
     with tempfile.TemporaryDirectory() as out, hosted(hosts, slots, env) as (ctl, _, at, _):

@@ -16,15 +16,13 @@ import argparse
 import resource
 import time
 
-from tartarus_py.config import RunParams
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
 
 
 def _run(n: int, scheme: str) -> tuple[float, float, dict]:
     ipkts = max(1, n * 5 // 100) if scheme == "ipkt" else 0
-    spec = RunSpec(n, scheme, ipkts, 0, 0, run_seed(0, n, 0), RunParams())
+    spec = RunSpec.make(n, scheme, ipkts)
     t = time.perf_counter()
     row = run_one(spec)
     wall = time.perf_counter() - t

@@ -31,17 +31,16 @@ import time
 from pathlib import Path
 
 from tartarus_py.analysis.scenes import render, swarm_scene
-from tartarus_py.analysis.tracefile import read_trace
 from tartarus_py.config import RunParams
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
+from tartarus_py.results.tracefile import read_trace
 
 N = 80
 
 
 def _spec(scheme: str, ipkts: int, r: int, **params) -> RunSpec:
-    return RunSpec(N, scheme, ipkts, r, 0, run_seed(0, N, r), RunParams(**params))
+    return RunSpec.make(N, scheme, ipkts, run=r, params=RunParams(**params))
 
 
 def _timed(spec: RunSpec, tmp: Path | None) -> tuple[float, dict]:
@@ -161,7 +160,7 @@ def zenoh_cost(reps: int, tmp: Path) -> None:
 def _one(mode: str, scheme: str, ipkts: int, until: str, tmp: Path) -> None:
     """One program for valgrind: warm-ups of both kinds, then the run asked for (or none)."""
     params = {"until": until, "iterations": 300} if until == "cap" else {}
-    warm = RunSpec(6, scheme, min(ipkts, 1), 0, 0, run_seed(0, 6, 0), RunParams(**params))
+    warm = RunSpec.make(6, scheme, min(ipkts, 1), params=RunParams(**params))
     run_one(warm)
     run_one(warm, traces=tmp / "warm")
     if mode != "none":

@@ -34,7 +34,6 @@ from tartarus_py.backends.zenoh.session import (
     router_locators,
 )
 from tartarus_py.config import RunParams, ZenohSettings, learn_from_mapping
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments import resolve
 from tartarus_py.experiments.orgate.experiment import RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
@@ -84,7 +83,7 @@ def swarm_launch_and_pss(launcher, n: int = 100) -> dict:
 
     t = threading.Thread(target=watch, daemon=True)
     t.start()
-    spec = RunSpec(n, "bcast", 0, 0, 0, run_seed(0, n, 0), RunParams(until="cap", iterations=30))
+    spec = RunSpec.make(n, "bcast", params=RunParams(until="cap", iterations=30))
     row = run_one(spec, runner=launcher.run)
     stop.set()
     t.join()
@@ -132,9 +131,7 @@ def _launch(launcher) -> None:
     s = swarm_launch_and_pss(launcher)
     times = []
     for r in range(1, 4):
-        spec = RunSpec(
-            100, "bcast", 0, r, 0, run_seed(0, 100, r), RunParams(until="cap", iterations=5)
-        )
+        spec = RunSpec.make(100, "bcast", run=r, params=RunParams(until="cap", iterations=5))
         times.append(run_one(spec, runner=launcher.run)["launch_s"])
     launch = sorted(times)[1]
     print(
@@ -171,7 +168,7 @@ def _throughput() -> None:
 def _run_pair(launcher, n: int, period: float, iterations: int) -> tuple[dict, dict]:
     """One b-cast run of n nodes to the cap on zenoh (through `launcher`) and on sim."""
     p = RunParams(until="cap", iterations=iterations, period=period)
-    spec = RunSpec(n, "bcast", 0, 0, 0, run_seed(0, n, 0), p)
+    spec = RunSpec.make(n, "bcast", params=p)
     return run_one(spec, runner=launcher.run), run_one(spec)
 
 
@@ -220,9 +217,7 @@ def _fast(launcher) -> None:
 
 def _soak(launcher, seconds: float) -> None:
     iters = int(seconds * 10)
-    spec = RunSpec(
-        100, "bcast", 0, 0, 0, run_seed(0, 100, 0), RunParams(until="cap", iterations=iters)
-    )
+    spec = RunSpec.make(100, "bcast", params=RunParams(until="cap", iterations=iters))
     t0 = time.perf_counter()
     row = run_one(spec, runner=launcher.run)
     wall = time.perf_counter() - t0
@@ -237,7 +232,7 @@ def _soak(launcher, seconds: float) -> None:
 
 def _runs(launcher) -> None:
     for scheme, x in (("bcast", 0), ("ipkt", 8)):
-        spec = RunSpec(80, scheme, x, 0, 0, run_seed(0, 80, 0), RunParams())
+        spec = RunSpec.make(80, scheme, x)
         t0 = time.perf_counter()
         row = run_one(spec, runner=launcher.run)
         print(
@@ -296,7 +291,7 @@ def _hosts(launcher) -> None:
     if why is not None:
         print(f"hosts: skipped ({why})")
         return
-    spec = RunSpec(60, "bcast", 0, 0, 0, run_seed(0, 60, 0), RunParams(until="cap", iterations=40))
+    spec = RunSpec.make(60, "bcast", params=RunParams(until="cap", iterations=40))
     t0 = time.perf_counter()
     local = run_one(spec, runner=launcher.run)
     one = time.perf_counter() - t0

@@ -7,7 +7,6 @@ import math
 import pytest
 
 from tartarus_py.config import ConfigError, LearnParams
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.robots.experiment import LearnSpec, arena_config, resolve
 from tartarus_py.experiments.robots.runs import run_learn
 from tartarus_py.scenarios.arena import Arena
@@ -17,7 +16,7 @@ from tartarus_py.scenarios.tasks import SCENARIOS
 
 def _run(controller="immune", **kw):
     p = resolve(LearnParams(**kw), controller)
-    return run_learn(LearnSpec(p, controller, 0, 0, run_seed(0, p.robots, 0)))
+    return run_learn(LearnSpec.make(p, controller))
 
 
 def test_with_evolution_off_no_controller_is_ever_mutated():

@@ -8,8 +8,8 @@ import sys
 import pytest
 
 import tartarus_py
-from tartarus_py.analysis.store import ResultsError
 from tartarus_py.config import LearnParams, RunParams
+from tartarus_py.results.store import ResultsError
 
 pd = pytest.importorskip("pandas")
 

@@ -27,7 +27,6 @@ from tartarus_py.backends.zenoh.hosts import (
 )
 from tartarus_py.backends.zenoh.liveness import GONE_GRACE_S
 from tartarus_py.config import RunParams
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
 
@@ -223,15 +222,7 @@ def test_sixty_nodes_over_four_namespaced_hosts_packed_agree_with_sim_and_surviv
         assert all(len(ns) == 15 for ns in row["hosts"].values())
         assert row["processes"] == 12 and row["evaluations"] == nodes * iterations
         sim = run_one(
-            RunSpec(
-                nodes,
-                "bcast",
-                0,
-                0,
-                0,
-                run_seed(0, nodes, 0),
-                RunParams(until="cap", iterations=iterations),
-            )
+            RunSpec.make(nodes, "bcast", params=RunParams(until="cap", iterations=iterations))
         )
         # The same seed on sim: the same topology and learners, timing aside.
         assert abs(row["gamma"] - sim["gamma"]) <= 0.10 * sim["gamma"], (row["gamma"], sim["gamma"])

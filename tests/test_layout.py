@@ -32,7 +32,7 @@ def test_every_package_folder_installs_beneath_the_one_namespace():
 
 FOLDERS = {"tartarus_py": "tartarus_py", "agents": "agents", "ipm": "ipm"}
 FOLDERS |= {"scenarios": "scenarios", "analysis": "analysis"}
-SUBPACKAGES = ("core", "backends", "experiments", "study", "config", "cli")
+SUBPACKAGES = ("core", "results", "backends", "experiments", "study", "config", "cli")
 # What the sans-I/O core must never import: no event loop, no network, no processes, no files.
 NOT_IN_CORE = {
     "simpy",
@@ -121,8 +121,22 @@ def test_the_layers_import_each_other_without_a_cycle():
     # Backends run experiments they are handed and import none; learners, iPkts and bodies
     # know no backend, no experiment, no front door.
     assert not any(g.has_edge("backends", x) for x in ("experiments", "cli", "front"))
-    for lower in ("agents", "ipm", "scenarios", "analysis"):
+    for lower in ("agents", "ipm", "scenarios"):
         assert set(g.successors(lower)) <= {"core", "agents"}, (lower, list(g.successors(lower)))
+    assert set(g.successors("analysis")) <= {"core", "agents", "results"}
+
+
+def test_the_runtime_writes_through_the_results_layer_not_the_analysis():
+    """The results layer (store, trace files, metrics, variants) imports only the core. What
+    runs experiments reaches the analysis readers use only to draw its outputs: an
+    experiment's writers (outputs.py) and the live page a launcher serves."""
+    g = _graph()
+    assert set(g.successors("results")) <= {"core"}, list(g.successors("results"))
+    drawing = {"outputs.py", "livepage.py"}
+    for layer, path, tree in _modules():
+        if layer in ("backends", "experiments") and path.name not in drawing:
+            bad = [m for m in _imports(tree) if _layer_of(m) == "analysis"]
+            assert not bad, (str(path.relative_to(ROOT)), bad)
 
 
 def test_config_stands_below_what_it_configures():

@@ -7,12 +7,11 @@ import pytest
 from conftest import cli
 
 from tartarus_py.analysis.immune import beats_baseline, s1_claim, s2_claim, s3_claim
-from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
 from tartarus_py.config import ConfigError, LearnParams
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.robots.experiment import LearnSpec, resolve
 from tartarus_py.experiments.robots.runs import read_events, run_learn
 from tartarus_py.experiments.rows import comparable
+from tartarus_py.results.store import LEARN_REQUIRED, read_runs
 
 
 def _runs(tmp, scenario, controller, runs):
@@ -98,11 +97,11 @@ def test_the_claim_checks_can_fail():
 
 def test_same_seed_same_run():
     p = resolve(LearnParams(scenario="s2", iterations=30, test_steps=100), "immune")
-    spec = LearnSpec(p, "immune", 0, 5, run_seed(5, 1, 0))
+    spec = LearnSpec.make(p, "immune", seed=5)
     a, ea = run_learn(spec)
     b, eb = run_learn(spec)
     assert comparable(a) == comparable(b) and ea == eb
-    other, _ = run_learn(LearnSpec(p, "immune", 1, 5, run_seed(5, 1, 1)))
+    other, _ = run_learn(LearnSpec.make(p, "immune", run=1, seed=5))
     assert other["robots_detail"][0]["curve"] != a["robots_detail"][0]["curve"]
 
 
@@ -120,7 +119,7 @@ def test_three_robots_share_antibodies_each_xrep_receives_the_others(sharing):
         ),
         "immune",
     )
-    row, _ = run_learn(LearnSpec(p, "immune", 0, 0, run_seed(0, p.robots, 0)))
+    row, _ = run_learn(LearnSpec.make(p, "immune"))
     for r in row["robots_detail"]:
         others = {0, 1, 2} - {r["robot"]}
         assert set(r["sources"]) == others, (sharing, r["robot"], r["sources"])
@@ -135,7 +134,7 @@ def test_three_robots_share_antibodies_each_xrep_receives_the_others(sharing):
 
 def test_sharing_none_sends_nothing():
     p = resolve(LearnParams(scenario="s1", robots=2, iterations=20, test_steps=10), "immune")
-    row, _ = run_learn(LearnSpec(p, "immune", 0, 0, run_seed(0, p.robots, 0)))
+    row, _ = run_learn(LearnSpec.make(p, "immune"))
     assert row["sends"] == 0 and all(r["received"] == 0 for r in row["robots_detail"])
 
 

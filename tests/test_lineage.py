@@ -1,5 +1,5 @@
 """Lineage (docs/interpretations.md, "Lineage and the no-sharing control"): where each node's
-solution came from, η through sharing (analysis/metrics.py), and the `none` scheme."""
+solution came from, η through sharing (tartarus_py/results/metrics.py), and the `none` scheme."""
 
 import math
 
@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 
 from tartarus_py.agents.es import OnlineES
 from tartarus_py.agents.social import Lineage, fingerprint
-from tartarus_py.analysis.metrics import convergence, families_of, lineage
 from tartarus_py.analysis.stats import check_claims, group_rows, summarize
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.config import SweepConfig
@@ -20,6 +19,7 @@ from tartarus_py.experiments.orgate.nodes import Controller
 from tartarus_py.experiments.orgate.runs import LINEAGE_KEYS, orgate_row, plan, run_one
 from tartarus_py.experiments.rows import comparable
 from tartarus_py.ipm.ipkt import Payload
+from tartarus_py.results.metrics import convergence, families_of, lineage
 
 
 def curve_of(logs, n):

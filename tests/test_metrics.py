@@ -1,7 +1,7 @@
 from hypothesis import given
 from hypothesis import strategies as st
 
-from tartarus_py.analysis.metrics import convergence, needed
+from tartarus_py.results.metrics import convergence, needed
 
 
 def test_needed_is_ceil_of_the_share():

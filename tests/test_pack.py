@@ -17,7 +17,6 @@ from tartarus_py.backends.zenoh.pack import pack_ranges
 from tartarus_py.backends.zenoh.session import client_config, open_session
 from tartarus_py.cli import main
 from tartarus_py.config import RunParams, ZenohSettings
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
 
@@ -99,7 +98,7 @@ def test_a_packed_swarm_agrees_with_sim_and_each_node_keeps_its_own_accounts(tmp
         assert all(r["complete"] and r["sends"] == r["receives"] for r in zen)
         assert all(r["evaluations"] == 20 * 40 and r["reports_missing"] == [] for r in zen)
         p = RunParams(until="cap", iterations=40)
-        sim = [run_one(RunSpec(20, scheme, x, r, 0, run_seed(0, 20, r), p)) for r in range(10)]
+        sim = [run_one(RunSpec.make(20, scheme, x, run=r, params=p)) for r in range(10)]
         g_zen, g_sim = fmean(r["gamma"] for r in zen), fmean(r["gamma"] for r in sim)
         tolerance = 0.10 if scheme == "bcast" else 0.15  # as test_zenoh's, for its reasons
         assert abs(g_zen - g_sim) <= tolerance * g_sim, (scheme, g_zen, g_sim)

@@ -150,7 +150,8 @@ def test_a_spec_carries_the_programs_source_and_digest_and_nodes_check_it():
 
     programs = policy_programs("spec-test")
     assert programs == (("spec-test", src, digest(src)),)
-    spec = RunSpec(8, "ipkt", 1, 0, 0, 1, p, programs)
+    spec = RunSpec.make(8, "ipkt", 1, params=p)
+    assert spec.programs == programs  # the factory carries the policy's programs
     data = OrGateSharing(spec).encode()
     assert OrGateSharing.decode(data).registry.program("spec-test").sha256 == digest(src)
     forged = msgspec.msgpack.decode(data)

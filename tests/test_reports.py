@@ -13,7 +13,6 @@ from tartarus_py.backends.sim import SimBackend
 from tartarus_py.backends.zenoh.reports import ReportBook
 from tartarus_py.config import LearnParams
 from tartarus_py.core.experiment import result_problem
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import OrGateSharing
 from tartarus_py.experiments.robots.experiment import LearningRobots, LearnSpec, resolve
 from tartarus_py.experiments.rows import completeness, counter_problems, hop_problems, twice_held
@@ -27,7 +26,7 @@ def _orgate(scheme="ipkt"):
 def _robots(scenario, controller="immune", sharing="bcast"):
     p = LearnParams(scenario=scenario, robots=3, sharing=sharing, iterations=30, test_steps=60)
     p = resolve(p, controller)
-    exp = LearningRobots(LearnSpec(p, controller, 0, 0, run_seed(0, 3, 0)))
+    exp = LearningRobots(LearnSpec.make(p, controller))
     return exp, SimBackend(exp).run()
 
 

@@ -1,5 +1,5 @@
 """Results never count a broken run (tartarus_py/experiments/rows.py `completeness`,
-experiments/sweep.py, analysis/store.py): rows say whether a run completed as planned, resume
+experiments/sweep.py, results/store.py): rows say whether a run completed as planned, resume
 makes the others again, summaries leave them out and say so; a folder without config.toml, a
 second sweep on the same --out, a hand-edited line and a full disk are one line each, and
 nothing written is lost."""

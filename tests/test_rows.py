@@ -10,7 +10,6 @@ import pytest
 from conftest import spec
 
 from tartarus_py.config import LearnParams, RunParams
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.runs import run_one
 from tartarus_py.experiments.robots.experiment import LearnSpec, resolve
 from tartarus_py.experiments.robots.runs import run_learn
@@ -57,7 +56,7 @@ def test_an_emulation_row_is_documented_field_by_field():
 
 def test_a_learning_row_and_its_events_are_documented_field_by_field():
     p = resolve(LearnParams(robots=2, sharing="bcast", iterations=6, test_steps=20), "immune")
-    row, events = run_learn(LearnSpec(p, "immune", 0, 0, run_seed(0, 2, 0)))
+    row, events = run_learn(LearnSpec.make(p, "immune"))
     _check(row, LearnParams, "robots")
     events_doc = set(re.findall(r"`([a-z_]+)`", DOC.split("## events.jsonl", 1)[1]))
     assert set(events[0]) <= events_doc, set(events[0]) - events_doc

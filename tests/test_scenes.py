@@ -138,7 +138,7 @@ def test_a_learning_run_replays_its_robot_in_the_arena(tmp_path, capsys):
     args = ["learn", "--scenario", "s2", "--robots", "2", "--iterations", "12", "--runs", "1"]
     assert main([*args, "--trace", "--quiet", "--out", str(out)]) == 0
     row = json.loads((out / "runs.jsonl").read_text().splitlines()[0])
-    from tartarus_py.analysis.tracefile import read_trace
+    from tartarus_py.results.tracefile import read_trace
 
     t = read_trace(out / row["trace"])
     steps = {d["robot"]: d["steps"] for d in row["robots_detail"]}
@@ -156,11 +156,3 @@ def test_a_learning_run_replays_its_robot_in_the_arena(tmp_path, capsys):
     capsys.readouterr()
     assert main(["replay", str(out), "--run", "0", "--robot", "5", "--out", str(page)]) == 2
     assert "robot 5 has no poses" in capsys.readouterr().err
-
-
-def test_scene_json_cannot_end_or_swallow_its_script_element():
-    from tartarus_py.analysis.page import scene_json
-
-    sc = {"meta": {"label": "<!--<script>", "x": "</script><b>"}, "n": [1, 2]}
-    text = scene_json(sc)
-    assert "<" not in text and json.loads(text) == sc

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from tartarus_py.analysis.store import ResultsError, RunWriter, atomic, complete_rows, read_runs
+from tartarus_py.results.store import ResultsError, RunWriter, atomic, complete_rows, read_runs
 
 
 def _row(run):

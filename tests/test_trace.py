@@ -1,4 +1,4 @@
-"""Traces (core/trace.py, analysis/tracefile.py): what a run's trace holds agrees with its row."""
+"""Traces (core/trace.py, results/tracefile.py): what a run's trace holds agrees with its row."""
 
 import json
 import zipfile
@@ -10,11 +10,12 @@ from conftest import spec
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tartarus_py.analysis.tracefile import TraceError, read_trace, write_trace
+from tartarus_py.core.clock import RunClock
 from tartarus_py.core.record import solved_curve
 from tartarus_py.core.trace import GROUPS, RunTrace, TracePart, merge, pack, unpack
 from tartarus_py.experiments.orgate.runs import run_one
 from tartarus_py.experiments.rows import comparable
+from tartarus_py.results.tracefile import TraceError, read_trace, write_trace
 
 
 def _traced(tmp_path, **kw):
@@ -99,7 +100,7 @@ def test_a_trace_of_another_version_or_a_damaged_one_is_refused_in_one_line(tmp_
 
 def test_a_trace_that_would_inflate_or_allocate_without_bound_is_refused(tmp_path, monkeypatch):
     """A 1 MB .npz inflated to 1.09 GB, and `meta.nodes = 2e8` sized arrays by it."""
-    from tartarus_py.analysis import tracefile
+    from tartarus_py.results import tracefile
 
     part = TracePart(send_t=[1.0], send_src=[0], send_kind=[0], send_fanout=[1], send_bcast=[1])
     good = write_trace(tmp_path / "t.npz", RunTrace(part, [(0.0, [(1,), (0,)])]), {"nodes": 2})
@@ -231,8 +232,9 @@ def test_a_forged_or_missing_part_is_counted_and_its_node_listed_as_lost():
     }
     rejected = C()
     epochs = {e: Epoch(epoch=e, adj=[[1], [0], [], [], [], []]) for e in range(3)}
-    t = run_trace(6, ("controller",), reports, epochs, [(0.5, 1, True), (0.7, 1, True)], 5.0,
-                  7.0, rejected)  # fmt: skip
+    solved = [(0.5, 1, True), (0.7, 1, True)]
+    clock = RunClock(5.0, 40, 0.1)
+    t = run_trace(6, ("controller",), reports, epochs, solved, clock, 7.0, rejected)
     assert t.lost == [1, 2, 3, 4, 5] and rejected["trace-part"] == 4
     assert t.part.send_src == [0]  # node 0's own part is kept
     assert t.part.solved_node == [1] and t.part.solved_t == [0.5]  # changes only

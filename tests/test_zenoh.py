@@ -28,7 +28,6 @@ from tartarus_py.backends.zenoh.control import ControlEnvelope, Stop
 from tartarus_py.backends.zenoh.session import ZenohError, client_config, open_session
 from tartarus_py.config import RunParams, ZenohSettings
 from tartarus_py.core.codec import Codec
-from tartarus_py.core.seeds import run_seed
 from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
 from tartarus_py.experiments.orgate.runs import run_one
 from tartarus_py.ipm.messages import Hello
@@ -110,28 +109,33 @@ def _wait_alive(session, count, timeout=30.0):
 # --- agreement with the sim backend -------------------------------------------------------
 
 
-@pytest.mark.serial  # iPkt hello replies must make a 10 ms window: a known load (see below)
 def test_zenoh_agrees_with_sim_on_gamma(tmp_path, marker):
     _, env = marker
+    # Hello replies get 0.3 iteration (30 ms) on both backends, not the default 0.1: on a
+    # machine running other tests beside it, replies missed the default 10 ms window, fewer
+    # iPkts moved and iPkt γ fell 19 % below the sim's (docs/zenoh.md, "A machine too
+    # small", measures that). With 30 ms and three CPU hogs beside it no reply was late.
+    window = ["--hello-timeout", "0.3"]
     cap = ["--nodes", "20", "--runs", "3", "--ipkts", "2", "--until", "cap", "--iterations", "40"]
-    rc, err = _emulate(env, tmp_path / "cap", *cap)
+    rc, err = _emulate(env, tmp_path / "cap", *cap, *window)
     assert rc == 0, err
     for scheme, x in (("bcast", 0), ("ipkt", 2)):
         zen = [r for r in _rows(tmp_path / "cap") if r["scheme"] == scheme]
         assert len(zen) == 3 and all(r["backend"] == "zenoh" and r["period"] == 0.1 for r in zen)
         assert all(r["dead_nodes"] == [] and r["reports_missing"] == [] for r in zen)
         assert all(r["sends"] == r["receives"] for r in zen)  # unicast, nothing lost
-        p = RunParams(until="cap", iterations=40)
-        sim = [run_one(RunSpec(20, scheme, x, r, 0, run_seed(0, 20, r), p)) for r in range(10)]
-        # In the sim every reply makes its window (latency 0.01, timeout 0.1 iteration).
+        p = RunParams(until="cap", iterations=40, hello_timeout=0.3)
+        sim = [run_one(RunSpec.make(20, scheme, x, run=r, params=p)) for r in range(10)]
+        # In the sim every reply makes its window (latency 0.01 iteration); on zenoh a late
+        # one says the machine could not answer in time, which the γ check would then blame.
         assert all(r["late_replies"] == 0 for r in sim)
+        replies = sum(r["by_kind"].get("hello-reply", {}).get("receives", 0) for r in zen)
+        late = sum(r["late_replies"] for r in zen)
+        assert late <= 0.05 * max(1, replies), f"{late} of {replies} replies late: too loaded"
         g_zen, g_sim = fmean(r["gamma"] for r in zen), fmean(r["gamma"] for r in sim)
         # 10 % as the issue asks for b-cast (the mean of 3 runs varies by 3 % in sim). For
         # iPkts the mean of 3 runs itself varies by 6.4 % (iPkt placement and topology), so a
         # 10 % band would fail by chance about one time in six; 15 % keeps it about 1 in 50.
-        # The test runs alone: with a loaded machine (three CPU hogs beside it) hello replies
-        # miss their window, fewer iPkts move and iPkt γ fell 19 % (docs/zenoh.md, "A machine
-        # too small"); the rows' late_replies count them.
         tolerance = 0.10 if scheme == "bcast" else 0.15
         assert abs(g_zen - g_sim) <= tolerance * g_sim, (scheme, g_zen, g_sim)
         # One row builder: the same keys, with the same meanings (docs/results.md); e.g.
@@ -152,10 +156,7 @@ def test_zenoh_agrees_with_sim_on_eta(tmp_path, marker):
     for scheme, x in (("bcast", 0), ("ipkt", 2)):
         zen = [r for r in _rows(tmp_path / "conv") if r["scheme"] == scheme]
         assert len(zen) == 5 and not any(r["censored"] for r in zen)
-        sim = [
-            run_one(RunSpec(20, scheme, x, r, 0, run_seed(0, 20, r), RunParams()))
-            for r in range(10)
-        ]
+        sim = [run_one(RunSpec.make(20, scheme, x, run=r)) for r in range(10)]
         # The mean of the zenoh runs' η lies within the range of 10 sim runs (a single run would
         # fall outside the range of 10 others 2 times in 11 by chance alone).
         etas = [r["eta"] for r in sim]

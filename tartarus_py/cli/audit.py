@@ -112,7 +112,7 @@ def render(scores: list[Any], checks: list[Any], cfg: Any) -> str:
 
 
 def write_csv(scores: list[Any], path: Path) -> None:
-    from tartarus_py.analysis.store import atomic
+    from tartarus_py.results.store import atomic
 
     terms = sorted({k for s in scores for k in s.terms})
     header = ["condition", "policy", "variant", "reward", "reward_sd", *terms]

@@ -187,7 +187,7 @@ def trace_hint(rows: list[dict[str, Any]], out: Path) -> str:
 def complete_only(rows: list[dict[str, Any]], out: Path) -> list[dict[str, Any]]:
     """The rows of runs that completed as planned, for summaries and claims; a line on stderr
     for the others (docs/results.md, `complete`), and one more if none did."""
-    from tartarus_py.analysis.store import complete_rows
+    from tartarus_py.results.store import complete_rows
 
     kept, broken = complete_rows(rows)
     if broken:

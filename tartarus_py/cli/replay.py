@@ -33,7 +33,7 @@ def add_parser(sub: Any) -> None:
 
 def traced_runs(out: Path) -> list[dict[str, Any]]:
     """Every row of a results folder's runs.jsonl, in order (whatever its experiment)."""
-    from tartarus_py.analysis.store import read_runs
+    from tartarus_py.results.store import read_runs
 
     runs = out / "runs.jsonl"
     if not runs.is_file():
@@ -53,7 +53,7 @@ def _label(k: int, row: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from tartarus_py.analysis.scenes import ReplayError, default_suffix, render
-    from tartarus_py.analysis.tracefile import TraceError, read_trace
+    from tartarus_py.results.tracefile import TraceError, read_trace
 
     cfg = from_values(ReplayConfig, config_values(args, _TABLE))
     out = Path(args.dir)

@@ -1,13 +1,17 @@
-"""A node's iteration clock, sans I/O (docs/architecture.md, "Time"): when its iterations and
-timers fall, in iterations of its run's clock. Both backends drive it, the sim backend as
-simpy timeouts, a zenoh node against its wall clock, so the schedule is one piece of code."""
+"""The clocks of a run, sans I/O (docs/architecture.md, "Time"), in iterations of its run's
+clock. `IterationClock`: when a node's iterations and timers fall; both backends drive it, the
+sim backend as simpy timeouts, a zenoh node against its wall clock, so the schedule is one
+piece of code. `RunClock`: the run's own time, its topology epochs and its cap, which a zenoh
+controller, its nodes and its record read."""
 
 from __future__ import annotations
 
 import heapq
+import math
+from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["IterationClock"]
+__all__ = ["IterationClock", "RunClock"]
 
 
 class IterationClock:
@@ -66,3 +70,35 @@ class IterationClock:
         if self._timers and self._timers[0][0] <= now:
             return heapq.heappop(self._timers)[2]
         return None
+
+
+@dataclass(frozen=True, slots=True)
+class RunClock:
+    """A run's epochs and cap: epoch e starts at e·R (R = `rewire_every` iterations), and a
+    node does `iterations` iterations of 1 ± `jitter` each after a start phase below 1."""
+
+    rewire_every: float
+    iterations: int
+    jitter: float
+
+    def epoch_at(self, now: float) -> int:
+        """The epoch `now` falls in (0 before the run starts)."""
+        return max(0, math.floor(now / self.rewire_every))
+
+    def start_of(self, epoch: int) -> float:
+        return epoch * self.rewire_every
+
+    def publish_next(self, now: float, made: int, ahead: int) -> bool:
+        """Whether epoch number `made` (the next one) is due by `now`, when epochs are
+        published `ahead` epochs before they start."""
+        return now >= (made - ahead) * self.rewire_every
+
+    def last_begun(self, now: float) -> bool:
+        """Every node has begun its last iteration, or will within one."""
+        return now > self.iterations - 1
+
+    @property
+    def limit(self) -> float:
+        """Past it every node that kept its schedule is done: its slowest schedule (every
+        iteration 1 + jitter) and 3 iterations of slack; a run still going is stalled."""
+        return self.iterations * (1.0 + self.jitter) + 3.0

@@ -16,6 +16,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 
 from tartarus_py.core.bounds import json_problem
+from tartarus_py.core.clock import RunClock
 from tartarus_py.core.node import NodeLogic
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.topology import Topology
@@ -41,6 +42,11 @@ class Plan:
     period: float  # zenoh: wall-clock seconds per iteration
     stop_solved: int | None = None  # quiesce once this many nodes are solved (None: to the cap)
     label: str = "run"  # the stem of the run's id (letters, digits, '-')
+
+    @property
+    def clock(self) -> RunClock:
+        """The run's epochs and cap (core/clock.py)."""
+        return RunClock(self.rewire_every, self.iterations, self.jitter)
 
 
 def build_topology(plan: Plan, seeds: RunSeeds) -> Topology:

@@ -5,7 +5,7 @@ a backend when a node's solved state changes, a robot's trainer after every cont
 keeps plain column lists; `part()` gives them as a `TracePart`. A zenoh node sends its part
 inside its final report (compressed, `pack`/`unpack`: msgpack against this schema, never a
 pickle); the controller adds the topology epochs and solved events it saw, and the trace file
-is written from the merged parts (analysis/tracefile.py).
+is written from the merged parts (tartarus_py/results/tracefile.py).
 """
 
 from __future__ import annotations

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.analysis.store import REQUIRED, atomic, inside, one_per_run, read_runs
 from tartarus_py.config import (
     ENVIRONMENT,
     ConfigError,
@@ -28,6 +27,7 @@ from tartarus_py.config import (
 )
 from tartarus_py.experiments.orgate.runs import SHAPE_ONLY, plan, row_key
 from tartarus_py.experiments.sweep import locked, open_results
+from tartarus_py.results.store import REQUIRED, atomic, inside, one_per_run, read_runs
 
 __all__ = ["Merged", "merge"]
 

@@ -24,7 +24,9 @@ from typing import Any
 
 import tomli_w
 
-from tartarus_py.analysis.store import (
+from tartarus_py.config import ENVIRONMENT, ConfigError, ZenohSettings
+from tartarus_py.experiments.workers import run_all
+from tartarus_py.results.store import (
     RunWriter,
     atomic,
     inside,
@@ -32,8 +34,6 @@ from tartarus_py.analysis.store import (
     open_append,
     read_runs,
 )
-from tartarus_py.config import ENVIRONMENT, ConfigError, ZenohSettings
-from tartarus_py.experiments.workers import run_all
 
 __all__ = ["Results", "execute", "locked", "open_results", "save_trace", "zenoh_runs"]
 
@@ -49,7 +49,7 @@ def save_trace(path: Path, record: Any, row: dict[str, Any], meta: dict[str, Any
     """Write a run's trace (--trace) beside its results; returns its path relative to the
     results folder, for the row's `trace` field (docs/traces.md)."""
     from tartarus_py._version import __version__
-    from tartarus_py.analysis.tracefile import write_trace
+    from tartarus_py.results.tracefile import write_trace
 
     head = {
         **meta,

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from tartarus_py.analysis.store import atomic
+from tartarus_py.results.store import atomic
 from tartarus_py.core.errors import UserError
 from tartarus_py.core.trace import (
     FLOAT_COLUMNS,

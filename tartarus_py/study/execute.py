@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tartarus_py.analysis.store import LEARN_REQUIRED, REQUIRED, RunWriter, complete_rows
 from tartarus_py.config import (
     ZENOH_FIELDS,
     LearnConfig,
@@ -32,6 +31,7 @@ from tartarus_py.experiments.robots.experiment import row_key as learn_row_key
 from tartarus_py.experiments.robots.runs import plan_learn, probe_learn, read_events, run_learn
 from tartarus_py.experiments.sweep import Results, locked, open_results
 from tartarus_py.experiments.workers import run_all
+from tartarus_py.results.store import LEARN_REQUIRED, REQUIRED, RunWriter, complete_rows
 from tartarus_py.study.protocol import Condition, check_condition
 
 __all__ = ["Unit", "prepare", "run_units"]

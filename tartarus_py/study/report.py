@@ -12,7 +12,7 @@ from pathlib import Path
 from statistics import fmean
 from typing import Any
 
-from tartarus_py.analysis.store import atomic
+from tartarus_py.results.store import atomic
 from tartarus_py.study.claims import COLUMNS, ClaimRow
 from tartarus_py.study.figures import write_figures
 from tartarus_py.study.paper import side_by_side

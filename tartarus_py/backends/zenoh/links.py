@@ -15,7 +15,6 @@ was sent in.
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -24,6 +23,7 @@ import zenoh
 
 from tartarus_py.backends.zenoh.control import AHEAD, Share
 from tartarus_py.backends.zenoh.keys import Keys
+from tartarus_py.core.clock import RunClock
 from tartarus_py.core.replay import ReplayWindow
 
 __all__ = ["KEEP_EPOCHS", "Links"]
@@ -57,10 +57,10 @@ class Links:
         for old in sorted(self.adj)[:-KEEP_EPOCHS]:
             del self.adj[old], self.sorted_adj[old]
 
-    def epoch(self, now: float | None, rewire_every: float) -> int:
+    def epoch(self, now: float | None, clock: RunClock) -> int:
         """The epoch to send in: the current one by the clock (`now` in iterations; None
         before go), or the newest known before it."""
-        e = math.floor(now / rewire_every) if now is not None else 0
+        e = clock.epoch_at(now) if now is not None else 0
         if e in self.adj:
             return e
         known = [k for k in self.adj if k <= e]

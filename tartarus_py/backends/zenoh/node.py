@@ -21,7 +21,6 @@ while the router is in reach ends the node.
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections import Counter
 from pathlib import Path
@@ -30,7 +29,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import zenoh
 
-from tartarus_py.analysis.store import open_append
 from tartarus_py.backends.zenoh.accounts import account_id
 from tartarus_py.backends.zenoh.control import (
     Channels,
@@ -57,6 +55,7 @@ from tartarus_py.core.node import Logged, StartsLate, Traced, ipkt_host
 from tartarus_py.core.record import NodeReport
 from tartarus_py.core.seeds import RunSeeds
 from tartarus_py.core.trace import Recorder
+from tartarus_py.results.store import open_append
 
 if TYPE_CHECKING:
     from tartarus_py.backends.zenoh.process import NodeArgs
@@ -156,7 +155,7 @@ class NodeDriver:
         if not 0 <= self.me < plan.nodes:
             raise ZenohError(f"node id {self.me} is not in run {run} (0..{plan.nodes - 1})")
         self.plan = plan
-        self.plan_every = plan.rewire_every
+        self.run_clock = plan.clock  # its epochs (core/clock.py)
         seeds = RunSeeds(plan.run_seed, plan.nodes)
         try:
             self.node = self.experiment.build_node(self.me, seeds, a.local)
@@ -316,7 +315,7 @@ class NodeDriver:
         # their publications (the router went away, say) and asks the controller for them.
         # A late publication (a busy controller) is not worth a blocking query: until it
         # comes the node sends in the newest epoch it knows, as do its neighbours.
-        clock_epoch = math.floor(now / self.plan.rewire_every)
+        clock_epoch = self.run_clock.epoch_at(now)
         if clock_epoch > max(self.links_.adj) + 1 and time.monotonic() > self.topo_query_at:
             self.topo_query_at = time.monotonic() + 2.0
             self._query_topology(0.5)
@@ -381,7 +380,7 @@ class NodeDriver:
 
     def _epoch(self) -> int:
         """The epoch to send in: the current one by the clock, or the newest known before it."""
-        return self.links_.epoch(self.now() if self.t0 is not None else None, self.plan_every)
+        return self.links_.epoch(self.now() if self.t0 is not None else None, self.run_clock)
 
     def _publish_status(self, testing: bool = False) -> None:
         """The node's status when it changes, and every STATUS_EVERY_S: before go it says the

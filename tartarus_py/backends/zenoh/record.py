@@ -10,13 +10,13 @@ listed as `lost` in the trace: the rest of the run's trace is kept.
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from collections.abc import Mapping
 from typing import Any
 
 import msgspec
 
+from tartarus_py.core.clock import RunClock
 from tartarus_py.core.record import NodeReport, RunRecord, solved_curve
 from tartarus_py.core.trace import Recorder, RunTrace, merge, out_of_range, unpack
 
@@ -28,9 +28,9 @@ _OWN = ("send_src", "recv_node", "hop_src", "pose_node", "puck_node")
 def run_record(run: Any, end_t: float, launch_s: float, wall_s: float) -> RunRecord:
     """The record of `run` (a ZenohRun that ended at iteration `end_t`)."""
     kinds = run.experiment.wire.kinds
-    every = run.plan.rewire_every
+    clock = run.plan.clock
     trace = (
-        run_trace(run.n, kinds, run.reports, run.epochs, run.events, every, end_t, run.rejected)
+        run_trace(run.n, kinds, run.reports, run.epochs, run.events, clock, end_t, run.rejected)
         if run.record
         else None
     )  # first: a part it refuses is counted in `rejected`
@@ -42,7 +42,7 @@ def run_record(run: Any, end_t: float, launch_s: float, wall_s: float) -> RunRec
         curve=solved_curve(run.events, run.n),
         end_time=end_t,
         # The epochs the run's clock reached (more were published ahead of it).
-        epochs=min(len(run.epochs) - 1, math.floor(end_t / every)),
+        epochs=min(len(run.epochs) - 1, clock.epoch_at(end_t)),
         solved_final=sum(1 for st in run.state.values() if st.solved),
         rejected=dict(run.rejected),
         dead_nodes=sorted(run.dead),
@@ -70,7 +70,7 @@ def run_trace(
     reports: Mapping[int, NodeReport],
     epochs: Mapping[int, Any],
     events: list[tuple[float, int, bool]],
-    rewire_every: float,
+    clock: RunClock,
     end_t: float,
     rejected: Counter[str],
 ) -> RunTrace:
@@ -82,9 +82,9 @@ def run_trace(
         if solved[node] != s:
             solved[node] = s
             mine.solved(t, node, s)
-    last = min(len(epochs) - 1, math.floor(end_t / rewire_every))
+    last = min(len(epochs) - 1, clock.epoch_at(end_t))
     for e in range(last + 1):
-        mine.epoch(e * rewire_every, [tuple(a) for a in epochs[e].adj])
+        mine.epoch(clock.start_of(e), [tuple(a) for a in epochs[e].adj])
     parts, lost = [mine.part()], []
     for i in range(n):
         rep = reports.get(i)

@@ -19,12 +19,12 @@ from typing import Any
 import msgspec
 import zenoh
 
-from tartarus_py.analysis.store import atomic
 from tartarus_py.backends.zenoh.control import Report
 from tartarus_py.core.codec import MAX_FRAME
 from tartarus_py.core.experiment import result_problem
 from tartarus_py.core.record import NodeReport, node_report
 from tartarus_py.core.trace import pack
+from tartarus_py.results.store import atomic
 
 __all__ = ["CONFLICT", "ReportBook", "send_report", "with_trace"]
 

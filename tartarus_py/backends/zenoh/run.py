@@ -307,7 +307,7 @@ class ZenohRun:
             self.slots.close()  # a node that joined after go would never be told to start
         self._put(self.ctl_pub, Go(t0=self.t0, period=p.period))
         self.beat_at = time.monotonic()
-        limit = p.iterations * (1.0 + p.jitter) + 3.0  # past it, a run is over or stalled
+        clock = p.clock  # epochs and the cap, on the run's clock (core/clock.py)
         stall = max(STALL_S, 20 * p.period)
         at_go = time.monotonic()
         self.progress.update({i: (0, False, at_go) for i in range(self.n)})
@@ -315,9 +315,9 @@ class ZenohRun:
             now = self._now()
             # Epoch e starts at e·R; publish e+AHEAD when e starts, so that a node whose queue
             # lags still subscribes to its new neighbours before they send to it.
-            while now >= (len(self.epochs) - AHEAD) * p.rewire_every:
+            while clock.publish_next(now, len(self.epochs), AHEAD):
                 self._publish_epoch(self._add_epoch())
-            if now > p.iterations - 1 and not self.slots.over:
+            if clock.last_begun(now) and not self.slots.over:
                 with self.lock:
                     self.slots.over = True  # a node back now would run at most an iteration
             self._pump(0.01)
@@ -331,7 +331,7 @@ class ZenohRun:
             waiting = [i for i in live if not (i in self.state and self.state[i].done)]
             if not waiting:
                 break
-            if now > limit:  # past the cap: wait only for nodes still getting on
+            if now > clock.limit:  # past the cap: wait only for nodes still getting on
                 at = time.monotonic()
                 if all(
                     not self.progress[i][1] and at - self.progress[i][2] > stall for i in waiting

@@ -46,8 +46,7 @@ _decoder = msgspec.json.Decoder(Snapshot)
 
 def snapshot(run: Any, now: float, phase: str) -> bytes:
     """The snapshot of `run` (a ZenohRun) at iteration `now`, encoded."""
-    every = run.plan.rewire_every
-    epoch = min(max(0, int(now // every)), len(run.epochs) - 1) if run.epochs else 0
+    epoch = min(run.plan.clock.epoch_at(now), len(run.epochs) - 1) if run.epochs else 0
     state = run.state
     return msgspec.json.encode(
         Snapshot(

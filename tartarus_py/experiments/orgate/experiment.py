@@ -18,8 +18,6 @@ import numpy as np
 
 from tartarus_py.agents.es import OnlineES
 from tartarus_py.agents.social import Learner
-from tartarus_py.analysis.metrics import needed
-from tartarus_py.analysis.stats import variant
 from tartarus_py.config import AXES, SCHEMES, RunParams
 from tartarus_py.core import plugins
 from tartarus_py.core.seeds import RunSeeds
@@ -29,6 +27,8 @@ from tartarus_py.experiments.base import SpecExperiment, make_plan, policy_progr
 from tartarus_py.experiments.orgate.nodes import BroadcastNode, Controller, IPMNode, OrGateResult
 from tartarus_py.ipm.host import IPktHost, max_hops
 from tartarus_py.ipm.messages import MESSAGES
+from tartarus_py.results.metrics import needed
+from tartarus_py.results.variants import variant
 from tartarus_py.scenarios.orgate import OrGate
 
 __all__ = ["OrGateSharing", "RunSpec", "ipkt_hosts"]

@@ -14,7 +14,7 @@ def write_outputs(rows: list[dict[str, Any]], out: Path) -> list[dict[str, Any]]
     """summary.csv and the figure of a sweep's rows; returns the summary."""
     from tartarus_py.analysis.plots import draw_figure
     from tartarus_py.analysis.stats import summarize
-    from tartarus_py.analysis.store import atomic
+    from tartarus_py.results.store import atomic
 
     summary = summarize(rows)
     with atomic(out / "summary.csv") as tmp, open(tmp, "w", newline="") as fh:

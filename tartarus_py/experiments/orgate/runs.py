@@ -13,9 +13,6 @@ from typing import Any
 
 import numpy as np
 
-from tartarus_py.analysis.metrics import convergence, lineage
-from tartarus_py.analysis.stats import variant
-from tartarus_py.analysis.store import REQUIRED
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.config import (
     AXES,
@@ -40,6 +37,9 @@ from tartarus_py.experiments.sweep import (
     save_trace,
     zenoh_runs,
 )
+from tartarus_py.results.metrics import convergence, lineage
+from tartarus_py.results.store import REQUIRED
+from tartarus_py.results.variants import variant
 
 __all__ = [
     "LINEAGE_KEYS",
@@ -97,7 +97,7 @@ def orgate_row(spec: RunSpec, record: RunRecord) -> dict[str, Any]:
 
 
 def lineage_measures(record: RunRecord, share: float, t_first: float | None) -> dict[str, Any]:
-    """Convergence through sharing from the nodes' lineage logs (analysis/metrics.py); every
+    """Convergence through sharing from the nodes' lineage logs (results/metrics.py); every
     value None if no node kept one (a learner without `lineage`, docs/extending.md)."""
     logs = {i: r.result["lineage"] for i, r in record.reports.items() if "lineage" in r.result}
     if not logs:

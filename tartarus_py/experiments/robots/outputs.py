@@ -21,7 +21,7 @@ def write_learn_outputs(
     (the testing phase's table and the claims); `figures` gets the figures' names (an NXT
     body has no arena path, so no trajectory)."""
     from tartarus_py.analysis.immune import check_learning_claims, measures_table
-    from tartarus_py.analysis.store import atomic
+    from tartarus_py.results.store import atomic
 
     table = measures_table(rows)
     with atomic(out / "summary.csv") as tmp, open(tmp, "w", newline="") as fh:

@@ -18,7 +18,6 @@ from pathlib import Path
 from statistics import fmean
 from typing import Any
 
-from tartarus_py.analysis.store import LEARN_REQUIRED, read_runs
 from tartarus_py.backends.sim import SimBackend
 from tartarus_py.config import BODIES, ZENOH_FIELDS, LearnConfig, learn_to_toml_mapping
 from tartarus_py.config.executor import parse_executor
@@ -42,6 +41,7 @@ from tartarus_py.experiments.sweep import (
     save_trace,
     zenoh_runs,
 )
+from tartarus_py.results.store import LEARN_REQUIRED, read_runs
 from tartarus_py.scenarios.arena import ArenaConfig
 
 __all__ = [
