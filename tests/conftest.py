@@ -57,6 +57,7 @@ def pytest_configure(config):
 # Not tests that share a module fixture (test_learn's): split across workers, each builds it.
 LONG_FIRST = (
     "test_zenoh_agrees_with_sim_on_eta",
+    "test_zenoh_agrees_with_sim_on_gamma",
     "test_zenoh_robot_swarms_agree_with_sim_robot_swarms",
     "test_in_the_learning_world_the_papers_behaviour_scores_highest_everywhere",
     "test_a_worker_killed_mid_sweep_loses_no_run_and_writes_none_twice",

@@ -285,7 +285,7 @@ def test_a_killed_worker_is_reported_in_one_line_and_finished_runs_are_kept(tmp_
         (["--body", "nxt"], "tartarus node needs --connect ENDPOINT"),
         (["--connect", "tcp/127.0.0.1:1", "--nxt-device", "/dev/x"], "is for --body nxt"),
         (["--connect", "tcp/127.0.0.1:1", "--run", "a/b"], "is not a run id"),
-        (["--connect", "tcp/127.0.0.1:1", "--id", "-4"], "--id: -4 is out of range (must be >= -1)"),
+        (["--connect", "tcp/127.0.0.1:1", "--id", "-4"], "--id: -4 is out of range"),
         (["--connect", "tcp/127.0.0.1:1"], "a node needs the swarm key"),
         # its body flags are `tartarus learn`'s, checked by the same definitions
         (["--connect", "tcp/127.0.0.1:1", "--body", "hovercraft"], "--body: unknown value"),

@@ -72,6 +72,8 @@ class SharingParams:
     jitter: float = param(
         0.1, "an iteration lasts 1 +/- jitter (uniform, drawn per iteration)", lo=0, hi=0.99
     )
+    # 0.1 iterations = 10 ms at the zenoh default period: a reply crosses two processes and
+    # the router, and a busy machine misses that window (docs/zenoh.md, "A machine too small").
     hello_timeout: float = param(
         0.1, "how long an iPkt host waits for hello replies, in iterations", lo=0, lo_open=True
     )

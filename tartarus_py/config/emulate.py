@@ -56,8 +56,6 @@ class RunParams(SharingParams):
     solved_share: float = param(
         0.9, "share of nodes that must hold a solution for t90", lo=0, hi=1, lo_open=True
     )
-    # 0.1 iterations = 10 ms at the zenoh default period: a reply crosses two processes and
-    # the router, and a narrow window loses replies there (docs/interpretations.md).
     p_social: float = param(
         0.3, "bcast: probability of a social step (challenger from the inbox)", lo=0, hi=1
     )

@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 
-from tartarus_py.results.store import atomic
 from tartarus_py.core.errors import UserError
 from tartarus_py.core.trace import (
     FLOAT_COLUMNS,
@@ -27,6 +26,7 @@ from tartarus_py.core.trace import (
     RunTrace,
     out_of_range,
 )
+from tartarus_py.results.store import atomic
 
 __all__ = ["TraceError", "TraceFile", "read_trace", "write_trace"]
 

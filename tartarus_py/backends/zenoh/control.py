@@ -151,7 +151,7 @@ class Spec(msgspec.Struct, frozen=True, tag="spec", forbid_unknown_fields=True):
     """The controller's wall clock (time.time()) when it answered: a joining node measures
     its skew against it (join.py)."""
     trace: bool = False
-    """Record a trace and send it in the report (--trace; tracing.py)."""
+    """Record a trace and send it in the report (--trace; core/trace.py, reports.py)."""
 
 
 class Join(msgspec.Struct, frozen=True, tag="join", forbid_unknown_fields=True):

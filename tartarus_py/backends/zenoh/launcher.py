@@ -9,7 +9,8 @@ backend imports no experiment: it is handed the experiment object and `resolve`,
 node processes turn the spec's experiment name back into an experiment with.
 
 Its own router binds identities (docs/zenoh.md, "The router's rules"): every node process it
-starts logs in as its own account (`node-<i>`, a password derived from a master it makes up
+starts logs in as its own account (`<node-user>-<i>`, or `<node-user>-<first>..<last>` for a
+process of `--nodes-per-process` nodes; a password derived from a master it makes up
 or is given), and a deny-by-default ACL lets node i put only on its own keys. The launcher's
 controller is the router itself, which the rules do not constrain. Nodes from elsewhere
 (--join) log in as their own accounts too when --node-password is given; without it the ACL
@@ -290,5 +291,5 @@ class ZenohLauncher:
         record: bool = False,
     ) -> RunRecord:
         """Run `experiment`: node i started here gets `local(i)` (its body, say); with
-        `record` the record holds the run's trace (tracing.py)."""
+        `record` the record holds the run's trace (record.py `run_trace`, reports.py)."""
         return ZenohRun(self, experiment, local, record).execute()

@@ -88,7 +88,7 @@ class RunSpec:
 
     @property
     def variant(self) -> tuple[str, ...]:
-        """The sweep axes' values this run depends on (analysis/stats.py `variant`)."""
+        """The sweep axes' values this run depends on (results/variants.py `variant`)."""
         return variant({"scheme": self.scheme, **{a: getattr(self.params, a) for a in AXES}})
 
 

@@ -3,7 +3,8 @@
 `local` settings (`tartarus_py.core.experiment.Experiment.build_node`): `body` 'sim' (an arena
 of its own; the default), 'nxt' (a brick over nxt-python at `device`, found over USB or
 Bluetooth when empty, its sensors on the ports `sensors` names) or a body plugin's name
-(core/plugins.py), and `time_scale` (arena seconds per wall-clock second). A simulated
+(core/plugins.py), `time_scale` (arena seconds per wall-clock second) and, for 'nxt',
+`speed` (a wheel's degrees per second at the power cap, --nxt-speed). A simulated
 body runs as fast as the machine allows unless a time scale is given; an NXT's control period
 is the arena's step divided by the time scale (an emulated brick runs faster than real time).
 """

@@ -49,7 +49,8 @@ __all__ = [
     "row_key",
 ]
 
-# Learner parameters handed to the learners, by the names config/learn.py defines them under.
+# Learner parameters handed to the learners, by LearnParams' field names (config/learn.py and
+# its base, config/common.py).
 LEARNER_KEYS = (
     "tau",
     "recovery",
