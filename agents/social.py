@@ -16,13 +16,13 @@ from __future__ import annotations
 import hashlib
 from collections import deque
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from tartarus_py.agents.es import OnlineES
 
-__all__ = ["Learner", "Lineage", "fingerprint"]
+__all__ = ["KeepsLineage", "Learner", "Lineage", "fingerprint"]
 
 Evaluate = Callable[[np.ndarray], tuple[float, bool]]  # weights -> (fitness, solves the task)
 
@@ -68,6 +68,14 @@ class Lineage:
             self.log.append(record)
         else:
             self.dropped += 1
+
+
+@runtime_checkable
+class KeepsLineage(Protocol):
+    """A learner that logs where its solutions came from (`Learner` does; a learner plugin may
+    not): the OR-gate nodes report its log for the lineage measures."""
+
+    lineage: Lineage
 
 
 class Learner:

@@ -243,8 +243,7 @@ def binds_ids(launcher: Any) -> bool:
     """Whether a launcher's run binds a join's id to the account that asks: its own router
     with node accounts, or another router under an ACL with node accounts."""
     z = launcher.z
-    own = bool(getattr(launcher, "accounts", False))
-    return own or bool(z.connect and z.acl == "on" and z.node_password)
+    return bool(launcher.accounts) or bool(z.connect and z.acl == "on" and z.node_password)
 
 
 def serve_join(

@@ -105,6 +105,8 @@ class ZenohLauncher:
         self.key = swarm_key(z)
         self.pool: HostPool | None = None
         self.pool_lock = threading.Lock()
+        self.accounts = False  # its own router holds node accounts (set when it is opened)
+        self._host_sub: Any = None  # host agents' offers, with --hosts
 
     def __enter__(self) -> ZenohLauncher:
         if "forkserver" in mp.get_all_start_methods():
@@ -246,7 +248,7 @@ class ZenohLauncher:
         """The zenoh user and password node `node`'s process logs in with (with `last`: the
         process hosting nodes node..last)."""
         z = self.z
-        if getattr(self, "accounts", False) or (z.connect and z.node_password and z.acl == "on"):
+        if self.accounts or (z.connect and z.node_password and z.acl == "on"):
             account = pack_account(z, node, node if last is None else last)
             return account, node_password(z.node_password, account)
         user = z.node_user or z.user
@@ -266,7 +268,7 @@ class ZenohLauncher:
         if self.page is not None:
             self.page.close()
             self.page = None
-        if getattr(self, "_host_sub", None) is not None:
+        if self._host_sub is not None:
             try:
                 self._host_sub.undeclare()
                 with self.pool_lock:

@@ -126,7 +126,7 @@ class ZenohRun:
         self.ahead = 2 * AHEAD * plan.rewire_every + 5.0 / plan.period  # skew: status-time
         self.book = ReportBook(experiment, self.rejected)
         self.reports, self.invalid = self.book.reports, self.book.invalid
-        self.stopping = False
+        self.stopping, self.ctl_pub = False, None  # its control publisher, once declared
         self.t0: float | None = None
         self.watch_at, self.phase = 0.0, "starting"
 
@@ -235,7 +235,7 @@ class ZenohRun:
             self._cleanup()
 
     def _start_nodes(self) -> None:
-        if self.n > self.l.nodes and getattr(self.l, "accounts", False):
+        if self.n > self.l.nodes and self.l.accounts:
             raise ZenohError(f"run of {self.n} nodes on a launcher made for {self.l.nodes}")
         z, node_z = self.l.z, without_secrets(self.l.z)
         self.placed = self.l.place(self.run_id, self.n - self.join)
@@ -341,7 +341,7 @@ class ZenohRun:
 
     def _pump(self, timeout: float) -> None:
         at = time.monotonic()
-        if at - self.beat_at >= BEAT_S and hasattr(self, "ctl_pub"):
+        if at - self.beat_at >= BEAT_S and self.ctl_pub is not None:
             self.beat_at = at
             self._put(self.ctl_pub, Beat())
         if at - self.watch_at >= WATCH_S:
@@ -418,7 +418,7 @@ class ZenohRun:
     def _cleanup(self) -> None:
         self.stopping = True
         try:
-            if hasattr(self, "ctl_pub"):
+            if self.ctl_pub is not None:
                 self.ctl_pub.put(self._seal(Stop()))
         except Exception:  # noqa: BLE001 - the session may already be gone
             pass

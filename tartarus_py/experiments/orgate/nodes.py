@@ -16,6 +16,7 @@ from typing import Annotated, Any, ClassVar, Literal
 import msgspec
 import numpy as np
 
+from tartarus_py.agents.social import KeepsLineage
 from tartarus_py.core.actions import Action, Broadcast
 from tartarus_py.core.node import NodeBase
 from tartarus_py.ipm.host import IPktHost, answer_hello
@@ -52,6 +53,7 @@ class _Node(NodeBase):
     def __init__(self, node_id: int, learner: Any) -> None:
         super().__init__(node_id)
         self.learner = learner
+        self.lineage = learner.lineage if isinstance(learner, KeepsLineage) else None
 
     @property
     def solved(self) -> bool:
@@ -62,7 +64,7 @@ class _Node(NodeBase):
 
     def result(self) -> dict[str, Any]:
         """Where its solutions came from, for the results row's lineage measures."""
-        lineage = getattr(self.learner, "lineage", None)
+        lineage = self.lineage
         if lineage is None:
             return {}
         return {"lineage": lineage.log, "lineage_dropped": lineage.dropped}
@@ -70,9 +72,8 @@ class _Node(NodeBase):
     def learn(self, now: float) -> None:
         """One evaluation, ending at `now`; its change of solution is logged at that time."""
         self.learner.step()
-        lineage = getattr(self.learner, "lineage", None)
-        if lineage is not None:
-            lineage.stamp(now, self.learner.es)
+        if self.lineage is not None:
+            self.lineage.stamp(now, self.learner.es)
 
     def on_message(self, now: float, src: int, msg: Any) -> list[Action]:
         actions = answer_hello(src, msg)
