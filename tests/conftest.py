@@ -52,8 +52,8 @@ def pytest_configure(config):
     settings.load_profile("ci" if config.getoption("--full") else "dev")
 
 
-# The longest tests of the full tier (40-120 s each here), started first after the serial
-# ones: the run's end is otherwise the worker that drew a long test last (a minute or two).
+# The longest tests of the full tier (40-120 s each here), started first: with two workers
+# the run's end is otherwise the one of them that drew a long test last (a minute or two).
 # Not tests that share a module fixture (test_learn's): split across workers, each builds it.
 LONG_FIRST = (
     "test_zenoh_agrees_with_sim_on_eta",
@@ -67,13 +67,7 @@ LONG_FIRST = (
 def pytest_collection_modifyitems(config, items):
     # An explicit -m or --full chooses for itself; otherwise the slow tier is left out.
     if config.getoption("--full") or config.getoption("-m"):
-        # Serial tests first, then the long ones (a stable sort: else as found). A serial test
-        # waits for the tests under way on the other workers and holds back new ones; at the
-        # start only serial tests are under way, so none waits out a long test's end.
-        def first(i: pytest.Item) -> tuple[bool, bool]:
-            return i.get_closest_marker("serial") is None, i.originalname not in LONG_FIRST
-
-        items.sort(key=first)
+        items.sort(key=lambda i: i.originalname not in LONG_FIRST)  # stable: else as found
         return
     keep = [i for i in items if i.get_closest_marker("slow") is None]
     dropped = [i for i in items if i.get_closest_marker("slow") is not None]
