@@ -49,7 +49,7 @@ def build_row(
         k: {"sends": 0, "receives": 0, "bytes_sent": 0, "bytes_received": 0} for k in record.kinds
     }
     rejected = Counter(record.rejected)
-    evaluations = migrations = hellos = undeliverable = 0
+    evaluations = migrations = hellos = late = undeliverable = 0
     cpu = record.cpu_s
     for rep in record.reports.values():
         for k, (s, r, bs, br) in rep.by_kind.items():
@@ -63,6 +63,7 @@ def build_row(
         evaluations += rep.evaluations
         migrations += rep.migrations
         hellos += rep.hello_rounds
+        late += rep.late_replies
         undeliverable += rep.undeliverable
         cpu += rep.cpu_s
     sends = sum(v["sends"] for v in by_kind.values())
@@ -89,7 +90,7 @@ def build_row(
         "epochs": record.epochs,
         "migrations": migrations,
         "hello_rounds": hellos,
-        "late_replies": sum(r.late_replies for r in record.reports.values()),
+        "late_replies": late,
         "undeliverable": undeliverable,
         "rejected": dict(sorted(rejected.items())),
         "solved_final": record.solved_final,
