@@ -127,6 +127,7 @@ def _run(env, loc, users, master, out, *extra):
     )  # fmt: skip
 
 
+@pytest.mark.serial  # the run must be complete: beside other tests it fell 8-10 iterations behind
 def test_a_compromised_node_cannot_crash_falsify_or_stall_a_run(tmp_path, marker):
     _, env = marker
     env = {**env, "TARTARUS_SWARM_KEY": KEY}

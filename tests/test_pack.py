@@ -89,7 +89,10 @@ def test_a_packed_process_cannot_put_on_the_keys_of_ids_it_does_not_host(tmp_pat
 def test_a_packed_swarm_agrees_with_sim_and_each_node_keeps_its_own_accounts(tmp_path, marker):
     _, env = marker
     cap = ["--nodes", "20", "--runs", "3", "--ipkts", "2", "--until", "cap", "--iterations", "40"]
-    rc, err = _emulate(env, tmp_path / "o", *cap, "--nodes-per-process", "7")
+    # The hello window test_zenoh's γ agreement gives both backends, for its reasons: at the
+    # default 10 ms a busy CI machine made replies late and iPkt γ 18 % low.
+    window = ["--hello-timeout", "0.3"]
+    rc, err = _emulate(env, tmp_path / "o", *cap, *window, "--nodes-per-process", "7")
     assert rc == 0, err
     rows = _rows(tmp_path / "o")
     for scheme, x in (("bcast", 0), ("ipkt", 2)):
@@ -97,8 +100,11 @@ def test_a_packed_swarm_agrees_with_sim_and_each_node_keeps_its_own_accounts(tmp
         assert len(zen) == 3 and all(r["processes"] == 3 for r in zen)  # 7 + 7 + 6
         assert all(r["complete"] and r["sends"] == r["receives"] for r in zen)
         assert all(r["evaluations"] == 20 * 40 and r["reports_missing"] == [] for r in zen)
-        p = RunParams(until="cap", iterations=40)
+        p = RunParams(until="cap", iterations=40, hello_timeout=0.3)
         sim = [run_one(RunSpec.make(20, scheme, x, run=r, params=p)) for r in range(10)]
+        replies = sum(r["by_kind"].get("hello-reply", {}).get("receives", 0) for r in zen)
+        late = sum(r["late_replies"] for r in zen)
+        assert late <= 0.05 * max(1, replies), f"{late} of {replies} replies late: too loaded"
         g_zen, g_sim = fmean(r["gamma"] for r in zen), fmean(r["gamma"] for r in sim)
         tolerance = 0.10 if scheme == "bcast" else 0.15  # as test_zenoh's, for its reasons
         assert abs(g_zen - g_sim) <= tolerance * g_sim, (scheme, g_zen, g_sim)
