@@ -12,6 +12,7 @@ the contract as Gymnasium's `check_env` checks an environment's.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
@@ -160,7 +161,9 @@ def _reading(r: Any, where: str) -> Reading:
     return r
 
 
-def check_body(body: Body, steps: int = 20, seed: int = 0, *, seeded: bool = True) -> None:
+def check_body(
+    body: Body, steps: int = 20, seed: int = 0, *, seeded: bool = True, hold: float = 0.25
+) -> None:
     """Check that `body` keeps the contract; raises AssertionError saying what it broke.
 
     Every implementation (the arena, an NXT over nxt-python, a plugin) must pass it: readings
@@ -168,7 +171,8 @@ def check_body(body: Body, steps: int = 20, seed: int = 0, *, seeded: bool = Tru
     [-1, 1], NaN or not numbers refused; `stop()` (twice) leaves the wheels still; the body a
     context manager that returns itself and lets an exception through. With `seeded` (a
     simulated body; a real robot cannot be put back) the same seed gives the same first
-    reading.
+    reading. The full command is held `hold` seconds before `stop()`, as a robot waiting for
+    its swarm holds it: the reading after the stop must not count the wheels' turning before it.
     """
     first = _reading(body.reset(seed), "reset()")
     if seeded:
@@ -192,6 +196,7 @@ def check_body(body: Body, steps: int = 20, seed: int = 0, *, seeded: bool = Tru
     else:
         raise AssertionError("step('fast', 0) was accepted: commands are numbers")
     _reading(body.step(1.0, 1.0), "step(1, 1)")
+    time.sleep(hold)
     assert body.stop() is None, "stop() returns nothing"
     body.stop()  # twice: stopping a stopped robot is no error
     still = _reading(body.step(0.0, 0.0), "step(0, 0) after stop()")

@@ -235,6 +235,10 @@ class NxtBody:
                 # the brick has processed them, so "stopped" means stopped.
                 if not self._silent:
                     self.brick.keep_alive()
+                    # Speeds are measured from here: the next reading says how the wheels
+                    # turned since they were stopped, not how they turned before.
+                    self._tacho = self._tachos()
+                    self._last = time.monotonic()
                 self._unstopped = False
             except Exception:  # noqa: BLE001 - BrickError or the transport's own
                 # Said once while it lasts: the watchdog tries again every 50 ms meanwhile.
