@@ -92,13 +92,43 @@ def test_the_api_sweeps_in_a_script_without_a_main_guard_from_stdin_and_from_c(t
     for argv, stdin in (
         ([str(tmp_path / "plain.py")], None),
         (["-"], _SWEEP),
-        (["-c", _SWEEP], None),  # no __file__, as in a Jupyter kernel
+        (["-c", _SWEEP], None),  # no __file__
     ):
         out = subprocess.run(
             [sys.executable, *argv], input=stdin, capture_output=True, text=True, timeout=120
         )
         assert out.returncode == 0 and out.stdout.split() == [rows], (argv, out.stderr)
         assert "Traceback" not in out.stderr, out.stderr
+
+
+@pytest.mark.slow
+def test_the_api_sweeps_in_a_jupyter_kernel(tmp_path):
+    # A real IPython kernel (ipykernel, driven by jupyter_client as a notebook drives it),
+    # on unix sockets in tmp_path; its process is killed and joined before the test ends.
+    from jupyter_client.manager import KernelManager
+
+    km = KernelManager(kernel_name="python3", transport="ipc", ip=str(tmp_path / "kernel"))
+    km.start_kernel(cwd=str(tmp_path))
+    kc = km.client()
+    try:
+        kc.start_channels()
+        kc.wait_for_ready(timeout=60)
+        out: list[str] = []
+
+        def seen(msg):
+            kind, content = msg["msg_type"], msg["content"]
+            if kind == "stream":
+                out.append(content["text"])
+            elif kind == "error":
+                out.append(f"{content['ename']}: {content['evalue']}")
+
+        reply = kc.execute_interactive(_SWEEP, timeout=120, output_hook=seen)
+    finally:
+        kc.stop_channels()
+        km.shutdown_kernel(now=True)
+    rows = str(len(tartarus_py.sweep(nodes=(8,), runs=1, jobs=1)))
+    assert reply["content"]["status"] == "ok" and "".join(out).split() == [rows], out
+    assert not km.is_alive()
 
 
 _OWN = """
