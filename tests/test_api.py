@@ -104,7 +104,7 @@ def test_the_api_sweeps_in_a_script_without_a_main_guard_from_stdin_and_from_c(t
 @pytest.mark.slow
 def test_the_api_sweeps_in_a_jupyter_kernel(tmp_path):
     # A real IPython kernel (ipykernel, driven by jupyter_client as a notebook drives it),
-    # on unix sockets in tmp_path; its process is killed and joined before the test ends.
+    # on unix sockets in tmp_path; its process ends and is joined before the test does.
     from jupyter_client.manager import KernelManager
 
     km = KernelManager(kernel_name="python3", transport="ipc", ip=str(tmp_path / "kernel"))
@@ -125,7 +125,7 @@ def test_the_api_sweeps_in_a_jupyter_kernel(tmp_path):
         reply = kc.execute_interactive(_SWEEP, timeout=120, output_hook=seen)
     finally:
         kc.stop_channels()
-        km.shutdown_kernel(now=True)
+        km.shutdown_kernel()  # asked to quit; killed and joined if it has not within 5 s
     rows = str(len(tartarus_py.sweep(nodes=(8,), runs=1, jobs=1)))
     assert reply["content"]["status"] == "ok" and "".join(out).split() == [rows], out
     assert not km.is_alive()
