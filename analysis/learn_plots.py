@@ -20,7 +20,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 
 from tartarus_py.analysis.style import PALETTE, SEQUENTIAL, series, styled
-from tartarus_py.results.store import save_data, save_figure
+from tartarus_py.results.store import save_data, save_figures
 
 __all__ = ["evolution_figure", "repertoire_figure", "trajectory_figure"]
 
@@ -28,8 +28,7 @@ __all__ = ["evolution_figure", "repertoire_figure", "trajectory_figure"]
 def _save(fig: Any, stem: Path, data: list[dict[str, Any]]) -> list[Path]:
     """stem.png and stem.svg, and what they draw in stem.csv."""
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    save_figure(fig, paths[0], dpi=150)
-    save_figure(fig, paths[1])
+    save_figures(fig, paths)
     save_data(data, stem.with_suffix(".csv"))
     return paths
 

@@ -15,7 +15,7 @@ from matplotlib.patches import Patch
 
 from tartarus_py.analysis.stats import summarize
 from tartarus_py.analysis.style import PALETTE, styled
-from tartarus_py.results.store import save_data, save_figure
+from tartarus_py.results.store import save_data, save_figures
 
 __all__ = ["draw_figure"]
 
@@ -138,8 +138,7 @@ def draw_figure(
     fig.suptitle(title or "Broadcast vs Intelligent Packet Migration", fontsize=11)
     out_stem = Path(out_stem)
     paths = [out_stem.with_suffix(f".{f}") for f in formats]
-    for path in paths:
-        save_figure(fig, path, dpi=150 if path.suffix == ".png" else None)
+    save_figures(fig, paths)
     keys = ("nodes", "label", "runs", "gamma_mean", "gamma_sd", "eta_mean", "eta_sd", "censored")
     save_data([{k: s.get(k) for k in keys} for s in summary], out_stem.with_suffix(".csv"))
     return paths

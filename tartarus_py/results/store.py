@@ -30,6 +30,7 @@ __all__ = [
     "open_append",
     "save_data",
     "save_figure",
+    "save_figures",
     "complete_rows",
     "one_per_run",
     "read_runs",
@@ -226,3 +227,16 @@ def save_figure(fig: Any, path: Path, dpi: int | None = None) -> Path:
     with atomic(path) as tmp:
         fig.savefig(tmp, format=path.suffix[1:], dpi=dpi or "figure")
     return path
+
+
+def save_figures(fig: Any, paths: list[Path], png_dpi: int = 150) -> list[Path]:
+    """Save one figure in several formats (PNG at `png_dpi`, the others at the figure's).
+
+    The layout is worked out once, by the first save: constrained layout is dpi-independent
+    and took a third of `tartarus plot`'s time per format, so the later saves keep its
+    positions (the figure's layout engine is switched off after the first)."""
+    for i, path in enumerate(paths):
+        save_figure(fig, path, dpi=png_dpi if path.suffix == ".png" else None)
+        if i == 0:
+            fig.set_layout_engine("none")
+    return paths
