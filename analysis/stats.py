@@ -15,7 +15,16 @@ from typing import Any
 
 from tartarus_py.results.variants import AXES, variant
 
-__all__ = ["AXES", "Claim", "check_claims", "group_rows", "label", "summarize", "variant"]
+__all__ = [
+    "AXES",
+    "Claim",
+    "check_claims",
+    "claim_lines",
+    "group_rows",
+    "label",
+    "summarize",
+    "variant",
+]
 
 Key = tuple[int, str, int, tuple[str, ...]]
 
@@ -116,9 +125,16 @@ class Claim:
     p: float
     holds: bool
 
-    def line(self) -> str:
+    def line(self, width: int = 42) -> str:
         verdict = "holds" if self.holds else "NOT shown"
-        return f"N={self.nodes:<5} {self.claim:<42} {self.test:<28} p={self.p:.2g}  {verdict}"
+        return f"N={self.nodes:<5} {self.claim:<{width}} {self.test:<28} p={self.p:.2g}  {verdict}"
+
+
+def claim_lines(claims: list[Claim]) -> list[str]:
+    """The claims' console lines, their columns as wide as the longest claim (a variant's
+    label lengthens it) so that the test and p stay aligned."""
+    width = max([42, *(len(c.claim) for c in claims)])
+    return [c.line(width) for c in claims]
 
 
 def _eta(row: dict[str, Any]) -> float:

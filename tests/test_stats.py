@@ -55,3 +55,17 @@ def test_summary_means_and_censoring():
     assert s["gamma_mean"] == 20.0 and s["gamma_sd"] == 10.0
     assert s["eta_mean"] == 5.0 and math.isclose(s["eta_sd"], math.sqrt(2))
     assert s["censored"] == 1 and s["bytes_per_node"] == 100.0 and s["label"] == "iPkt-1"
+
+
+def test_claim_lines_keep_their_columns_when_a_variant_lengthens_a_claim():
+    from tartarus_py.analysis.stats import Claim, claim_lines
+
+    claims = [
+        Claim(20, "gamma(iPkt-1) < gamma(b-cast)", "Mann-Whitney, 1-sided", 0.05, False),
+        Claim(
+            20, "gamma(iPkt-1 conscientious) < gamma(b-cast)", "Mann-Whitney, 1-sided", 0.05, True
+        ),
+    ]
+    lines = claim_lines(claims)
+    assert len({line.index("Mann-Whitney") for line in lines}) == 1, lines
+    assert lines[1].split("gamma(b-cast)")[1].startswith(" "), lines  # a space before the test

@@ -47,7 +47,7 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tartarus_py.analysis.stats import check_claims
+    from tartarus_py.analysis.stats import check_claims, claim_lines
     from tartarus_py.backends.zenoh.session import ZenohError
     from tartarus_py.experiments.orgate.outputs import format_summary, write_outputs
     from tartarus_py.experiments.orgate.runs import run_sweep
@@ -76,8 +76,8 @@ def run(args: argparse.Namespace) -> int:
     claims = check_claims(rows)
     if claims:
         print('\nClaims (docs/architecture.md, "Claims"), over the runs of each cell:')
-        for c in claims:
-            print("  " + c.line())
+        for line in claim_lines(claims):
+            print("  " + line)
     files = "config.toml, runs.jsonl, summary.csv, figure.png, figure.svg, figure.csv"
     print(f"\nresults: {out}/  ({files})")
     if hint:

@@ -32,7 +32,7 @@ def add_parser(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tartarus_py.analysis.stats import check_claims
+    from tartarus_py.analysis.stats import check_claims, claim_lines
     from tartarus_py.cli.common import complete_only
     from tartarus_py.experiments.merge import merge
     from tartarus_py.experiments.orgate.outputs import format_summary, write_outputs
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     if not rows:
         raise ConfigError(f"the folders {', '.join(args.dirs)} hold no complete run to merge")
     print(format_summary(write_outputs(rows, out)))
-    for c in check_claims(rows):
-        print("  " + c.line())
+    for line in claim_lines(check_claims(rows)):
+        print("  " + line)
     print(f"\nresults: {out}/  (config.toml, runs.jsonl, summary.csv, figure.png, figure.svg)")
     return 0
