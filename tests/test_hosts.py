@@ -14,6 +14,7 @@ from conftest import cli
 from netns import Lines, hosted, in_ns, ip, netns_reason, router_pids
 from test_zenoh import _rows, router
 
+from tartarus_py.backends.zenoh.control import PROTOCOL
 from tartarus_py.backends.zenoh.hosts import (
     HOST_GRACE_S,
     HostFrame,
@@ -39,7 +40,19 @@ KEY = "5a" * 32
 def _offer(signer: Signer, **fields) -> tuple[str, bytes]:
     """An offer of `signer`'s host, on its host's key."""
     name = fields.setdefault("name", signer.codec.channel.decode().split("/")[1])
+    fields.setdefault("protocol", PROTOCOL)
     return offer_key(name), signer.seal(Offer(**fields))
+
+
+def test_a_host_of_another_protocol_is_refused_in_one_line_and_not_taken():
+    key = bytes.fromhex(KEY)
+    pool = HostPool(key, 2)
+    for theirs in (0, PROTOCOL + 1):
+        ((_, answer),) = pool.on_offer(*_offer(Signer(key, "agent-a", "a"), slots=4,
+                                                protocol=theirs), 0.0)  # fmt: skip
+        assert isinstance(answer, Refuse) and f"this run protocol {PROTOCOL}" in answer.why
+    assert not pool.hosts
+    assert pool.on_offer(*_offer(Signer(key, "agent-a", "a"), slots=4), 0.0)[0][1] == Taken(pool.me)
 
 
 def test_the_pool_takes_the_first_names_places_by_slots_and_refuses_the_rest():

@@ -2,12 +2,16 @@
 the ids it keeps for nodes that join, as pure logic; and what a node takes from the
 controller's answers (every reply, the signed one, a clock close enough)."""
 
+import functools
+
 import pytest
 import zenoh
 
-from tartarus_py.backends.zenoh.control import Join, Refused, Slot
+from tartarus_py.backends.zenoh.control import PROTOCOL, Join, Refused, Slot
 from tartarus_py.backends.zenoh.join import JoinSlots
 from tartarus_py.backends.zenoh.session import ZenohError
+
+join_now = functools.partial(Join, protocol=PROTOCOL)  # a join in this version's protocol
 
 # Starts routers, node processes, CLI subprocesses or bricks: the slow tier (--full).
 pytestmark = pytest.mark.slow
@@ -15,30 +19,30 @@ pytestmark = pytest.mark.slow
 
 def test_a_joiner_gets_a_free_kept_id_and_a_second_cannot_take_it():
     book = JoinSlots("r1", nodes=5, join=2)  # ids 3 and 4 wait for nodes from elsewhere
-    assert book.answer(Join(node=-1, claim=False), alive={0, 1, 2}) == Slot(run="r1", node=-1)
-    assert book.answer(Join(node=-1, claim=True), alive={0, 1, 2}) == Slot(run="r1", node=3)
+    assert book.answer(join_now(node=-1, claim=False), alive={0, 1, 2}) == Slot(run="r1", node=-1)
+    assert book.answer(join_now(node=-1, claim=True), alive={0, 1, 2}) == Slot(run="r1", node=3)
     # Claimed but not yet alive: the next one gets the other id, then there is none.
-    assert book.answer(Join(node=-1, claim=True), alive={0, 1, 2}) == Slot(run="r1", node=4)
-    refused = book.answer(Join(node=-1, claim=True), alive={0, 1, 2})
+    assert book.answer(join_now(node=-1, claim=True), alive={0, 1, 2}) == Slot(run="r1", node=4)
+    refused = book.answer(join_now(node=-1, claim=True), alive={0, 1, 2})
     assert isinstance(refused, Refused) and "no free place" in refused.reason
-    assert book.answer(Join(node=-1, claim=False), alive={0, 1, 2}) is None  # no longer waits
+    assert book.answer(join_now(node=-1, claim=False), alive={0, 1, 2}) is None  # no longer waits
 
 
 def test_claims_of_ids_that_are_alive_started_here_or_out_of_the_run_are_refused():
     book = JoinSlots("r1", nodes=5, join=2)
     for node, why in ((3, "alive already"), (1, "alive already"), (2, "started by its controller")):
-        answer = book.answer(Join(node=node, claim=True), alive={0, 1, 3})
+        answer = book.answer(join_now(node=node, claim=True), alive={0, 1, 3})
         assert isinstance(answer, Refused) and why in answer.reason, (node, answer)
-    answer = book.answer(Join(node=9, claim=True), alive=set())
+    answer = book.answer(join_now(node=9, claim=True), alive=set())
     assert isinstance(answer, Refused) and "not in run r1 (0..4)" in answer.reason
-    assert book.answer(Join(node=4, claim=True), alive={0, 1, 3}) == Slot(run="r1", node=4)
+    assert book.answer(join_now(node=4, claim=True), alive={0, 1, 3}) == Slot(run="r1", node=4)
 
 
 def test_once_the_run_has_started_nobody_joins():
     book = JoinSlots("r1", nodes=3, join=1)
     book.close()
-    assert book.answer(Join(node=-1, claim=False), alive=set()) is None
-    answer = book.answer(Join(node=2, claim=True), alive=set())
+    assert book.answer(join_now(node=-1, claim=False), alive=set()) is None
+    answer = book.answer(join_now(node=2, claim=True), alive=set())
     assert isinstance(answer, Refused) and "has started" in answer.reason
 
 
@@ -51,8 +55,8 @@ def test_under_way_only_a_dead_kept_id_comes_back_and_only_so_often():
     book = JoinSlots("r1", nodes=4, join=2)  # slots 2 and 3
     alive = {0, 1, 2, 3}
     book.close()
-    claim = lambda node, dead: book.answer(Join(node=node, claim=True), alive, dead)  # noqa: E731
-    assert book.answer(Join(node=-1, claim=False), alive, ()) is None  # nobody to take back
+    claim = lambda node, dead: book.answer(join_now(node=node, claim=True), alive, dead)  # noqa: E731
+    assert book.answer(join_now(node=-1, claim=False), alive, ()) is None  # nobody to take back
     for node, dead, why in (
         (3, (), "alive already"),
         (0, (0,), "started by its controller"),
@@ -60,7 +64,7 @@ def test_under_way_only_a_dead_kept_id_comes_back_and_only_so_often():
     ):
         answer = claim(node, dead)
         assert isinstance(answer, Refused) and why in answer.reason, (node, answer)
-    assert book.answer(Join(node=-1, claim=False), alive, (3,)) == Slot(run="r1", node=-1)
+    assert book.answer(join_now(node=-1, claim=False), alive, (3,)) == Slot(run="r1", node=-1)
     assert claim(3, (3,)) == Slot(run="r1", node=3, late=True)
     assert "being joined" in claim(3, (3,)).reason  # one claim at a time
     assert book.arrived(3) and not book.arrived(3)  # a rejoin, once
@@ -73,12 +77,12 @@ def test_under_way_only_a_dead_kept_id_comes_back_and_only_so_often():
     book.claims.clear()
     book.over = True
     assert "is ending" in claim(2, (2,)).reason
-    assert book.answer(Join(node=-1, claim=False), alive, (2,)) is None
+    assert book.answer(join_now(node=-1, claim=False), alive, (2,)) is None
 
 
 def test_before_go_a_claim_is_no_rejoin():
     book = JoinSlots("r1", nodes=2, join=1)
-    assert book.answer(Join(node=1, claim=True), alive={0}) == Slot(run="r1", node=1)
+    assert book.answer(join_now(node=1, claim=True), alive={0}) == Slot(run="r1", node=1)
     assert not book.arrived(1)
 
 

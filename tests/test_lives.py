@@ -1,8 +1,12 @@
 """backends/zenoh/lives.py: nodes that die, leave and come back, as the controller books them."""
 
-from tartarus_py.backends.zenoh.control import Join, Status
+import functools
+
+from tartarus_py.backends.zenoh.control import PROTOCOL, Join, Status
 from tartarus_py.backends.zenoh.join import JoinSlots
 from tartarus_py.backends.zenoh.lives import GO_AGAIN_S, Lives
+
+join_now = functools.partial(Join, protocol=PROTOCOL)  # a join in this version's protocol
 
 
 def _status(node, t=0.0, iterations=0, solved=False, residents=0):
@@ -29,7 +33,7 @@ def test_a_node_that_leaves_is_dead_and_takes_its_solution_and_ipkts_with_it():
 
 def test_a_node_comes_back_on_its_readiness_and_is_sent_go_until_it_has_started():
     lives, slots, alive, _, _ = _run()
-    assert slots.answer(Join(node=2, claim=True), alive, lives.dead).late
+    assert slots.answer(join_now(node=2, claim=True), alive, lives.dead).late
     # A former life's status (it was iterating) revives nothing.
     assert not lives.heard(2, _status(2, 9.0, 9), False, slots, alive, 10.0, 50.0)
     assert 2 in lives.dead
@@ -47,7 +51,7 @@ def test_a_node_comes_back_on_its_readiness_and_is_sent_go_until_it_has_started(
 
 def test_nobody_comes_back_to_a_run_that_ends():
     lives, slots, alive, _, _ = _run()
-    assert slots.answer(Join(node=2, claim=True), alive, lives.dead).late
+    assert slots.answer(join_now(node=2, claim=True), alive, lives.dead).late
     slots.over = True  # the run reached its last iteration since the claim
     assert not lives.heard(2, _status(2), False, slots, alive, 99.5, 50.0)
     assert lives.dead == {2: 7.5} and lives.rejoined == []
@@ -56,6 +60,6 @@ def test_nobody_comes_back_to_a_run_that_ends():
 def test_before_go_a_node_back_in_a_dead_place_is_no_return():
     lives, slots, alive = Lives(), JoinSlots("r", 2, 1), {0, 1}
     lives.leaves(1, "forged", 0.0, {}, [])
-    assert not slots.answer(Join(node=1, claim=True), alive, lives.dead).late
+    assert not slots.answer(join_now(node=1, claim=True), alive, lives.dead).late
     assert not lives.heard(1, _status(1), False, slots, alive, None, 1.0)  # go comes anyway
     assert lives.dead == {} and lives.left == {} and lives.rejoined == []

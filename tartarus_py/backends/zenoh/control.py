@@ -26,6 +26,7 @@ from tartarus_py.core.replay import ReplayWindow
 
 __all__ = [
     "AHEAD",
+    "PROTOCOL",
     "CONTROLLER",
     "JOINER",
     "Beat",
@@ -50,6 +51,12 @@ __all__ = [
     "spec_codec",
 ]
 
+PROTOCOL = 1
+"""The zenoh run's wire protocol: the messages of this module, of hosts.py, the node report
+(core/record.py) and the built-in experiments' messages. A node or host from elsewhere that
+speaks another is refused at its join or offer, in one line, rather than have its frames
+refused one by one. Bump it with any change to those schemas: tests/test_controls.py pins
+their digest to it."""
 AHEAD = 3  # the controller publishes topology epochs this many epochs in advance
 CONTROLLER = 2**31  # the sender id of the launcher / topology controller
 JOINER = 2**31 - 1  # the sender id of a node that has no id yet
@@ -156,10 +163,12 @@ class Spec(msgspec.Struct, frozen=True, tag="spec", forbid_unknown_fields=True):
 
 class Join(msgspec.Struct, frozen=True, tag="join", forbid_unknown_fields=True):
     """A node from elsewhere asks a run for an id: `node` (-1: any free one); with `claim`
-    False it only asks whether the run waits for nodes."""
+    False it only asks whether the run waits for nodes. `protocol`: the PROTOCOL it speaks
+    (0: a node from before there was one)."""
 
     node: Annotated[int, msgspec.Meta(ge=-1, le=2**31)]
     claim: bool
+    protocol: Annotated[int, msgspec.Meta(ge=0, le=2**31)] = 0
 
 
 class Slot(msgspec.Struct, frozen=True, tag="slot", forbid_unknown_fields=True):
@@ -259,3 +268,14 @@ def spec_codec(swarm_key: bytes, run: str) -> Codec:
 def join_codec(swarm_key: bytes) -> Codec:
     """Joins and their answers (a joining node knows no run yet): the swarm key."""
     return Codec(swarm_key, ControlEnvelope, channel=b"join")
+
+
+def protocol_refusal(theirs: int, what: str) -> str | None:
+    """Why a `what` (a node, a host) speaking protocol `theirs` cannot take part, or None."""
+    if theirs == PROTOCOL:
+        return None
+    spoken = f"protocol {theirs}" if theirs else "a protocol from before version checks"
+    return (
+        f"{what} speaks tartarus-py's {spoken}, this run protocol {PROTOCOL}: install the "
+        "controller's version of tartarus-py there"
+    )

@@ -27,6 +27,7 @@ from typing import Any
 import zenoh
 
 from tartarus_py.backends.zenoh.accounts import node_account, node_password
+from tartarus_py.backends.zenoh.control import PROTOCOL
 from tartarus_py.backends.zenoh.hosts import (
     HOST_GRACE_S,
     OFFER_S,
@@ -108,7 +109,9 @@ class HostAgent:
             at = time.monotonic()
             if at - offered >= OFFER_S:
                 offered = at
-                offer = Offer(name=self.name, slots=self.slots, taken_by=self.taken_by)
+                offer = Offer(
+                    name=self.name, slots=self.slots, taken_by=self.taken_by, protocol=PROTOCOL
+                )
                 try:
                     s.put(offer_key(self.name), self.signer.seal(offer))
                 except zenoh.ZError:  # no router now: offered again soon

@@ -33,6 +33,7 @@ from typing import Annotated, Any
 
 import msgspec
 
+from tartarus_py.backends.zenoh.control import protocol_refusal
 from tartarus_py.backends.zenoh.liveness import GONE_GRACE_S, RELATIVE, usual
 from tartarus_py.core.codec import Codec, Rejected
 
@@ -80,6 +81,7 @@ class Offer(msgspec.Struct, frozen=True, tag="offer", forbid_unknown_fields=True
     name: _Text
     slots: Annotated[int, msgspec.Meta(ge=1, le=100_000)]
     taken_by: _Text = ""
+    protocol: Annotated[int, msgspec.Meta(ge=0, le=2**31)] = 0  # control.PROTOCOL; 0: before
 
 
 class Taken(msgspec.Struct, frozen=True, tag="taken", forbid_unknown_fields=True):
@@ -217,6 +219,9 @@ class HostPool:
             return []  # another controller's
         if len(self.hosts) >= self.wanted:
             return [(back, Refuse(why=f"the run already has its {self.wanted} hosts"))]
+        wrong = protocol_refusal(f.msg.protocol, f"host {name!r}")
+        if wrong:
+            return [(back, Refuse(why=wrong))]
         self.hosts[name] = (agent, f.msg.slots)
         self.heard[name] = now
         return [(back, Taken(controller=self.me))]

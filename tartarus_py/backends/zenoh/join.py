@@ -20,12 +20,14 @@ import zenoh
 from tartarus_py.backends.zenoh.control import (
     CONTROLLER,
     JOINER,
+    PROTOCOL,
     ControlEnvelope,
     Join,
     Refused,
     Slot,
     Spec,
     join_codec,
+    protocol_refusal,
     spec_codec,
 )
 from tartarus_py.backends.zenoh.keys import Keys
@@ -92,7 +94,7 @@ def find_run(
     `wait` seconds, so a robot started before its run's controller finds the run."""
     deadline = time.monotonic() + wait
     while True:
-        probe = Join(node=-1, claim=False)
+        probe = Join(node=-1, claim=False, protocol=PROTOCOL)
         answers = _join(swarm_key, session, Keys.JOIN_ALL, probe, 5.0, rejected)
         runs = sorted({m.run for m in answers if isinstance(m, Slot)})
         if runs or time.monotonic() >= deadline:
@@ -111,7 +113,7 @@ def find_run(
 def claim_id(session: Any, swarm_key: bytes, keys: Keys, want: int, rejected: Counter[str]) -> Slot:
     """The slot the controller grants (`want`, or any free id for -1): its id, and whether
     the run is under way (`late`); refusals are errors."""
-    claim = Join(node=want, claim=True)
+    claim = Join(node=want, claim=True, protocol=PROTOCOL)
     key = keys.join_as(want) if want >= 0 else keys.join
     for m in _join(swarm_key, session, key, claim, 10.0, rejected):
         if isinstance(m, Slot) and m.node >= 0 and m.run == keys.run:
@@ -184,6 +186,9 @@ class JoinSlots:
         free = self._free(alive, dead, now)
         if not m.claim:
             return Slot(run=run, node=-1) if free else None
+        wrong = protocol_refusal(m.protocol, f"node {m.node}" if m.node >= 0 else "the node")
+        if wrong:
+            return Refused(run=run, reason=wrong)
         if m.node >= self.nodes:
             reason = f"node {m.node} is not in run {run} (0..{self.nodes - 1})"
             return Refused(run=run, reason=reason)
