@@ -17,7 +17,7 @@ from tartarus_py.experiments.robots.experiment import LearningRobots
 
 # PROTOCOL -> the digest of its schemas. A change to any message makes the test below fail:
 # bump PROTOCOL and pin the new digest here (nodes of the old version are then refused).
-PINNED = {1: "829144f9a5b1d512"}
+PINNED = {1: "5e183518cc44944d"}
 
 
 def _canon(info, seen):
@@ -45,6 +45,8 @@ def _canon(info, seen):
     out = {"kind": type(info).__name__}
     for k in info.__struct_fields__:
         v = getattr(info, k)
+        if v is None:  # an unset bound; so an attribute a newer msgspec adds changes nothing
+            continue
         if isinstance(v, mi.Type):
             v = _canon(v, seen)
         elif isinstance(v, tuple):
