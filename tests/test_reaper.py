@@ -1,7 +1,7 @@
 """backends/reaper.py: one way to end processes, each joined within a bounded time, and the
-forkserver and resource tracker ended with the command (issue 25: `tartarus emulate` returned
-while its forkserver still ran, reparented to init). Each case runs in an interpreter of its
-own, since both live as long as the interpreter that starts them unless ended."""
+forkserver ended with the command (issue 25: `tartarus emulate` returned while its forkserver
+still ran, reparented to init). multiprocessing's own resource tracker lives as long as the
+interpreter that starts it, so each case runs in an interpreter of its own."""
 
 import json
 import subprocess
@@ -14,7 +14,7 @@ import pytest
 CASES = textwrap.dedent(
     """
     import json, multiprocessing as mp, os, signal, subprocess, sys, time
-    from tartarus_py.backends.reaper import STEP_S, end, stop_helpers
+    from tartarus_py.backends.reaper import STEP_S, end, stop_forkserver
 
     def stubborn():
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -43,14 +43,10 @@ CASES = textwrap.dedent(
         from multiprocessing import forkserver
         server = forkserver._forkserver._forkserver_pid
         was = alive(server)
-        from multiprocessing import resource_tracker
-        tracker = resource_tracker._resource_tracker._pid
-        tracked = alive(tracker)
-        stop_helpers()
-        stop_helpers()  # none running: nothing to do
+        stop_forkserver()
+        stop_forkserver()  # none running: nothing to do
         print(json.dumps({"codes": [a.exitcode, b.exitcode, popen.returncode], "took": took,
-                          "budget": 0.5 + 2 * STEP_S + 1.0, "server": [was, alive(server)],
-                          "tracker": [tracked, alive(tracker)]}))
+                          "budget": 0.5 + 2 * STEP_S + 1.0, "server": [was, alive(server)]}))
     """
 )
 
@@ -64,13 +60,12 @@ def test_processes_of_either_kind_are_ended_and_joined_and_the_forkserver_reaped
     assert got["codes"] == [0, -9, -15]  # ended by itself, SIGKILLed past SIGTERM, SIGTERMed
     assert got["took"] < got["budget"], got
     assert got["server"] == [True, False]  # it ran, and is gone (reaped: no zombie left)
-    assert got["tracker"] == [True, False]  # the same for multiprocessing's resource tracker
 
 
 @pytest.mark.slow
 def test_a_sweep_leaves_no_process_behind_when_it_returns(tmp_path, marker):
-    """The command's own process, once `main` returns: no child left, neither the forkserver
-    nor multiprocessing's resource tracker (which outlived the command by a moment)."""
+    """The command's own process, once `main` returns: no child but multiprocessing's resource
+    tracker (which the interpreter ends at exit), and no forkserver."""
     _, env = marker
     script = tmp_path / "sweep.py"
     script.write_text(
@@ -94,4 +89,4 @@ def test_a_sweep_leaves_no_process_behind_when_it_returns(tmp_path, marker):
     assert done.returncode == 0, done.stderr
     got = json.loads(done.stdout.splitlines()[-1])
     assert got["code"] == 0
-    assert got["left"] == [], got["left"]
+    assert [c for c in got["left"] if "resource_tracker" not in c] == [], got["left"]

@@ -1,9 +1,8 @@
 """One way to end the processes tartarus-py starts (docs/architecture.md, "Processes"):
 each is asked to end (or given until `grace` to end by itself), then SIGTERM, then SIGKILL,
 and joined by its PID, every step within a bounded time. It takes `multiprocessing`
-processes and `subprocess.Popen`s alike; `stop_helpers` ends multiprocessing's forkserver
-(which worker and node processes are forked from) and its resource tracker, so a command
-leaves no process behind when it returns.
+processes and `subprocess.Popen`s alike; `stop_forkserver` ends the forkserver that worker
+and node processes are forked from, so a command leaves no process behind when it returns.
 """
 
 from __future__ import annotations
@@ -16,7 +15,7 @@ import time
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["STEP_S", "end", "stop_forkserver", "stop_helpers", "stop_resource_tracker"]
+__all__ = ["STEP_S", "end", "stop_forkserver"]
 
 STEP_S = 1.0  # how long SIGTERM, and then SIGKILL, are given to take effect
 
@@ -69,51 +68,23 @@ def stop_forkserver(timeout: float = 5.0) -> None:
         if server._forkserver_alive_fd is not None:  # noqa: SLF001
             os.close(server._forkserver_alive_fd)  # noqa: SLF001 - its signal to exit
             server._forkserver_alive_fd = None  # noqa: SLF001
-        _reap(pid, timeout)
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                done, _ = os.waitpid(pid, os.WNOHANG)
+            except ChildProcessError:
+                break
+            if done or time.monotonic() > deadline:
+                if not done:
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(pid, signal.SIGKILL)
+                    with contextlib.suppress(ChildProcessError):
+                        os.waitpid(pid, 0)
+                break
+            time.sleep(0.01)
         server._forkserver_pid = None  # noqa: SLF001
         address = server._forkserver_address  # noqa: SLF001
         server._forkserver_address = None  # noqa: SLF001
         if address and not address.startswith("\0"):
             with contextlib.suppress(OSError):
                 os.unlink(address)
-
-
-def stop_resource_tracker(timeout: float = 5.0) -> None:
-    """End this process' multiprocessing resource tracker, if one runs, and reap it within
-    `timeout` (SIGKILL after it). It exits once every copy of its pipe is closed, ours last;
-    left alone it outlives the command by a moment, a child nobody joins."""
-    from multiprocessing import resource_tracker
-
-    tracker = resource_tracker._resource_tracker  # noqa: SLF001 - the module's one instance
-    with tracker._lock:  # noqa: SLF001
-        if tracker._fd is None:  # noqa: SLF001
-            return
-        os.close(tracker._fd)  # noqa: SLF001 - its signal to clean up and exit
-        tracker._fd = None  # noqa: SLF001
-        _reap(tracker._pid, timeout)  # noqa: SLF001
-        tracker._pid = None  # noqa: SLF001
-
-
-def stop_helpers(timeout: float = 5.0) -> None:
-    """The forkserver first (it holds a copy of the tracker's pipe), then the tracker."""
-    stop_forkserver(timeout)
-    stop_resource_tracker(timeout)
-
-
-def _reap(pid: int, timeout: float) -> None:
-    """Wait up to `timeout` for child `pid` to exit, then SIGKILL it; reaped either way."""
-    deadline = time.monotonic() + timeout
-    while True:
-        try:
-            done, _ = os.waitpid(pid, os.WNOHANG)
-        except ChildProcessError:
-            return
-        if done:
-            return
-        if time.monotonic() > deadline:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGKILL)
-            with contextlib.suppress(ChildProcessError):
-                os.waitpid(pid, 0)
-            return
-        time.sleep(0.01)

@@ -77,9 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     finally:
-        # The forkserver workers and node processes came from, and multiprocessing's resource
-        # tracker: ended and reaped here, so the command leaves no process behind when it
-        # returns (backends/reaper.py).
-        from tartarus_py.backends.reaper import stop_helpers
+        # The forkserver workers and node processes came from: ended and reaped here, so the
+        # command leaves no process behind when it returns (backends/reaper.py).
+        from tartarus_py.backends.reaper import stop_forkserver
 
-        stop_helpers()
+        stop_forkserver()
