@@ -184,8 +184,9 @@ class NxtBody:
     def reset(self, seed: int | None = None) -> Reading:
         """Stop, zero the tachometers and read the sensors (a real arena is not re-seeded)."""
         self.stop()
-        self._tacho = self._tachos()
-        self._last = time.monotonic()
+        with self._lock:
+            self._tacho = self._tachos()
+            self._last = time.monotonic()
         return self._read(0.0, 0.0)
 
     def step(self, left: float, right: float) -> Reading:
@@ -208,15 +209,18 @@ class NxtBody:
         wait = self._last + self.period - time.monotonic()
         if wait > 0:
             time.sleep(wait)
-        now = time.monotonic()
-        elapsed = max(now - self._last, 1e-3)
-        self._last = now
-        tacho = self._tachos()
-        speeds = [
-            max(-1.0, min(1.0, (t - t0) / elapsed / self._deg_full))
-            for t, t0 in zip(tacho, self._tacho, strict=True)
-        ]
-        self._tacho = tacho
+        # Under the lock: the watchdog's stop() re-baselines the same two fields, and a stop
+        # landing between this read and this write would be overwritten by an older count.
+        with self._lock:
+            now = time.monotonic()
+            elapsed = max(now - self._last, 1e-3)
+            self._last = now
+            tacho = self._tachos()
+            speeds = [
+                max(-1.0, min(1.0, (t - t0) / elapsed / self._deg_full))
+                for t, t0 in zip(tacho, self._tacho, strict=True)
+            ]
+            self._tacho = tacho
         self.steps += 1
         if self.battery_every and self.steps % self.battery_every == 0:
             self.check_battery()

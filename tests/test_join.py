@@ -146,6 +146,31 @@ def test_a_forged_reply_cannot_hide_the_controllers_spec():
         fetch_spec(_Session(*forged), KEY, k, "tcp/x:1", 1.0)  # another run's, another key's
 
 
+def test_a_spec_signed_by_the_controller_in_another_protocol_names_the_version():
+    """A controller of another version signs a spec this node cannot decode: a genuine frame
+    (the MAC holds) of another schema, said as such rather than as a wrong swarm key."""
+    import msgspec
+
+    from tartarus_py.backends.zenoh.control import CONTROLLER, Spec, spec_codec
+    from tartarus_py.backends.zenoh.join import fetch_spec
+    from tartarus_py.backends.zenoh.keys import Keys
+
+    class NewerSpec(Spec, frozen=True, tag="spec"):
+        region: str = "lab"  # a field this version's Spec does not have
+
+    class NewerEnvelope(msgspec.Struct, frozen=True, array_like=True):
+        src: int
+        seq: int
+        msg: NewerSpec
+
+    newer = NewerSpec(experiment="orgate", spec=msgspec.Raw(b"\x80"), nodes=2, nonce=b"n" * 16)
+    frame = spec_codec(KEY, "r1").seal(NewerEnvelope(CONTROLLER, 1, newer))
+    with pytest.raises(
+        ZenohError, match=f"another protocol of tartarus-py than this node's {PROTOCOL}"
+    ):
+        fetch_spec(_Session(frame), KEY, Keys("r1"), "tcp/x:1", 1.0)
+
+
 def test_a_node_whose_clock_is_off_the_controllers_is_refused_in_one_line():
     import time
 

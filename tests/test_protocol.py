@@ -12,26 +12,28 @@ from tartarus_py.backends.zenoh.control import PROTOCOL, ControlEnvelope, Join, 
 from tartarus_py.backends.zenoh.hosts import HostFrame
 from tartarus_py.backends.zenoh.join import JoinSlots
 from tartarus_py.core.wire import Envelope
-from tartarus_py.experiments.orgate.experiment import OrGateSharing
-from tartarus_py.experiments.robots.experiment import LearningRobots
+from tartarus_py.experiments.orgate.experiment import OrGateSharing, RunSpec
+from tartarus_py.experiments.robots.experiment import LearningRobots, LearnSpec
 
 # PROTOCOL -> the digest of its schemas. A change to any message makes the test below fail:
 # bump PROTOCOL and pin the new digest here (nodes of the old version are then refused).
-PINNED = {1: "5e183518cc44944d"}
+PINNED = {1: "5f8ab1399abeae03"}
 
 
 def _canon(info, seen):
     """A plain description of a msgspec type: structs by name, fields, tags and bounds."""
-    if isinstance(info, mi.StructType):
-        name = info.cls.__qualname__
+    if isinstance(info, mi.StructType | mi.DataclassType):
+        name = f"{info.cls.__module__}.{info.cls.__qualname__}"
         if name in seen:
             return {"ref": name}
         seen.add(name)
+        struct = isinstance(info, mi.StructType)
         return {
             "struct": name,
-            "tag": repr(info.tag),
-            "array_like": info.array_like,
-            "forbid_unknown_fields": info.forbid_unknown_fields,
+            "tag": repr(info.tag) if struct else None,
+            "tag_field": info.tag_field if struct else None,
+            "array_like": info.array_like if struct else None,
+            "forbid_unknown_fields": info.forbid_unknown_fields if struct else None,
             "fields": [
                 {
                     "name": f.encode_name,
@@ -65,8 +67,10 @@ def wire_digest(types) -> str:
     return hashlib.sha256(json.dumps(described, sort_keys=True).encode()).hexdigest()[:16]
 
 
+# The run specs too: a node decodes its run's parameters with them, and a dataclass drops a
+# field it does not know, so a parameter added on one side only would pass unseen.
 WIRE_TYPES = [ControlEnvelope, HostFrame, Envelope, *OrGateSharing.wire.messages,
-              *LearningRobots.wire.messages]  # fmt: skip
+              *LearningRobots.wire.messages, RunSpec, LearnSpec]  # fmt: skip
 
 
 def test_the_protocol_number_is_pinned_to_its_schemas():

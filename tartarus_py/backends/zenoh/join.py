@@ -152,6 +152,14 @@ def fetch_spec(
                 "it (NTP)"
             )
         return msg
+    if refused["control-schema"]:
+        # Signed with the swarm key (the MAC is checked first), yet not a spec this version
+        # reads: the controller runs another tartarus-py.
+        raise ZenohError(
+            f"the spec of run {keys.run} does not decode here: its controller speaks another "
+            f"protocol of tartarus-py than this node's {PROTOCOL}: install the controller's "
+            "version of tartarus-py here"
+        )
     if refused:
         raise ZenohError(
             f"the spec of run {keys.run} was refused: is the swarm key the controller's?"
