@@ -209,8 +209,7 @@ class NxtBody:
         wait = self._last + self.period - time.monotonic()
         if wait > 0:
             time.sleep(wait)
-        # Under the lock: the watchdog's stop() re-baselines the same two fields, and a stop
-        # landing between this read and this write would be overwritten by an older count.
+        # Locked: the watchdog's stop() re-baselines these; an older count must not undo it.
         with self._lock:
             now = time.monotonic()
             elapsed = max(now - self._last, 1e-3)
