@@ -5,20 +5,17 @@ from __future__ import annotations
 
 import queue
 import time
-from statistics import fmean
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from test_zenoh import _emulate, _rows, router
+from test_zenoh import _emulate, _rows, gamma_agrees_with_sim, router
 
 from tartarus_py.backends.zenoh.accounts import node_acl, pack_account
 from tartarus_py.backends.zenoh.pack import pack_ranges
 from tartarus_py.backends.zenoh.session import client_config, open_session
 from tartarus_py.cli import main
-from tartarus_py.config import RunParams, ZenohSettings
-from tartarus_py.experiments.orgate.experiment import RunSpec
-from tartarus_py.experiments.orgate.runs import run_one
+from tartarus_py.config import ZenohSettings
 
 
 @given(st.integers(0, 3000), st.integers(1, 1000))
@@ -100,14 +97,7 @@ def test_a_packed_swarm_agrees_with_sim_and_each_node_keeps_its_own_accounts(tmp
         assert len(zen) == 3 and all(r["processes"] == 3 for r in zen)  # 7 + 7 + 6
         assert all(r["complete"] and r["sends"] == r["receives"] for r in zen)
         assert all(r["evaluations"] == 20 * 40 and r["reports_missing"] == [] for r in zen)
-        p = RunParams(until="cap", iterations=40, hello_timeout=0.3)
-        sim = [run_one(RunSpec.make(20, scheme, x, run=r, params=p)) for r in range(10)]
-        replies = sum(r["by_kind"].get("hello-reply", {}).get("receives", 0) for r in zen)
-        late = sum(r["late_replies"] for r in zen)
-        assert late <= 0.05 * max(1, replies), f"{late} of {replies} replies late: too loaded"
-        g_zen, g_sim = fmean(r["gamma"] for r in zen), fmean(r["gamma"] for r in sim)
-        tolerance = 0.10 if scheme == "bcast" else 0.15  # as test_zenoh's, for its reasons
-        assert abs(g_zen - g_sim) <= tolerance * g_sim, (scheme, g_zen, g_sim)
+        sim = gamma_agrees_with_sim(zen, scheme, x)
         assert set(zen[0]) == set(sim[0]) and sim[0]["processes"] == 0
 
 

@@ -109,6 +109,25 @@ def _wait_alive(session, count, timeout=30.0):
 # --- agreement with the sim backend -------------------------------------------------------
 
 
+def gamma_agrees_with_sim(zen: list[dict], scheme: str, ipkts: int) -> list[dict]:
+    """Check that zenoh rows `zen` (20 nodes, cap 40, a 30 ms hello window) have the γ of 10
+    sim runs of the same cell, and that their hello replies came in time; the sim rows."""
+    p = RunParams(until="cap", iterations=40, hello_timeout=0.3)
+    sim = [run_one(RunSpec.make(20, scheme, ipkts, run=r, params=p)) for r in range(10)]
+    # On zenoh a late reply says the machine could not answer in time, which the γ check
+    # would then blame.
+    replies = sum(r["by_kind"].get("hello-reply", {}).get("receives", 0) for r in zen)
+    late = sum(r["late_replies"] for r in zen)
+    assert late <= 0.05 * max(1, replies), f"{late} of {replies} replies late: too loaded"
+    g_zen, g_sim = fmean(r["gamma"] for r in zen), fmean(r["gamma"] for r in sim)
+    # 10 % as the issue asks for b-cast (the mean of 3 runs varies by 3 % in sim). For
+    # iPkts the mean of 3 runs itself varies by 6.4 % (iPkt placement and topology), so a
+    # 10 % band would fail by chance about one time in six; 15 % keeps it about 1 in 50.
+    tolerance = 0.10 if scheme == "bcast" else 0.15
+    assert abs(g_zen - g_sim) <= tolerance * g_sim, (scheme, g_zen, g_sim)
+    return sim
+
+
 def test_zenoh_agrees_with_sim_on_gamma(tmp_path, marker):
     _, env = marker
     # Hello replies get 0.3 iteration (30 ms) on both backends, not the default 0.1: on a
@@ -124,20 +143,9 @@ def test_zenoh_agrees_with_sim_on_gamma(tmp_path, marker):
         assert len(zen) == 3 and all(r["backend"] == "zenoh" and r["period"] == 0.1 for r in zen)
         assert all(r["dead_nodes"] == [] and r["reports_missing"] == [] for r in zen)
         assert all(r["sends"] == r["receives"] for r in zen)  # unicast, nothing lost
-        p = RunParams(until="cap", iterations=40, hello_timeout=0.3)
-        sim = [run_one(RunSpec.make(20, scheme, x, run=r, params=p)) for r in range(10)]
-        # In the sim every reply makes its window (latency 0.01 iteration); on zenoh a late
-        # one says the machine could not answer in time, which the γ check would then blame.
+        sim = gamma_agrees_with_sim(zen, scheme, x)
+        # In the sim every reply makes its window (latency 0.01 iteration).
         assert all(r["late_replies"] == 0 for r in sim)
-        replies = sum(r["by_kind"].get("hello-reply", {}).get("receives", 0) for r in zen)
-        late = sum(r["late_replies"] for r in zen)
-        assert late <= 0.05 * max(1, replies), f"{late} of {replies} replies late: too loaded"
-        g_zen, g_sim = fmean(r["gamma"] for r in zen), fmean(r["gamma"] for r in sim)
-        # 10 % as the issue asks for b-cast (the mean of 3 runs varies by 3 % in sim). For
-        # iPkts the mean of 3 runs itself varies by 6.4 % (iPkt placement and topology), so a
-        # 10 % band would fail by chance about one time in six; 15 % keeps it about 1 in 50.
-        tolerance = 0.10 if scheme == "bcast" else 0.15
-        assert abs(g_zen - g_sim) <= tolerance * g_sim, (scheme, g_zen, g_sim)
         # One row builder: the same keys, with the same meanings (docs/results.md); e.g.
         # end_time is when the run was quiesced, here once every node reached the cap.
         assert set(zen[0]) == set(sim[0])
